@@ -1,0 +1,5 @@
+"""Terrain maps: loading rasters and point clouds, obstacles, synthetic terrains, queries."""
+
+from ompl_terrain.terrain.map import TerrainMap
+
+__all__ = ["TerrainMap"]

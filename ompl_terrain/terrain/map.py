@@ -1,0 +1,221 @@
+"""The terrain model every planner reads: one regular grid of elevation, obstacles, validity."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from affine import Affine
+
+from ompl_terrain.errors import TerrainError
+from ompl_terrain.terrain import queries
+
+
+@dataclass(frozen=True, eq=False)
+class TerrainMap:
+    """Elevation grid with obstacle and validity masks, in the map's projected CRS.
+
+    Arrays are stored **south-up**: row 0 is the southern edge (see
+    :mod:`ompl_terrain.terrain.queries` for the exact cell convention). Two coordinate
+    frames are offered and every method says which it takes:
+
+    * **local** metres from the grid's lower-left (south-west) corner; planners use these;
+    * **world** metres in the map's CRS (``crs``); ``x = origin_x_m + local_x``.
+
+    Invalid cells (nodata, outside the data) hold a finite elevation (filled from the nearest
+    valid cell) so interpolation stays finite; ``valid`` says which cells are real.
+    """
+
+    elevation_m: np.ndarray
+    obstacle: np.ndarray
+    valid: np.ndarray
+    resolution_m: float
+    origin_x_m: float = 0.0
+    origin_y_m: float = 0.0
+    crs: Any = None
+    surface_m: np.ndarray | None = None
+    name: str = "terrain"
+    _fingerprint: list[str] = field(default_factory=list, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
+            raise TerrainError(f"{self.name}: resolution must be > 0 m, got {self.resolution_m}")
+        elev = np.ascontiguousarray(self.elevation_m, dtype=np.float64)
+        if elev.ndim != 2 or elev.shape[0] < 2 or elev.shape[1] < 2:
+            raise TerrainError(f"{self.name}: elevation must be a 2-D grid of at least 2x2 cells, "
+                               f"got shape {elev.shape}")
+        obstacle = np.ascontiguousarray(self.obstacle, dtype=np.bool_)
+        valid = np.ascontiguousarray(self.valid, dtype=np.bool_)
+        for label, arr in (("obstacle", obstacle), ("valid", valid)):
+            if arr.shape != elev.shape:
+                raise TerrainError(f"{self.name}: {label} mask shape {arr.shape} does not match "
+                                   f"elevation shape {elev.shape}")
+        if not valid.any():
+            raise TerrainError(f"{self.name}: no valid cell (nodata everywhere)")
+        if not np.isfinite(elev[valid]).all():
+            raise TerrainError(f"{self.name}: NaN or infinite elevation in a valid cell")
+        if not np.isfinite(elev).all():
+            elev = _fill_from_nearest(elev, valid)
+        for arr in (elev, obstacle, valid):
+            arr.setflags(write=False)
+        object.__setattr__(self, "elevation_m", elev)
+        object.__setattr__(self, "obstacle", obstacle)
+        object.__setattr__(self, "valid", valid)
+        object.__setattr__(self, "resolution_m", float(self.resolution_m))
+
+    # --- geometry -------------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Grid shape ``(rows, cols)``."""
+        return self.elevation_m.shape  # type: ignore[return-value]
+
+    @property
+    def width_m(self) -> float:
+        """East-west extent (m)."""
+        return self.shape[1] * self.resolution_m
+
+    @property
+    def height_m(self) -> float:
+        """North-south extent (m)."""
+        return self.shape[0] * self.resolution_m
+
+    @property
+    def bounds_world(self) -> tuple[float, float, float, float]:
+        """``(xmin, ymin, xmax, ymax)`` in the map's CRS (m)."""
+        return (self.origin_x_m, self.origin_y_m,
+                self.origin_x_m + self.width_m, self.origin_y_m + self.height_m)
+
+    @property
+    def transform(self) -> Affine:
+        """North-up affine transform (world x, y of pixel corners) for exporting as GeoTIFF."""
+        res = self.resolution_m
+        return Affine(res, 0.0, self.origin_x_m, 0.0, -res, self.origin_y_m + self.height_m)
+
+    def world_to_local(self, x_world: float, y_world: float) -> tuple[float, float]:
+        """World metres (map CRS) -> local metres from the lower-left corner."""
+        return x_world - self.origin_x_m, y_world - self.origin_y_m
+
+    def local_to_world(self, x_local: float, y_local: float) -> tuple[float, float]:
+        """Local metres from the lower-left corner -> world metres (map CRS)."""
+        return x_local + self.origin_x_m, y_local + self.origin_y_m
+
+    def cell_of_local(self, x_local: float, y_local: float) -> tuple[int, int]:
+        """Cell ``(row, col)`` of a local point; row 0 is the south edge. May be off the grid."""
+        return queries.cell_of(self.resolution_m, float(x_local), float(y_local))
+
+    def cell_centre_local(self, row: int, col: int) -> tuple[float, float]:
+        """Local ``(x, y)`` (m) of the centre of cell ``(row, col)``."""
+        return (col + 0.5) * self.resolution_m, (row + 0.5) * self.resolution_m
+
+    # --- queries (local metres) -----------------------------------------------------------
+    def inside(self, x_local: float, y_local: float) -> bool:
+        """Whether a local point lies inside the grid extent."""
+        rows, cols = self.shape
+        return bool(queries.inside_map(rows, cols, self.resolution_m, float(x_local), float(y_local)))
+
+    def elevation_at(self, x_local: float, y_local: float) -> float:
+        """Bilinear bare-ground elevation (m) at a local point."""
+        return float(queries.elevation_at(self.elevation_m, self.resolution_m,
+                                          float(x_local), float(y_local)))
+
+    def gradient_at(self, x_local: float, y_local: float) -> tuple[float, float]:
+        """Terrain gradient ``(dz/dx, dz/dy)`` (m/m) at a local point."""
+        gx, gy = queries.gradient_at(self.elevation_m, self.resolution_m,
+                                     float(x_local), float(y_local))
+        return float(gx), float(gy)
+
+    def slope_along_rad(self, x_local: float, y_local: float, heading_rad: float) -> float:
+        """Slope (rad, uphill positive) along a heading (rad, counter-clockwise from east)."""
+        return float(queries.directional_slope_rad(self.elevation_m, self.resolution_m,
+                                                   float(x_local), float(y_local),
+                                                   float(heading_rad)))
+
+    def slope_along_deg(self, x_local: float, y_local: float, heading_rad: float) -> float:
+        """Slope in degrees (uphill positive) along a heading (rad)."""
+        return math.degrees(self.slope_along_rad(x_local, y_local, heading_rad))
+
+    def max_slope_rad(self, x_local: float, y_local: float) -> float:
+        """Steepest slope (rad) at a local point."""
+        return float(queries.max_slope_rad(self.elevation_m, self.resolution_m,
+                                           float(x_local), float(y_local)))
+
+    def is_free(self, x_local: float, y_local: float) -> bool:
+        """Whether a local point is inside the map, on a valid cell and not on an obstacle."""
+        return bool(queries.is_free(self.obstacle, self.valid, self.resolution_m,
+                                    float(x_local), float(y_local)))
+
+    def is_obstacle(self, x_local: float, y_local: float) -> bool:
+        """Whether a local point lies on an obstacle cell (False outside the map)."""
+        if not self.inside(x_local, y_local):
+            return False
+        i, j = self.cell_of_local(x_local, y_local)
+        return bool(self.obstacle[i, j])
+
+    def is_valid(self, x_local: float, y_local: float) -> bool:
+        """Whether a local point lies on a valid (data-covered) cell (False outside)."""
+        if not self.inside(x_local, y_local):
+            return False
+        i, j = self.cell_of_local(x_local, y_local)
+        return bool(self.valid[i, j])
+
+    # --- statistics -----------------------------------------------------------------------
+    def slope_grid_deg(self) -> np.ndarray:
+        """Steepest slope (deg) of every cell from central differences (edges one-sided)."""
+        gy, gx = np.gradient(self.elevation_m, self.resolution_m)
+        return np.degrees(np.arctan(np.hypot(gx, gy)))
+
+    def slope_fraction_above(self, slope_deg: float) -> float:
+        """Fraction of valid cells whose steepest slope exceeds ``slope_deg`` (deg)."""
+        slopes = self.slope_grid_deg()[self.valid]
+        return float(np.mean(slopes > slope_deg)) if slopes.size else 0.0
+
+    def obstacle_fraction(self) -> float:
+        """Fraction of valid cells that are obstacles."""
+        return float(np.mean(self.obstacle[self.valid]))
+
+    def statistics(self) -> dict[str, Any]:
+        """A plain summary for reports: size, resolution, CRS, elevation range, fractions."""
+        z = self.elevation_m[self.valid]
+        return {
+            "name": self.name,
+            "rows": self.shape[0],
+            "cols": self.shape[1],
+            "resolution_m": self.resolution_m,
+            "width_m": self.width_m,
+            "height_m": self.height_m,
+            "crs": str(self.crs) if self.crs is not None else None,
+            "bounds_world": list(self.bounds_world),
+            "elevation_min_m": float(z.min()),
+            "elevation_max_m": float(z.max()),
+            "valid_fraction": float(self.valid.mean()),
+            "obstacle_fraction": self.obstacle_fraction(),
+            "slope_fraction_above_deg": {
+                str(d): self.slope_fraction_above(d) for d in (5.0, 10.0, 15.0, 20.0, 30.0)
+            },
+        }
+
+    def fingerprint(self) -> str:
+        """A content hash of the grids and geometry, used to key heuristic caches."""
+        if not self._fingerprint:
+            h = hashlib.blake2b(digest_size=16)
+            for arr in (self.elevation_m, self.obstacle, self.valid):
+                h.update(arr.tobytes())
+            h.update(np.array([self.resolution_m, self.origin_x_m, self.origin_y_m]).tobytes())
+            self._fingerprint.append(h.hexdigest())
+        return self._fingerprint[0]
+
+    def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """``(elevation_m, obstacle, valid, resolution_m)``: the plain arrays kernels take."""
+        return self.elevation_m, self.obstacle, self.valid, self.resolution_m
+
+
+def _fill_from_nearest(elevation_m: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Replace non-finite / invalid cells with the elevation of the nearest valid cell."""
+    from scipy import ndimage
+
+    good = valid & np.isfinite(elevation_m)
+    _, (ii, jj) = ndimage.distance_transform_edt(~good, return_indices=True)
+    return np.ascontiguousarray(elevation_m[ii, jj], dtype=np.float64)
