@@ -59,10 +59,12 @@ STATUS_NAMES = ("ok", "stall", "obstacle", "off-map", "invalid cell", "cannot st
 def cell_status(obstacle: np.ndarray, valid: np.ndarray, res: float, x: float, y: float) -> int:
     """OK, OFF_MAP, INVALID_CELL or OBSTACLE for the vehicle's reference point at ``(x, y)``."""
     nrows, ncols = obstacle.shape
-    if not (0.0 <= x < ncols * res and 0.0 <= y < nrows * res):
+    fi = y / res
+    fj = x / res
+    if not (0.0 <= fj < ncols and 0.0 <= fi < nrows):
         return OFF_MAP
-    i = int(y / res)
-    j = int(x / res)
+    i = int(fi)
+    j = int(fj)
     if not valid[i, j]:
         return INVALID_CELL
     if obstacle[i, j]:
@@ -108,13 +110,28 @@ def simulate_arc(
     sigma = ds * direction
     travel_offset = 0.0 if direction > 0 else math.pi
     capped = False
+    # Substep poses by rotating the heading vector incrementally: the same circle as
+    # advance_arc, with two trigonometric calls per primitive instead of two per substep.
+    cos_yaw = math.cos(yaw)
+    sin_yaw = math.sin(yaw)
+    cos_step = math.cos(kappa * sigma)
+    sin_step = math.sin(kappa * sigma)
     if mode == MODE_PAPER:
-        xi, yi, yawi = x, y, yaw
+        xi, yi = x, y
         for _ in range(n_sub):
-            xi, yi, yawi = advance_arc(xi, yi, yawi, sigma, kappa)
+            if kappa == 0.0:
+                xi += sigma * cos_yaw
+                yi += sigma * sin_yaw
+            else:
+                c1 = cos_yaw * cos_step - sin_yaw * sin_step
+                s1 = sin_yaw * cos_step + cos_yaw * sin_step
+                xi += (s1 - sin_yaw) / kappa
+                yi -= (c1 - cos_yaw) / kappa
+                cos_yaw, sin_yaw = c1, s1
             st = cell_status(obstacle, valid, res, xi, yi)
             if st != OK:
-                return st, xi, yi, yawi, 0.0, 0.0, False
+                return st, xi, yi, yaw + kappa * sigma * n_sub, 0.0, 0.0, False
+        yawi = yaw + kappa * sigma * n_sub
         dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
         theta = math.atan2(dh, arc_m)
         s = math.sqrt(dh * dh + arc_m * arc_m)
@@ -157,12 +174,15 @@ def simulate_stop(
     direction: int,
     steering_rad: float,
     substep_m: float,
+    mode: int = MODE_INTEGRATED,
 ) -> tuple[int, float, float, float, float]:
     """Brake to rest (full service brakes, u = -1) along the current arc from ``speed``.
 
-    Integrated over the terrain in substeps of ``substep_m`` (m) whatever mode the search uses,
-    because a stop is short. Returns ``(status, x, y, yaw, time_s)``; ``CANNOT_STOP`` when a
-    slope downhill is too steep for the brakes to hold the vehicle.
+    ``MODE_INTEGRATED`` integrates over the terrain in substeps of ``substep_m`` (m);
+    ``MODE_PAPER`` takes one slope, the terrain's slope along the travel direction at the
+    start, and solves the stop in closed form (the pose is still checked every substep).
+    Returns ``(status, x, y, yaw, time_s)``; ``CANNOT_STOP`` when a slope downhill is too
+    steep for the brakes to hold the vehicle.
     """
     if speed <= 0.0:
         return OK, x, y, yaw, 0.0
@@ -170,6 +190,22 @@ def simulate_stop(
     b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
     travel_offset = 0.0 if direction > 0 else math.pi
+    if mode == MODE_PAPER:
+        theta = directional_slope_rad(elevation_m, res, x, y, yaw + travel_offset)
+        a_n = net_force_n(p, -1.0, theta)
+        if a_n >= 0.0:
+            return CANNOT_STOP, x, y, yaw, 0.0
+        s_stop = stopping_distance_m(m, b, a_n, speed)
+        arc = s_stop * math.cos(theta)
+        n_sub = max(1, int(math.ceil(arc / substep_m)))
+        sigma = arc / n_sub * direction
+        xi, yi, yawi = x, y, yaw
+        for _ in range(n_sub):
+            xi, yi, yawi = advance_arc(xi, yi, yawi, sigma, kappa)
+            st = cell_status(obstacle, valid, res, xi, yi)
+            if st != OK:
+                return st, xi, yi, yawi, 0.0
+        return OK, xi, yi, wrap_angle(yawi), time_over_distance(m, b, a_n, speed, 0.0, s_stop)
     v = speed
     t_total = 0.0
     xi, yi, yawi = x, y, yaw

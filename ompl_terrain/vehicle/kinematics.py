@@ -36,10 +36,12 @@ def advance_arc(
     """
     if curvature == 0.0:
         return (x_m + arc_m * math.cos(yaw_rad), y_m + arc_m * math.sin(yaw_rad), yaw_rad)
-    yaw1 = yaw_rad + curvature * arc_m
-    x1 = x_m + (math.sin(yaw1) - math.sin(yaw_rad)) / curvature
-    y1 = y_m - (math.cos(yaw1) - math.cos(yaw_rad)) / curvature
-    return x1, y1, yaw1
+    # Chord form of (sin ψ1 − sin ψ0)/κ, −(cos ψ1 − cos ψ0)/κ: the chord 2 sin(φ/2)/κ along
+    # the mean heading ψ0 + φ/2. Same circle, but no cancellation as κ → 0 (nearly straight).
+    half = 0.5 * curvature * arc_m
+    chord = arc_m * math.sin(half) / half if half != 0.0 else arc_m
+    mid = yaw_rad + half
+    return x_m + chord * math.cos(mid), y_m + chord * math.sin(mid), yaw_rad + curvature * arc_m
 
 
 @njit(cache=True)

@@ -90,7 +90,14 @@ def time_over_distance(m: float, b: float, a_n: float, v0: float, v1: float, s: 
     """
     if s <= 0.0:
         return 0.0
-    one_minus_e = -math.expm1(-2.0 * b * s / m)
+    return _time_from_decay(m, b, a_n, v0, v1, -math.expm1(-2.0 * b * s / m))
+
+
+@njit(cache=True)
+def _time_from_decay(
+    m: float, b: float, a_n: float, v0: float, v1: float, one_minus_e: float
+) -> float:
+    """:func:`time_over_distance` given ``1 − E = 1 − e^(−2bs/m)``."""
     e = 1.0 - one_minus_e
     if a_n > 0.0:
         vt2 = a_n / b
@@ -138,10 +145,19 @@ def advance_distance(
         if s >= s_cap:
             t_cap = _time_chained(m, b, a_n, v0, s_cap)
             return True, v_cap, t_cap + (s - s_cap) / v_cap, True
-    v1_sq = speed_sq_after(m, b, a_n, v0, s)
+    decay = 2.0 * b * s / m
+    if decay > _MAX_DECAY_EXPONENT:
+        v1_sq = speed_sq_after(m, b, a_n, v0, s)
+        if v1_sq <= STALL_SPEED_M_S * STALL_SPEED_M_S:
+            return False, 0.0, 0.0, False
+        return True, math.sqrt(v1_sq), _time_chained(m, b, a_n, v0, s), False
+    # The common short piece: one exponential serves the speed and the time.
+    one_minus_e = -math.expm1(-decay)
+    v1_sq = a_n / b * one_minus_e + v0 * v0 * (1.0 - one_minus_e)
     if v1_sq <= STALL_SPEED_M_S * STALL_SPEED_M_S:
         return False, 0.0, 0.0, False
-    return True, math.sqrt(v1_sq), _time_chained(m, b, a_n, v0, s), False
+    v1 = math.sqrt(v1_sq)
+    return True, v1, _time_from_decay(m, b, a_n, v0, v1, one_minus_e), False
 
 
 @njit(cache=True)

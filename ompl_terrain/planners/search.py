@@ -1,0 +1,306 @@
+"""Hybrid-A* over (x, y, ψ, v) with simulated travel time as cost, independent of OMPL.
+
+:class:`HybridAStarSearch` sets up the compiled search (:mod:`search_core`), runs it in
+batches so a caller can stop it (OMPL's termination condition), and turns the goal node back
+into a sequence of controls ``(δ, u, duration)`` that the time-domain propagator replays.
+The OMPL planner class in :mod:`ompl_terrain.planners.hybrid_astar` wraps it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ompl_terrain.errors import ProblemError
+from ompl_terrain.planners import search_core as core
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle.params import VehicleParams
+
+DYNAMICS_MODES = {"paper": dynamics.MODE_PAPER, "integrated": dynamics.MODE_INTEGRATED}
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Hybrid-A* settings. Defaults are the paper's plain algorithm (no extra penalties)."""
+
+    primitive_length_m: float = 2.0
+    """Horizontal arc length p of every motion primitive (m)."""
+    n_steering: int = 5
+    """Steering angles per direction, spread evenly over [-δ_max, δ_max] (odd keeps δ = 0)."""
+    allow_reverse: bool = True
+    """Expand reverse primitives as well as forward ones."""
+    heading_bins: int = 72
+    """Heading bins of the closed-set key (72 = 5°)."""
+    velocity_bin_m_s: float = 0.0
+    """Velocity bin of the closed-set key (m/s); 0 leaves velocity out of the key."""
+    dynamics: str = "paper"
+    """``"paper"`` (one slope per primitive, closed form) or ``"integrated"`` (per substep)."""
+    substep_m: float = 0.25
+    """Collision-check spacing, and the integration substep in integrated mode (m)."""
+    weight: float = 1.0
+    """Heuristic weight w (f = g + w h); the path is then at most w times the optimum."""
+    direction_change_penalty_s: float = 0.0
+    """Extra time (s) added at each change of direction, beyond the simulated stop."""
+    reverse_multiplier: float = 1.0
+    """Multiplier on the travel time of reverse primitives (1 = physics only)."""
+    heuristic: str = "eq16"
+    """``"eq16"`` (3D distance / v_max, paper) or ``"obstacle"`` (max with a 2D grid search)."""
+    batch_expansions: int = 4096
+    """Expansions per compiled batch between termination checks (adapted to ~5 ms)."""
+
+    def __post_init__(self) -> None:
+        checks = [
+            ("primitive_length_m", self.primitive_length_m > 0, "> 0"),
+            ("n_steering", self.n_steering >= 1 and int(self.n_steering) == self.n_steering,
+             "an integer >= 1"),
+            ("heading_bins", 4 <= self.heading_bins <= 3600, "an integer in [4, 3600]"),
+            ("velocity_bin_m_s", self.velocity_bin_m_s >= 0, ">= 0"),
+            ("dynamics", self.dynamics in DYNAMICS_MODES, f"one of {sorted(DYNAMICS_MODES)}"),
+            ("substep_m", 0 < self.substep_m <= self.primitive_length_m,
+             "in (0, primitive_length_m]"),
+            ("weight", self.weight >= 1.0, ">= 1"),
+            ("direction_change_penalty_s", self.direction_change_penalty_s >= 0, ">= 0"),
+            ("reverse_multiplier", self.reverse_multiplier >= 1.0, ">= 1"),
+            ("heuristic", self.heuristic in HEURISTICS, f"one of {sorted(HEURISTICS)}"),
+            ("batch_expansions", self.batch_expansions >= 1, ">= 1"),
+        ]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ProblemError(
+                    f"hybrid_astar parameter {name}={getattr(self, name)!r} must be {allowed}")
+
+
+HEURISTICS = ("eq16", "obstacle")
+
+
+@dataclass
+class Segment:
+    """One control of the returned path: hold ``(steering_rad, torque_command)`` for a time."""
+
+    steering_rad: float
+    torque_command: float
+    duration_s: float
+    end_state: tuple[float, float, float, float]
+    """``(x, y, ψ, v)`` after the segment, as the search computed it (v signed)."""
+
+
+@dataclass
+class SearchOutcome:
+    """What a search run produced."""
+
+    status: str
+    """``"exact"`` (goal reached), ``"exhausted"`` (no path at this resolution) or
+    ``"timeout"``."""
+    segments: list[Segment] = field(default_factory=list)
+    cost_s: float = math.nan
+    """Travel time of the path as the search's dynamics model computed it (s)."""
+
+
+class _Arrays:
+    """The search's growable arrays (struct of arrays, heap, hash table)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.nx = np.empty(capacity)
+        self.ny = np.empty(capacity)
+        self.nyaw = np.empty(capacity)
+        self.nv = np.empty(capacity)
+        self.ng = np.empty(capacity)
+        self.nparent = np.empty(capacity, dtype=np.int32)
+        self.ndir = np.empty(capacity, dtype=np.int8)
+        self.nsteer = np.empty(capacity, dtype=np.int8)
+        self.nflag = np.empty(capacity, dtype=np.uint8)
+        self.hf = np.empty(capacity)
+        self.hn = np.empty(capacity, dtype=np.int32)
+        table = 1 << max(4, int(math.ceil(math.log2(2 * capacity))))
+        self.tk = np.full(table, core.EMPTY_KEY, dtype=np.int64)
+        self.tv = np.empty(table, dtype=np.int32)
+
+    def grow(self, counters: np.ndarray, room: int) -> None:
+        """Double whichever of nodes, heap and table cannot take ``room`` more entries."""
+        n_nodes = int(counters[core.K_NODES])
+        if n_nodes + room > self.nx.shape[0]:
+            for name in ("nx", "ny", "nyaw", "nv", "ng", "nparent", "ndir", "nsteer", "nflag"):
+                old = getattr(self, name)
+                new = np.empty(old.shape[0] * 2, dtype=old.dtype)
+                new[:n_nodes] = old[:n_nodes]
+                setattr(self, name, new)
+        heap = int(counters[core.K_HEAP])
+        if heap + room > self.hf.shape[0]:
+            for name in ("hf", "hn"):
+                old = getattr(self, name)
+                new = np.empty(old.shape[0] * 2, dtype=old.dtype)
+                new[:heap] = old[:heap]
+                setattr(self, name, new)
+        # The kernel keeps the table at most half full (short linear-probing runs).
+        if 2 * (int(counters[core.K_TABLE_COUNT]) + room) > self.tk.shape[0]:
+            tk = np.full(self.tk.shape[0] * 2, core.EMPTY_KEY, dtype=np.int64)
+            tv = np.empty(self.tk.shape[0] * 2, dtype=np.int32)
+            core.table_rehash(self.tk, self.tv, tk, tv)
+            self.tk, self.tv = tk, tv
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self.__dict__.values() if isinstance(a, np.ndarray))
+
+
+class HybridAStarSearch:
+    """One Hybrid-A* query: a map, a vehicle, a start pose and a goal region (local metres)."""
+
+    def __init__(
+        self,
+        terrain: TerrainMap,
+        vehicle: VehicleParams,
+        start: tuple[float, float, float],
+        goal_xy: tuple[float, float],
+        *,
+        goal_tolerance_m: float = 2.0,
+        goal_yaw_rad: float | None = None,
+        goal_yaw_tolerance_rad: float | None = None,
+        config: SearchConfig | None = None,
+        heuristic_grid: np.ndarray | None = None,
+        initial_capacity: int = 1 << 16,
+    ) -> None:
+        self.terrain = terrain
+        self.vehicle = vehicle
+        self.config = config or SearchConfig()
+        self.params = vehicle.as_array()
+        self.start = (float(start[0]), float(start[1]), float(start[2]))
+        self.goal_xy = (float(goal_xy[0]), float(goal_xy[1]))
+        self.steering_rad = np.linspace(-vehicle.max_steering_rad, vehicle.max_steering_rad,
+                                        self.config.n_steering) \
+            if self.config.n_steering > 1 else np.zeros(1)
+        self.cfg = self._config_vector(goal_tolerance_m, goal_yaw_rad, goal_yaw_tolerance_rad,
+                                       heuristic_grid is not None)
+        self.grid_h = heuristic_grid if heuristic_grid is not None else np.zeros((1, 1))
+        self.arrays = _Arrays(initial_capacity)
+        self.counters = np.zeros(core.N_COUNTERS, dtype=np.int64)
+        self.search_time_s = 0.0
+        self._outcome: SearchOutcome | None = None
+        self._push_start()
+
+    def _config_vector(self, tol: float, yaw: float | None, yaw_tol: float | None,
+                       use_grid: bool) -> np.ndarray:
+        c = self.config
+        cfg = np.zeros(core.N_CONFIG)
+        cfg[core.C_ARC_M] = c.primitive_length_m
+        cfg[core.C_SUBSTEP_M] = c.substep_m
+        cfg[core.C_MODE] = DYNAMICS_MODES[c.dynamics]
+        cfg[core.C_HEADING_BINS] = c.heading_bins
+        cfg[core.C_VBIN_M_S] = c.velocity_bin_m_s
+        cfg[core.C_GOAL_X], cfg[core.C_GOAL_Y] = self.goal_xy
+        cfg[core.C_GOAL_Z] = self.terrain.elevation_at(*self.goal_xy)
+        cfg[core.C_GOAL_TOL_M] = tol
+        cfg[core.C_GOAL_YAW] = yaw if yaw is not None else 0.0
+        cfg[core.C_GOAL_YAW_TOL] = yaw_tol if (yaw is not None and yaw_tol is not None) else -1.0
+        cfg[core.C_WEIGHT] = c.weight
+        cfg[core.C_VMAX] = max(self.vehicle.max_speed_m_s, self.vehicle.max_reverse_speed_m_s)
+        cfg[core.C_DIR_CHANGE_PENALTY_S] = c.direction_change_penalty_s
+        cfg[core.C_REVERSE_MULTIPLIER] = c.reverse_multiplier
+        cfg[core.C_ALLOW_REVERSE] = 1.0 if c.allow_reverse else 0.0
+        cfg[core.C_USE_GRID_H] = 1.0 if use_grid else 0.0
+        return cfg
+
+    def _push_start(self) -> None:
+        a, k = self.arrays, self.counters
+        x, y, yaw = self.start
+        a.nx[0], a.ny[0], a.nyaw[0], a.nv[0], a.ng[0] = x, y, yaw, 0.0, 0.0
+        a.nparent[0], a.ndir[0], a.nsteer[0], a.nflag[0] = -1, 1, self.config.n_steering // 2, 0
+        k[core.K_NODES] = 1
+        key = core.node_key(x, y, yaw, 0.0, 1, self.terrain.resolution_m, self.terrain.shape[1],
+                            self.config.heading_bins, self.config.velocity_bin_m_s)
+        slot = core.table_find(a.tk, key)
+        a.tk[slot], a.tv[slot] = key, 0
+        k[core.K_TABLE_COUNT] = 1
+        h = core.heuristic_s(self.terrain.elevation_m, self.terrain.resolution_m, self.cfg,
+                             self.grid_h, x, y)
+        k[core.K_HEAP] = core.heap_push(a.hf, a.hn, 0, self.config.weight * h, 0)
+
+    # --- running ------------------------------------------------------------------------
+    def run(self, should_stop: Callable[[], bool] | None = None,
+            target_batch_s: float = 0.005) -> SearchOutcome:
+        """Search until the goal, exhaustion, or ``should_stop()`` returns True (checked
+        between batches sized to take about ``target_batch_s``)."""
+        if self._outcome is not None:
+            return self._outcome
+        elev, obst, valid, res = self.terrain.grids()
+        a, k = self.arrays, self.counters
+        budget = min(self.config.batch_expansions, 256)
+        while True:
+            if should_stop is not None and should_stop():
+                return SearchOutcome("timeout")
+            t0 = time.perf_counter()
+            code = core.search_batch(
+                elev, obst, valid, res, self.params, self.cfg, self.steering_rad, self.grid_h,
+                a.nx, a.ny, a.nyaw, a.nv, a.ng, a.nparent, a.ndir, a.nsteer, a.nflag,
+                a.hf, a.hn, a.tk, a.tv, k, budget)
+            elapsed = time.perf_counter() - t0
+            self.search_time_s += elapsed
+            if code == core.BATCH_NEED_ROOM:
+                a.grow(k, 2 * len(self.steering_rad))
+            elif code == core.BATCH_GOAL:
+                self._outcome = self._build_outcome(int(k[core.K_GOAL_NODE]))
+                return self._outcome
+            elif code == core.BATCH_EXHAUSTED:
+                self._outcome = SearchOutcome("exhausted")
+                return self._outcome
+            elif elapsed > 0:
+                # Keep batches near target_batch_s so termination is checked often.
+                scale = target_batch_s / elapsed
+                budget = int(min(max(budget * min(max(scale, 0.5), 2.0), 16),
+                                 self.config.batch_expansions * 64))
+
+    def _build_outcome(self, goal_node: int) -> SearchOutcome:
+        a = self.arrays
+        chain = []
+        n = goal_node
+        while n >= 0:
+            chain.append(n)
+            n = int(a.nparent[n])
+        chain.reverse()
+        elev, obst, valid, res = self.terrain.grids()
+        segments: list[Segment] = []
+        mode = DYNAMICS_MODES[self.config.dynamics]
+        for parent, child in zip(chain[:-1], chain[1:], strict=True):
+            d0, d1 = int(a.ndir[parent]), int(a.ndir[child])
+            x, y, yaw, v = a.nx[parent], a.ny[parent], a.nyaw[parent], a.nv[parent]
+            if d1 != d0 and v > 0.0:
+                steer0 = float(self.steering_rad[a.nsteer[parent]])
+                st, x, y, yaw, t_stop = dynamics.simulate_stop(
+                    elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
+                    self.config.substep_m, mode)
+                segments.append(Segment(steer0, float(-d0), t_stop, (x, y, yaw, 0.0)))
+                v = 0.0
+            steer1 = float(self.steering_rad[a.nsteer[child]])
+            st, x1, y1, yaw1, v1, t1, _ = dynamics.simulate_arc(
+                elev, obst, valid, res, self.params, x, y, yaw, v, d1, steer1,
+                self.config.primitive_length_m, self.config.substep_m, mode)
+            assert st == dynamics.OK, "a stored edge no longer simulates"
+            segments.append(Segment(steer1, float(d1), t1, (x1, y1, yaw1, v1 * d1)))
+        return SearchOutcome("exact", segments, float(a.ng[goal_node]))
+
+    # --- reporting ----------------------------------------------------------------------
+    def statistics(self) -> dict[str, float | int]:
+        """Expanded nodes, generated children, pruned children by reason, open-set peak,
+        search time (s) and the memory the search arrays hold (bytes)."""
+        k = self.counters
+        return {
+            "expanded_nodes": int(k[core.K_EXPANDED]),
+            "generated_children": int(k[core.K_GENERATED]),
+            "stored_nodes": int(k[core.K_NODES]),
+            "pruned_stall": int(k[core.K_PRUNE_STALL]),
+            "pruned_obstacle": int(k[core.K_PRUNE_OBSTACLE]),
+            "pruned_off_map": int(k[core.K_PRUNE_OFFMAP]),
+            "pruned_invalid_cell": int(k[core.K_PRUNE_INVALID]),
+            "pruned_cannot_stop": int(k[core.K_PRUNE_CANNOT_STOP]),
+            "pruned_closed": int(k[core.K_PRUNE_CLOSED]),
+            "pruned_worse": int(k[core.K_PRUNE_WORSE]),
+            "replaced_open": int(k[core.K_REPLACED]),
+            "open_set_peak": int(k[core.K_HEAP_PEAK]),
+            "search_time_s": self.search_time_s,
+            "search_memory_bytes": self.arrays.nbytes,
+        }

@@ -1,0 +1,347 @@
+"""The compiled Hybrid-A* search loop over (x, y, ψ, v), with travel time as cost.
+
+Everything per node lives in numpy arrays (struct of arrays), the open set is a binary heap
+of ``(f, node)`` and the closed set an open-addressing hash table from the discrete key
+``(cell row, cell col, heading bin, direction[, velocity bin])`` to the best node for it.
+Python owns the arrays (:class:`ompl_terrain.planners.search_state.SearchState`) and calls
+:func:`search_batch` repeatedly with a budget of expansions, checking OMPL's termination
+condition in between and growing the arrays when the kernel asks for room.
+
+A child reaching a key already held by an open node with a higher ``g`` replaces it (the old
+node is marked superseded and skipped when popped); a child reaching a closed key is dropped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ompl_terrain.terrain.queries import elevation_at
+from ompl_terrain.vehicle.dynamics import (
+    CANNOT_STOP,
+    INVALID_CELL,
+    OBSTACLE,
+    OFF_MAP,
+    OK,
+    STALL,
+    simulate_arc,
+    simulate_stop,
+)
+
+# --- configuration vector ----------------------------------------------------------------
+C_ARC_M = 0
+C_SUBSTEP_M = 1
+C_MODE = 2
+C_HEADING_BINS = 3
+C_VBIN_M_S = 4  # 0 = velocity not part of the key
+C_GOAL_X = 5
+C_GOAL_Y = 6
+C_GOAL_Z = 7
+C_GOAL_TOL_M = 8
+C_GOAL_YAW = 9
+C_GOAL_YAW_TOL = 10  # < 0: any heading
+C_WEIGHT = 11
+C_VMAX = 12
+C_DIR_CHANGE_PENALTY_S = 13
+C_REVERSE_MULTIPLIER = 14
+C_ALLOW_REVERSE = 15
+C_USE_GRID_H = 16
+N_CONFIG = 17
+
+# --- counters ----------------------------------------------------------------------------
+K_NODES = 0
+K_HEAP = 1
+K_EXPANDED = 2
+K_GENERATED = 3
+K_PRUNE_STALL = 4
+K_PRUNE_OBSTACLE = 5
+K_PRUNE_OFFMAP = 6
+K_PRUNE_INVALID = 7
+K_PRUNE_CANNOT_STOP = 8
+K_PRUNE_CLOSED = 9
+K_PRUNE_WORSE = 10
+K_TABLE_COUNT = 11
+K_HEAP_PEAK = 12
+K_GOAL_NODE = 13
+K_REPLACED = 14
+N_COUNTERS = 15
+
+# --- batch outcome -----------------------------------------------------------------------
+BATCH_CONTINUE = 0
+BATCH_GOAL = 1
+BATCH_EXHAUSTED = 2
+BATCH_NEED_ROOM = 3
+
+FLAG_CLOSED = 1
+FLAG_SUPERSEDED = 2
+
+EMPTY_KEY = -1
+
+
+# --- binary heap on (f, node) ------------------------------------------------------------
+@njit(cache=True)
+def heap_push(hf: np.ndarray, hn: np.ndarray, size: int, f: float, node: int) -> int:
+    """Push and return the new size (capacity must allow it)."""
+    i = size
+    while i > 0:
+        parent = (i - 1) >> 1
+        if hf[parent] <= f:
+            break
+        hf[i] = hf[parent]
+        hn[i] = hn[parent]
+        i = parent
+    hf[i] = f
+    hn[i] = node
+    return size + 1
+
+
+@njit(cache=True)
+def heap_pop(hf: np.ndarray, hn: np.ndarray, size: int) -> tuple[float, int, int]:
+    """Pop the smallest f; returns ``(f, node, new_size)``."""
+    top_f = hf[0]
+    top_n = hn[0]
+    size -= 1
+    if size > 0:
+        f = hf[size]
+        n = hn[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and hf[c + 1] < hf[c]:
+                c += 1
+            if hf[c] >= f:
+                break
+            hf[i] = hf[c]
+            hn[i] = hn[c]
+            i = c
+        hf[i] = f
+        hn[i] = n
+    return top_f, top_n, size
+
+
+# --- open-addressing hash table key -> node ----------------------------------------------
+@njit(cache=True, inline="always")
+def _slot(key: int, mask: int) -> int:
+    h = (key * 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF
+    return int((h >> 17) & mask)
+
+
+@njit(cache=True)
+def table_find(tk: np.ndarray, key: int) -> int:
+    """Slot holding ``key``, or the empty slot where it would go (capacity is a power of 2)."""
+    mask = tk.shape[0] - 1
+    s = _slot(key, mask)
+    while tk[s] != EMPTY_KEY and tk[s] != key:
+        s = (s + 1) & mask
+    return s
+
+
+@njit(cache=True)
+def table_rehash(tk_old: np.ndarray, tv_old: np.ndarray, tk: np.ndarray, tv: np.ndarray) -> None:
+    """Move every entry of the old table into the new (empty) one."""
+    for s in range(tk_old.shape[0]):
+        if tk_old[s] != EMPTY_KEY:
+            t = table_find(tk, tk_old[s])
+            tk[t] = tk_old[s]
+            tv[t] = tv_old[s]
+
+
+@njit(cache=True)
+def node_key(
+    x: float, y: float, yaw: float, v: float, direction: int, res: float, ncols: int,
+    heading_bins: int, vbin_m_s: float
+) -> int:
+    """Discrete key (cell, heading bin, direction[, velocity bin]) of a continuous node."""
+    i = int(y / res)
+    j = int(x / res)
+    two_pi = 2.0 * math.pi
+    a = yaw - two_pi * math.floor(yaw / two_pi)
+    hb = int(a / two_pi * heading_bins)
+    if hb >= heading_bins:
+        hb = heading_bins - 1
+    key = ((i * ncols + j) * heading_bins + hb) * 2 + (1 if direction > 0 else 0)
+    if vbin_m_s > 0.0:
+        key = key * 64 + min(int(v / vbin_m_s), 63)
+    return key
+
+
+@njit(cache=True)
+def heuristic_s(
+    elevation_m: np.ndarray, res: float, cfg: np.ndarray, grid_h: np.ndarray, x: float, y: float
+) -> float:
+    """Lower bound on travel time (s): eq. 16 to the goal region's edge, max the grid bound."""
+    dx = cfg[C_GOAL_X] - x
+    dy = cfg[C_GOAL_Y] - y
+    dz = cfg[C_GOAL_Z] - elevation_at(elevation_m, res, x, y)
+    d = math.sqrt(dx * dx + dy * dy + dz * dz) - cfg[C_GOAL_TOL_M]
+    h = d / cfg[C_VMAX] if d > 0.0 else 0.0
+    if cfg[C_USE_GRID_H] > 0.0:
+        hg = grid_h[int(y / res), int(x / res)]
+        if hg > h:
+            h = hg
+    return h
+
+
+@njit(cache=True)
+def is_goal(cfg: np.ndarray, x: float, y: float, yaw: float) -> bool:
+    """Whether a pose lies in the goal region (position and optional heading tolerance)."""
+    dx = cfg[C_GOAL_X] - x
+    dy = cfg[C_GOAL_Y] - y
+    if dx * dx + dy * dy > cfg[C_GOAL_TOL_M] * cfg[C_GOAL_TOL_M]:
+        return False
+    if cfg[C_GOAL_YAW_TOL] < 0.0:
+        return True
+    d = yaw - cfg[C_GOAL_YAW]
+    d = d - 2.0 * math.pi * math.floor((d + math.pi) / (2.0 * math.pi))
+    return abs(d) <= cfg[C_GOAL_YAW_TOL]
+
+
+@njit(cache=True)
+def _count_prune(counters: np.ndarray, status: int) -> None:
+    if status == STALL:
+        counters[K_PRUNE_STALL] += 1
+    elif status == OBSTACLE:
+        counters[K_PRUNE_OBSTACLE] += 1
+    elif status == OFF_MAP:
+        counters[K_PRUNE_OFFMAP] += 1
+    elif status == INVALID_CELL:
+        counters[K_PRUNE_INVALID] += 1
+    elif status == CANNOT_STOP:
+        counters[K_PRUNE_CANNOT_STOP] += 1
+
+
+@njit(cache=True)
+def search_batch(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    cfg: np.ndarray,
+    steering_rad: np.ndarray,
+    grid_h: np.ndarray,
+    nx: np.ndarray,
+    ny: np.ndarray,
+    nyaw: np.ndarray,
+    nv: np.ndarray,
+    ng: np.ndarray,
+    nparent: np.ndarray,
+    ndir: np.ndarray,
+    nsteer: np.ndarray,
+    nflag: np.ndarray,
+    hf: np.ndarray,
+    hn: np.ndarray,
+    tk: np.ndarray,
+    tv: np.ndarray,
+    counters: np.ndarray,
+    max_expansions: int,
+) -> int:
+    """Expand up to ``max_expansions`` nodes; returns a ``BATCH_*`` outcome.
+
+    ``BATCH_NEED_ROOM`` is returned *before* popping when the node arrays, the heap or the
+    hash table (load > 1/2) could not take one more expansion's children; the caller grows them
+    and calls again. On ``BATCH_GOAL`` the goal node is ``counters[K_GOAL_NODE]``.
+    """
+    ncols = elevation_m.shape[1]
+    n_steer = steering_rad.shape[0]
+    n_dirs = 2 if cfg[C_ALLOW_REVERSE] > 0.0 else 1
+    max_children = n_steer * n_dirs
+    arc = cfg[C_ARC_M]
+    substep = cfg[C_SUBSTEP_M]
+    mode = int(cfg[C_MODE])
+    hbins = int(cfg[C_HEADING_BINS])
+    vbin = cfg[C_VBIN_M_S]
+    weight = cfg[C_WEIGHT]
+    for _ in range(max_expansions):
+        if counters[K_HEAP] == 0:
+            return BATCH_EXHAUSTED
+        if (counters[K_NODES] + max_children > nx.shape[0]
+                or counters[K_HEAP] + max_children > hf.shape[0]
+                or 2 * (counters[K_TABLE_COUNT] + max_children) > tk.shape[0]):
+            return BATCH_NEED_ROOM
+        _, node, size = heap_pop(hf, hn, counters[K_HEAP])
+        counters[K_HEAP] = size
+        if nflag[node] != 0:
+            continue
+        nflag[node] = FLAG_CLOSED
+        x0 = nx[node]
+        y0 = ny[node]
+        yaw0 = nyaw[node]
+        if is_goal(cfg, x0, y0, yaw0):
+            counters[K_GOAL_NODE] = node
+            return BATCH_GOAL
+        counters[K_EXPANDED] += 1
+        v0 = nv[node]
+        d0 = int(ndir[node])
+        g0 = ng[node]
+        is_start = nparent[node] < 0
+        # A direction change from motion first brakes to rest along the current arc; the
+        # stop is the same for every child of the other direction, so compute it once.
+        stop_status = OK
+        xs, ys, yaws, t_stop = x0, y0, yaw0, 0.0
+        if n_dirs == 2 and v0 > 0.0:
+            stop_status, xs, ys, yaws, t_stop = simulate_stop(
+                elevation_m, obstacle, valid, res, p, x0, y0, yaw0, v0, d0,
+                steering_rad[nsteer[node]], substep, mode)
+        for di in range(n_dirs):
+            d = 1 if di == 0 else -1
+            reversing_dir = d != d0 and not is_start
+            if d != d0 and v0 > 0.0:
+                if stop_status != OK:
+                    for _s in range(n_steer):
+                        counters[K_GENERATED] += 1
+                        _count_prune(counters, stop_status)
+                    continue
+                xa, ya, yawa, va, ta = xs, ys, yaws, 0.0, t_stop
+            else:
+                xa, ya, yawa, va, ta = x0, y0, yaw0, v0, 0.0
+            for si in range(n_steer):
+                counters[K_GENERATED] += 1
+                st, x1, y1, yaw1, v1, t1, _capped = simulate_arc(
+                    elevation_m, obstacle, valid, res, p, xa, ya, yawa, va, d,
+                    steering_rad[si], arc, substep, mode)
+                if st != OK:
+                    _count_prune(counters, st)
+                    continue
+                dt = ta + t1
+                if d < 0:
+                    dt *= cfg[C_REVERSE_MULTIPLIER]
+                if reversing_dir:
+                    dt += cfg[C_DIR_CHANGE_PENALTY_S]
+                g1 = g0 + dt
+                key = node_key(x1, y1, yaw1, v1, d, res, ncols, hbins, vbin)
+                slot = table_find(tk, key)
+                if tk[slot] != EMPTY_KEY:
+                    other = tv[slot]
+                    if nflag[other] & FLAG_CLOSED:
+                        counters[K_PRUNE_CLOSED] += 1
+                        continue
+                    if ng[other] <= g1:
+                        counters[K_PRUNE_WORSE] += 1
+                        continue
+                    nflag[other] = FLAG_SUPERSEDED
+                    counters[K_REPLACED] += 1
+                else:
+                    tk[slot] = key
+                    counters[K_TABLE_COUNT] += 1
+                child = counters[K_NODES]
+                counters[K_NODES] += 1
+                nx[child] = x1
+                ny[child] = y1
+                nyaw[child] = yaw1
+                nv[child] = v1
+                ng[child] = g1
+                nparent[child] = node
+                ndir[child] = d
+                nsteer[child] = si
+                nflag[child] = 0
+                tv[slot] = child
+                h = heuristic_s(elevation_m, res, cfg, grid_h, x1, y1)
+                counters[K_HEAP] = heap_push(hf, hn, counters[K_HEAP], g1 + weight * h, child)
+                if counters[K_HEAP] > counters[K_HEAP_PEAK]:
+                    counters[K_HEAP_PEAK] = counters[K_HEAP]
+    return BATCH_CONTINUE
