@@ -17,6 +17,7 @@ import numpy as np
 
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.planners import search_core as core
+from ompl_terrain.planners.heuristics import HEURISTICS
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.params import VehicleParams
@@ -49,7 +50,9 @@ class SearchConfig:
     reverse_multiplier: float = 1.0
     """Multiplier on the travel time of reverse primitives (1 = physics only)."""
     heuristic: str = "eq16"
-    """``"eq16"`` (3D distance / v_max, paper) or ``"obstacle"`` (max with a 2D grid search)."""
+    """``"eq16"`` (3D distance / v_max, the paper), ``"obstacle"`` (max with an admissible
+    obstacle-aware grid search) or ``"terrain"`` (max with a slope-aware guidance grid; not
+    admissible). See :mod:`ompl_terrain.planners.heuristics`."""
     batch_expansions: int = 4096
     """Expansions per compiled batch between termination checks (adapted to ~5 ms)."""
 
@@ -73,9 +76,6 @@ class SearchConfig:
             if not ok:
                 raise ProblemError(
                     f"hybrid_astar parameter {name}={getattr(self, name)!r} must be {allowed}")
-
-
-HEURISTICS = ("eq16", "obstacle")
 
 
 @dataclass
@@ -297,6 +297,7 @@ class HybridAStarSearch:
             "pruned_off_map": int(k[core.K_PRUNE_OFFMAP]),
             "pruned_invalid_cell": int(k[core.K_PRUNE_INVALID]),
             "pruned_cannot_stop": int(k[core.K_PRUNE_CANNOT_STOP]),
+            "pruned_unreachable": int(k[core.K_PRUNE_UNREACHABLE]),
             "pruned_closed": int(k[core.K_PRUNE_CLOSED]),
             "pruned_worse": int(k[core.K_PRUNE_WORSE]),
             "replaced_open": int(k[core.K_REPLACED]),

@@ -66,7 +66,8 @@ K_TABLE_COUNT = 11
 K_HEAP_PEAK = 12
 K_GOAL_NODE = 13
 K_REPLACED = 14
-N_COUNTERS = 15
+K_PRUNE_UNREACHABLE = 15
+N_COUNTERS = 16
 
 # --- batch outcome -----------------------------------------------------------------------
 BATCH_CONTINUE = 0
@@ -313,6 +314,11 @@ def search_batch(
                 if reversing_dir:
                     dt += cfg[C_DIR_CHANGE_PENALTY_S]
                 g1 = g0 + dt
+                h = heuristic_s(elevation_m, res, cfg, grid_h, x1, y1)
+                if h == math.inf:
+                    # The admissible grid proves the goal unreachable from here.
+                    counters[K_PRUNE_UNREACHABLE] += 1
+                    continue
                 key = node_key(x1, y1, yaw1, v1, d, res, ncols, hbins, vbin)
                 slot = table_find(tk, key)
                 if tk[slot] != EMPTY_KEY:
@@ -340,7 +346,6 @@ def search_batch(
                 nsteer[child] = si
                 nflag[child] = 0
                 tv[slot] = child
-                h = heuristic_s(elevation_m, res, cfg, grid_h, x1, y1)
                 counters[K_HEAP] = heap_push(hf, hn, counters[K_HEAP], g1 + weight * h, child)
                 if counters[K_HEAP] > counters[K_HEAP_PEAK]:
                     counters[K_HEAP_PEAK] = counters[K_HEAP]

@@ -1,0 +1,212 @@
+"""Grid heuristics for the Hybrid-A*: backward 2D searches from the goal over the map.
+
+Each returns a float64 grid ``h[row, col]`` (seconds) that the search combines with the
+paper's eq. 16 by ``max``:
+
+* ``obstacle_heuristic`` — admissible. Shortest 8-connected distance to the goal through
+  cells that are valid and obstacle-free, divided by v_max. Diagonal moves are allowed even
+  between two diagonal obstacles (a more permissive grid only lowers the bound), the octile
+  metric is divided by its worst-case excess over the Euclidean distance (1/cos 22.5°), and a
+  slack of the goal tolerance plus two cells is subtracted, so h stays below the time of any
+  continuous path.
+* ``terrain_heuristic`` — a guidance heuristic, *not* admissible. The time to the goal if the
+  vehicle drove each grid step at its steady-state full-torque speed on that step's slope
+  (capped at v_max); uphill steps steeper than the vehicle can climb at steady state are walls.
+  It knows the walls a quarry has, so it cuts expansions sharply; weigh the travel-time loss.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.params import VehicleParams
+
+_OCTILE_EXCESS = 1.0 / math.cos(math.pi / 8.0)
+_DI = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
+_DJ = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
+
+EDGE_DISTANCE = 0
+EDGE_STEADY_SPEED = 1
+
+
+@njit(cache=True)
+def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
+                 p_mg: float, p_roll: float, p_drag: float, max_climb_tan: float) -> float:
+    """Time (s) to drive a grid step of horizontal length ``run`` (m) rising ``dz`` (m)."""
+    if model == EDGE_DISTANCE:
+        return run / vmax
+    if dz > max_climb_tan * run:
+        return math.inf
+    theta = math.atan2(dz, run)
+    a_n = p_drive - p_mg * (math.sin(theta) + p_roll * math.cos(theta))
+    if a_n <= 0.0:
+        return math.inf
+    v = math.sqrt(a_n / p_drag)
+    if v > vmax:
+        v = vmax
+    return math.sqrt(run * run + dz * dz) / v
+
+
+@njit(cache=True)
+def _dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float, goal_i: int,
+              goal_j: int, model: int, vmax: float, p_drive: float, p_mg: float,
+              p_roll: float, p_drag: float, max_climb_tan: float, di: np.ndarray,
+              dj: np.ndarray) -> np.ndarray:
+    """Backward Dijkstra: cost[c] = cheapest time from cell c to the goal cell."""
+    nrows, ncols = elevation_m.shape
+    cost = np.full((nrows, ncols), np.inf)
+    done = np.zeros((nrows, ncols), dtype=np.bool_)
+    cap = nrows * ncols * 8 + 16
+    hf = np.empty(cap)
+    hi = np.empty(cap, dtype=np.int64)
+    size = 0
+    cost[goal_i, goal_j] = 0.0
+    hf[0] = 0.0
+    hi[0] = goal_i * ncols + goal_j
+    size = 1
+    while size > 0:
+        # pop
+        f = hf[0]
+        c = hi[0]
+        size -= 1
+        if size > 0:
+            lf = hf[size]
+            lc = hi[size]
+            k = 0
+            while True:
+                ch = 2 * k + 1
+                if ch >= size:
+                    break
+                if ch + 1 < size and hf[ch + 1] < hf[ch]:
+                    ch += 1
+                if hf[ch] >= lf:
+                    break
+                hf[k] = hf[ch]
+                hi[k] = hi[ch]
+                k = ch
+            hf[k] = lf
+            hi[k] = lc
+        i = c // ncols
+        j = c - i * ncols
+        if done[i, j]:
+            continue
+        done[i, j] = True
+        for n in range(8):
+            a = i + di[n]
+            b = j + dj[n]
+            if a < 0 or a >= nrows or b < 0 or b >= ncols or done[a, b] or not passable[a, b]:
+                continue
+            run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
+            # The vehicle drives from (a, b) towards (i, j): that step's rise.
+            dz = elevation_m[i, j] - elevation_m[a, b]
+            t = _edge_time_s(model, dz, run, vmax, p_drive, p_mg, p_roll, p_drag,
+                             max_climb_tan)
+            nf = f + t
+            if nf < cost[a, b]:
+                cost[a, b] = nf
+                if size >= cap:
+                    continue
+                # push
+                k = size
+                size += 1
+                while k > 0:
+                    par = (k - 1) >> 1
+                    if hf[par] <= nf:
+                        break
+                    hf[k] = hf[par]
+                    hi[k] = hi[par]
+                    k = par
+                hf[k] = nf
+                hi[k] = a * ncols + b
+    return cost
+
+
+def _goal_cell(terrain: TerrainMap, goal_xy: tuple[float, float]) -> tuple[int, int]:
+    i, j = terrain.cell_of_local(*goal_xy)
+    rows, cols = terrain.shape
+    return min(max(i, 0), rows - 1), min(max(j, 0), cols - 1)
+
+
+def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, float],
+         model: int) -> np.ndarray:
+    passable = terrain.valid & ~terrain.obstacle
+    gi, gj = _goal_cell(terrain, goal_xy)
+    passable = passable.copy()
+    passable[gi, gj] = True
+    mg = vehicle.mass_kg * vehicle.gravity_m_s2
+    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
+    return _dijkstra(terrain.elevation_m, passable, terrain.resolution_m, gi, gj, model,
+                     vmax, vehicle.drive_force_n, mg,
+                     vehicle.rolling_resistance_m / vehicle.wheel_radius_m,
+                     vehicle.drag_kg_per_m, math.tan(vehicle.max_climbable_slope_rad()),
+                     _DI, _DJ)
+
+
+def obstacle_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
+                       goal_xy: tuple[float, float], goal_tolerance_m: float) -> np.ndarray:
+    """Admissible time lower bound (s) per cell: obstacle-aware distance / v_max (see above)."""
+    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
+    t = _run(terrain, vehicle, goal_xy, EDGE_DISTANCE)
+    slack_s = (goal_tolerance_m + 2.0 * terrain.resolution_m) / vmax
+    return np.where(np.isfinite(t), np.maximum(t / _OCTILE_EXCESS - slack_s, 0.0), np.inf)
+
+
+def terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
+                      goal_xy: tuple[float, float]) -> np.ndarray:
+    """Guidance estimate (s) per cell at steady-state speed on each slope (not admissible)."""
+    return _run(terrain, vehicle, goal_xy, EDGE_STEADY_SPEED)
+
+
+HEURISTICS = ("eq16", "obstacle", "terrain")
+"""Heuristic names: eq16 alone, or max(eq16, a grid): obstacle (admissible), terrain
+(guidance)."""
+
+# Grid value for cells the terrain guidance deems unreachable at steady state: large but
+# finite, so the search still reaches them by momentum when nothing else works.
+_UNREACHABLE_GUIDANCE_S = 1.0e6
+
+
+def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
+                         goal_xy: tuple[float, float], goal_tolerance_m: float
+                         ) -> np.ndarray | None:
+    """The grid for heuristic ``kind`` (None for ``eq16``), in seconds per cell."""
+    if kind == "eq16":
+        return None
+    if kind == "obstacle":
+        return obstacle_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
+    if kind == "terrain":
+        grid = terrain_heuristic(terrain, vehicle, goal_xy)
+        return np.where(np.isfinite(grid), grid, _UNREACHABLE_GUIDANCE_S)
+    raise ValueError(f"unknown heuristic {kind!r}; allowed: {', '.join(HEURISTICS)}")
+
+
+class HeuristicCache:
+    """Grids keyed by (map, vehicle, goal, tolerance, kind), kept by one planner object.
+
+    Re-planning from a new start, or repeated benchmark runs, reuse the grid; any change of
+    map content, vehicle, goal or tolerance is a different key.
+    """
+
+    def __init__(self, max_entries: int = 4) -> None:
+        self.max_entries = max_entries
+        self._grids: dict[tuple, np.ndarray | None] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def get(self, kind: str, terrain: TerrainMap, vehicle: VehicleParams,
+            goal_xy: tuple[float, float], goal_tolerance_m: float) -> np.ndarray | None:
+        key = (kind, terrain.fingerprint(), vehicle, round(goal_xy[0], 9),
+               round(goal_xy[1], 9), float(goal_tolerance_m))
+        if key in self._grids:
+            self.hits += 1
+            return self._grids[key]
+        self.misses += 1
+        grid = build_heuristic_grid(kind, terrain, vehicle, goal_xy, goal_tolerance_m)
+        if len(self._grids) >= self.max_entries:
+            self._grids.pop(next(iter(self._grids)))
+        self._grids[key] = grid
+        return grid

@@ -1,0 +1,147 @@
+"""``HybridAStar``: the source paper's planner as an OMPL planner (Python ``ob.Planner``).
+
+It searches with the compiled core (:mod:`ompl_terrain.planners.search`), honours OMPL's
+termination condition between batches of expansions, and hands back an ``oc.PathControl``
+whose controls ``(δ, u = ±1)`` and durations the terrain propagator replays, so ``plan()``
+re-simulates it like any other planner's path.
+
+Parameters are the fields of :class:`~ompl_terrain.planners.search.SearchConfig`, declared
+there with units and ranges (the 2.0.1 wheel cannot return a Python planner's ``ParamSet``,
+so they are set with :meth:`HybridAStar.set_params` or as keyword arguments).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any
+
+import ompl.base as ob
+import ompl.control as oc
+
+from ompl_terrain.errors import ProblemError
+from ompl_terrain.ompl_space import set_state
+from ompl_terrain.planners.heuristics import HeuristicCache
+from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
+
+
+def declared_params() -> dict[str, tuple[Any, str]]:
+    """Every Hybrid-A* parameter: name -> (default, description with unit)."""
+    out = {}
+    for f in dataclasses.fields(SearchConfig):
+        out[f.name] = (f.default, "")
+    docs = _field_docs()
+    return {k: (v[0], docs.get(k, "")) for k, v in out.items()}
+
+
+def _field_docs() -> dict[str, str]:
+    # Attribute docstrings live in the source; read them once for help texts.
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(SearchConfig))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    docs: dict[str, str] = {}
+    for node, nxt in zip(body, body[1:], strict=False):
+        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) \
+                and isinstance(nxt.value, ast.Constant) and isinstance(node.target, ast.Name):
+            docs[node.target.id] = " ".join(str(nxt.value.value).split())
+    return docs
+
+
+class HybridAStar(ob.Planner):
+    """Hybrid-A* over (x, y, ψ, v) with simulated travel time as cost (source paper, 2.2-2.3).
+
+    ``HybridAStar(problem.space_information, problem, heuristic="terrain", ...)``. The problem
+    gives the terrain, vehicle and goal region; ``solve(ptc)`` returns EXACT_SOLUTION with a
+    path, TIMEOUT, or INFEASIBLE when the open set is exhausted (no path exists at this
+    discretisation).
+    """
+
+    def __init__(self, si: oc.SpaceInformation, problem: Any, **params: Any) -> None:
+        super().__init__(si, "HybridAStar")
+        self._si = si
+        self._problem = problem
+        self.config = SearchConfig()
+        self.set_params(**params)
+        self._heuristics = HeuristicCache()
+        self._stats: dict[str, Any] = {}
+        self._search: HybridAStarSearch | None = None
+
+    def set_params(self, **params: Any) -> None:
+        """Change parameters by name (validated; unknown names list the allowed ones)."""
+        allowed = {f.name for f in dataclasses.fields(SearchConfig)}
+        unknown = sorted(set(params) - allowed)
+        if unknown:
+            raise ProblemError(f"unknown hybrid_astar parameter(s) {unknown}; allowed: "
+                               f"{', '.join(sorted(allowed))}")
+        self.config = dataclasses.replace(self.config, **params)
+
+    def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
+        problem = self._problem
+        t0 = time.perf_counter()
+        grid = self._heuristics.get(self.config.heuristic, problem.terrain, problem.vehicle,
+                                    problem.goal[:2], problem.goal_tolerance_m)
+        t_heuristic = time.perf_counter() - t0
+        gx, gy, gyaw = problem.goal
+        sx, sy, syaw, sv = problem.start
+        if sv != 0.0:
+            raise ProblemError("hybrid_astar starts from rest: the problem's start speed must "
+                               f"be 0, got {sv} m/s")
+        search = HybridAStarSearch(
+            problem.terrain, problem.vehicle, (sx, sy, syaw), (gx, gy),
+            goal_tolerance_m=problem.goal_tolerance_m, goal_yaw_rad=gyaw,
+            goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=self.config,
+            heuristic_grid=grid)
+        self._search = search
+        outcome = search.run(should_stop=lambda: bool(ptc()))
+        self._stats = {
+            **search.statistics(),
+            "heuristic": self.config.heuristic,
+            "heuristic_time_s": t_heuristic,
+            "heuristic_cache_hits": self._heuristics.hits,
+            "search_outcome": outcome.status,
+            "search_cost_s": outcome.cost_s,
+            "weight": self.config.weight,
+            "suboptimality_bound": self.config.weight
+            if self.config.heuristic != "terrain" else None,
+        }
+        if outcome.status == "exact":
+            self.getProblemDefinition().addSolutionPath(
+                self._path_control(outcome), False, 0.0, self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
+        if outcome.status == "exhausted":
+            return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
+        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+
+    def _path_control(self, outcome: Any) -> oc.PathControl:
+        si = self._si
+        path = oc.PathControl(si)
+        state = si.allocState()
+        sx, sy, syaw, _ = self._problem.start
+        set_state(state, sx, sy, syaw, 0.0)
+        path.append(state)
+        control = si.allocControl()
+        for seg in outcome.segments:
+            set_state(state, *seg.end_state)
+            control[0] = seg.steering_rad
+            control[1] = seg.torque_command
+            path.append(state, control, seg.duration_s)
+        return path
+
+    def clear(self) -> None:
+        super().clear()
+        self._search = None
+        self._stats = {}
+
+    def search_statistics(self) -> dict[str, Any]:
+        """Statistics of the last solve (expanded nodes, pruning, timings, memory)."""
+        return dict(self._stats)
+
+
+def allocate(si: oc.SpaceInformation, problem: Any = None, **params: Any) -> HybridAStar:
+    """Registry allocator: Hybrid-A* needs the terrain problem, not only ``si``."""
+    if problem is None:
+        raise ProblemError("hybrid_astar needs the TerrainProblem: use plan(problem, "
+                           "'hybrid_astar') or HybridAStar(problem.space_information, problem)")
+    return HybridAStar(si, problem, **params)
