@@ -59,8 +59,17 @@ class TerrainMap:
             raise TerrainError(f"{self.name}: NaN or infinite elevation in a valid cell")
         if not np.isfinite(elev).all():
             elev = _fill_from_nearest(elev, valid)
-        for arr in (elev, obstacle, valid):
-            arr.setflags(write=False)
+        surface = self.surface_m
+        if surface is not None:
+            surface = np.ascontiguousarray(surface, dtype=np.float64)
+            if surface.shape != elev.shape:
+                raise TerrainError(f"{self.name}: surface (DSM) shape {surface.shape} does not "
+                                   f"match elevation shape {elev.shape}")
+            surface.setflags(write=False)
+            object.__setattr__(self, "surface_m", surface)
+        grids: tuple[np.ndarray, ...] = (elev, obstacle, valid)
+        for grid in grids:
+            grid.setflags(write=False)
         object.__setattr__(self, "elevation_m", elev)
         object.__setattr__(self, "obstacle", obstacle)
         object.__setattr__(self, "valid", valid)
@@ -70,7 +79,8 @@ class TerrainMap:
     @property
     def shape(self) -> tuple[int, int]:
         """Grid shape ``(rows, cols)``."""
-        return self.elevation_m.shape  # type: ignore[return-value]
+        rows, cols = self.elevation_m.shape
+        return rows, cols
 
     @property
     def width_m(self) -> float:
@@ -114,7 +124,8 @@ class TerrainMap:
     def inside(self, x_local: float, y_local: float) -> bool:
         """Whether a local point lies inside the grid extent."""
         rows, cols = self.shape
-        return bool(queries.inside_map(rows, cols, self.resolution_m, float(x_local), float(y_local)))
+        return bool(queries.inside_map(rows, cols, self.resolution_m,
+                                       float(x_local), float(y_local)))
 
     def elevation_at(self, x_local: float, y_local: float) -> float:
         """Bilinear bare-ground elevation (m) at a local point."""
@@ -204,6 +215,7 @@ class TerrainMap:
             for arr in (self.elevation_m, self.obstacle, self.valid):
                 h.update(arr.tobytes())
             h.update(np.array([self.resolution_m, self.origin_x_m, self.origin_y_m]).tobytes())
+            h.update(str(self.crs).encode())
             self._fingerprint.append(h.hexdigest())
         return self._fingerprint[0]
 

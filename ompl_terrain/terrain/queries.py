@@ -99,7 +99,7 @@ def max_slope_rad(elevation_m: np.ndarray, res: float, x: float, y: float) -> fl
 
 @njit(cache=True)
 def inside_map(nrows: int, ncols: int, res: float, x: float, y: float) -> bool:
-    """Whether local ``(x, y)`` lies inside the grid's extent ``[0, ncols*res) x [0, nrows*res)``."""
+    """Whether local ``(x, y)`` lies inside the extent ``[0, ncols*res) x [0, nrows*res)``."""
     return 0.0 <= x < ncols * res and 0.0 <= y < nrows * res
 
 

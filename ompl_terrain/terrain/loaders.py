@@ -1,0 +1,55 @@
+"""One entry point for every terrain file: dispatch on the extension.
+
+``.tif``/``.tiff`` go to :func:`~ompl_terrain.terrain.raster.load_geotiff` (``dsm`` is an
+optional DSM raster path); ``.xyz``/``.txt``/``.csv``/``.las``/``.laz`` go to
+:func:`~ompl_terrain.terrain.points.load_points` (``dsm`` is a bool: build the DSM from
+the points, default True).
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ompl_terrain.errors import TerrainError
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.terrain.points import load_points
+from ompl_terrain.terrain.raster import load_geotiff
+
+RASTER_EXTENSIONS = (".tif", ".tiff")
+POINT_EXTENSIONS = (".xyz", ".txt", ".csv", ".las", ".laz")
+
+
+def _check_options(func: Callable[..., Any], options: dict[str, Any], source: Path) -> None:
+    """Raise a TerrainError naming unknown keyword options (instead of a TypeError)."""
+    params = inspect.signature(func).parameters
+    allowed = sorted(n for n, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY)
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise TerrainError(f"{source}: unknown option(s) {', '.join(unknown)} for "
+                           f"{func.__name__}; allowed: {', '.join(allowed)}")
+
+
+def load_terrain(source: str | os.PathLike[str], *, dsm: Any = None,
+                 **options: Any) -> TerrainMap:
+    """Load a terrain file as a :class:`TerrainMap`, choosing the loader by extension.
+
+    Rasters: ``dsm`` is a DSM path or None; options as for ``load_geotiff`` (metres).
+    Point files: ``dsm`` is None (= True) or a bool; options as for ``load_points``.
+    """
+    path = Path(source)
+    ext = path.suffix.lower()
+    if ext in RASTER_EXTENSIONS:
+        _check_options(load_geotiff, options, path)
+        return load_geotiff(path, dsm, **options)
+    if ext in POINT_EXTENSIONS:
+        if dsm is not None and not isinstance(dsm, bool):
+            raise TerrainError(f"{path}: a point file builds its own DSM; pass dsm=True/False, "
+                               f"not {dsm!r}")
+        _check_options(load_points, options, path)
+        return load_points(path, dsm=True if dsm is None else dsm, **options)
+    raise TerrainError(f"{path}: unknown terrain file extension {ext or '(none)'!r}; expected "
+                       f"one of {', '.join(RASTER_EXTENSIONS + POINT_EXTENSIONS)}")
