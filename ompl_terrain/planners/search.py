@@ -41,8 +41,9 @@ class SearchConfig:
     """Velocity bin of the closed-set key (m/s); 0 leaves velocity out of the key."""
     dynamics: str = "paper"
     """``"paper"`` (one slope per primitive, closed form) or ``"integrated"`` (per substep)."""
-    substep_m: float = 0.25
-    """Collision-check spacing, and the integration substep in integrated mode (m)."""
+    substep_m: float = 0.5
+    """Collision-check spacing along a primitive, and the integration substep in integrated
+    mode (m). Half a cell on a 1 m map: a 2 m primitive cannot jump a cell."""
     weight: float = 1.0
     """Heuristic weight w (f = g + w h); the path is then at most w times the optimum."""
     direction_change_penalty_s: float = 0.0
@@ -272,7 +273,7 @@ class HybridAStarSearch:
                 steer0 = float(self.steering_rad[a.nsteer[parent]])
                 st, x, y, yaw, t_stop = dynamics.simulate_stop(
                     elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
-                    self.config.substep_m, mode)
+                    self.config.substep_m)
                 segments.append(Segment(steer0, float(-d0), t_stop, (x, y, yaw, 0.0)))
                 v = 0.0
             steer1 = float(self.steering_rad[a.nsteer[child]])

@@ -26,9 +26,11 @@ from ompl_terrain.vehicle.dynamics import (
     OFF_MAP,
     OK,
     STALL,
-    simulate_arc,
+    simulate_arc_stepped,
     simulate_stop,
 )
+from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m
+from ompl_terrain.vehicle.params import P_REAR_TO_CG, P_WHEELBASE
 
 # --- configuration vector ----------------------------------------------------------------
 C_ARC_M = 0
@@ -247,7 +249,7 @@ def search_batch(
     hash table (load > 1/2) could not take one more expansion's children; the caller grows them
     and calls again. On ``BATCH_GOAL`` the goal node is ``counters[K_GOAL_NODE]``.
     """
-    ncols = elevation_m.shape[1]
+    nrows, ncols = elevation_m.shape
     n_steer = steering_rad.shape[0]
     n_dirs = 2 if cfg[C_ALLOW_REVERSE] > 0.0 else 1
     max_children = n_steer * n_dirs
@@ -257,6 +259,30 @@ def search_batch(
     hbins = int(cfg[C_HEADING_BINS])
     vbin = cfg[C_VBIN_M_S]
     weight = cfg[C_WEIGHT]
+    # Per (direction, steering) primitive constants, so an expansion costs two trig calls.
+    n_sub = max(1, int(math.ceil(arc / substep - 1e-9)))
+    kappa = np.empty(n_steer)
+    step_c = np.empty((2, n_steer))
+    step_s = np.empty((2, n_steer))
+    half_c = np.empty((2, n_steer))
+    half_s = np.empty((2, n_steer))
+    end_x = np.empty((2, n_steer))
+    end_y = np.empty((2, n_steer))
+    end_yaw = np.empty((2, n_steer))
+    # Without a velocity bin the key depends on the pose alone: a child landing on a closed
+    # key is dropped before its collision check and dynamics are computed.
+    key_before_dynamics = vbin <= 0.0
+    for si in range(n_steer):
+        kappa[si] = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad[si])
+        for di in range(2):
+            sig = arc / n_sub * (1.0 if di == 0 else -1.0)
+            step_c[di, si] = math.cos(kappa[si] * sig)
+            step_s[di, si] = math.sin(kappa[si] * sig)
+            half_c[di, si] = math.cos(0.5 * kappa[si] * sig)
+            half_s[di, si] = math.sin(0.5 * kappa[si] * sig)
+            # End of the primitive in the body frame (paper eq. 6), to look its key up first.
+            end_x[di, si], end_y[di, si], end_yaw[di, si] = advance_arc(
+                0.0, 0.0, 0.0, sig * n_sub, kappa[si])
     for _ in range(max_expansions):
         if counters[K_HEAP] == 0:
             return BATCH_EXHAUSTED
@@ -287,7 +313,7 @@ def search_batch(
         if n_dirs == 2 and v0 > 0.0:
             stop_status, xs, ys, yaws, t_stop = simulate_stop(
                 elevation_m, obstacle, valid, res, p, x0, y0, yaw0, v0, d0,
-                steering_rad[nsteer[node]], substep, mode)
+                steering_rad[nsteer[node]], substep)
         for di in range(n_dirs):
             d = 1 if di == 0 else -1
             reversing_dir = d != d0 and not is_start
@@ -300,11 +326,27 @@ def search_batch(
                 xa, ya, yawa, va, ta = xs, ys, yaws, 0.0, t_stop
             else:
                 xa, ya, yawa, va, ta = x0, y0, yaw0, v0, 0.0
+            cos_a = math.cos(yawa)
+            sin_a = math.sin(yawa)
+            sigma = arc / n_sub * d
             for si in range(n_steer):
                 counters[K_GENERATED] += 1
-                st, x1, y1, yaw1, v1, t1, _capped = simulate_arc(
-                    elevation_m, obstacle, valid, res, p, xa, ya, yawa, va, d,
-                    steering_rad[si], arc, substep, mode)
+                if key_before_dynamics:
+                    ex = end_x[di, si]
+                    ey = end_y[di, si]
+                    xq = xa + cos_a * ex - sin_a * ey
+                    yq = ya + sin_a * ex + cos_a * ey
+                    if 0.0 <= xq < ncols * res and 0.0 <= yq < nrows * res:
+                        key = node_key(xq, yq, yawa + end_yaw[di, si], 0.0, d, res, ncols,
+                                       hbins, vbin)
+                        slot = table_find(tk, key)
+                        if tk[slot] != EMPTY_KEY and nflag[tv[slot]] & FLAG_CLOSED:
+                            counters[K_PRUNE_CLOSED] += 1
+                            continue
+                st, x1, y1, yaw1, v1, t1, _capped = simulate_arc_stepped(
+                    elevation_m, obstacle, valid, res, p, xa, ya, yawa, cos_a, sin_a, va, d,
+                    kappa[si], n_sub, sigma, step_c[di, si], step_s[di, si], half_c[di, si],
+                    half_s[di, si], mode)
                 if st != OK:
                     _count_prune(counters, st)
                     continue

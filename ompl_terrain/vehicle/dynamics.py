@@ -23,11 +23,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ompl_terrain.terrain.queries import directional_slope_rad, elevation_at
+from ompl_terrain.terrain.queries import directional_slope_rad, elevation_at, gradient_at
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m, wrap_angle
 from ompl_terrain.vehicle.longitudinal import (
     advance_distance,
     advance_time,
+    net_force_cs,
     net_force_n,
     stopping_distance_m,
     time_over_distance,
@@ -101,23 +102,52 @@ def simulate_arc(
     (m, horizontal) in both modes. Returns
     ``(status, x, y, yaw, speed_end, time_s, speed_cap_used)``.
     """
+    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    n_sub = max(1, int(math.ceil(arc_m / substep_m - 1e-9)))
+    sigma = arc_m / n_sub * direction
+    return simulate_arc_stepped(
+        elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
+        direction, kappa, n_sub, sigma, math.cos(kappa * sigma), math.sin(kappa * sigma),
+        math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma), mode)
+
+
+@njit(cache=True)
+def simulate_arc_stepped(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    x: float,
+    y: float,
+    yaw: float,
+    cos_yaw: float,
+    sin_yaw: float,
+    speed: float,
+    direction: int,
+    kappa: float,
+    n_sub: int,
+    sigma: float,
+    cos_step: float,
+    sin_step: float,
+    cos_half: float,
+    sin_half: float,
+    mode: int,
+) -> tuple[int, float, float, float, float, float, bool]:
+    """:func:`simulate_arc` with the trigonometry precomputed (the search's hot path).
+
+    ``n_sub`` substeps of signed arc ``sigma`` (m) at curvature ``kappa`` (1/m);
+    ``cos_step, sin_step`` are of ``kappa·sigma``, ``cos_half, sin_half`` of half that, and
+    ``cos_yaw, sin_yaw`` of the start heading. The substep poses come from rotating the
+    heading vector, exactly the circle of :func:`~ompl_terrain.vehicle.kinematics.advance_arc`.
+    """
     m = p[P_MASS]
     b = p[P_DRAG]
     v_cap = _speed_cap(p, direction)
-    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
-    n_sub = max(1, int(math.ceil(arc_m / substep_m - 1e-9)))
-    ds = arc_m / n_sub
-    sigma = ds * direction
-    travel_offset = 0.0 if direction > 0 else math.pi
-    capped = False
-    # Substep poses by rotating the heading vector incrementally: the same circle as
-    # advance_arc, with two trigonometric calls per primitive instead of two per substep.
-    cos_yaw = math.cos(yaw)
-    sin_yaw = math.sin(yaw)
-    cos_step = math.cos(kappa * sigma)
-    sin_step = math.sin(kappa * sigma)
+    arc_m = abs(sigma) * n_sub
+    yaw_end = yaw + kappa * sigma * n_sub
+    xi, yi = x, y
     if mode == MODE_PAPER:
-        xi, yi = x, y
         for _ in range(n_sub):
             if kappa == 0.0:
                 xi += sigma * cos_yaw
@@ -130,34 +160,53 @@ def simulate_arc(
                 cos_yaw, sin_yaw = c1, s1
             st = cell_status(obstacle, valid, res, xi, yi)
             if st != OK:
-                return st, xi, yi, yaw + kappa * sigma * n_sub, 0.0, 0.0, False
-        yawi = yaw + kappa * sigma * n_sub
+                return st, xi, yi, yaw_end, 0.0, 0.0, False
         dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
-        theta = math.atan2(dh, arc_m)
         s = math.sqrt(dh * dh + arc_m * arc_m)
-        a_n = net_force_n(p, 1.0, theta)
+        # θ = atan(ΔH / p) (eq. 9), used through cos θ = p / s and sin θ = ΔH / s.
+        a_n = net_force_cs(p, 1.0, arc_m / s, dh / s)
         reached, v1, t, capped = advance_distance(m, b, a_n, speed, s, v_cap)
         if not reached:
-            return STALL, xi, yi, yawi, 0.0, 0.0, False
-        return OK, xi, yi, wrap_angle(yawi), v1, t, capped
-    # Integrated: the slope of the terrain at each substep's midpoint along the travel heading.
+            return STALL, xi, yi, yaw_end, 0.0, 0.0, False
+        return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
+    # Integrated: the slope of the terrain at each substep's midpoint along the travel heading
+    # (the travel heading is the vehicle's heading, reversed when reversing).
     t_total = 0.0
     v = speed
-    xi, yi, yawi = x, y, yaw
+    capped = False
+    ds = abs(sigma)
     for _ in range(n_sub):
-        xm, ym, yawm = advance_arc(xi, yi, yawi, 0.5 * sigma, kappa)
-        theta = directional_slope_rad(elevation_m, res, xm, ym, yawm + travel_offset)
-        a_n = net_force_n(p, 1.0, theta)
-        reached, v, t, cap_here = advance_distance(m, b, a_n, v, ds / math.cos(theta), v_cap)
-        xi, yi, yawi = advance_arc(xi, yi, yawi, sigma, kappa)
+        if kappa == 0.0:
+            xm = xi + 0.5 * sigma * cos_yaw
+            ym = yi + 0.5 * sigma * sin_yaw
+            cm, sm = cos_yaw, sin_yaw
+            c1, s1 = cos_yaw, sin_yaw
+            xn = xi + sigma * cos_yaw
+            yn = yi + sigma * sin_yaw
+        else:
+            cm = cos_yaw * cos_half - sin_yaw * sin_half
+            sm = sin_yaw * cos_half + cos_yaw * sin_half
+            xm = xi + (sm - sin_yaw) / kappa
+            ym = yi - (cm - cos_yaw) / kappa
+            c1 = cos_yaw * cos_step - sin_yaw * sin_step
+            s1 = sin_yaw * cos_step + cos_yaw * sin_step
+            xn = xi + (s1 - sin_yaw) / kappa
+            yn = yi - (c1 - cos_yaw) / kappa
+        gx, gy = gradient_at(elevation_m, res, xm, ym)
+        tan_t = (gx * cm + gy * sm) * direction
+        sec_t = math.sqrt(1.0 + tan_t * tan_t)
+        a_n = net_force_cs(p, 1.0, 1.0 / sec_t, tan_t / sec_t)
+        reached, v, t, cap_here = advance_distance(m, b, a_n, v, ds * sec_t, v_cap)
+        xi, yi = xn, yn
+        cos_yaw, sin_yaw = c1, s1
         if not reached:
-            return STALL, xi, yi, yawi, 0.0, 0.0, False
+            return STALL, xi, yi, yaw_end, 0.0, 0.0, False
         st = cell_status(obstacle, valid, res, xi, yi)
         if st != OK:
-            return st, xi, yi, yawi, 0.0, 0.0, False
+            return st, xi, yi, yaw_end, 0.0, 0.0, False
         t_total += t
         capped = capped or cap_here
-    return OK, xi, yi, wrap_angle(yawi), v, t_total, capped
+    return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
 
 
 @njit(cache=True)
@@ -174,64 +223,65 @@ def simulate_stop(
     direction: int,
     steering_rad: float,
     substep_m: float,
-    mode: int = MODE_INTEGRATED,
 ) -> tuple[int, float, float, float, float]:
     """Brake to rest (full service brakes, u = -1) along the current arc from ``speed``.
 
-    ``MODE_INTEGRATED`` integrates over the terrain in substeps of ``substep_m`` (m);
-    ``MODE_PAPER`` takes one slope, the terrain's slope along the travel direction at the
-    start, and solves the stop in closed form (the pose is still checked every substep).
-    Returns ``(status, x, y, yaw, time_s)``; ``CANNOT_STOP`` when a slope downhill is too
-    steep for the brakes to hold the vehicle.
+    Always integrated over the terrain in substeps of ``substep_m`` (m), whatever mode the
+    search uses: a stop taken on the slope at its start alone lets a vehicle "brake" metres
+    up a wall it could never climb. Returns ``(status, x, y, yaw, time_s)``;
+    ``CANNOT_STOP`` when a slope downhill is too steep for the brakes to hold the vehicle.
     """
     if speed <= 0.0:
         return OK, x, y, yaw, 0.0
     m = p[P_MASS]
     b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
-    travel_offset = 0.0 if direction > 0 else math.pi
-    if mode == MODE_PAPER:
-        theta = directional_slope_rad(elevation_m, res, x, y, yaw + travel_offset)
-        a_n = net_force_n(p, -1.0, theta)
-        if a_n >= 0.0:
-            return CANNOT_STOP, x, y, yaw, 0.0
-        s_stop = stopping_distance_m(m, b, a_n, speed)
-        arc = s_stop * math.cos(theta)
-        n_sub = max(1, int(math.ceil(arc / substep_m)))
-        sigma = arc / n_sub * direction
-        xi, yi, yawi = x, y, yaw
-        for _ in range(n_sub):
-            xi, yi, yawi = advance_arc(xi, yi, yawi, sigma, kappa)
-            st = cell_status(obstacle, valid, res, xi, yi)
-            if st != OK:
-                return st, xi, yi, yawi, 0.0
-        return OK, xi, yi, wrap_angle(yawi), time_over_distance(m, b, a_n, speed, 0.0, s_stop)
     v = speed
     t_total = 0.0
-    xi, yi, yawi = x, y, yaw
+    xi, yi = x, y
+    sigma = substep_m * direction
+    c_yaw, s_yaw = math.cos(yaw), math.sin(yaw)
+    c_half, s_half = math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma)
+    c_step, s_step = math.cos(kappa * sigma), math.sin(kappa * sigma)
+    travelled = 0.0
     for _ in range(100000):
-        sigma = substep_m * direction
-        xm, ym, yawm = advance_arc(xi, yi, yawi, 0.5 * sigma, kappa)
-        theta = directional_slope_rad(elevation_m, res, xm, ym, yawm + travel_offset)
-        a_n = net_force_n(p, -1.0, theta)
+        # Slope at the substep's midpoint along the travel direction.
+        cm = c_yaw * c_half - s_yaw * s_half
+        sm = s_yaw * c_half + c_yaw * s_half
+        if kappa == 0.0:
+            xm, ym = xi + 0.5 * sigma * c_yaw, yi + 0.5 * sigma * s_yaw
+        else:
+            xm, ym = xi + (sm - s_yaw) / kappa, yi - (cm - c_yaw) / kappa
+        gx, gy = gradient_at(elevation_m, res, xm, ym)
+        tan_t = (gx * cm + gy * sm) * direction
+        sec_t = math.sqrt(1.0 + tan_t * tan_t)
+        a_n = net_force_cs(p, -1.0, 1.0 / sec_t, tan_t / sec_t)
         if a_n >= 0.0:
-            return CANNOT_STOP, xi, yi, yawi, 0.0
-        s_piece = substep_m / math.cos(theta)
+            return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
+        s_piece = substep_m * sec_t
         s_stop = stopping_distance_m(m, b, a_n, v)
         if s_stop <= s_piece:
             t_total += time_over_distance(m, b, a_n, v, 0.0, s_stop)
-            xi, yi, yawi = advance_arc(xi, yi, yawi, s_stop * math.cos(theta) * direction, kappa)
+            travelled += s_stop / sec_t * direction
+            xi, yi, yaw1 = advance_arc(x, y, yaw, travelled, kappa)
             st = cell_status(obstacle, valid, res, xi, yi)
             if st != OK:
-                return st, xi, yi, yawi, 0.0
-            return OK, xi, yi, wrap_angle(yawi), t_total
+                return st, xi, yi, yaw1, 0.0
+            return OK, xi, yi, wrap_angle(yaw1), t_total
         reached, v, t, _ = advance_distance(m, b, a_n, v, s_piece, math.inf)
-        xi, yi, yawi = advance_arc(xi, yi, yawi, sigma, kappa)
+        if kappa == 0.0:
+            xi, yi = xi + sigma * c_yaw, yi + sigma * s_yaw
+        else:
+            c1 = c_yaw * c_step - s_yaw * s_step
+            s1 = s_yaw * c_step + c_yaw * s_step
+            xi, yi = xi + (s1 - s_yaw) / kappa, yi - (c1 - c_yaw) / kappa
+            c_yaw, s_yaw = c1, s1
+        travelled += sigma
         st = cell_status(obstacle, valid, res, xi, yi)
         if st != OK:
-            return st, xi, yi, yawi, 0.0
+            return st, xi, yi, yaw + kappa * travelled, 0.0
         t_total += t
-    return CANNOT_STOP, xi, yi, yawi, 0.0
+    return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
 
 
 @njit(cache=True)
