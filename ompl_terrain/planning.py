@@ -1,0 +1,380 @@
+"""One call to plan: run any registered planner on a :class:`TerrainProblem`, get a checked result.
+
+>>> result = plan(problem, "rrt", time_limit_s=10.0, seed=1)   # doctest: +SKIP
+>>> result.status, result.travel_time_s                       # doctest: +SKIP
+
+Every returned path is re-simulated (see :mod:`ompl_terrain.result`), so results from
+different planners compare apples to apples. OMPL's console output is quiet (warnings and
+errors only) by default; switch it with :func:`set_ompl_log_level`.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import ompl.base as ob
+import ompl.control as oc
+import ompl.util as ou
+
+from ompl_terrain.errors import ProblemError
+from ompl_terrain.ompl_space import state_values
+from ompl_terrain.planners.registry import make_planner, require_available
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.result import PlanResult, resimulate
+
+_LOG_LEVELS = {
+    "debug": ou.LOG_DEBUG,
+    "info": ou.LOG_INFO,
+    "warn": ou.LOG_WARN,
+    "warning": ou.LOG_WARN,
+    "error": ou.LOG_ERROR,
+    "none": ou.LOG_NONE,
+    "off": ou.LOG_NONE,
+}
+_MAX_SEED = 2**32 - 2
+
+
+def set_ompl_log_level(level: str = "warn") -> None:
+    """Set OMPL's console log level: "debug", "info", "warn" (default), "error" or "none"."""
+    key = str(level).strip().lower()
+    if key not in _LOG_LEVELS:
+        raise ProblemError(f"unknown OMPL log level {level!r}; use one of "
+                           f"{', '.join(sorted(set(_LOG_LEVELS)))}")
+    ou.setLogLevel(_LOG_LEVELS[key])
+
+
+
+def seed_ompl(seed: int) -> None:
+    """Seed OMPL's global RNG seed generator (``ou.RNG.setSeed``), silently.
+
+    Every OMPL RNG created afterwards (planner, samplers) draws its seed from it, so seeding
+    right before allocating the planner makes a run reproducible. ``seed`` (any int in
+    ``[0, 2**32 - 2]``) maps to OMPL seed ``seed + 1`` because OMPL rejects 0. The wheel logs
+    an error when re-seeding after random numbers were drawn, although re-seeding works; that
+    message is suppressed.
+    """
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        ou.RNG.setSeed(int(seed) + 1)
+    finally:
+        ou.setLogLevel(level)
+
+
+def _check_seed(seed: Any) -> int | None:
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or \
+            not 0 <= seed <= _MAX_SEED:
+        raise ProblemError(f"seed must be None or an integer in [0, {_MAX_SEED}], got {seed!r}")
+    return int(seed)
+
+
+def _check_time_limit(time_limit_s: Any) -> float:
+    if isinstance(time_limit_s, bool) or not isinstance(time_limit_s, (int, float, np.number)):
+        raise ProblemError(f"time_limit_s must be a number of seconds, got {time_limit_s!r}")
+    t = float(time_limit_s)
+    if not math.isfinite(t) or t <= 0.0:
+        raise ProblemError(f"time_limit_s must be > 0 and finite, got {time_limit_s!r}")
+    return t
+
+
+# --- planner parameters ------------------------------------------------------------------------
+_BASE_SETTERS = {name for name in dir(ob.Planner) if name.startswith("set")}
+
+
+def _snake(camel: str) -> str:
+    out = []
+    for ch in camel:
+        if ch.isupper() and out:
+            out.append("_")
+        out.append(ch.lower())
+    return "".join(out)
+
+
+def _camel_setter(name: str) -> str:
+    return "set" + "".join(part[:1].upper() + part[1:] for part in name.split("_"))
+
+
+def _is_python_planner(planner: ob.Planner) -> bool:
+    return type(planner).__module__.split(".")[0] != "ompl"
+
+
+def _param_set(planner: ob.Planner):
+    try:
+        return planner.params()
+    except TypeError:  # the 2.0.1 wheel cannot convert ob::ParamSet
+        return None
+
+
+def _settable_params(planner: ob.Planner) -> list[str]:
+    names = {_snake(m[3:]) for m in dir(planner)
+             if m.startswith("set") and len(m) > 3 and m not in _BASE_SETTERS}
+    if _is_python_planner(planner):
+        names |= {k for k, v in vars(planner).items()
+                  if not k.startswith("_") and not callable(v)}
+    ps = _param_set(planner)
+    if ps is not None:
+        try:
+            names |= set(ps.getParamNames())
+        except Exception:
+            pass
+    return sorted(names)
+
+
+def _declared_params(planner: ob.Planner) -> list[str]:
+    try:
+        text = planner.printSettings()
+    except Exception:
+        return []
+    if not isinstance(text, str):
+        return []
+    return [line.split("=", 1)[0].strip() for line in text.splitlines() if "=" in line]
+
+
+def apply_planner_params(planner: ob.Planner, planner_params: Mapping[str, Any] | None,
+                         planner_name: str = "") -> dict[str, Any]:
+    """Set parameters on an allocated planner; unknown names raise, listing the allowed ones.
+
+    Routes, in order: OMPL's ``params().setParam(name, str(value))`` (not convertible in the
+    2.0.1 wheel); a Python planner's ``set_params(**{name: value})`` method; a bound setter
+    ``set<CamelCase>`` (e.g. ``goal_bias`` -> ``RRT.setGoalBias``); a public attribute of a
+    Python ``ob.Planner`` subclass.
+    """
+    if not planner_params:
+        return {}
+    if not isinstance(planner_params, Mapping):
+        raise ProblemError(f"planner_params must be a mapping name -> value, "
+                           f"got {type(planner_params).__name__}")
+    label = planner_name or planner.getName()
+    applied: dict[str, Any] = {}
+    ps = _param_set(planner)
+    for name, value in planner_params.items():
+        if not isinstance(name, str) or not name:
+            raise ProblemError(f"planner parameter names must be strings, got {name!r}")
+        if ps is not None and ps.hasParam(name):
+            if not ps.setParam(name, str(value)):
+                raise ProblemError(f"planner {label!r}: invalid value {value!r} for {name!r}")
+            applied[name] = value
+            continue
+        if _is_python_planner(planner) and callable(getattr(planner, "set_params", None)):
+            planner.set_params(**{name: value})  # raises its own error for unknown names
+            applied[name] = value
+            continue
+        setter = _camel_setter(name)
+        if setter not in _BASE_SETTERS and hasattr(planner, setter):
+            try:
+                getattr(planner, setter)(value)
+            except TypeError as exc:
+                raise ProblemError(f"planner {label!r}: invalid value {value!r} for "
+                                   f"{name!r}: {exc}") from exc
+            applied[name] = value
+            continue
+        if _is_python_planner(planner) and not name.startswith("_") and \
+                hasattr(planner, name) and not callable(getattr(planner, name)):
+            setattr(planner, name, value)
+            applied[name] = value
+            continue
+        allowed = _settable_params(planner)
+        declared = [d for d in _declared_params(planner) if d not in allowed]
+        msg = f"planner {label!r} has no settable parameter {name!r}; allowed: " + \
+            (", ".join(allowed) if allowed else "none")
+        if declared:
+            msg += (f" (declared in OMPL but not settable through this wheel's bindings: "
+                    f"{', '.join(declared)})")
+        raise ProblemError(msg)
+    return applied
+
+
+# --- planning ----------------------------------------------------------------------------------
+def _status_name(status) -> str:
+    """OMPL's status text; the 2.0.1 wheel says "Unknown status" for INFEASIBLE, so fall back
+    to the enum name then."""
+    text = str(status)
+    if text.lower().startswith("unknown"):
+        name = getattr(_status_code(status), "name", None)
+        if name and name != "UNKNOWN":
+            return name.replace("_", " ").capitalize()
+    return text
+
+
+def _status_code(status):
+    try:
+        return status.getStatus()
+    except Exception:  # pragma: no cover
+        return status
+
+
+def _copy_path(path: oc.PathControl) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(states (n+1, 4), controls (n, 2), durations (n,)) copied out of an OMPL path at once."""
+    n_states = int(path.getStateCount())
+    states = np.array([state_values(path.getState(i)) for i in range(n_states)],
+                      dtype=np.float64).reshape(-1, 4)
+    n_controls = int(path.getControlCount())
+    controls = np.empty((n_controls, 2))
+    for i in range(n_controls):
+        c = path.getControl(i)
+        controls[i, 0] = float(c[0])
+        controls[i, 1] = float(c[1])
+    durations = np.array([float(d) for d in path.getControlDurations()],
+                         dtype=np.float64).reshape(-1)
+    return states, controls, durations
+
+
+def _graph_size(planner: ob.Planner, si) -> tuple[int | None, int | None]:
+    try:
+        pd = ob.PlannerData(si)
+        planner.getPlannerData(pd)
+        return int(pd.numVertices()), int(pd.numEdges())
+    except Exception:  # a planner without planner data support
+        return None, None
+
+
+def _search_statistics(planner: ob.Planner) -> dict[str, Any]:
+    fn = getattr(planner, "search_statistics", None)
+    if not callable(fn):
+        return {}
+    stats = fn()
+    return dict(stats) if stats else {}
+
+
+def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float = 10.0,
+         seed: int | None = None, planner_params: Mapping[str, Any] | None = None,
+         allow_approximate: bool = False) -> PlanResult:
+    """Run registered planner ``planner`` on ``problem`` for at most ``time_limit_s`` seconds.
+
+    ``seed`` (an int in ``[0, 2**32 - 2]``; None draws one, reported in ``result.seed``)
+    seeds OMPL right before the planner is allocated, so the same seed gives the same path.
+    ``planner_params`` go to the planner (see :func:`apply_planner_params`). An approximate
+    solution (the planner's closest approach) is reported as ``status="none"`` unless
+    ``allow_approximate`` is True. Bad input raises :class:`ProblemError` before any OMPL
+    call; planning that finds nothing returns ``status="none"`` with the reason.
+    """
+    if not isinstance(problem, TerrainProblem):
+        raise ProblemError(f"problem must be a TerrainProblem, got {type(problem).__name__}")
+    limit = _check_time_limit(time_limit_s)
+    seed = _check_seed(seed)
+    info = require_available(planner)
+    if planner_params is not None and not isinstance(planner_params, Mapping):
+        raise ProblemError(f"planner_params must be a mapping name -> value, "
+                           f"got {type(planner_params).__name__}")
+    if seed is None:
+        seed = random.SystemRandom().randrange(0, _MAX_SEED + 1)
+
+    ss = problem.simple_setup
+    si = problem.space_information
+    ss.clear()
+    seed_ompl(seed)
+    problem.goal_region.reset_rng()
+    pl = make_planner(info.name, si, problem)
+    applied = apply_planner_params(pl, planner_params, info.name)
+    ss.setPlanner(pl)
+    ss.setup()
+    problem.propagator.calls = 0
+    problem.validity_checker.calls = 0
+    t0 = time.perf_counter()
+    status = ss.solve(limit)
+    compute_s = time.perf_counter() - t0
+
+    code = _status_code(status)
+    planner_status = _status_name(status)
+    search_stats = _search_statistics(pl)
+    vertices, edges = _graph_size(pl, si)
+    if not vertices and "graph_vertices" in search_stats:
+        vertices = int(search_stats["graph_vertices"])
+    expanded = search_stats.get("expanded_nodes")
+    stats: dict[str, Any] = {
+        "ompl_planner": pl.getName(),
+        "ompl_compute_time_s": float(ss.getLastPlanComputationTime()),
+        "propagator_calls": problem.propagator.calls,
+        "validity_checks": problem.validity_checker.calls,
+        "planner_params": applied,
+        "problem": problem.describe(),
+    }
+    stats.update({k: v for k, v in search_stats.items() if k not in stats})
+    result = PlanResult(
+        planner=info.name, seed=seed, status="none", reason="", planner_status=planner_status,
+        compute_time_s=compute_s, time_limit_s=limit, graph_vertices=vertices,
+        graph_edges=edges, expanded_nodes=None if expanded is None else int(expanded),
+        stats=stats)
+
+    have = bool(ss.haveSolutionPath())
+    exact = bool(ss.haveExactSolutionPath())
+    if have and not exact:
+        try:
+            stats["approximate_goal_distance_m"] = float(
+                ss.getProblemDefinition().getSolutionDifference())
+        except Exception:
+            pass
+    if not have or (not exact and not allow_approximate):
+        result.reason = _no_path_reason(code, limit, compute_s, stats, search_stats, have)
+        return result
+
+    path = ss.getSolutionPath()
+    states, controls, durations = _copy_path(path)
+    result.path_control = oc.PathControl(path)
+    del path  # the handle dangles after the next ss.clear(); only copies leave this function
+    result.states, result.controls, result.durations = states, controls, durations
+    result.travel_time_s = float(durations.sum())
+    res = resimulate(problem, controls, durations, states)
+    dense = res.dense
+    (result.t, result.x, result.y, result.z, result.yaw, result.v, result.steer,
+     result.torque) = (dense[:, i].copy() for i in range(8))
+    result.valid = res.ok
+    result.resim_travel_time_s = res.travel_time_s
+    result.max_deviation_m = res.max_deviation_m
+    result.path_length_2d_m = res.path_length_2d_m
+    result.path_length_3d_m = res.path_length_3d_m
+    result.max_slope_deg = res.max_slope_deg
+    result.goal_distance_m = res.end_goal_distance_m
+    stats["max_heading_deviation_rad"] = res.max_heading_deviation_rad
+    if not res.ok:
+        result.status = "invalid"
+        result.invalid_reason = res.reason
+        result.reason = f"the planner's path fails on re-simulation: {res.reason}"
+    elif exact and not res.reaches_goal:
+        result.status = "invalid"
+        result.invalid_reason = (f"re-simulation: the path ends {res.end_goal_distance_m:.2f} m "
+                                 f"from the goal centre, outside the goal region")
+        result.reason = "the planner's path misses the goal on re-simulation"
+    elif exact:
+        result.status = "exact"
+        result.reason = "exact solution, re-simulated into the goal region"
+    else:
+        result.status = "approximate"
+        result.reason = (f"approximate solution: ends {res.end_goal_distance_m:.2f} m from "
+                         f"the goal centre")
+    return result
+
+
+def _no_path_reason(code, limit: float, compute_s: float, stats: dict, search_stats: dict,
+                    have_approx: bool) -> str:
+    PS = ob.PlannerStatus
+    extra = search_stats.get("reason")
+    if code == PS.INFEASIBLE:
+        base = "search space exhausted: the goal is unreachable from the start"
+    elif code == PS.ABORT:
+        base = "planner aborted"
+    elif code == PS.INVALID_START:
+        base = "the planner found no valid start state"
+    elif code == PS.INVALID_GOAL:
+        base = "the planner found the goal invalid"
+    elif code == PS.UNRECOGNIZED_GOAL_TYPE:
+        base = "the planner does not support this goal type"
+    elif code == PS.CRASH:
+        base = "the planner crashed"
+    elif code in (PS.TIMEOUT, PS.APPROXIMATE_SOLUTION) or compute_s >= 0.99 * limit:
+        base = f"time limit reached ({limit:g} s) without reaching the goal"
+    else:
+        base = f"no solution (planner status: {stats.get('ompl_planner', '')} {code})"
+    if have_approx and "approximate_goal_distance_m" in stats:
+        base += (f"; closest approach {stats['approximate_goal_distance_m']:.2f} m from the "
+                 f"goal centre (approximate solution discarded)")
+    if extra:
+        base += f"; {extra}"
+    return base

@@ -1,0 +1,263 @@
+"""One checked, comparable result type for every planner, and the re-simulation behind it.
+
+Every path a planner returns is re-simulated from its start with its controls by the same
+compiled propagator (:func:`ompl_terrain.vehicle.dynamics.simulate_controls`); the path arrays
+of a :class:`PlanResult` come from that dense re-simulated trajectory, and a path that
+collides, stalls or (for an exact solution) misses the goal on re-simulation is reported as
+``status="invalid"``, never as a success.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ompl_terrain.terrain import queries
+from ompl_terrain.vehicle import dynamics
+
+if TYPE_CHECKING:
+    from ompl_terrain.problem import TerrainProblem
+
+#: Status values of a PlanResult.
+STATUSES = ("exact", "approximate", "none", "invalid")
+#: Rounding slack (m, and rad for the heading) of the goal check of a re-simulated end: a
+#: planner may stop exactly on the region's edge and re-simulation reproduces it to ~1e-13.
+GOAL_SLACK = 1e-6
+
+
+@dataclass
+class Resimulation:
+    """Outcome of re-simulating a control path (all arrays copied, local metres, seconds)."""
+
+    ok: bool
+    """No obstacle, invalid cell, map edge, stall under drive, or slope-limit violation."""
+    reaches_goal: bool
+    """The re-simulated end pose lies in the goal region (to :data:`GOAL_SLACK`)."""
+    reason: str | None
+    """Why ``ok`` is False (None when it is True)."""
+    status_code: int
+    """:mod:`~ompl_terrain.vehicle.dynamics` status of the motion (``OK`` ...)."""
+    failed_control_index: int
+    """Index of the control where the motion failed, -1 when none did."""
+    boundary_states: np.ndarray
+    """``(k, 4)`` states ``(x, y, ψ, v)`` before each control, and the end state."""
+    dense: np.ndarray
+    """``(m, 8)`` rows ``(t, x, y, z, ψ, v, δ, u)`` at every propagation step."""
+    travel_time_s: float
+    """Time of the re-simulated motion (to the failure point if it failed)."""
+    max_deviation_m: float
+    """Largest 2-D distance between a planner state and its re-simulated counterpart."""
+    max_heading_deviation_rad: float
+    """Largest heading difference between a planner state and its re-simulated counterpart."""
+    path_length_2d_m: float
+    path_length_3d_m: float
+    max_slope_deg: float
+    """Largest |slope along the direction of travel| met (deg)."""
+    end_goal_distance_m: float
+    """2-D distance of the re-simulated end from the goal centre."""
+
+
+def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndarray,
+               planner_states: np.ndarray | None = None) -> Resimulation:
+    """Re-simulate ``controls (n, 2)`` held for ``durations (n,)`` from the problem's start.
+
+    The motion is stepped at the problem's propagation step (the same steps OMPL took), so a
+    path from the OMPL propagator reproduces to rounding. ``planner_states (n + 1, 4)``, the
+    planner's own ``(x, y, ψ, v)`` before each control and at the end, gives the deviation.
+    The slope limit of the problem (``max_pose_slope_deg``) is checked at every step.
+    """
+    controls = np.ascontiguousarray(controls, dtype=np.float64).reshape(-1, 2)
+    durations = np.ascontiguousarray(durations, dtype=np.float64).reshape(-1)
+    if controls.shape[0] != durations.shape[0]:
+        raise ValueError(f"{controls.shape[0]} controls but {durations.shape[0]} durations")
+    elev, obst, valid, res = problem.terrain.grids()
+    start = np.array(problem.start, dtype=np.float64)
+    st, failed, boundary, dense6 = dynamics.simulate_controls(
+        elev, obst, valid, res, problem.params, start, controls, durations,
+        float(problem.propagation_step_s))
+    boundary = np.array(boundary)
+    dense6 = np.array(dense6)
+    m = dense6.shape[0]
+    dense = np.empty((m, 8))
+    dense[:, 0:3] = dense6[:, 0:3]
+    dense[:, 4:6] = dense6[:, 3:5]
+    idx = dense6[:, 5].astype(np.int64)
+    if controls.shape[0]:
+        dense[:, 6:8] = controls[np.clip(idx, 0, controls.shape[0] - 1)]
+    else:
+        dense[:, 6:8] = 0.0
+    slopes = np.empty(m)
+    for i in range(m):
+        x, y, yaw = float(dense[i, 1]), float(dense[i, 2]), float(dense[i, 4])
+        dense[i, 3] = queries.elevation_at(elev, res, x, y)
+        slopes[i] = abs(queries.directional_slope_rad(elev, res, x, y, yaw))
+
+    ok = st == dynamics.OK
+    reason = None
+    if not ok:
+        x, y = dense[-1, 1], dense[-1, 2]
+        reason = (f"re-simulation: {dynamics.STATUS_NAMES[st]} at control {failed} "
+                  f"(t = {dense[-1, 0]:.2f} s, x = {x:.2f} m, y = {y:.2f} m)")
+    elif problem.max_pose_slope_deg is not None:
+        limit = math.radians(problem.max_pose_slope_deg)
+        for i in range(m):
+            x, y = float(dense[i, 1]), float(dense[i, 2])
+            if queries.max_slope_rad(elev, res, x, y) > limit:
+                ok = False
+                reason = (f"re-simulation: slope beyond max_pose_slope_deg "
+                          f"({problem.max_pose_slope_deg} deg) at t = {dense[i, 0]:.2f} s "
+                          f"(x = {x:.2f} m, y = {y:.2f} m)")
+                break
+
+    end = boundary[-1]
+    reaches_goal = bool(ok and problem.is_goal(float(end[0]), float(end[1]), float(end[2]),
+                                               slack=GOAL_SLACK))
+    max_dev = 0.0
+    max_dev_yaw = 0.0
+    if planner_states is not None:
+        ps = np.asarray(planner_states, dtype=np.float64).reshape(-1, 4)
+        k = min(ps.shape[0], boundary.shape[0])
+        if k:
+            d = np.hypot(ps[:k, 0] - boundary[:k, 0], ps[:k, 1] - boundary[:k, 1])
+            dyaw = np.abs(np.remainder(ps[:k, 2] - boundary[:k, 2] + np.pi, 2 * np.pi) - np.pi)
+            max_dev = float(np.nanmax(d)) if np.isfinite(d).any() else math.inf
+            max_dev_yaw = float(np.nanmax(dyaw)) if np.isfinite(dyaw).any() else math.inf
+    dxy = np.hypot(np.diff(dense[:, 1]), np.diff(dense[:, 2]))
+    dz = np.diff(dense[:, 3])
+    return Resimulation(
+        ok=bool(ok), reaches_goal=reaches_goal, reason=reason, status_code=int(st),
+        failed_control_index=int(failed), boundary_states=boundary, dense=dense,
+        travel_time_s=float(dense[-1, 0]) if m else 0.0,
+        max_deviation_m=max_dev, max_heading_deviation_rad=max_dev_yaw,
+        path_length_2d_m=float(dxy.sum()), path_length_3d_m=float(np.hypot(dxy, dz).sum()),
+        max_slope_deg=float(math.degrees(slopes.max())) if m else 0.0,
+        end_goal_distance_m=problem.goal_distance_m(float(end[0]), float(end[1])),
+    )
+
+
+@dataclass
+class PlanResult:
+    """What :func:`ompl_terrain.planning.plan` returns, the same for every planner.
+
+    ``status``: ``"exact"`` (a re-simulated path reaches the goal region), ``"approximate"``
+    (only with ``allow_approximate=True``: a valid path that ends short of the goal),
+    ``"none"`` (no path; ``reason`` says why: time limit reached, search space exhausted ...)
+    or ``"invalid"`` (the planner returned a path that collides, stalls or misses the goal
+    on re-simulation; ``invalid_reason`` says how). Only ``"exact"`` is a success.
+
+    The path arrays (one entry per propagation step of the re-simulated trajectory) are
+    ``t`` (s), ``x``, ``y``, ``z`` (m, local), ``yaw`` ψ (rad), ``v`` (signed m/s),
+    ``steer`` δ (rad) and ``torque`` u (command in [-1, 1]) — the control in force during the
+    step that ends at that state (the first control for the start row); they are None when
+    there is no path.
+    """
+
+    planner: str
+    seed: int | None
+    status: str
+    reason: str
+    planner_status: str
+    """OMPL's own PlannerStatus text ("Exact solution", "Timeout", ...)."""
+    compute_time_s: float
+    time_limit_s: float
+    valid: bool = False
+    """The returned path re-simulated without collision or stall (False when no path)."""
+    invalid_reason: str | None = None
+    travel_time_s: float | None = None
+    """Sum of the path's control durations (s), as the planner reports it."""
+    resim_travel_time_s: float | None = None
+    max_deviation_m: float | None = None
+    path_length_2d_m: float | None = None
+    path_length_3d_m: float | None = None
+    max_slope_deg: float | None = None
+    goal_distance_m: float | None = None
+    """2-D distance of the (re-simulated) path's end from the goal centre."""
+    graph_vertices: int | None = None
+    graph_edges: int | None = None
+    expanded_nodes: int | None = None
+    t: np.ndarray | None = None
+    x: np.ndarray | None = None
+    y: np.ndarray | None = None
+    z: np.ndarray | None = None
+    yaw: np.ndarray | None = None
+    v: np.ndarray | None = None
+    steer: np.ndarray | None = None
+    torque: np.ndarray | None = None
+    states: np.ndarray | None = None
+    """``(n + 1, 4)`` planner states ``(x, y, ψ, v)`` at the control boundaries."""
+    controls: np.ndarray | None = None
+    """``(n, 2)`` controls ``(δ, u)``."""
+    durations: np.ndarray | None = None
+    """``(n,)`` control durations (s)."""
+    path_control: Any = None
+    """A private copy of the ``oc.PathControl`` (safe after ``ss.clear()`` or a re-solve)."""
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True only for an exact solution that re-simulated cleanly into the goal region."""
+        return self.status == "exact"
+
+    @property
+    def n_controls(self) -> int:
+        return 0 if self.controls is None else int(self.controls.shape[0])
+
+    def path_array(self) -> np.ndarray | None:
+        """``(m, 8)`` array of the columns ``t, x, y, z, ψ, v, δ, u`` (None without a path)."""
+        if self.t is None:
+            return None
+        return np.column_stack([self.t, self.x, self.y, self.z, self.yaw, self.v,
+                                self.steer, self.torque])
+
+    def to_dict(self, include_path: bool = True) -> dict[str, Any]:
+        """A JSON-ready dict (arrays become lists, NaN/inf become None; no OMPL objects).
+
+        Stats whose key starts with ``_`` (bulky diagnostics such as expanded positions) are
+        left out.
+        """
+        out: dict[str, Any] = {}
+        for name in ("planner", "seed", "status", "reason", "planner_status", "success",
+                     "valid", "invalid_reason", "compute_time_s", "time_limit_s",
+                     "travel_time_s", "resim_travel_time_s", "max_deviation_m",
+                     "path_length_2d_m", "path_length_3d_m", "max_slope_deg",
+                     "goal_distance_m", "graph_vertices", "graph_edges", "expanded_nodes"):
+            out[name] = _jsonable(getattr(self, name))
+        out["stats"] = _jsonable({k: v for k, v in self.stats.items()
+                                  if not str(k).startswith("_")})
+        if include_path:
+            out["path"] = None if self.t is None else {
+                name: _jsonable(getattr(self, name))
+                for name in ("t", "x", "y", "z", "yaw", "v", "steer", "torque")}
+            out["controls"] = _jsonable(self.controls)
+            out["durations"] = _jsonable(self.durations)
+            out["states"] = _jsonable(self.states)
+        return out
+
+    def summary(self) -> str:
+        """One line for logs and the CLI."""
+        if self.travel_time_s is None:
+            return (f"{self.planner}: {self.status} ({self.reason}) in "
+                    f"{self.compute_time_s:.2f} s")
+        return (f"{self.planner}: {self.status}, travel {self.travel_time_s:.1f} s, "
+                f"length {self.path_length_2d_m:.1f} m, max slope {self.max_slope_deg:.1f} deg, "
+                f"computed in {self.compute_time_s:.2f} s ({self.reason})")
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
