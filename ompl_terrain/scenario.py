@@ -13,7 +13,6 @@ import math
 import os
 import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -35,11 +34,12 @@ def bundled_dir() -> Path:
     return beside if beside.is_dir() else Path.cwd() / "scenarios"
 
 DEFAULT_PLANNERS = ("hybrid_astar", "rrt", "kpiece", "est")
+SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "scenario.schema.json"
+"""The JSON Schema every scenario file is validated against."""
 
 
 def _schema() -> dict[str, Any]:
-    text = resources.files("ompl_terrain").joinpath("schemas/scenario.schema.json").read_text()
-    return json.loads(text)
+    return json.loads(SCHEMA_PATH.read_text())
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import ompl.control as oc
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
 from ompl_terrain.planners.heuristics import HeuristicCache
-from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
+from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
 
 
 def declared_params() -> dict[str, tuple[Any, str]]:
@@ -107,14 +107,22 @@ class HybridAStar(ob.Planner):
             if self.config.heuristic != "terrain" else None,
         }
         if outcome.status == "exact":
+            segments = outcome.segments
+            if self.config.retime:
+                retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw),
+                                      outcome.moves, self.config.primitive_length_m)
+                self._stats["retime_failure"] = why
+                if why is None:
+                    segments = retimed
+                    self._stats["retimed_travel_time_s"] = sum(g.duration_s for g in retimed)
             self.getProblemDefinition().addSolutionPath(
-                self._path_control(outcome), False, 0.0, self.getName())
+                self._path_control(segments), False, 0.0, self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
         if outcome.status == "exhausted":
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
         return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
 
-    def _path_control(self, outcome: Any) -> oc.PathControl:
+    def _path_control(self, segments: list[Segment]) -> oc.PathControl:
         si = self._si
         path = oc.PathControl(si)
         state = si.allocState()
@@ -122,7 +130,7 @@ class HybridAStar(ob.Planner):
         set_state(state, sx, sy, syaw, 0.0)
         path.append(state)
         control = si.allocControl()
-        for seg in outcome.segments:
+        for seg in segments:
             set_state(state, *seg.end_state)
             control[0] = seg.steering_rad
             control[1] = seg.torque_command

@@ -54,6 +54,9 @@ class SearchConfig:
     """``"eq16"`` (3D distance / v_max, the paper), ``"obstacle"`` (max with an admissible
     obstacle-aware grid search) or ``"terrain"`` (max with a slope-aware guidance grid; not
     admissible). See :mod:`ompl_terrain.planners.heuristics`."""
+    retime: bool = True
+    """Re-time the found path over the real terrain before returning it (see :func:`retime`):
+    the returned controls then drive the vehicle along the planned primitives."""
     batch_expansions: int = 4096
     """Expansions per compiled batch between termination checks (adapted to ~5 ms)."""
 
@@ -98,8 +101,12 @@ class SearchOutcome:
     """``"exact"`` (goal reached), ``"exhausted"`` (no path at this resolution) or
     ``"timeout"``."""
     segments: list[Segment] = field(default_factory=list)
+    """The path as the search computed it (its dynamics mode, its substep)."""
     cost_s: float = math.nan
     """Travel time of the path as the search's dynamics model computed it (s)."""
+    moves: list[tuple[str, float, int]] = field(default_factory=list)
+    """The path as manoeuvres ``(kind, steering_rad, direction)``, kind ``"stop"`` (brake to
+    rest) or ``"drive"`` (one primitive at full torque): what :func:`retime` replays."""
 
 
 class _Arrays:
@@ -265,6 +272,7 @@ class HybridAStarSearch:
         chain.reverse()
         elev, obst, valid, res = self.terrain.grids()
         segments: list[Segment] = []
+        moves: list[tuple[str, float, int]] = []
         mode = DYNAMICS_MODES[self.config.dynamics]
         for parent, child in zip(chain[:-1], chain[1:], strict=True):
             d0, d1 = int(a.ndir[parent]), int(a.ndir[child])
@@ -275,6 +283,7 @@ class HybridAStarSearch:
                     elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
                     self.config.substep_m)
                 segments.append(Segment(steer0, float(-d0), t_stop, (x, y, yaw, 0.0)))
+                moves.append(("stop", steer0, d0))
                 v = 0.0
             steer1 = float(self.steering_rad[a.nsteer[child]])
             st, x1, y1, yaw1, v1, t1, _ = dynamics.simulate_arc(
@@ -282,7 +291,8 @@ class HybridAStarSearch:
                 self.config.primitive_length_m, self.config.substep_m, mode)
             assert st == dynamics.OK, "a stored edge no longer simulates"
             segments.append(Segment(steer1, float(d1), t1, (x1, y1, yaw1, v1 * d1)))
-        return SearchOutcome("exact", segments, float(a.ng[goal_node]))
+            moves.append(("drive", steer1, d1))
+        return SearchOutcome("exact", segments, float(a.ng[goal_node]), moves)
 
     # --- reporting ----------------------------------------------------------------------
     def statistics(self) -> dict[str, float | int]:
@@ -306,3 +316,42 @@ class HybridAStarSearch:
             "search_time_s": self.search_time_s,
             "search_memory_bytes": self.arrays.nbytes,
         }
+
+
+RETIME_SUBSTEP_M = 0.05
+"""Integration substep (m) of :func:`retime`: fine enough that the time-domain propagator
+replays the result to millimetres per primitive."""
+
+
+def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, float, float],
+           moves: list[tuple[str, float, int]], primitive_length_m: float,
+           substep_m: float = RETIME_SUBSTEP_M) -> tuple[list[Segment], str | None]:
+    """Replay a path's manoeuvres over the real terrain (integrated mode, fine substeps).
+
+    The search's own durations come from its dynamics mode (the paper's one slope per
+    primitive is off by several percent from rest on a slope), so they would not drive the
+    vehicle along the planned primitives. This chains the true speeds from the start and
+    returns ``(segments, None)``, or ``(segments so far, reason)`` when a manoeuvre fails on
+    the real terrain (a stall or a collision the search's model did not see).
+    """
+    elev, obst, valid, res = terrain.grids()
+    p = vehicle.as_array()
+    x, y, yaw = start
+    v = 0.0
+    out: list[Segment] = []
+    for kind, steer, direction in moves:
+        if kind == "stop":
+            st, x, y, yaw, t = dynamics.simulate_stop(elev, obst, valid, res, p, x, y, yaw, v,
+                                                      direction, steer, substep_m)
+            if st != dynamics.OK:
+                return out, f"stop {len(out)}: {dynamics.STATUS_NAMES[st]}"
+            out.append(Segment(steer, float(-direction), t, (x, y, yaw, 0.0)))
+            v = 0.0
+            continue
+        st, x, y, yaw, v, t, _ = dynamics.simulate_arc(
+            elev, obst, valid, res, p, x, y, yaw, v, direction, steer, primitive_length_m,
+            substep_m, dynamics.MODE_INTEGRATED)
+        if st != dynamics.OK:
+            return out, f"primitive {len(out)}: {dynamics.STATUS_NAMES[st]}"
+        out.append(Segment(steer, float(direction), t, (x, y, yaw, v * direction)))
+    return out, None

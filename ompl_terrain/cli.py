@@ -1,0 +1,277 @@
+"""The ``ompl-terrain`` command: plan, compare, list scenarios and planners, convert terrain.
+
+Exit codes: 0 success, 1 no path found, 2 bad input (a one-line error naming the problem;
+the traceback only with ``--verbose``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ompl_terrain.errors import OmplTerrainError
+
+EXIT_OK = 0
+EXIT_NO_PATH = 1
+EXIT_BAD_INPUT = 2
+
+
+class _Console:
+    """Where the command talks: summaries on stdout, progress on a terminal's stderr only."""
+
+    def __init__(self, quiet: bool, verbose: bool) -> None:
+        self.quiet = quiet
+        self.verbose = verbose
+        self.tty = sys.stderr.isatty()
+        self._t0 = time.monotonic()
+
+    def out(self, text: str = "") -> None:
+        if not self.quiet:
+            print(text)
+
+    def detail(self, text: str) -> None:
+        if self.verbose and not self.quiet:
+            print(text)
+
+    def progress(self, done: int, total: int, label: str) -> None:
+        if self.verbose and not self.quiet:
+            print(f"[{done}/{total}] {label}")
+        elif self.tty and not self.quiet:
+            elapsed = time.monotonic() - self._t0
+            eta = elapsed / done * (total - done) if done else math.nan
+            sys.stderr.write(f"\r[{done}/{total}] {label[:50]:50s} ETA {eta:5.0f} s")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    def note(self, text: str) -> None:
+        """A transient status line on a terminal (e.g. before a long planning call)."""
+        if self.tty and not self.quiet and not self.verbose:
+            sys.stderr.write(f"\r{text[:78]:78s}\r")
+            sys.stderr.flush()
+        else:
+            self.detail(text)
+
+
+def _out_dir(arg: str | None, scenario_name: str, command: str) -> Path:
+    out = Path(arg) if arg else Path("out") / f"{scenario_name}-{command}"
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _summary_lines(result: Any) -> list[str]:
+    def f(v: float | None, unit: str, digits: int = 2) -> str:
+        return "-" if v is None else f"{v:.{digits}f} {unit}"
+
+    return [
+        f"planner        {result.planner} (seed {result.seed})",
+        f"status         {result.status}: {result.reason}",
+        f"travel time    {f(result.resim_travel_time_s, 's')} (re-simulated; planner "
+        f"{f(result.travel_time_s, 's')})",
+        f"path length    {f(result.path_length_2d_m, 'm', 1)} 2D, "
+        f"{f(result.path_length_3d_m, 'm', 1)} 3D",
+        f"max slope      {f(result.max_slope_deg, 'deg', 1)}",
+        f"compute time   {f(result.compute_time_s, 's', 3)} (limit {result.time_limit_s:g} s)",
+        f"nodes          {result.expanded_nodes if result.expanded_nodes is not None else '-'} "
+        f"expanded, {result.graph_vertices if result.graph_vertices is not None else '-'} "
+        f"graph vertices",
+        f"re-sim         max deviation {f(result.max_deviation_m, 'm', 3)}",
+    ]
+
+
+def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
+    from ompl_terrain.export import write_csv, write_geojson, write_json
+    from ompl_terrain.figures import path_figure, profile_figure
+
+    terrain = scenario.terrain()
+    written = [write_json({"scenario": scenario.name, "variant": case.variant,
+                           "result": result.to_dict(include_path=False)},
+                          out / "summary.json")]
+    if result.x is not None:
+        written.append(write_geojson(result, terrain, out / "path.geojson"))
+        written.append(write_csv(result, out / "path.csv"))
+        profile_figure(result, path=out / "profile.png")
+        written.append(out / "profile.png")
+    path_figure(terrain, [result], start=case.start, goal=case.goal[:2],
+                expanded_xy=result.stats.get("_expanded_xy"),
+                title=f"{scenario.name} [{case.variant}] — {result.planner}: {result.status}",
+                path=out / "path.png")
+    written.append(out / "path.png")
+    return written
+
+
+def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
+    from ompl_terrain.compare import plan_case
+    from ompl_terrain.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    case = scenario.case(args.variant)
+    planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
+    con.note(f"planning {scenario.name} with {planner} ...")
+    result = plan_case(scenario, case, planner, seed=args.seed, time_limit_s=args.time_limit)
+    out = _out_dir(args.out, scenario.name, "plan")
+    written = _write_plan_outputs(out, scenario, case, result)
+    con.out(f"scenario       {scenario.name} [{case.variant}]")
+    for line in _summary_lines(result):
+        con.out(line)
+    con.out(f"wrote          {', '.join(str(p) for p in written)}")
+    return EXIT_OK if result.success else EXIT_NO_PATH
+
+
+def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
+    from ompl_terrain.compare import compare
+    from ompl_terrain.export import write_json
+    from ompl_terrain.figures import path_figure
+    from ompl_terrain.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    planners = [p.strip() for p in args.planners.split(",")] if args.planners else None
+    if args.runs is not None and args.runs < 1:
+        raise OmplTerrainError(f"--runs must be >= 1, got {args.runs}")
+    comparison = compare(scenario, planners=planners, runs=args.runs,
+                         time_limit_s=args.time_limit, progress=con.progress)
+    out = _out_dir(args.out, scenario.name, "compare")
+    table = comparison.table()
+    con.out(f"scenario {scenario.name}: {len(comparison.runs)} runs")
+    con.out(table)
+    write_json({"scenario": scenario.name, "rows": comparison.rows(),
+                "runs": [{"variant": r.variant, "planner": r.planner, "run": r.run,
+                          **r.result.to_dict(include_path=False)} for r in comparison.runs]},
+               out / "compare.json")
+    (out / "compare.txt").write_text(table + "\n")
+    best = comparison.best_results()
+    written = [out / "compare.json", out / "compare.txt"]
+    for case in comparison.cases:
+        results = [r for (variant, _), r in best.items() if variant == case.variant]
+        name = f"paths-{case.variant}.png" if len(comparison.cases) > 1 else "paths.png"
+        path_figure(scenario.terrain(), results, start=case.start, goal=case.goal[:2],
+                    colour_by_speed=False, title=f"{scenario.name} [{case.variant}]",
+                    path=out / name)
+        written.append(out / name)
+    con.out(f"wrote {', '.join(str(p) for p in written)}")
+    return EXIT_OK if any(r.result.success for r in comparison.runs) else EXIT_NO_PATH
+
+
+def cmd_scenarios(args: argparse.Namespace, con: _Console) -> int:
+    from ompl_terrain.scenario import bundled_scenarios
+
+    for name, desc in bundled_scenarios().items():
+        print(f"{name:22s} {desc}")
+    return EXIT_OK
+
+
+def cmd_planners(args: argparse.Namespace, con: _Console) -> int:
+    from ompl_terrain.planners.registry import available_planners
+
+    for info in available_planners(include_unavailable=True):
+        print(str(info))
+    return EXIT_OK
+
+
+def cmd_terrain(args: argparse.Namespace, con: _Console) -> int:
+    import json
+
+    from ompl_terrain.terrain.loaders import load_terrain
+    from ompl_terrain.terrain.plot import plot_terrain, save_figure
+    from ompl_terrain.terrain.raster import write_geotiff
+
+    options: dict[str, Any] = {"obstacle_tolerance_m": args.obstacle_tolerance,
+                               "inflation_radius_m": args.inflation}
+    if args.resolution is not None:
+        options["resolution_m"] = args.resolution
+    terrain = load_terrain(args.source, dsm=args.dsm, **options)
+    con.out(json.dumps(terrain.statistics(), indent=2))
+    if args.out:
+        write_geotiff(terrain, args.out)
+        png = Path(args.out).with_suffix(".png")
+        con.out(f"wrote {args.out}")
+    else:
+        png = Path(args.source).with_suffix(".hillshade.png").name
+        png = Path(png)
+    ax = plot_terrain(terrain)
+    save_figure(ax.figure, png)
+    con.out(f"wrote {png}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ompl-terrain",
+        description="Near time-optimal planning for a 4WD vehicle over terrain, with OMPL.")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    common.add_argument("-v", "--verbose", action="store_true",
+                        help="a line per run, tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("plan", parents=[common], help="plan one scenario with one planner")
+    p.add_argument("scenario", help="scenario file, or the name of a bundled scenario")
+    p.add_argument("--planner", help="registry name (default: the scenario's first planner)")
+    p.add_argument("--variant", help="scenario variant (default: the first)")
+    p.add_argument("--time-limit", type=float, help="seconds (default: the scenario's)")
+    p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    p.add_argument("--out", help="output folder (default: out/SCENARIO-plan)")
+    p.set_defaults(func=cmd_plan)
+
+    c = sub.add_parser("compare", parents=[common],
+                       help="every planner and variant of a scenario, side by side")
+    c.add_argument("scenario")
+    c.add_argument("--planners", help="comma-separated registry names")
+    c.add_argument("--runs", type=int, help="seeded runs per planner")
+    c.add_argument("--time-limit", type=float, help="seconds per run")
+    c.add_argument("--out", help="output folder (default: out/SCENARIO-compare)")
+    c.set_defaults(func=cmd_compare)
+
+    s = sub.add_parser("scenarios", parents=[common], help="list the bundled scenarios")
+    s.set_defaults(func=cmd_scenarios)
+    pl = sub.add_parser("planners", parents=[common],
+                        help="list registered planners (and unavailable ones, with why)")
+    pl.set_defaults(func=cmd_planners)
+
+    t = sub.add_parser("terrain", parents=[common],
+                       help="convert points or rasters into a map; print its statistics")
+    t.add_argument("source", help="GeoTIFF DTM, or a point file (.xyz/.txt/.csv/.las/.laz)")
+    t.add_argument("--dsm", help="GeoTIFF DSM for obstacles")
+    t.add_argument("--out", help="write the map as a GeoTIFF (and a hillshade PNG beside it)")
+    t.add_argument("--resolution", type=float, help="grid resolution for points (m)")
+    t.add_argument("--obstacle-tolerance", type=float, default=0.5,
+                   help="DSM - DTM above this is an obstacle (m, default 0.5)")
+    t.add_argument("--inflation", type=float, default=0.0,
+                   help="grow obstacles by this radius (m, default 0)")
+    t.set_defaults(func=cmd_terrain)
+
+    from ompl_terrain.bench.cli import add_bench_commands
+
+    add_bench_commands(sub, common)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    con = _Console(getattr(args, "quiet", False), getattr(args, "verbose", False))
+    if args.time_limit is not None if hasattr(args, "time_limit") else False:
+        if not args.time_limit > 0:
+            print(f"ompl-terrain: error: --time-limit must be > 0 s, got {args.time_limit}",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+    try:
+        return int(args.func(args, con))
+    except OmplTerrainError as exc:
+        if con.verbose:
+            traceback.print_exc()
+        print(f"ompl-terrain: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("ompl-terrain: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

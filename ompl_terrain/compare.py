@@ -1,0 +1,131 @@
+"""Run planners on a scenario's cases and summarise them side by side."""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ompl_terrain.planning import plan
+from ompl_terrain.result import PlanResult
+from ompl_terrain.scenario import Case, Scenario
+
+ProgressFn = Callable[[int, int, str], None]
+
+
+@dataclass
+class CaseRun:
+    """One planner run on one case of a scenario."""
+
+    variant: str
+    planner: str
+    run: int
+    result: PlanResult
+
+
+@dataclass
+class Comparison:
+    """All runs of a comparison, with the per-(variant, planner) summary table."""
+
+    scenario: Scenario
+    cases: list[Case]
+    runs: list[CaseRun] = field(default_factory=list)
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One row per (variant, planner): success rate and medians over successful runs."""
+        out = []
+        keys = []
+        for r in self.runs:
+            if (r.variant, r.planner) not in keys:
+                keys.append((r.variant, r.planner))
+        for variant, planner in keys:
+            rs = [r.result for r in self.runs if r.variant == variant and r.planner == planner]
+            ok = [r for r in rs if r.success]
+            out.append({
+                "variant": variant,
+                "planner": planner,
+                "runs": len(rs),
+                "success_rate": len(ok) / len(rs),
+                "median_travel_time_s": _median([r.resim_travel_time_s for r in ok]),
+                "median_compute_time_s": _median([r.compute_time_s for r in rs]),
+                "median_path_length_m": _median([r.path_length_2d_m for r in ok]),
+                "median_max_slope_deg": _median([r.max_slope_deg for r in ok]),
+                "median_expanded_nodes": _median([r.expanded_nodes for r in ok
+                                                  if r.expanded_nodes is not None]),
+                "failures": sorted({r.reason for r in rs if not r.success}),
+            })
+        return out
+
+    def table(self) -> str:
+        """The summary as a fixed-width text table."""
+        head = (f"{'variant':14s} {'planner':13s} {'success':>8s} {'travel s':>9s} "
+                f"{'compute s':>10s} {'length m':>9s} {'slope°':>7s} {'nodes':>9s}")
+        lines = [head, "-" * len(head)]
+        for row in self.rows():
+            lines.append(
+                f"{row['variant'][:14]:14s} {row['planner'][:13]:13s} "
+                f"{row['success_rate'] * 100:7.0f}% {_fmt(row['median_travel_time_s'], 9, 1)} "
+                f"{_fmt(row['median_compute_time_s'], 10, 2)} "
+                f"{_fmt(row['median_path_length_m'], 9, 1)} "
+                f"{_fmt(row['median_max_slope_deg'], 7, 1)} "
+                f"{_fmt(row['median_expanded_nodes'], 9, 0)}")
+        return "\n".join(lines)
+
+    def best_results(self) -> dict[tuple[str, str], PlanResult]:
+        """Per (variant, planner), the fastest successful run (else the first run)."""
+        best: dict[tuple[str, str], PlanResult] = {}
+        for r in self.runs:
+            key = (r.variant, r.planner)
+            cur = best.get(key)
+            if cur is None or (r.result.success and (not cur.success or (
+                    r.result.resim_travel_time_s or 0) < (cur.resim_travel_time_s or 0))):
+                best[key] = r.result
+        return best
+
+
+def _median(values: Sequence[float | int | None]) -> float | None:
+    vals = [float(v) for v in values if v is not None]
+    return statistics.median(vals) if vals else None
+
+
+def _fmt(value: float | None, width: int, digits: int) -> str:
+    return f"{'-':>{width}s}" if value is None else f"{value:{width}.{digits}f}"
+
+
+def plan_case(scenario: Scenario, case: Case, planner: str, *, seed: int | None = None,
+              time_limit_s: float | None = None) -> PlanResult:
+    """Plan one case of a scenario with one of its planners (or any registered planner)."""
+    spec = next((p for p in case.planners if p.name == planner), None)
+    params = spec.params if spec else {}
+    limit = time_limit_s or (spec.time_limit_s if spec else 10.0)
+    return plan(scenario.problem(case), planner, time_limit_s=limit,
+                seed=scenario.seed if seed is None else seed, planner_params=params)
+
+
+def compare(scenario: Scenario, *, planners: list[str] | None = None, runs: int | None = None,
+            time_limit_s: float | None = None, variants: list[str] | None = None,
+            progress: ProgressFn | None = None) -> Comparison:
+    """Every planner on every case (variant) of ``scenario``, ``runs`` seeded runs each.
+
+    Run ``k`` uses seed ``scenario.seed + k``. ``progress(done, total, label)`` is called
+    after each run.
+    """
+    cases = scenario.cases(planners, time_limit_s)
+    if variants:
+        cases = [c for c in cases if c.variant in variants]
+    n_runs = runs or scenario.runs
+    comparison = Comparison(scenario, cases)
+    total = sum(len(c.planners) for c in cases) * n_runs
+    done = 0
+    for case in cases:
+        problem = scenario.problem(case)
+        for spec in case.planners:
+            for k in range(n_runs):
+                result = plan(problem, spec.name, time_limit_s=spec.time_limit_s,
+                              seed=scenario.seed + k, planner_params=spec.params)
+                comparison.runs.append(CaseRun(case.variant, spec.name, k, result))
+                done += 1
+                if progress is not None:
+                    progress(done, total, f"{case.variant}/{spec.name} #{k}: {result.status}")
+    return comparison

@@ -1,0 +1,107 @@
+"""Writing plan results: GeoJSON in the map's CRS, CSV, and a JSON summary.
+
+Nothing half-written: every file goes to a temporary name beside its target and is renamed
+into place once complete.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from ompl_terrain.result import PlanResult, _jsonable
+from ompl_terrain.terrain.map import TerrainMap
+
+CSV_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "v_m_s", "steer_rad", "torque_cmd")
+
+
+def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[str]], None]) -> Path:
+    """Call ``write(file)`` on a temporary file beside ``path``, then rename it into place."""
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "w", newline="") as fh:
+            write(fh)
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return target
+
+
+def path_geojson(result: PlanResult, terrain: TerrainMap) -> dict[str, Any]:
+    """The re-simulated path as a GeoJSON FeatureCollection in the map's CRS.
+
+    One LineString feature (the path, with the run's summary as properties) and one Point
+    feature per vertex with ``t_s``, ``v_m_s``, ``z_m``, ``yaw_deg``, ``steer_deg`` and
+    ``torque_cmd``. Coordinates are world metres (map CRS); QGIS opens it as is.
+    """
+    if result.x is None:
+        raise ValueError(f"{result.planner}: no path to export ({result.reason})")
+    xw = result.x + terrain.origin_x_m
+    yw = result.y + terrain.origin_y_m
+    coords = [[float(a), float(b), float(c)] for a, b, c in zip(xw, yw, result.z, strict=True)]
+    summary = {k: v for k, v in result.to_dict(include_path=False).items() if k != "stats"}
+    features: list[dict[str, Any]] = [{
+        "type": "Feature",
+        "geometry": {"type": "LineString", "coordinates": coords},
+        "properties": {"kind": "path", **summary},
+    }]
+    for i, c in enumerate(coords):
+        features.append({
+            "type": "Feature",
+            "geometry": {"type": "Point", "coordinates": c},
+            "properties": {
+                "kind": "vertex", "index": i, "t_s": float(result.t[i]),
+                "v_m_s": float(result.v[i]), "z_m": float(result.z[i]),
+                "yaw_deg": math.degrees(float(result.yaw[i])),
+                "steer_deg": math.degrees(float(result.steer[i])),
+                "torque_cmd": float(result.torque[i]),
+            },
+        })
+    out: dict[str, Any] = {"type": "FeatureCollection", "features": features}
+    if terrain.crs is not None:
+        # RFC 7946 drops "crs", but QGIS and GDAL still read this named-CRS member.
+        epsg = _epsg(terrain.crs)
+        name = f"urn:ogc:def:crs:EPSG::{epsg}" if epsg else str(terrain.crs)
+        out["crs"] = {"type": "name", "properties": {"name": name}}
+    return out
+
+
+def _epsg(crs: Any) -> int | None:
+    try:
+        return crs.to_epsg()
+    except Exception:
+        return None
+
+
+def write_geojson(result: PlanResult, terrain: TerrainMap, path: str | os.PathLike[str]) -> Path:
+    """Write :func:`path_geojson` to ``path``."""
+    data = path_geojson(result, terrain)
+    return atomic_write(path, lambda fh: json.dump(data, fh))
+
+
+def write_csv(result: PlanResult, path: str | os.PathLike[str]) -> Path:
+    """Write the path as CSV with the columns of ``CSV_COLUMNS`` (local metres, SI units)."""
+    arr = result.path_array()
+    if arr is None:
+        raise ValueError(f"{result.planner}: no path to export ({result.reason})")
+
+    def write(fh: IO[str]) -> None:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for row in arr:
+            w.writerow([f"{v:.6f}" for v in row])
+
+    return atomic_write(path, write)
+
+
+def write_json(data: Any, path: str | os.PathLike[str]) -> Path:
+    """Write JSON (NaN/inf as null) atomically."""
+    clean = _jsonable(data)
+    return atomic_write(path, lambda fh: json.dump(clean, fh, indent=2))
