@@ -13,6 +13,7 @@ so they are set with :meth:`HybridAStar.set_params` or as keyword arguments).
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from typing import Any
 
@@ -23,6 +24,9 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
 from ompl_terrain.planners.heuristics import HeuristicCache
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
+
+MAX_EXPANDED_POINTS = 200_000
+"""Expanded-node positions kept for plots (a regular subsample beyond this)."""
 
 
 def declared_params() -> dict[str, tuple[Any, str]]:
@@ -110,11 +114,17 @@ class HybridAStar(ob.Planner):
             segments = outcome.segments
             if self.config.retime:
                 retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw),
-                                      outcome.moves, self.config.primitive_length_m)
+                                      outcome, self.config.primitive_length_m,
+                                      problem.propagation_step_s)
                 self._stats["retime_failure"] = why
                 if why is None:
                     segments = retimed
                     self._stats["retimed_travel_time_s"] = sum(g.duration_s for g in retimed)
+                    # How far the replayed path strays from the search's own primitives.
+                    self._stats["retime_max_deviation_m"] = max(
+                        (math.hypot(a.end_state[0] - b.end_state[0],
+                                    a.end_state[1] - b.end_state[1])
+                         for a, b in zip(outcome.segments, retimed, strict=True)), default=0.0)
             self.getProblemDefinition().addSolutionPath(
                 self._path_control(segments), False, 0.0, self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
@@ -143,8 +153,15 @@ class HybridAStar(ob.Planner):
         self._stats = {}
 
     def search_statistics(self) -> dict[str, Any]:
-        """Statistics of the last solve (expanded nodes, pruning, timings, memory)."""
-        return dict(self._stats)
+        """Statistics of the last solve (expanded nodes, pruning, timings, memory).
+
+        ``_expanded_xy`` (private: left out of JSON) holds the positions of up to
+        ``MAX_EXPANDED_POINTS`` expanded nodes, for plots.
+        """
+        out = dict(self._stats)
+        if self._search is not None:
+            out["_expanded_xy"] = self._search.expanded_xy(MAX_EXPANDED_POINTS)
+        return out
 
 
 def allocate(si: oc.SpaceInformation, problem: Any = None, **params: Any) -> HybridAStar:

@@ -54,6 +54,9 @@ class SearchConfig:
     """``"eq16"`` (3D distance / v_max, the paper), ``"obstacle"`` (max with an admissible
     obstacle-aware grid search) or ``"terrain"`` (max with a slope-aware guidance grid; not
     admissible). See :mod:`ompl_terrain.planners.heuristics`."""
+    min_speed_m_s: float = 0.2
+    """A primitive ending slower than this (m/s) counts as a stall: a margin that keeps plans
+    off the knife edge where the search's model and the propagator disagree."""
     retime: bool = True
     """Re-time the found path over the real terrain before returning it (see :func:`retime`):
     the returned controls then drive the vehicle along the planned primitives."""
@@ -75,6 +78,7 @@ class SearchConfig:
             ("reverse_multiplier", self.reverse_multiplier >= 1.0, ">= 1"),
             ("heuristic", self.heuristic in HEURISTICS, f"one of {sorted(HEURISTICS)}"),
             ("batch_expansions", self.batch_expansions >= 1, ">= 1"),
+            ("min_speed_m_s", self.min_speed_m_s >= 0, ">= 0"),
         ]
         for name, ok, allowed in checks:
             if not ok:
@@ -211,6 +215,7 @@ class HybridAStarSearch:
         cfg[core.C_REVERSE_MULTIPLIER] = c.reverse_multiplier
         cfg[core.C_ALLOW_REVERSE] = 1.0 if c.allow_reverse else 0.0
         cfg[core.C_USE_GRID_H] = 1.0 if use_grid else 0.0
+        cfg[core.C_MIN_SPEED_M_S] = c.min_speed_m_s
         return cfg
 
     def _push_start(self) -> None:
@@ -295,6 +300,17 @@ class HybridAStarSearch:
         return SearchOutcome("exact", segments, float(a.ng[goal_node]), moves)
 
     # --- reporting ----------------------------------------------------------------------
+    def expanded_xy(self, max_points: int | None = None) -> np.ndarray:
+        """``(n, 2)`` local positions (m) of expanded nodes, regularly subsampled to at most
+        ``max_points``."""
+        a = self.arrays
+        n = int(self.counters[core.K_NODES])
+        closed = np.flatnonzero(a.nflag[:n] == core.FLAG_CLOSED)
+        if max_points is not None and closed.size > max_points:
+            closed = closed[:: int(math.ceil(closed.size / max_points))]
+        return np.column_stack([a.nx[closed], a.ny[closed]])
+
+
     def statistics(self) -> dict[str, float | int]:
         """Expanded nodes, generated children, pruned children by reason, open-set peak,
         search time (s) and the memory the search arrays hold (bytes)."""
@@ -318,40 +334,35 @@ class HybridAStarSearch:
         }
 
 
-RETIME_SUBSTEP_M = 0.05
-"""Integration substep (m) of :func:`retime`: fine enough that the time-domain propagator
-replays the result to millimetres per primitive."""
-
-
 def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, float, float],
-           moves: list[tuple[str, float, int]], primitive_length_m: float,
-           substep_m: float = RETIME_SUBSTEP_M) -> tuple[list[Segment], str | None]:
-    """Replay a path's manoeuvres over the real terrain (integrated mode, fine substeps).
+           outcome: SearchOutcome, primitive_length_m: float, dt_max_s: float
+           ) -> tuple[list[Segment], str | None]:
+    """Re-time a found path with the time-domain propagator that will replay it.
 
-    The search's own durations come from its dynamics mode (the paper's one slope per
-    primitive is off by several percent from rest on a slope), so they would not drive the
-    vehicle along the planned primitives. This chains the true speeds from the start and
-    returns ``(segments, None)``, or ``(segments so far, reason)`` when a manoeuvre fails on
-    the real terrain (a stall or a collision the search's model did not see).
+    The search's durations come from its own dynamics mode (the paper's one slope per
+    primitive is several percent off from rest on a slope) and its own substeps, so replayed
+    open loop they drift off the planned primitives within a few dozen. Here each manoeuvre
+    gets the duration for which :func:`~ompl_terrain.vehicle.dynamics.propagate_control`,
+    stepped at ``dt_max_s`` exactly as re-simulation steps it, covers the primitive's arc
+    (or, for a stop, comes to rest), chaining the true speeds from the start. Returns
+    ``(segments, None)``, or ``(segments so far, reason)`` when a manoeuvre fails on the real
+    terrain (a stall or a collision the search's model did not see).
     """
     elev, obst, valid, res = terrain.grids()
     p = vehicle.as_array()
     x, y, yaw = start
     v = 0.0
     out: list[Segment] = []
-    for kind, steer, direction in moves:
-        if kind == "stop":
-            st, x, y, yaw, t = dynamics.simulate_stop(elev, obst, valid, res, p, x, y, yaw, v,
-                                                      direction, steer, substep_m)
-            if st != dynamics.OK:
-                return out, f"stop {len(out)}: {dynamics.STATUS_NAMES[st]}"
-            out.append(Segment(steer, float(-direction), t, (x, y, yaw, 0.0)))
-            v = 0.0
-            continue
-        st, x, y, yaw, v, t, _ = dynamics.simulate_arc(
-            elev, obst, valid, res, p, x, y, yaw, v, direction, steer, primitive_length_m,
-            substep_m, dynamics.MODE_INTEGRATED)
+    for (kind, steer, direction), guess in zip(outcome.moves, outcome.segments, strict=True):
+        u = float(-direction) if kind == "stop" else float(direction)
+        arc = 0.0 if kind == "stop" else primitive_length_m * direction
+        st, duration = dynamics.time_to_drive(elev, obst, valid, res, p, x, y, yaw, v, steer,
+                                              u, arc, dt_max_s, guess.duration_s)
         if st != dynamics.OK:
-            return out, f"primitive {len(out)}: {dynamics.STATUS_NAMES[st]}"
-        out.append(Segment(steer, float(direction), t, (x, y, yaw, v * direction)))
+            return out, f"{kind} {len(out)}: {dynamics.STATUS_NAMES[st]}"
+        st, x, y, yaw, v = dynamics.propagate_control(elev, obst, valid, res, p, x, y, yaw, v,
+                                                      steer, u, duration, dt_max_s)
+        if st != dynamics.OK:
+            return out, f"{kind} {len(out)}: {dynamics.STATUS_NAMES[st]}"
+        out.append(Segment(steer, u, duration, (x, y, yaw, v)))
     return out, None

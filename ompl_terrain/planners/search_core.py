@@ -50,7 +50,8 @@ C_DIR_CHANGE_PENALTY_S = 13
 C_REVERSE_MULTIPLIER = 14
 C_ALLOW_REVERSE = 15
 C_USE_GRID_H = 16
-N_CONFIG = 17
+C_MIN_SPEED_M_S = 17
+N_CONFIG = 18
 
 # --- counters ----------------------------------------------------------------------------
 K_NODES = 0
@@ -259,6 +260,7 @@ def search_batch(
     hbins = int(cfg[C_HEADING_BINS])
     vbin = cfg[C_VBIN_M_S]
     weight = cfg[C_WEIGHT]
+    min_speed = cfg[C_MIN_SPEED_M_S]
     # Per (direction, steering) primitive constants, so an expansion costs two trig calls.
     n_sub = max(1, int(math.ceil(arc / substep - 1e-9)))
     kappa = np.empty(n_steer)
@@ -349,6 +351,10 @@ def search_batch(
                     half_s[di, si], mode)
                 if st != OK:
                     _count_prune(counters, st)
+                    continue
+                if v1 < min_speed:
+                    # Crawling over a crest: too close to a stall for the plan to be trusted.
+                    counters[K_PRUNE_STALL] += 1
                     continue
                 dt = ta + t1
                 if d < 0:

@@ -45,6 +45,10 @@ from ompl_terrain.vehicle.params import (
 MODE_PAPER = 0
 MODE_INTEGRATED = 1
 
+MAX_TIME_STEP_DISTANCE_M = 0.1
+"""Longest distance (m) one step of the time-domain :func:`propagate` may cover: its time
+steps shrink at speed so that a bench edge inside a 1 m cell is not stepped over."""
+
 # Outcome of a motion (first failing reason).
 OK = 0
 STALL = 1
@@ -56,16 +60,28 @@ CANNOT_STOP = 5
 STATUS_NAMES = ("ok", "stall", "obstacle", "off-map", "invalid cell", "cannot stop")
 
 
+@njit(cache=True, inline="always")
+def _cell_index(res: float, nrows: int, ncols: int, x: float, y: float) -> tuple[int, int]:
+    """Cell ``(i, j)`` under ``(x, y)``, or ``(-1, -1)`` off the map.
+
+    Scalars only, so hot loops can index the masks themselves: a call of a helper that takes
+    the arrays (like :func:`cell_status`) costs ~20 ns in numba (array reference counting),
+    more than the check itself.
+    """
+    fi = y / res
+    fj = x / res
+    if not (0.0 <= fj < ncols and 0.0 <= fi < nrows):
+        return -1, -1
+    return int(fi), int(fj)
+
+
 @njit(cache=True)
 def cell_status(obstacle: np.ndarray, valid: np.ndarray, res: float, x: float, y: float) -> int:
     """OK, OFF_MAP, INVALID_CELL or OBSTACLE for the vehicle's reference point at ``(x, y)``."""
     nrows, ncols = obstacle.shape
-    fi = y / res
-    fj = x / res
-    if not (0.0 <= fj < ncols and 0.0 <= fi < nrows):
+    i, j = _cell_index(res, nrows, ncols, x, y)
+    if i < 0:
         return OFF_MAP
-    i = int(fi)
-    j = int(fj)
     if not valid[i, j]:
         return INVALID_CELL
     if obstacle[i, j]:
@@ -105,10 +121,13 @@ def simulate_arc(
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
     n_sub = max(1, int(math.ceil(arc_m / substep_m - 1e-9)))
     sigma = arc_m / n_sub * direction
+    cos_half = math.cos(0.5 * kappa * sigma)
+    sin_half = math.sin(0.5 * kappa * sigma)
+    # the step's rotation from the half step's by the double-angle formulas (two trig calls less)
     return simulate_arc_stepped(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
-        direction, kappa, n_sub, sigma, math.cos(kappa * sigma), math.sin(kappa * sigma),
-        math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma), mode)
+        direction, kappa, n_sub, sigma, 1.0 - 2.0 * sin_half * sin_half,
+        2.0 * sin_half * cos_half, cos_half, sin_half, mode)
 
 
 @njit(cache=True)
@@ -147,20 +166,26 @@ def simulate_arc_stepped(
     arc_m = abs(sigma) * n_sub
     yaw_end = yaw + kappa * sigma * n_sub
     xi, yi = x, y
+    nrows, ncols = obstacle.shape
     if mode == MODE_PAPER:
+        # Each substep moves by its chord, 2 sin(φ/2)/κ = σ sin(φ/2)/(φ/2) along the substep's
+        # mean heading; the chord vector turns by φ = κσ from one substep to the next. (No
+        # division by κ: exact for straight lines and no cancellation when nearly straight.)
+        half = 0.5 * kappa * sigma
+        chord = sigma * sin_half / half if half != 0.0 else sigma
+        dx = chord * (cos_yaw * cos_half - sin_yaw * sin_half)
+        dy = chord * (sin_yaw * cos_half + cos_yaw * sin_half)
         for _ in range(n_sub):
-            if kappa == 0.0:
-                xi += sigma * cos_yaw
-                yi += sigma * sin_yaw
-            else:
-                c1 = cos_yaw * cos_step - sin_yaw * sin_step
-                s1 = sin_yaw * cos_step + cos_yaw * sin_step
-                xi += (s1 - sin_yaw) / kappa
-                yi -= (c1 - cos_yaw) / kappa
-                cos_yaw, sin_yaw = c1, s1
-            st = cell_status(obstacle, valid, res, xi, yi)
-            if st != OK:
-                return st, xi, yi, yaw_end, 0.0, 0.0, False
+            xi += dx
+            yi += dy
+            dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+            i, j = _cell_index(res, nrows, ncols, xi, yi)
+            if i < 0:
+                return OFF_MAP, xi, yi, yaw_end, 0.0, 0.0, False
+            if not valid[i, j]:
+                return INVALID_CELL, xi, yi, yaw_end, 0.0, 0.0, False
+            if obstacle[i, j]:
+                return OBSTACLE, xi, yi, yaw_end, 0.0, 0.0, False
         dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
         s = math.sqrt(dh * dh + arc_m * arc_m)
         # θ = atan(ΔH / p) (eq. 9), used through cos θ = p / s and sin θ = ΔH / s.
@@ -175,23 +200,25 @@ def simulate_arc_stepped(
     v = speed
     capped = False
     ds = abs(sigma)
+    # Arc midpoint and end of a substep without dividing by κ (no cancellation when nearly
+    # straight): with h = κσ/2, (sin(ψ+h) − sin ψ)/κ = cos ψ·a − sin ψ·c and
+    # −(cos(ψ+h) − cos ψ)/κ = sin ψ·a + cos ψ·c, where a = sin h/κ = (σ/2) sin h/h and
+    # c = (1 − cos h)/κ = a sin h/(1 + cos h); the end is the chord 2a along ψ + h.
+    half = 0.5 * kappa * sigma
+    a_mid = 0.5 * sigma * sin_half / half if half != 0.0 else 0.5 * sigma
+    if cos_half >= 0.0:
+        c_mid = a_mid * sin_half / (1.0 + cos_half)
+    else:
+        c_mid = (1.0 - cos_half) / kappa
     for _ in range(n_sub):
-        if kappa == 0.0:
-            xm = xi + 0.5 * sigma * cos_yaw
-            ym = yi + 0.5 * sigma * sin_yaw
-            cm, sm = cos_yaw, sin_yaw
-            c1, s1 = cos_yaw, sin_yaw
-            xn = xi + sigma * cos_yaw
-            yn = yi + sigma * sin_yaw
-        else:
-            cm = cos_yaw * cos_half - sin_yaw * sin_half
-            sm = sin_yaw * cos_half + cos_yaw * sin_half
-            xm = xi + (sm - sin_yaw) / kappa
-            ym = yi - (cm - cos_yaw) / kappa
-            c1 = cos_yaw * cos_step - sin_yaw * sin_step
-            s1 = sin_yaw * cos_step + cos_yaw * sin_step
-            xn = xi + (s1 - sin_yaw) / kappa
-            yn = yi - (c1 - cos_yaw) / kappa
+        cm = cos_yaw * cos_half - sin_yaw * sin_half
+        sm = sin_yaw * cos_half + cos_yaw * sin_half
+        xm = xi + cos_yaw * a_mid - sin_yaw * c_mid
+        ym = yi + sin_yaw * a_mid + cos_yaw * c_mid
+        c1 = cos_yaw * cos_step - sin_yaw * sin_step
+        s1 = sin_yaw * cos_step + cos_yaw * sin_step
+        xn = xi + 2.0 * a_mid * cm
+        yn = yi + 2.0 * a_mid * sm
         gx, gy = gradient_at(elevation_m, res, xm, ym)
         tan_t = (gx * cm + gy * sm) * direction
         sec_t = math.sqrt(1.0 + tan_t * tan_t)
@@ -201,9 +228,13 @@ def simulate_arc_stepped(
         cos_yaw, sin_yaw = c1, s1
         if not reached:
             return STALL, xi, yi, yaw_end, 0.0, 0.0, False
-        st = cell_status(obstacle, valid, res, xi, yi)
-        if st != OK:
-            return st, xi, yi, yaw_end, 0.0, 0.0, False
+        i, j = _cell_index(res, nrows, ncols, xi, yi)
+        if i < 0:
+            return OFF_MAP, xi, yi, yaw_end, 0.0, 0.0, False
+        if not valid[i, j]:
+            return INVALID_CELL, xi, yi, yaw_end, 0.0, 0.0, False
+        if obstacle[i, j]:
+            return OBSTACLE, xi, yi, yaw_end, 0.0, 0.0, False
         t_total += t
         capped = capped or cap_here
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
@@ -358,6 +389,9 @@ def propagate(
         speed = abs(v)
         u_along = torque_command * direction
         dt = remaining if remaining < dt_max_s else dt_max_s
+        if speed * dt > MAX_TIME_STEP_DISTANCE_M:
+            # Rough terrain (slopes that change within a cell) needs short steps in space.
+            dt = MAX_TIME_STEP_DISTANCE_M / speed
         if speed == 0.0:
             offset = 0.0 if direction > 0 else math.pi
             theta = directional_slope_rad(elevation_m, res, x, y, yaw + offset)
@@ -379,6 +413,141 @@ def propagate(
         v = speed * direction
         remaining -= dt
     return status, x, y, wrap_angle(yaw), v
+
+
+@njit(cache=True)
+def control_steps(duration_s: float, dt_max_s: float) -> tuple[int, float]:
+    """How a control held for ``duration_s`` is stepped: ``(steps, dt)`` with dt <= dt_max."""
+    steps = max(1, int(math.ceil(duration_s / dt_max_s - 1e-9)))
+    return steps, duration_s / steps
+
+
+@njit(cache=True)
+def motion_failed(status: int, torque_command: float, v_before: float) -> bool:
+    """Whether a propagation step failed: any obstacle, invalid cell or map edge, and a stall
+    under a drive command (not a vehicle braked to rest, which is what braking is for)."""
+    if status == OK:
+        return False
+    if status != STALL:
+        return True
+    braking = v_before != 0.0 and torque_command * v_before < 0.0
+    return torque_command != 0.0 and not braking
+
+
+@njit(cache=True)
+def propagate_control(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    x: float,
+    y: float,
+    yaw: float,
+    v: float,
+    steering_rad: float,
+    torque_command: float,
+    duration_s: float,
+    dt_max_s: float,
+) -> tuple[int, float, float, float, float]:
+    """One control of a path, stepped exactly as :func:`simulate_controls` steps it.
+
+    Returns ``(status, x, y, yaw, v)``; on failure the state where it failed.
+    """
+    steps, dt = control_steps(duration_s, dt_max_s)
+    for _ in range(steps):
+        st, x1, y1, yaw1, v1 = propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
+                                         steering_rad, torque_command, dt, dt)
+        if motion_failed(st, torque_command, v):
+            return st, x1, y1, yaw1, v1
+        x, y, yaw, v = x1, y1, yaw1, v1
+    return OK, x, y, yaw, v
+
+
+@njit(cache=True)
+def _arc_travelled(x0: float, y0: float, yaw0: float, x1: float, y1: float, yaw1: float,
+                   kappa: float) -> float:
+    """Signed arc (m) between two poses on one circle (or line) of curvature ``kappa``."""
+    if kappa == 0.0:
+        return (x1 - x0) * math.cos(yaw0) + (y1 - y0) * math.sin(yaw0)
+    d = yaw1 - yaw0
+    d -= 2.0 * math.pi * math.floor((d + math.pi) / (2.0 * math.pi))
+    return d / kappa
+
+
+@njit(cache=True)
+def time_to_drive(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    x: float,
+    y: float,
+    yaw: float,
+    v: float,
+    steering_rad: float,
+    torque_command: float,
+    arc_m: float,
+    dt_max_s: float,
+    guess_s: float,
+) -> tuple[int, float]:
+    """Duration (s) for which control ``(δ, u = ±1)`` from ``(x, y, ψ, v)`` covers the signed
+    horizontal arc ``arc_m`` under :func:`propagate_control` — so that replaying the control
+    for that duration ends where the primitive ends. A braking control (``u`` opposing ``v``)
+    with ``arc_m = 0`` asks instead for the time to come to rest. Bisection to 1e-9 s.
+    Returns ``(status, duration_s)``; a status other than OK means the motion fails first.
+    """
+    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    stopping = arc_m == 0.0
+    sign = 1.0 if (v > 0.0 or (v == 0.0 and torque_command > 0.0)) else -1.0
+
+    def reached(t_s: float) -> tuple[int, bool]:
+        st, x1, y1, yaw1, v1 = propagate_control(elevation_m, obstacle, valid, res, p, x, y,
+                                                 yaw, v, steering_rad, torque_command, t_s,
+                                                 dt_max_s)
+        if st != OK:
+            return st, False
+        if stopping:
+            return OK, v1 * sign <= 0.0
+        return OK, _arc_travelled(x, y, yaw, x1, y1, yaw1, kappa) * sign >= abs(arc_m)
+
+    lo = 0.0
+    hi = max(guess_s, 1e-3)
+    for _ in range(60):
+        st, ok = reached(hi)
+        if ok:
+            break
+        if st != OK:
+            # Fails before covering the arc: shrink towards where it still succeeds.
+            hi_fail = hi
+            for _ in range(60):
+                mid = 0.5 * (lo + hi_fail)
+                st_mid, ok_mid = reached(mid)
+                if ok_mid:
+                    hi = mid
+                    break
+                if st_mid != OK:
+                    hi_fail = mid
+                else:
+                    lo = mid
+                if hi_fail - lo < 1e-9:
+                    return st, hi_fail
+            else:
+                return st, hi_fail
+            break
+        lo = hi
+        hi *= 1.5
+    else:
+        return STALL, hi
+    while hi - lo > 1e-9:
+        mid = 0.5 * (lo + hi)
+        st, ok = reached(mid)
+        if ok:
+            hi = mid
+        else:
+            lo = mid
+    return OK, hi
 
 
 @njit(cache=True)
@@ -414,15 +583,11 @@ def simulate_controls(
     row += 1
     for k in range(n):
         boundary[k] = (x, y, yaw, v)
-        remaining = durations_s[k]
-        steps = max(1, int(math.ceil(remaining / dt_max_s - 1e-9)))
-        dt = remaining / steps
+        steps, dt = control_steps(durations_s[k], dt_max_s)
         for _ in range(steps):
             st, x1, y1, yaw1, v1 = propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
                                              controls[k, 0], controls[k, 1], dt, dt)
-            stalled_on_drive = st == STALL and abs(controls[k, 1]) > 0.0 and \
-                not (v != 0.0 and controls[k, 1] * v < 0.0)
-            if st != OK and (st != STALL or stalled_on_drive):
+            if motion_failed(st, controls[k, 1], v):
                 boundary[k + 1] = (x1, y1, yaw1, v1)
                 dense[row] = (t + dt, x1, y1, yaw1, v1, float(k))
                 return st, k, boundary[: k + 2], dense[: row + 1]

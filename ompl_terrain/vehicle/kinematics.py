@@ -48,4 +48,10 @@ def advance_arc(
 def wrap_angle(angle_rad: float) -> float:
     """Angle wrapped into [-π, π)."""
     two_pi = 2.0 * math.pi
-    return angle_rad - two_pi * math.floor((angle_rad + math.pi) / two_pi)
+    w = angle_rad - two_pi * math.floor((angle_rad + math.pi) / two_pi)
+    # Rounding can land one ulp outside (e.g. π − 4e-16 gives −π − 4e-16): fold it back.
+    if w < -math.pi:
+        w += two_pi
+    elif w >= math.pi:
+        w -= two_pi
+    return w

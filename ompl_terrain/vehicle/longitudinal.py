@@ -28,7 +28,6 @@ from numba import njit
 
 from ompl_terrain.vehicle.params import (
     P_BRAKE,
-    P_DRAG,
     P_GRAVITY,
     P_MASS,
     P_ROLLING,
@@ -40,8 +39,9 @@ from ompl_terrain.vehicle.params import (
 # A speed below this (m/s) counts as standing still: a motion ending slower has stalled.
 STALL_SPEED_M_S = 1e-6
 # Longest slope length (in units of m/(2b)) handled in one closed-form piece: beyond it the
-# factor e^(−2bs/m) underflows the time formula's precision, so longer pieces are chained.
-_MAX_DECAY_EXPONENT = 20.0
+# factor e^(−2bs/m) underflows the time formula's precision, so longer pieces are chained
+# (atanh(v_t Q) near 1 loses ~e^X/X ulps: 20 gave 7e-9 relative error at 100 m, 8 gives 1e-13).
+_MAX_DECAY_EXPONENT = 8.0
 
 
 @njit(cache=True)
@@ -51,10 +51,17 @@ def net_force_n(p: np.ndarray, torque_command: float, slope_rad: float) -> float
     ``torque_command`` in [-1, 1] is signed relative to the travel direction: +1 full drive,
     negative values brake with the service brakes (``braking_decel_m_s2 · |u|``).
     """
+    return net_force_cs(p, torque_command, math.cos(slope_rad), math.sin(slope_rad))
+
+
+@njit(cache=True)
+def net_force_cs(p: np.ndarray, torque_command: float, cos_slope: float, sin_slope: float
+                 ) -> float:
+    """:func:`net_force_n` given cos θ and sin θ (saves the trigonometry in hot loops)."""
     m = p[P_MASS]
     g = p[P_GRAVITY]
-    rolling = m * g * math.cos(slope_rad) * p[P_ROLLING] / p[P_WHEEL_RADIUS]
-    gravity = m * g * math.sin(slope_rad)
+    rolling = m * g * cos_slope * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+    gravity = m * g * sin_slope
     if torque_command >= 0.0:
         drive = p[P_WHEELS] * torque_command * p[P_TORQUE] / p[P_WHEEL_RADIUS]
     else:

@@ -1,0 +1,199 @@
+"""VehicleParams: defaults (paper Table 2), derived quantities, validation, ``replace``."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from ompl_terrain.errors import OmplTerrainError, VehicleParamsError
+from ompl_terrain.vehicle import params as params_mod
+from ompl_terrain.vehicle.params import VehicleParams
+
+DEFAULT = VehicleParams()
+
+
+def test_defaults_are_the_paper_vehicle():
+    v = DEFAULT
+    assert v.mass_kg == 500.0
+    assert v.wheelbase_m == 1.5
+    assert v.rear_to_cg_m == 0.75
+    assert v.drive_torque_nm == 65.0
+    assert v.wheel_radius_m == 0.2
+    assert v.rolling_resistance_m == 0.02
+    assert v.drag_kg_per_m == 50.0
+    assert v.gravity_m_s2 == 9.81
+    assert v.n_driven_wheels == 4
+
+
+def test_derived_forces_and_terminal_speed():
+    v = DEFAULT
+    # 4 M_m / r
+    assert v.drive_force_n == pytest.approx(4 * 65.0 / 0.2)
+    # m g xi / r on flat ground, times cos(theta) on a slope
+    assert v.rolling_force_n() == pytest.approx(500 * 9.81 * 0.02 / 0.2)
+    assert v.rolling_force_n(0.3) == pytest.approx(500 * 9.81 * 0.02 / 0.2 * math.cos(0.3))
+    a_flat = 4 * 65.0 / 0.2 - 500 * 9.81 * 0.02 / 0.2
+    assert v.net_force_n(0.0) == pytest.approx(a_flat)
+    assert v.terminal_speed_m_s() == pytest.approx(math.sqrt(a_flat / 50.0), rel=1e-12)
+    assert v.terminal_speed_m_s() == pytest.approx(4.0237, abs=5e-5)
+    # Uphill beyond the climbable slope: no terminal speed.
+    assert v.terminal_speed_m_s(math.radians(15.0)) == 0.0
+
+
+def test_max_climbable_slope():
+    v = DEFAULT
+    theta = v.max_climbable_slope_rad()
+    assert math.degrees(theta) == pytest.approx(9.58, abs=5e-3)
+    # 4 M_m / r = m g (sin theta + (xi / r) cos theta)
+    lhs = 4 * v.drive_torque_nm / v.wheel_radius_m
+    rhs = v.mass_kg * v.gravity_m_s2 * (
+        math.sin(theta) + v.rolling_resistance_m / v.wheel_radius_m * math.cos(theta))
+    assert lhs == pytest.approx(rhs, rel=1e-12)
+    assert abs(v.net_force_n(theta)) < 1e-9
+    assert v.net_force_n(theta - 1e-4) > 0.0 > v.net_force_n(theta + 1e-4)
+
+
+def test_max_climbable_slope_saturates_at_vertical():
+    strong = DEFAULT.replace(drive_torque_nm=1e5)
+    assert strong.max_climbable_slope_rad() == pytest.approx(math.pi / 2)
+
+
+def test_max_climbable_slope_two_wheel_drive_is_lower():
+    two = DEFAULT.replace(n_driven_wheels=2)
+    assert two.drive_force_n == pytest.approx(2 * 65.0 / 0.2)
+    assert two.max_climbable_slope_rad() < DEFAULT.max_climbable_slope_rad()
+    assert abs(two.net_force_n(two.max_climbable_slope_rad())) < 1e-9
+
+
+@pytest.mark.parametrize("delta_deg", [1.0, 10.0, 25.0, 40.0, 60.0, 89.0])
+def test_turning_radius_eq_2_3(delta_deg):
+    v = DEFAULT
+    delta = math.radians(delta_deg)
+    r_b = v.wheelbase_m / math.tan(delta)          # eq. 2
+    r_n = math.sqrt(v.rear_to_cg_m ** 2 + r_b ** 2)  # eq. 3
+    assert v.turning_radius_m(delta) == pytest.approx(r_n, rel=1e-14)
+    assert v.turning_radius_m(-delta) == pytest.approx(r_n, rel=1e-14)
+
+
+def test_turning_radius_straight_and_minimum():
+    v = DEFAULT
+    assert v.turning_radius_m(0.0) == math.inf
+    assert v.min_turning_radius_m == pytest.approx(v.turning_radius_m(math.radians(40.0)))
+    assert v.max_steering_rad == pytest.approx(math.radians(40.0))
+    # rear axle reference (l_r = 0): r_N = r_B
+    rear = v.replace(rear_to_cg_m=0.0)
+    assert rear.turning_radius_m(0.5) == pytest.approx(1.5 / math.tan(0.5))
+
+
+def test_as_array_layout():
+    v = VehicleParams(mass_kg=700.0, wheelbase_m=2.0, rear_to_cg_m=0.9, drive_torque_nm=80.0,
+                      wheel_radius_m=0.3, rolling_resistance_m=0.03, drag_kg_per_m=40.0,
+                      gravity_m_s2=9.8, max_steering_deg=30.0, max_speed_m_s=6.0,
+                      max_reverse_speed_m_s=2.0, braking_decel_m_s2=4.0, n_driven_wheels=2)
+    p = v.as_array()
+    assert p.dtype == np.float64
+    assert p.shape == (params_mod.N_PARAMS,)
+    expected = {
+        params_mod.P_MASS: 700.0,
+        params_mod.P_WHEELBASE: 2.0,
+        params_mod.P_REAR_TO_CG: 0.9,
+        params_mod.P_TORQUE: 80.0,
+        params_mod.P_WHEEL_RADIUS: 0.3,
+        params_mod.P_ROLLING: 0.03,
+        params_mod.P_DRAG: 40.0,
+        params_mod.P_GRAVITY: 9.8,
+        params_mod.P_MAX_STEER: math.radians(30.0),
+        params_mod.P_VMAX: 6.0,
+        params_mod.P_VREV_MAX: 2.0,
+        params_mod.P_BRAKE: 4.0,
+        params_mod.P_WHEELS: 2.0,
+    }
+    assert sorted(expected) == list(range(params_mod.N_PARAMS))
+    for index, value in expected.items():
+        assert p[index] == pytest.approx(value), index
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("mass_kg", 0.0),
+        ("mass_kg", -500.0),
+        ("wheel_radius_m", 0.0),
+        ("wheel_radius_m", -0.2),
+        ("wheelbase_m", 0.0),
+        ("wheelbase_m", -1.5),
+        ("rear_to_cg_m", -0.01),
+        ("rear_to_cg_m", 1.51),
+        ("max_steering_deg", 0.0),
+        ("max_steering_deg", 90.0),
+        ("max_steering_deg", -10.0),
+        ("max_steering_deg", 120.0),
+        ("drag_kg_per_m", 0.0),
+        ("drag_kg_per_m", -1.0),
+        ("drive_torque_nm", -1.0),
+        ("rolling_resistance_m", -0.01),
+        ("gravity_m_s2", 0.0),
+        ("max_speed_m_s", 0.0),
+        ("max_reverse_speed_m_s", -1.0),
+        ("braking_decel_m_s2", 0.0),
+        ("n_driven_wheels", 0),
+        ("n_driven_wheels", 5),
+        ("n_driven_wheels", 2.5),
+        ("mass_kg", math.nan),
+        ("mass_kg", math.inf),
+        ("wheelbase_m", "1.5"),
+        ("wheelbase_m", None),
+        ("mass_kg", True),
+    ],
+)
+def test_invalid_values_name_the_field(field, value):
+    with pytest.raises(VehicleParamsError, match=field):
+        VehicleParams(**{field: value})
+    # and the same through replace()
+    with pytest.raises(VehicleParamsError, match=field):
+        DEFAULT.replace(**{field: value})
+
+
+def test_rear_to_cg_limit_uses_the_wheelbase():
+    # l_r may equal l, and the limit moves with the wheelbase.
+    VehicleParams(wheelbase_m=3.0, rear_to_cg_m=3.0)
+    VehicleParams(rear_to_cg_m=0.0)
+    with pytest.raises(VehicleParamsError, match="rear_to_cg_m"):
+        VehicleParams(wheelbase_m=1.0, rear_to_cg_m=1.2)
+
+
+@pytest.mark.parametrize("delta_deg", [0.01, 1.0, 45.0, 89.99])
+def test_valid_steering_limits(delta_deg):
+    assert VehicleParams(max_steering_deg=delta_deg).max_steering_deg == delta_deg
+
+
+def test_error_types():
+    assert issubclass(VehicleParamsError, OmplTerrainError)
+    assert issubclass(VehicleParamsError, ValueError)
+    with pytest.raises(ValueError):
+        VehicleParams(mass_kg=-1.0)
+
+
+def test_replace_changes_and_keeps_the_rest():
+    v = DEFAULT.replace(mass_kg=800.0, max_steering_deg=30.0)
+    assert v.mass_kg == 800.0
+    assert v.max_steering_deg == 30.0
+    assert v.wheelbase_m == DEFAULT.wheelbase_m
+    assert DEFAULT.mass_kg == 500.0  # the original is untouched
+    assert DEFAULT.replace() == DEFAULT
+
+
+def test_replace_rejects_unknown_names():
+    with pytest.raises(VehicleParamsError, match="mass") as info:
+        DEFAULT.replace(mass=800.0)
+    assert "unknown" in str(info.value)
+    with pytest.raises(VehicleParamsError, match="top_speed"):
+        DEFAULT.replace(top_speed=3.0, mass_kg=600.0)
+
+
+def test_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        DEFAULT.mass_kg = 1.0  # type: ignore[misc]
