@@ -137,8 +137,8 @@ class TerrainPropagator:
             return
         st, x1, y1, yaw1, v1 = dynamics.propagate(
             self._elev, self._obst, self._valid, self._res, self._p,
-            float(x), float(y), float(yaw), float(v), steer, u, duration, duration)
-        if st == dynamics.STALL and u != 0.0 and not (v != 0.0 and u * v < 0.0):
+            float(x), float(y), float(yaw), float(v), steer, u, duration)
+        if st == dynamics.STALL and dynamics.motion_failed(st, u, float(v)):
             x1 = math.nan
         r0 = result[0]
         r0.setX(x1)

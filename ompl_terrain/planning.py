@@ -321,7 +321,9 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
     del path  # the handle dangles after the next ss.clear(); only copies leave this function
     result.states, result.controls, result.durations = states, controls, durations
     result.travel_time_s = float(durations.sum())
-    res = resimulate(problem, controls, durations, states)
+    # A planner whose controls are whole primitives says so (HybridAStar.replay_step_s).
+    res = resimulate(problem, controls, durations, states,
+                     replay_step_s=getattr(pl, "replay_step_s", None))
     dense = res.dense
     (result.t, result.x, result.y, result.z, result.yaw, result.v, result.steer,
      result.torque) = (dense[:, i].copy() for i in range(8))

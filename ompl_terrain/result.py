@@ -61,11 +61,15 @@ class Resimulation:
 
 
 def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndarray,
-               planner_states: np.ndarray | None = None) -> Resimulation:
+               planner_states: np.ndarray | None = None,
+               replay_step_s: float | None = None) -> Resimulation:
     """Re-simulate ``controls (n, 2)`` held for ``durations (n,)`` from the problem's start.
 
-    The motion is stepped at the problem's propagation step (the same steps OMPL took), so a
-    path from the OMPL propagator reproduces to rounding. ``planner_states (n + 1, 4)``, the
+    The motion is propagated in calls of ``replay_step_s`` (default: the problem's
+    propagation step, the calls OMPL made), so a path from the OMPL propagator reproduces to
+    rounding; a planner whose controls are whole primitives (Hybrid-A*) replays each control
+    in one call (``math.inf``). Dense rows are recorded every propagation step either way.
+    ``planner_states (n + 1, 4)``, the
     planner's own ``(x, y, ψ, v)`` before each control and at the end, gives the deviation.
     The slope limit of the problem (``max_pose_slope_deg``) is checked at every step.
     """
@@ -75,9 +79,10 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
         raise ValueError(f"{controls.shape[0]} controls but {durations.shape[0]} durations")
     elev, obst, valid, res = problem.terrain.grids()
     start = np.array(problem.start, dtype=np.float64)
+    step = float(problem.propagation_step_s)
     st, failed, boundary, dense6 = dynamics.simulate_controls(
         elev, obst, valid, res, problem.params, start, controls, durations,
-        float(problem.propagation_step_s))
+        step if replay_step_s is None else float(replay_step_s), step)
     boundary = np.array(boundary)
     dense6 = np.array(dense6)
     m = dense6.shape[0]

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.dynamics import (
+    SUBSTEP_M,
     CANNOT_STOP,
     INVALID_CELL,
     MODE_INTEGRATED,
@@ -61,9 +62,9 @@ def arc(tm, x, y, yaw, speed, steering, arc_m, substep, mode, direction=1):
                         mode)
 
 
-def prop(tm, x, y, yaw, v, steering, u, duration, dt, p=P):
+def prop(tm, x, y, yaw, v, steering, u, duration, p=P):
     e, o, va, r = tm.grids()
-    return propagate(e, o, va, r, p, x, y, yaw, v, steering, u, duration, dt)
+    return propagate(e, o, va, r, p, x, y, yaw, v, steering, u, duration)
 
 
 def stop(tm, x, y, yaw, speed, direction, steering, substep):
@@ -111,9 +112,8 @@ def test_flat_curved_primitive_from_rest(mode, arc_m):
 
 
 @pytest.mark.parametrize("t", [0.5, 2.0, 5.0, 13.0, flat_time_for(100.0), 40.0])
-@pytest.mark.parametrize("dt", [0.02, 0.25])
-def test_flat_propagate_from_rest(t, dt):
-    st_, x, y, yaw, v = prop(FLAT, 5.0, 12.0, 0.0, 0.0, 0.0, 1.0, t, dt)
+def test_flat_propagate_from_rest(t):
+    st_, x, y, yaw, v = prop(FLAT, 5.0, 12.0, 0.0, 0.0, 0.0, 1.0, t)
     assert st_ == OK
     assert x - 5.0 == pytest.approx(M / B * math.log(math.cosh(K * t)), rel=1e-6)
     assert y == pytest.approx(12.0, abs=1e-9)
@@ -121,14 +121,14 @@ def test_flat_propagate_from_rest(t, dt):
 
 
 def test_flat_propagate_100_m():
-    st_, x, _, _, _ = prop(FLAT, 5.0, 12.0, 0.0, 0.0, 0.0, 1.0, 26.576, 0.05)
+    st_, x, _, _, _ = prop(FLAT, 5.0, 12.0, 0.0, 0.0, 0.0, 1.0, 26.576)
     assert st_ == OK
     assert x - 5.0 == pytest.approx(100.0, rel=1e-3)
 
 
 def test_flat_propagate_reverse_mirrors_forward():
-    fwd = prop(FLAT, 120.0, 12.0, 0.0, 0.0, 0.0, 1.0, 8.0, 0.1)
-    rev = prop(FLAT, 120.0, 12.0, 0.0, 0.0, 0.0, -1.0, 8.0, 0.1)
+    fwd = prop(FLAT, 120.0, 12.0, 0.0, 0.0, 0.0, 1.0, 8.0)
+    rev = prop(FLAT, 120.0, 12.0, 0.0, 0.0, 0.0, -1.0, 8.0)
     assert fwd[0] == rev[0] == OK
     assert rev[1] - 120.0 == pytest.approx(-(fwd[1] - 120.0), rel=1e-12)
     assert rev[4] == pytest.approx(-fwd[4], rel=1e-12)
@@ -341,7 +341,7 @@ def test_downhill_propagate_never_exceeds_the_cap(yaw, u, cap):
     assert speeds[-1] == pytest.approx(cap, rel=1e-9)
     assert np.all(np.diff(dense[:, 1]) > 0.0)  # always moving downhill (+x)
     assert np.all(np.sign(dense[1:, 4]) == np.sign(u))
-    st_, x, _, _, v = prop(DOWNHILL, 5.0, 10.0, yaw, 0.0, 0.0, u, 60.0, 0.05)
+    st_, x, _, _, v = prop(DOWNHILL, 5.0, 10.0, yaw, 0.0, 0.0, u, 60.0)
     assert st_ == OK and abs(v) == pytest.approx(cap, rel=1e-9)
     assert x == pytest.approx(boundary[-1, 0], rel=1e-9)
 
@@ -354,24 +354,32 @@ def bumpy():
 
 
 @pytest.mark.parametrize(("steering_deg", "v0"), [(0.0, 0.0), (8.0, 1.5), (-20.0, 3.0)])
-def test_propagate_agrees_with_integrated_primitive(bumpy, steering_deg, v0):
+def test_propagate_replays_the_integrated_primitive(bumpy, steering_deg, v0):
+    # propagate integrates in the same substeps as the integrated mode at SUBSTEP_M, so a
+    # primitive replayed for its own simulated time ends where it ended, to rounding
+    delta = math.radians(steering_deg)
+    x0, y0, yaw0, arc_m = 8.0, 9.0, 0.5, 16.0
+    st_, xa, ya, yawa, va, ta, _ = arc(bumpy, x0, y0, yaw0, v0, delta, arc_m, SUBSTEP_M,
+                                       MODE_INTEGRATED)
+    assert st_ == OK
+    st_, xp, yp, yawp, vp = prop(bumpy, x0, y0, yaw0, v0, delta, 1.0, ta)
+    assert st_ == OK
+    assert math.hypot(xp - xa, yp - ya) < 1e-9
+    assert vp == pytest.approx(va, rel=1e-9)
+    assert math.remainder(yawp - yawa, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(("steering_deg", "v0"), [(0.0, 0.0), (8.0, 1.5), (-20.0, 3.0)])
+def test_propagate_is_close_to_a_fine_integration(bumpy, steering_deg, v0):
     delta = math.radians(steering_deg)
     x0, y0, yaw0, arc_m = 8.0, 9.0, 0.5, 16.0
     st_, xa, ya, yawa, va, ta, _ = arc(bumpy, x0, y0, yaw0, v0, delta, arc_m, 0.01,
                                        MODE_INTEGRATED)
     assert st_ == OK
-    st_, xp, yp, yawp, vp = prop(bumpy, x0, y0, yaw0, v0, delta, 1.0, ta, 0.005)
+    st_, xp, yp, yawp, vp = prop(bumpy, x0, y0, yaw0, v0, delta, 1.0, ta)
     assert st_ == OK
-    assert math.hypot(xp - xa, yp - ya) < 0.03
-    assert vp == pytest.approx(va, rel=1e-3)
-    # the arc length propagate covered in that time, converted to a time difference
-    kappa = curvature_per_m(V.wheelbase_m, V.rear_to_cg_m, delta)
-    if kappa != 0.0:
-        excess = math.remainder(yawp - yawa, 2 * math.pi) / kappa
-    else:
-        excess = math.hypot(xp - x0, yp - y0) - arc_m
-    horizontal_speed = va * math.cos(bumpy.slope_along_rad(xa, ya, yawa))
-    assert abs(excess) / horizontal_speed < 1e-3 * ta
+    assert math.hypot(xp - xa, yp - ya) < 0.05
+    assert vp == pytest.approx(va, rel=1e-2)
 
 
 # --- stopping ---------------------------------------------------------------------------------
@@ -437,20 +445,20 @@ def test_cannot_stop_on_a_steep_downhill(yaw, direction):
 @pytest.mark.parametrize("u", [1.0, 0.5])
 def test_propagate_stalls_from_rest_on_a_slope_too_steep(u):
     tm = plane(12.0)
-    assert prop(tm, 20.0, 30.0, 0.0, 0.0, 0.0, u, 5.0, 0.05) == (STALL, 20.0, 30.0, 0.0, 0.0)
+    assert prop(tm, 20.0, 30.0, 0.0, 0.0, 0.0, u, 5.0) == (STALL, 20.0, 30.0, 0.0, 0.0)
     # reversing down it works: the drive helps gravity
-    st_, x, _, _, v = prop(tm, 20.0, 30.0, 0.0, 0.0, 0.0, -u, 2.0, 0.05)
+    st_, x, _, _, v = prop(tm, 20.0, 30.0, 0.0, 0.0, 0.0, -u, 2.0)
     assert st_ == OK and x < 20.0 and v < 0.0
 
 
 def test_propagate_stalls_without_enough_drive_or_torque():
-    assert prop(FLAT, 20.0, 12.0, 0.0, 0.0, 0.0, 0.0, 5.0, 0.05)[0] == STALL
+    assert prop(FLAT, 20.0, 12.0, 0.0, 0.0, 0.0, 0.0, 5.0)[0] == STALL
     # a third of the torque cannot beat the rolling resistance (390 N < 490.5 N)
-    assert prop(FLAT, 20.0, 12.0, 0.0, 0.0, 0.0, 0.3, 5.0, 0.05) == (STALL, 20.0, 12.0, 0.0, 0.0)
+    assert prop(FLAT, 20.0, 12.0, 0.0, 0.0, 0.0, 0.3, 5.0) == (STALL, 20.0, 12.0, 0.0, 0.0)
 
 
 def test_propagate_coasts_to_rest_under_rolling_resistance():
-    st_, x, _, _, v = prop(FLAT, 20.0, 12.0, 0.0, 2.0, 0.0, 0.0, 60.0, 0.1)
+    st_, x, _, _, v = prop(FLAT, 20.0, 12.0, 0.0, 2.0, 0.0, 0.0, 60.0)
     assert st_ in (OK, STALL) and v == 0.0
     s_coast = M / (2 * B) * math.log(1.0 + B * 4.0 / (M * V.gravity_m_s2 * 0.1))
     assert x - 20.0 == pytest.approx(s_coast, rel=1e-6)
@@ -469,7 +477,7 @@ OBST = _obstacle_map()
 
 
 def test_propagate_into_an_obstacle():
-    st_, x, y, _, _ = prop(OBST, 10.2, 7.3, 0.0, 2.0, 0.0, 1.0, 30.0, 0.05)
+    st_, x, y, _, _ = prop(OBST, 10.2, 7.3, 0.0, 2.0, 0.0, 1.0, 30.0)
     assert st_ == OBSTACLE
     i, j = OBST.cell_of_local(x, y)
     assert OBST.obstacle[i, j] and j == 25
@@ -488,7 +496,7 @@ def test_primitive_into_an_obstacle(mode):
 
 
 def test_propagate_off_the_map():
-    st_, x, y, _, _ = prop(OBST, 3.0, 7.3, math.pi, 2.0, 0.0, 1.0, 10.0, 0.05)
+    st_, x, y, _, _ = prop(OBST, 3.0, 7.3, math.pi, 2.0, 0.0, 1.0, 10.0)
     assert st_ == OFF_MAP
     assert not OBST.inside(x, y) and x < 0.0
 
@@ -502,7 +510,7 @@ def test_primitive_off_the_map_and_onto_invalid_cells(mode):
 
 
 def test_propagate_onto_invalid_cells():
-    st_, x, y, _, _ = prop(OBST, 10.0, 12.0, math.pi / 2, 2.0, 0.0, 1.0, 10.0, 0.05)
+    st_, x, y, _, _ = prop(OBST, 10.0, 12.0, math.pi / 2, 2.0, 0.0, 1.0, 10.0)
     assert st_ == INVALID_CELL and not OBST.is_valid(x, y)
 
 
@@ -515,7 +523,7 @@ def test_simulate_controls_records_the_boundaries():
                                                         durations, 0.1)
     assert status == OK and failed == -1
     assert boundary.shape == (4, 4)
-    first = prop(FLAT, 10.0, 12.0, 0.0, 0.0, 0.0, 1.0, 5.0, 0.1)
+    first = prop(FLAT, 10.0, 12.0, 0.0, 0.0, 0.0, 1.0, 5.0)
     assert boundary[1] == pytest.approx(first[1:], rel=1e-9)
     assert dense[-1, 1:5] == pytest.approx(boundary[-1], rel=1e-9)
     assert np.all(np.diff(dense[:, 0]) > 0.0)

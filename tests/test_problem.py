@@ -98,7 +98,7 @@ def test_propagator_is_the_compiled_kernel():
     p.propagator(start, c, 0.1, result)
     elev, obst, valid, res = FLAT.grids()
     st, x, y, yaw, v = dynamics.propagate(elev, obst, valid, res, p.params, 5.0, 5.0, 0.2, 1.0,
-                                          0.3, 0.7, 0.1, 0.1)
+                                          0.3, 0.7, 0.1)
     assert st == dynamics.OK
     assert state_values(result) == pytest.approx((x, y, yaw, v), abs=1e-12)
 

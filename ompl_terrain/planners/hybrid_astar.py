@@ -62,6 +62,10 @@ class HybridAStar(ob.Planner):
     discretisation).
     """
 
+    replay_step_s = math.inf
+    """Each control is one whole primitive (or stop): re-simulation replays it in one
+    propagation, in the same substeps the search integrated it with."""
+
     def __init__(self, si: oc.SpaceInformation, problem: Any, **params: Any) -> None:
         super().__init__(si, "HybridAStar")
         self._si = si
@@ -83,54 +87,76 @@ class HybridAStar(ob.Planner):
 
     def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
         problem = self._problem
-        t0 = time.perf_counter()
-        grid = self._heuristics.get(self.config.heuristic, problem.terrain, problem.vehicle,
-                                    problem.goal[:2], problem.goal_tolerance_m)
-        t_heuristic = time.perf_counter() - t0
-        gx, gy, gyaw = problem.goal
         sx, sy, syaw, sv = problem.start
         if sv != 0.0:
             raise ProblemError("hybrid_astar starts from rest: the problem's start speed must "
                                f"be 0, got {sv} m/s")
-        search = HybridAStarSearch(
-            problem.terrain, problem.vehicle, (sx, sy, syaw), (gx, gy),
-            goal_tolerance_m=problem.goal_tolerance_m, goal_yaw_rad=gyaw,
-            goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=self.config,
-            heuristic_grid=grid)
-        self._search = search
-        outcome = search.run(should_stop=lambda: bool(ptc()))
-        self._stats = {
-            **search.statistics(),
-            "heuristic": self.config.heuristic,
-            "heuristic_time_s": t_heuristic,
-            "heuristic_cache_hits": self._heuristics.hits,
-            "search_outcome": outcome.status,
-            "search_cost_s": outcome.cost_s,
-            "weight": self.config.weight,
-            "suboptimality_bound": self.config.weight
-            if self.config.heuristic != "terrain" else None,
-        }
-        if outcome.status == "exact":
-            segments = outcome.segments
-            if self.config.retime:
-                retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw),
-                                      outcome, self.config.primitive_length_m,
-                                      problem.propagation_step_s)
-                self._stats["retime_failure"] = why
-                if why is None:
-                    segments = retimed
-                    self._stats["retimed_travel_time_s"] = sum(g.duration_s for g in retimed)
-                    # How far the replayed path strays from the search's own primitives.
-                    self._stats["retime_max_deviation_m"] = max(
-                        (math.hypot(a.end_state[0] - b.end_state[0],
-                                    a.end_state[1] - b.end_state[1])
-                         for a, b in zip(outcome.segments, retimed, strict=True)), default=0.0)
+        t0 = time.perf_counter()
+        grid = self._heuristics.get(self.config.heuristic, problem.terrain, problem.vehicle,
+                                    problem.goal[:2], problem.goal_tolerance_m)
+        self._stats = {"heuristic": self.config.heuristic,
+                       "heuristic_time_s": time.perf_counter() - t0,
+                       "heuristic_cache_hits": self._heuristics.hits,
+                       "weight": self.config.weight,
+                       "suboptimality_bound": self.config.weight
+                       if self.config.heuristic != "terrain" else None}
+        config = self.config
+        segments, status = self._search_once(config, grid, ptc)
+        if segments is None and status == "retime failed" and config.dynamics == "paper" \
+                and config.fallback_integrated and not ptc():
+            # The paper's one-slope model found a path the real terrain does not allow (near
+            # a stall): search again with the integrated model, which replays exactly.
+            self._stats["fallback"] = "integrated"
+            first = dict(self._stats)
+            segments, status = self._search_once(
+                dataclasses.replace(config, dynamics="integrated"), grid, ptc)
+            self._stats["paper_attempt"] = {k: v for k, v in first.items()
+                                            if not k.startswith("_")}
+        if segments is not None:
             self.getProblemDefinition().addSolutionPath(
                 self._path_control(segments), False, 0.0, self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
-        if outcome.status == "exhausted":
+        if status == "exhausted":
             return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
+        if status == "retime failed":
+            # No path the vehicle can drive: report it as not solved, with the reason in stats.
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT if ptc()
+                                    else ob.PlannerStatus.INFEASIBLE)
         return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+
+    def _search_once(self, config: SearchConfig, grid: Any,
+                     ptc: ob.PlannerTerminationCondition) -> tuple[list[Segment] | None, str]:
+        """One search and its re-timing: ``(segments, status)``, segments None on failure."""
+        problem = self._problem
+        sx, sy, syaw, _ = problem.start
+        gx, gy, gyaw = problem.goal
+        search = HybridAStarSearch(
+            problem.terrain, problem.vehicle, (sx, sy, syaw), (gx, gy),
+            goal_tolerance_m=problem.goal_tolerance_m, goal_yaw_rad=gyaw,
+            goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=config,
+            heuristic_grid=grid)
+        self._search = search
+        outcome = search.run(should_stop=lambda: bool(ptc()))
+        self._stats.update(search.statistics())
+        self._stats.update({"dynamics": config.dynamics, "search_outcome": outcome.status,
+                            "search_cost_s": outcome.cost_s})
+        if outcome.status != "exact":
+            return None, outcome.status
+        if not config.retime:
+            return outcome.segments, "exact"
+        retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw), outcome,
+                              config.primitive_length_m, self.replay_step_s)
+        self._stats["retime_failure"] = why
+        if why is not None:
+            self._stats["reason"] = (f"the {config.dynamics}-model path fails when replayed "
+                                     f"over the terrain ({why})")
+            return None, "retime failed"
+        self._stats["retimed_travel_time_s"] = sum(g.duration_s for g in retimed)
+        # How far the replayed path strays from the search's own primitives.
+        self._stats["retime_max_deviation_m"] = max(
+            (math.hypot(a.end_state[0] - b.end_state[0], a.end_state[1] - b.end_state[1])
+             for a, b in zip(outcome.segments, retimed, strict=True)), default=0.0)
+        return retimed, "exact"
 
     def _path_control(self, segments: list[Segment]) -> oc.PathControl:
         si = self._si

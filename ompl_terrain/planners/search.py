@@ -20,6 +20,7 @@ from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.heuristics import HEURISTICS
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle.dynamics import SUBSTEP_M
 from ompl_terrain.vehicle.params import VehicleParams
 
 DYNAMICS_MODES = {"paper": dynamics.MODE_PAPER, "integrated": dynamics.MODE_INTEGRATED}
@@ -41,9 +42,10 @@ class SearchConfig:
     """Velocity bin of the closed-set key (m/s); 0 leaves velocity out of the key."""
     dynamics: str = "paper"
     """``"paper"`` (one slope per primitive, closed form) or ``"integrated"`` (per substep)."""
-    substep_m: float = 0.5
+    substep_m: float = SUBSTEP_M
     """Collision-check spacing along a primitive, and the integration substep in integrated
-    mode (m). Half a cell on a 1 m map: a 2 m primitive cannot jump a cell."""
+    mode (m). The default is the propagator's substep, so integrated-mode paths replay
+    exactly; a quarter cell on a 1 m map, so a primitive cannot clip a cell corner unseen."""
     weight: float = 1.0
     """Heuristic weight w (f = g + w h); the path is then at most w times the optimum."""
     direction_change_penalty_s: float = 0.0
@@ -57,6 +59,9 @@ class SearchConfig:
     min_speed_m_s: float = 0.2
     """A primitive ending slower than this (m/s) counts as a stall: a margin that keeps plans
     off the knife edge where the search's model and the propagator disagree."""
+    fallback_integrated: bool = True
+    """With ``dynamics="paper"``: when the path found does not replay over the real terrain,
+    search again with ``"integrated"`` in the time that is left."""
     retime: bool = True
     """Re-time the found path over the real terrain before returning it (see :func:`retime`):
     the returned controls then drive the vehicle along the planned primitives."""

@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from ompl_terrain.errors import OmplTerrainError
 from ompl_terrain.terrain.map import TerrainMap
 
-_OBSTACLE_CMAP = ListedColormap([(0.85, 0.1, 0.1, 0.0), (0.85, 0.1, 0.1, 0.85)])
+_OBSTACLE_CMAP = ListedColormap([(0.85, 0.1, 0.1, 0.0), (0.85, 0.1, 0.1, 0.6)])
 
 
 def hillshade(elevation_m: np.ndarray, resolution_m: float, azimuth_deg: float = 315.0,
@@ -31,18 +31,23 @@ def hillshade(elevation_m: np.ndarray, resolution_m: float, azimuth_deg: float =
     """Hillshade intensity in [0, 1] of a south-up elevation grid (same shape).
 
     ``azimuth_deg`` is the light's compass direction (clockwise from north; 315 = NW),
-    ``altitude_deg`` its angle above the horizon. Uses ``matplotlib.colors.LightSource``;
-    the grid is flipped to north-up for it (its convention) and back, so the light comes from
-    the stated compass direction in the south-up array.
+    ``altitude_deg`` its angle above the horizon; the light direction comes from
+    ``matplotlib.colors.LightSource``. The intensity is the cosine between the surface
+    normal (central differences) and the light, clipped at 0 and *not* stretched to the
+    grid's range (``LightSource.hillshade`` stretches, which makes a 1 m mound look like a
+    crater): a flat cell is ``sin(altitude)``, equal slopes give equal shades on any map.
     """
     z = np.asarray(elevation_m, dtype=np.float64)
-    if z.ndim != 2:
-        raise OmplTerrainError(f"hillshade: elevation must be a 2-D grid, got shape {z.shape}")
+    if z.ndim != 2 or min(z.shape) < 2:
+        raise OmplTerrainError(f"hillshade: elevation must be a 2-D grid of at least 2x2 "
+                               f"cells, got shape {z.shape}")
     if not (math.isfinite(resolution_m) and resolution_m > 0):
         raise OmplTerrainError(f"hillshade: resolution_m must be > 0, got {resolution_m}")
-    ls = LightSource(azdeg=azimuth_deg, altdeg=altitude_deg)
-    shade = ls.hillshade(z[::-1], vert_exag=1.0, dx=resolution_m, dy=resolution_m)
-    return np.ascontiguousarray(shade[::-1])
+    light = LightSource(azdeg=azimuth_deg, altdeg=altitude_deg).direction  # (east, north, up)
+    dz_dy, dz_dx = np.gradient(z, resolution_m)  # rows run north (south-up grid)
+    norm = np.sqrt(dz_dx * dz_dx + dz_dy * dz_dy + 1.0)
+    shade = (-dz_dx * light[0] - dz_dy * light[1] + light[2]) / norm
+    return np.ascontiguousarray(np.clip(shade, 0.0, 1.0))
 
 
 def _new_axes(figsize: tuple[float, float] = (7.0, 6.0)) -> Axes:

@@ -22,8 +22,15 @@ files; :func:`scatter_obstacles` adds obstacles to any map.
 The scenario terrains mimic the experiments of Adámek et al. (section 3): ``quarry``
 (Dolní Kounice: a pit whose only way out is a side haul road, obstacles near the start),
 ``two_pits`` (Mokrá-Horákov: two pits joined by a narrow bending passage) and
-``switchback_hill`` (Jakubčovice torque sweep: direct climb too steep for the default
-vehicle, a graded switchback road, and a direct line a high-torque vehicle can climb).
+``switchback_hill`` (Jakubčovice torque sweep: a forested, gullied hill whose direct line
+up a firebreak is too steep for the default vehicle but not for a >2x torque one, a 7° haul
+road the default vehicle takes and a 5° switchback road, the long zigzag of a weak one).
+
+Planners that only limit the slope along the direction of travel (the paper's model, no
+roll limit) can climb any smooth steep face by traversing it along its contour. The terrains
+guard against that by geometry (rough, wiggling 75° quarry faces; gullies and a closed
+forest canopy on the hill), which the paper-mode Hybrid A* respects; a steepest-slope /
+roll limit in the planner makes the walls impassable regardless.
 """
 
 from __future__ import annotations
@@ -213,10 +220,6 @@ def _resample(xy: np.ndarray, z: np.ndarray, step_m: float) -> tuple[np.ndarray,
     si = np.linspace(0.0, s[-1], n)
     out = np.column_stack([np.interp(si, s, xy[:, 0]), np.interp(si, s, xy[:, 1])])
     return out, np.interp(si, s, z)
-
-
-def _polyline_length(xy: np.ndarray) -> float:
-    return float(np.hypot(*np.diff(xy, axis=0).T).sum())
 
 
 def _carve_road(z: np.ndarray, X: np.ndarray, Y: np.ndarray, centre_xy: np.ndarray,
@@ -696,7 +699,7 @@ def _quarry_layout(size_m: Any, pit_depth_m: Any, bench_height_m: Any, bench_wid
 
 def quarry(*, size_m: float = 300.0, seed: int = 0, pit_depth_m: float = 20.0,
            bench_height_m: float = 10.0, bench_width_m: float = 6.0,
-           wall_angle_deg: float = 60.0, ramp_grade_deg: float = 6.0, ramp_width_m: float = 12.0,
+           wall_angle_deg: float = 75.0, ramp_grade_deg: float = 6.0, ramp_width_m: float = 12.0,
            with_ramp: bool = True, obstacle_count: int = 14, rim_tree_count: int = 10,
            resolution_m: float = 1.0) -> TerrainMap:
     """An open-pit quarry whose only way out is a side haul road (the paper's Dolní Kounice).
@@ -706,12 +709,14 @@ def quarry(*, size_m: float = 300.0, seed: int = 0, pit_depth_m: float = 20.0,
     * the rim (surrounding ground) is at z ≈ 0 (±1 m smooth undulation);
     * the pit floor is the rounded rectangle x ∈ [80f, 250f], y ∈ [110f, 185f] (corner radius
       20f) at z = -``pit_depth_m`` (default 20 m, ±0.4 m undulation, slopes of a few deg);
-    * the walls are benched: faces of ``bench_height_m`` (10 m) at ``wall_angle_deg`` (60°,
+    * the walls are benched: faces of ``bench_height_m`` (10 m) at ``wall_angle_deg`` (75°,
       range [30, 80]) separated by flat berms ``bench_width_m`` (6 m) wide; with the
-      defaults the wall is 17.5 m wide and 20 m high (overall ≈ 49°), far beyond the 9.58°
+      defaults the wall is 11.4 m wide and 20 m high (overall ≈ 60°), far beyond the 9.58°
       the default vehicle can climb. The wall profile is displaced by up to ±3 m (rough,
-      wiggling faces: no heading follows a face's contour for long, so a model without a
-      roll limit cannot climb a face by traversing along it);
+      wiggling faces). Both matter for planners without a roll / steepest-slope limit,
+      which only see the slope along the direction of travel: they can climb a smooth steep
+      face by traversing it almost along its contour (the paper-mode Hybrid A* did so on
+      60° faces with a gentler wiggle; it takes the ramp with these defaults);
     * the haul road (ramp) is a shelf ``ramp_width_m`` (12 m, >= 8) wide cut into the wall at
       ``ramp_grade_deg`` (6°, range [2, 9]) along its centreline: a 30f m lead-in on the
       floor from about (190f, 118f), the foot at x = 160f on the south wall, climbing west
@@ -727,7 +732,7 @@ def quarry(*, size_m: float = 300.0, seed: int = 0, pit_depth_m: float = 20.0,
     The start (east end of the floor) has walls north, east and south of it. Poses
     (:func:`quarry_poses`): start ``(250f - 14f, 147.5f, pi)`` facing west, goal on the rim
     north of the start ``(235f, 185f + wall width + 25f)`` — with the defaults start
-    (236, 147.5, π), goal (235, 227.5); the straight line is blocked by the north wall, the
+    (236, 147.5, π), goal (235, 221.4); the straight line is blocked by the north wall, the
     way is west between the obstacles, up the ramp and back east along the rim.
     """
     func = "quarry"
@@ -773,7 +778,7 @@ def quarry(*, size_m: float = 300.0, seed: int = 0, pit_depth_m: float = 20.0,
 
 def quarry_poses(*, size_m: float = 300.0, seed: int = 0, pit_depth_m: float = 20.0,
                  bench_height_m: float = 10.0, bench_width_m: float = 6.0,
-                 wall_angle_deg: float = 60.0, ramp_grade_deg: float = 6.0,
+                 wall_angle_deg: float = 75.0, ramp_grade_deg: float = 6.0,
                  ramp_width_m: float = 12.0, with_ramp: bool = True, obstacle_count: int = 14,
                  rim_tree_count: int = 10, resolution_m: float = 1.0) -> dict[str, Any]:
     """Start, goal and features of :func:`quarry` (same parameters; the layout ignores seed).
@@ -832,7 +837,7 @@ def _two_pits_layout(size_m: Any, passage_width_m: Any, passage_bend_m: Any, pit
     t = np.clip((xs - gap0) / gap, 0.0, 1.0)
     ys = yc + bend * np.sin(2 * math.pi * t)
     centre = np.column_stack([xs, ys])
-    benches = _Benches(10.0, 6.0, 60.0, depth)
+    benches = _Benches(10.0, 6.0, 75.0, depth)
     floor_a, floor_b = -depth, -depth + step
     lay: dict[str, Any] = {
         "size": size, "res": res, "pw": pw, "depth": depth, "benches": benches,
@@ -872,8 +877,8 @@ def two_pits(*, size_m: float = 300.0, seed: int = 0, passage_width_m: float = 8
       z = -``pit_depth_m`` (20 m, ±0.4 m undulation);
     * pit B (east): floor x ∈ [175f, 245f], y ∈ [90f, 210f] at z = -pit_depth_m +
       ``floor_step_m`` (3 m higher);
-    * walls: two benches (10 m faces at 60°, 6 m berms), too steep for any vehicle, with
-      rough wiggling faces as in :func:`quarry`;
+    * walls: two benches (10 m faces at 75°, 6 m berms), too steep for any vehicle, with
+      rough wiggling faces as in :func:`quarry` (11.4 m wide);
     * the passage: ``passage_width_m`` (8 m, range [4, 20]) wide at floor level, running from
       A's east edge (x = 105f, y = 150f) to B's west edge (x = 175f, y = 150f) along an S-bend
       ``y = 150f + passage_bend_m sin(2 pi (x - 105f) / 70f)`` (amplitude default 12f m,
@@ -886,8 +891,11 @@ def two_pits(*, size_m: float = 300.0, seed: int = 0, passage_width_m: float = 8
       foot on B's east wall near (250f, 125f), climbing north along the east wall and west
       along the north wall to the rim (pit A has no way out).
 
-    Poses (:func:`two_pits_poses`): start in pit A ``(45f, 150f, 0)`` facing east, goal on pit
-    B's floor ``(220f, 185f)``; alternative ``goal_rim`` past the top of the exit ramp.
+    Poses (:func:`two_pits_poses`): start in pit A ``(45f, 150f, 0)`` facing east; goal on
+    the rim 15 m past the exit ramp's end (defaults: (152.1, 205.5), north of the passage:
+    the way is through the passage, across pit B and up its ramp, as in the paper's Fig. 8;
+    planned with the paper-mode Hybrid A* at 65 N·m: 135 s); ``goal_floor`` on pit B's floor
+    ``(220f, 185f)`` (planned: 53 s through the passage).
     """
     func = "two_pits"
     seed = _seed(func, seed)
@@ -930,8 +938,9 @@ def two_pits_poses(*, size_m: float = 300.0, seed: int = 0, passage_width_m: flo
                    resolution_m: float = 1.0) -> dict[str, Any]:
     """Start, goal and features of :func:`two_pits` (same parameters; layout ignores seed).
 
-    Keys: ``start`` (x, y, psi) in pit A; ``goal`` (x, y) on pit B's floor; ``goal_rim``
-    (x, y) on the rim just past the exit ramp (only with ``exit_ramp``); ``pit_a_rect_m``,
+    Keys: ``start`` (x, y, psi) in pit A; ``goal`` (x, y): ``goal_rim`` with the exit ramp,
+    else ``goal_floor``; ``goal_floor`` (x, y) on pit B's floor; ``goal_rim`` (x, y) on the
+    rim 15 m past the end of the exit ramp (only with ``exit_ramp``); ``pit_a_rect_m``,
     ``pit_b_rect_m`` (x0, y0, x1, y1, r); ``pit_a_floor_z_m``, ``pit_b_floor_z_m``;
     ``passage_entry_xy`` / ``passage_exit_xy`` (passage ends at A's and B's floor edges);
     ``passage_centreline_xy`` (N x 2, including 10f m into each pit); ``passage_width_m``;
@@ -943,7 +952,7 @@ def two_pits_poses(*, size_m: float = 300.0, seed: int = 0, passage_width_m: flo
     c = lay["passage_xy"]
     t = lay["passage_t"]
     out: dict[str, Any] = {
-        "start": lay["start"], "goal": lay["goal"],
+        "start": lay["start"], "goal": lay["goal"], "goal_floor": lay["goal"],
         "pit_a_rect_m": lay["rect_a"], "pit_b_rect_m": lay["rect_b"],
         "pit_a_floor_z_m": lay["floor_a"], "pit_b_floor_z_m": lay["floor_b"],
         "passage_entry_xy": tuple(float(v) for v in c[np.argmax(t > 0)]),
@@ -960,6 +969,7 @@ def two_pits_poses(*, size_m: float = 300.0, seed: int = 0, passage_width_m: flo
             "ramp_centreline_xy": xy.copy(),
             "goal_rim": tuple(float(v) for v in xy[-1] + 15.0 * direction),
         })
+        out["goal"] = out["goal_rim"]
     return out
 
 
@@ -1027,7 +1037,7 @@ def _gullies(X: np.ndarray, Y: np.ndarray, rect: tuple[float, ...], d: np.ndarra
 
 def _hill_layout(size_m: Any, hill_height_m: Any, face_slope_deg: Any, haul_road_grade_deg: Any,
                  switchback_grade_deg: Any, road_width_m: Any, gully_slope_deg: Any,
-                 resolution_m: Any) -> dict[str, Any]:
+                 forest: Any, firebreak_width_m: Any, resolution_m: Any) -> dict[str, Any]:
     func = "switchback_hill"
     size = _num(func, "size_m", size_m, 240.0, 1500.0)
     res = _num(func, "resolution_m", resolution_m, *_RES_RANGE)
@@ -1037,6 +1047,8 @@ def _hill_layout(size_m: Any, hill_height_m: Any, face_slope_deg: Any, haul_road
     zig = _num(func, "switchback_grade_deg", switchback_grade_deg, 2.0, 9.0)
     rw = _num(func, "road_width_m", road_width_m, 6.0, 16.0)
     gully = _num(func, "gully_slope_deg", gully_slope_deg, 0.0, 25.0)
+    wooded = _bool(func, "forest", forest)
+    fbw = _num(func, "firebreak_width_m", firebreak_width_m, 4.0, 30.0)
     k = math.tan(math.radians(face))
     f = size / 300.0
     y_p = 0.62 * size
@@ -1050,6 +1062,7 @@ def _hill_layout(size_m: Any, hill_height_m: Any, face_slope_deg: Any, haul_road
     return {
         "size": size, "res": res, "height": height, "k": k, "rw": rw,
         "gully": math.tan(math.radians(gully)), "plateau": plateau, "face_len": face_len,
+        "forest": wooded, "firebreak": fbw,
         "face_foot_y": foot,
         "base": (xd, 0.5 * foot, 0.5 * math.pi), "summit": (xd, y_p + 15.0 * f),
         # east: the haul road (steeper, close to the direct line)
@@ -1155,26 +1168,44 @@ def _hill_build(lay: dict[str, Any], seed: int) -> dict[str, np.ndarray]:
                         math.tan(math.radians(35.0)))
         out[key + "_xy"], out[key + "_z"] = cxy, cz
     out["z"] = z
+    heights = np.zeros(X.shape)
+    if lay["forest"]:
+        # a closed canopy (as LiDAR sees a forest) on the flanks, cleared along the roads and
+        # along the firebreak up the direct line
+        pts = np.column_stack([X.ravel(), Y.ravel()])
+        clear = 0.5 * lay["rw"] + 2.0
+        d_roads = np.minimum(cKDTree(out["haul_xy"]).query(pts)[0],
+                             cKDTree(out["zig_xy"]).query(pts)[0]).reshape(X.shape)
+        wood = (d > 2.0) & (d < lay["face_len"] + 3.0) & (d_roads > clear) \
+            & (np.abs(X - lay["base"][0]) > 0.5 * lay["firebreak"])
+        canopy = 14.0 + 4.0 * _noise(_rng(seed, _S_OBST), X.shape, 4.0 / res)
+        heights = np.where(wood, canopy, 0.0)
+    out["heights"] = heights
     return out
 
 
 def switchback_hill(*, size_m: float = 300.0, seed: int = 0, hill_height_m: float = 25.0,
                     face_slope_deg: float = 15.0, haul_road_grade_deg: float = 7.0,
                     switchback_grade_deg: float = 5.0, road_width_m: float = 10.0,
-                    gully_slope_deg: float = 17.0, resolution_m: float = 1.0) -> TerrainMap:
-    """A gullied hill too steep to climb directly, with two graded roads (Jakubčovice).
+                    gully_slope_deg: float = 17.0, forest: bool = True,
+                    firebreak_width_m: float = 8.0, resolution_m: float = 1.0) -> TerrainMap:
+    """A forested hill too steep to climb directly, with two graded roads (Jakubčovice).
 
     Built for the paper's torque sweep. With the default vehicle's dynamics the time to
     climb a height hardly depends on the grade between 5° and 7.5° (speed x sin(grade) is
-    flat there) and, without a roll limit, a smooth face can always be climbed diagonally;
-    so the flanks are gullied (off-road climbing needs more than 9.58° somewhere whatever the
-    heading) and two roads of different grade give the torques different answers:
+    flat there), and a smooth face can be climbed diagonally at any torque; so, as in real
+    DSM data of a wooded hill, the flanks carry a closed forest canopy (obstacles) except
+    along the roads and a firebreak up the direct line, and they are gullied. Then:
 
+    * the **firebreak** (``firebreak_width_m``, 8 m) runs straight up the 15° face: only a
+      strong vehicle climbs it (a >2x torque, 143 N·m, vehicle climbs ~30°); planned with
+      the paper-mode Hybrid A* it goes straight up (34 s);
     * the **haul road** east of the direct line at ``haul_road_grade_deg`` (7°: needs
-      ~54 N·m; the default 65 N·m vehicle takes it);
-    * the **switchback** road west of it at ``switchback_grade_deg`` (5°: needs ~46 N·m),
-      a long zigzag, the only way up for torques in ~46-54 N·m;
-    * a >2x torque vehicle (143 N·m climbs ~30°) goes straight up the 15° face.
+      ~54 N·m): the default 65 N·m vehicle takes it (planned: 117 s); a weaker one
+      zigzags across its width (planned at 50 N·m: 224 s; at 42 N·m, which climbs 4.1°,
+      a long zigzag up the haul road, 415 s);
+    * the **switchback** road west of it at ``switchback_grade_deg`` (5°: needs ~46 N·m
+      to drive straight along), a long zigzag of its own.
 
     Geometry for ``size_m = S`` (default 300, range [240, 1500]), ``f = S / 300``:
 
@@ -1187,6 +1218,9 @@ def switchback_hill(*, size_m: float = 300.0, seed: int = 0, hill_height_m: floa
     * fall-line gullies (wavelength ~16 m) whose flanks slope at up to ``gully_slope_deg``
       (17°, 0 disables, range [0, 25]) across the fall line; they fade out 20 m from the
       plateau edge and the foot, and do not change the slope straight up the fall line;
+    * ``forest`` (default on): DSM canopy 10-18 m high over the flanks (from 2 m outside the
+      plateau edge to 3 m past the foot), cleared within ``road_width_m / 2 + 2`` m of the
+      roads' centrelines and ``firebreak_width_m / 2`` of the direct line's x;
     * the direct line from the base ``(0.5S, foot / 2)`` due north to the summit point
       ``(0.5S, 0.62S + 15f)`` climbs at up to ``face_slope_deg`` (≈15-16°): more than the
       default vehicle's 9.58°, well within the ~30° that 143 N·m climbs. No road crosses it;
@@ -1204,14 +1238,17 @@ def switchback_hill(*, size_m: float = 300.0, seed: int = 0, hill_height_m: floa
     func = "switchback_hill"
     seed = _seed(func, seed)
     lay = _hill_layout(size_m, hill_height_m, face_slope_deg, haul_road_grade_deg,
-                       switchback_grade_deg, road_width_m, gully_slope_deg, resolution_m)
-    return _make_map(f"switchback_hill(seed={seed})", _hill_build(lay, seed)["z"], lay["res"])
+                       switchback_grade_deg, road_width_m, gully_slope_deg, forest,
+                       firebreak_width_m, resolution_m)
+    built = _hill_build(lay, seed)
+    return _make_map(f"switchback_hill(seed={seed})", built["z"], lay["res"], built["heights"])
 
 
 def switchback_hill_poses(*, size_m: float = 300.0, seed: int = 0, hill_height_m: float = 25.0,
                           face_slope_deg: float = 15.0, haul_road_grade_deg: float = 7.0,
                           switchback_grade_deg: float = 5.0, road_width_m: float = 10.0,
-                          gully_slope_deg: float = 17.0, resolution_m: float = 1.0,
+                          gully_slope_deg: float = 17.0, forest: bool = True,
+                          firebreak_width_m: float = 8.0, resolution_m: float = 1.0,
                           ) -> dict[str, Any]:
     """Start, goal and features of :func:`switchback_hill` (same parameters).
 
@@ -1224,7 +1261,8 @@ def switchback_hill_poses(*, size_m: float = 300.0, seed: int = 0, hill_height_m
     """
     seed = _seed("switchback_hill", seed)
     lay = _hill_layout(size_m, hill_height_m, face_slope_deg, haul_road_grade_deg,
-                       switchback_grade_deg, road_width_m, gully_slope_deg, resolution_m)
+                       switchback_grade_deg, road_width_m, gully_slope_deg, forest,
+                       firebreak_width_m, resolution_m)
     built = _hill_build(lay, seed)
     base, summit = lay["base"], lay["summit"]
     out: dict[str, Any] = {

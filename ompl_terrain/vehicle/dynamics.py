@@ -45,9 +45,10 @@ from ompl_terrain.vehicle.params import (
 MODE_PAPER = 0
 MODE_INTEGRATED = 1
 
-MAX_TIME_STEP_DISTANCE_M = 0.1
-"""Longest distance (m) one step of the time-domain :func:`propagate` may cover: its time
-steps shrink at speed so that a bench edge inside a 1 m cell is not stepped over."""
+SUBSTEP_M = 0.25
+"""Integration substep (m of horizontal arc) of :func:`propagate`, and the one the search's
+integrated mode and re-timing use, so that all three agree to rounding. A quarter cell on a
+1 m map: bench edges inside a cell are not stepped over."""
 
 # Outcome of a motion (first failing reason).
 OK = 0
@@ -316,36 +317,6 @@ def simulate_stop(
 
 
 @njit(cache=True)
-def _time_step(
-    elevation_m: np.ndarray,
-    res: float,
-    p: np.ndarray,
-    x: float,
-    y: float,
-    yaw: float,
-    speed: float,
-    direction: int,
-    kappa: float,
-    u_along: float,
-    dt: float,
-) -> tuple[float, float, float, float, float]:
-    """One predictor-corrector step in time: slope at the predicted midpoint of the step."""
-    m = p[P_MASS]
-    b = p[P_DRAG]
-    v_cap = _speed_cap(p, direction)
-    offset = 0.0 if direction > 0 else math.pi
-    theta = directional_slope_rad(elevation_m, res, x, y, yaw + offset)
-    a_n = net_force_n(p, u_along, theta)
-    _, dist, _ = advance_time(m, b, a_n, speed, dt, v_cap)
-    xm, ym, yawm = advance_arc(x, y, yaw, 0.5 * dist * math.cos(theta) * direction, kappa)
-    theta = directional_slope_rad(elevation_m, res, xm, ym, yawm + offset)
-    a_n = net_force_n(p, u_along, theta)
-    v1, dist, t_moving = advance_time(m, b, a_n, speed, dt, v_cap)
-    x1, y1, yaw1 = advance_arc(x, y, yaw, dist * math.cos(theta) * direction, kappa)
-    return x1, y1, yaw1, v1, t_moving
-
-
-@njit(cache=True)
 def propagate(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,
@@ -359,23 +330,26 @@ def propagate(
     steering_rad: float,
     torque_command: float,
     duration_s: float,
-    dt_max_s: float,
 ) -> tuple[int, float, float, float, float]:
-    """Time-domain motion under control ``(δ, u)`` for ``duration_s`` (s) from ``(x, y, ψ, v)``.
+    """Motion under control ``(δ, u)`` held for ``duration_s`` (s) from ``(x, y, ψ, v)``.
 
     ``v`` is signed (negative = reversing), ``u`` in [-1, 1] is the torque command (+ drives
-    forward, − drives in reverse; opposing the motion it brakes). From rest the vehicle moves
-    only if the commanded drive beats gravity and rolling resistance; otherwise it stays put
-    and the status is ``STALL``. The pose is checked after every step of at most ``dt_max_s``;
-    on the first bad step the motion stops there with that status.
-    Returns ``(status, x, y, yaw, v)``.
+    forward, − drives in reverse; opposing the motion it brakes). The motion is integrated in
+    substeps of ``SUBSTEP_M`` of horizontal arc from the start, each in closed form with the
+    terrain's slope at its midpoint, the last one cut at ``duration_s`` — exactly the
+    integrated mode of :func:`simulate_arc` and :func:`simulate_stop` with that substep, so a
+    primitive replayed for its simulated time ends where the search put it. From rest the
+    vehicle moves only if the commanded drive beats gravity and rolling resistance; otherwise
+    it stays put and the status is ``STALL``. The pose is checked after every substep; on the
+    first bad one the motion stops there with that status. Returns ``(status, x, y, yaw, v)``.
     """
+    m = p[P_MASS]
+    b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
-    remaining = duration_s
-    status = OK
-    guard = 0
-    while remaining > 1e-12 and guard < 1000000:
-        guard += 1
+    remaining = duration_s if math.isfinite(duration_s) else 0.0
+    for _ in range(10000000):
+        if remaining <= 1e-12:
+            break
         if v > 0.0:
             direction = 1
         elif v < 0.0:
@@ -388,38 +362,63 @@ def propagate(
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
         u_along = torque_command * direction
-        dt = remaining if remaining < dt_max_s else dt_max_s
-        if speed * dt > MAX_TIME_STEP_DISTANCE_M:
-            # Rough terrain (slopes that change within a cell) needs short steps in space.
-            dt = MAX_TIME_STEP_DISTANCE_M / speed
-        if speed == 0.0:
-            offset = 0.0 if direction > 0 else math.pi
-            theta = directional_slope_rad(elevation_m, res, x, y, yaw + offset)
-            if net_force_n(p, u_along, theta) <= 0.0:
-                return STALL, x, y, wrap_angle(yaw), 0.0
-        x, y, yaw, speed, t_moving = _time_step(
-            elevation_m, res, p, x, y, yaw, speed, direction, kappa, u_along, dt)
+        v_cap = _speed_cap(p, direction)
+        sigma = SUBSTEP_M * direction
+        xm, ym, yawm = advance_arc(x, y, yaw, 0.5 * sigma, kappa)
+        gx, gy = gradient_at(elevation_m, res, xm, ym)
+        tan_t = (gx * math.cos(yawm) + gy * math.sin(yawm)) * direction
+        sec_t = math.sqrt(1.0 + tan_t * tan_t)
+        cos_t = 1.0 / sec_t
+        a_n = net_force_cs(p, u_along, cos_t, tan_t / sec_t)
+        s_piece = SUBSTEP_M * sec_t
+        if speed == 0.0 and a_n <= 0.0:
+            return STALL, x, y, wrap_angle(yaw), 0.0
+        if a_n < 0.0 and stopping_distance_m(m, b, a_n, speed) <= s_piece:
+            # Comes to rest inside this substep (braking, or a climb it cannot make).
+            s_stop = stopping_distance_m(m, b, a_n, speed)
+            t_stop = time_over_distance(m, b, a_n, speed, 0.0, s_stop)
+            if t_stop >= remaining:
+                v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+                x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+                st = cell_status(obstacle, valid, res, x, y)
+                return st, x, y, wrap_angle(yaw), v1 * direction
+            x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
+            v = 0.0
+            remaining -= t_stop
+        else:
+            reached, v1, tau, _ = advance_distance(m, b, a_n, speed, s_piece, v_cap)
+            if not reached:
+                # Ends the substep at (numerically) zero speed: at rest at its end.
+                x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
+                v = 0.0
+                remaining -= time_over_distance(m, b, a_n, speed, 0.0, s_piece)
+            elif tau >= remaining:
+                v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+                x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+                st = cell_status(obstacle, valid, res, x, y)
+                return st, x, y, wrap_angle(yaw), v1 * direction
+            else:
+                x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
+                v = v1 * direction
+                remaining -= tau
         st = cell_status(obstacle, valid, res, x, y)
         if st != OK:
-            return st, x, y, wrap_angle(yaw), speed * direction
-        if t_moving < dt:
-            # Came to rest inside the step; what happens next is decided from rest.
-            v = 0.0
-            remaining -= t_moving
-            if t_moving <= 0.0:
-                # At rest and held there (braking command from rest): nothing more happens.
-                return status, x, y, wrap_angle(yaw), 0.0
-            continue
-        v = speed * direction
-        remaining -= dt
-    return status, x, y, wrap_angle(yaw), v
+            return st, x, y, wrap_angle(yaw), v
+    return OK, x, y, wrap_angle(yaw), v
 
 
 @njit(cache=True)
 def control_steps(duration_s: float, dt_max_s: float) -> tuple[int, float]:
-    """How a control held for ``duration_s`` is stepped: ``(steps, dt)`` with dt <= dt_max."""
+    """How a control held for ``duration_s`` is stepped: ``(steps, last_dt)``.
+
+    Full steps of ``dt_max_s``, the last one cut to what remains (so a control that lasts a
+    whole number of OMPL propagation steps is stepped exactly as OMPL stepped it, and the
+    end state is a continuous function of the duration, which re-timing needs).
+    """
     steps = max(1, int(math.ceil(duration_s / dt_max_s - 1e-9)))
-    return steps, duration_s / steps
+    if steps == 1:
+        return 1, duration_s
+    return steps, duration_s - (steps - 1) * dt_max_s
 
 
 @njit(cache=True)
@@ -454,10 +453,11 @@ def propagate_control(
 
     Returns ``(status, x, y, yaw, v)``; on failure the state where it failed.
     """
-    steps, dt = control_steps(duration_s, dt_max_s)
-    for _ in range(steps):
+    steps, last_dt = control_steps(duration_s, dt_max_s)
+    for i in range(steps):
+        dt = dt_max_s if i < steps - 1 else last_dt
         st, x1, y1, yaw1, v1 = propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
-                                         steering_rad, torque_command, dt, dt)
+                                         steering_rad, torque_command, dt)
         if motion_failed(st, torque_command, v):
             return st, x1, y1, yaw1, v1
         x, y, yaw, v = x1, y1, yaw1, v1
@@ -561,20 +561,27 @@ def simulate_controls(
     controls: np.ndarray,
     durations_s: np.ndarray,
     dt_max_s: float,
+    sample_dt_s: float = 0.0,
 ) -> tuple[int, int, np.ndarray, np.ndarray]:
     """Re-simulate a control path from ``start = (x, y, ψ, v)``, recording every step.
 
-    ``controls[k] = (δ, u)`` is held for ``durations_s[k]``. Returns
+    ``controls[k] = (δ, u)`` is held for ``durations_s[k]``, propagated in calls of at most
+    ``dt_max_s`` (OMPL's propagation step for OMPL's paths; ``inf`` replays each control in
+    one call, as a Hybrid-A* primitive was simulated). Returns
     ``(status, failed_control_index, boundary_states, dense)``: ``boundary_states[k]`` is the
     state before control ``k`` (and the last row the end state), ``dense`` has rows
-    ``(t, x, y, ψ, v, control_index)`` at every step. A stall of a control that should move the
-    vehicle is a failure (``STALL``), as is any obstacle, invalid cell or map edge.
+    ``(t, x, y, ψ, v, control_index)`` at every step and, when ``sample_dt_s > 0``, every
+    ``sample_dt_s`` inside a step (extra propagations from the step's start, which leave the
+    motion itself unchanged). A stall of a control that should move the vehicle is a failure
+    (``STALL``), as is any obstacle, invalid cell or map edge.
     """
     n = controls.shape[0]
     boundary = np.empty((n + 1, 4))
     steps_est = 1
     for k in range(n):
-        steps_est += int(math.ceil(durations_s[k] / dt_max_s)) + 1
+        steps_est += int(math.ceil(durations_s[k] / min(dt_max_s, durations_s[k] + 1.0))) + 1
+        if sample_dt_s > 0.0:
+            steps_est += int(math.ceil(durations_s[k] / sample_dt_s)) + 1
     dense = np.empty((steps_est, 6))
     x, y, yaw, v = start[0], start[1], start[2], start[3]
     t = 0.0
@@ -583,10 +590,20 @@ def simulate_controls(
     row += 1
     for k in range(n):
         boundary[k] = (x, y, yaw, v)
-        steps, dt = control_steps(durations_s[k], dt_max_s)
-        for _ in range(steps):
+        steps, last_dt = control_steps(durations_s[k], dt_max_s)
+        for i in range(steps):
+            dt = dt_max_s if i < steps - 1 else last_dt
             st, x1, y1, yaw1, v1 = propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
-                                             controls[k, 0], controls[k, 1], dt, dt)
+                                             controls[k, 0], controls[k, 1], dt)
+            if sample_dt_s > 0.0 and not motion_failed(st, controls[k, 1], v):
+                j = 1
+                while j * sample_dt_s < dt - 1e-9 and row < steps_est - 1:
+                    _, xs, ys, yaws, vs = propagate(elevation_m, obstacle, valid, res, p, x, y,
+                                                    yaw, v, controls[k, 0], controls[k, 1],
+                                                    j * sample_dt_s)
+                    dense[row] = (t + j * sample_dt_s, xs, ys, yaws, vs, float(k))
+                    row += 1
+                    j += 1
             if motion_failed(st, controls[k, 1], v):
                 boundary[k + 1] = (x1, y1, yaw1, v1)
                 dense[row] = (t + dt, x1, y1, yaw1, v1, float(k))

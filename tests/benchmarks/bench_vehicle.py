@@ -100,7 +100,7 @@ def drive_propagate(elev, obst, valid, res, p, xs, ys, yaws, vs, steers, us, n_s
     for _ in range(repeat):
         for k in range(n):
             st, x1, y1, yaw1, v1 = propagate(elev, obst, valid, res, p, xs[k], ys[k], yaws[k],
-                                             vs[k], steers[k], us[k], duration, dt)
+                                             vs[k], steers[k], us[k], duration)
             acc += x1 + v1
             if st == OK:
                 n_ok += 1
@@ -194,7 +194,7 @@ t1 = time.perf_counter()
 d.simulate_arc(z, o, v, 1.0, p, 4.0, 4.0, 0.0, 1.0, 1, 0.1, 2.0, 0.25, d.MODE_PAPER)
 d.simulate_arc(z, o, v, 1.0, p, 4.0, 4.0, 0.0, 1.0, 1, 0.1, 2.0, 0.25, d.MODE_INTEGRATED)
 d.simulate_stop(z, o, v, 1.0, p, 4.0, 4.0, 0.0, 1.0, 1, 0.1, 0.25)
-d.propagate(z, o, v, 1.0, p, 4.0, 4.0, 0.0, 1.0, 0.1, 1.0, 0.5, 0.05)
+d.propagate(z, o, v, 1.0, p, 4.0, 4.0, 0.0, 1.0, 0.1, 1.0, 0.5)
 d.simulate_controls(z, o, v, 1.0, p, np.array([4.0, 4.0, 0.0, 0.0]),
                     np.array([[0.1, 1.0]]), np.array([0.5]), 0.05)
 t_first_calls = time.perf_counter() - t1
