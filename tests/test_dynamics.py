@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.dynamics import (
-    SUBSTEP_M,
     CANNOT_STOP,
     INVALID_CELL,
     MODE_INTEGRATED,
@@ -20,6 +19,7 @@ from ompl_terrain.vehicle.dynamics import (
     OFF_MAP,
     OK,
     STALL,
+    SUBSTEP_M,
     propagate,
     simulate_arc,
     simulate_controls,

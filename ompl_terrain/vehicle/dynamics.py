@@ -23,13 +23,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ompl_terrain.terrain.queries import directional_slope_rad, elevation_at, gradient_at
+from ompl_terrain.terrain.queries import elevation_at, gradient_at
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m, wrap_angle
 from ompl_terrain.vehicle.longitudinal import (
     advance_distance,
     advance_time,
     net_force_cs,
-    net_force_n,
     stopping_distance_m,
     time_over_distance,
 )
