@@ -9,6 +9,12 @@ paper's eq. 16 by ``max``:
   metric is divided by its worst-case excess over the Euclidean distance (1/cos 22.5°), and a
   slack of the goal tolerance plus two cells is subtracted, so h stays below the time of any
   continuous path.
+* ``admissible_terrain_heuristic`` — admissible, and aware of terrain the vehicle cannot
+  climb. As ``obstacle_heuristic`` over 3D step lengths, with one more kind of wall: a grid
+  step uphill so steep that the vehicle, entering it at v_max, would stop before its end
+  (closed-form stopping distance (m/2b) ln(1 + b v_max² / |A(θ)|) shorter than the step).
+  No speed bound above v_max is provable on any slope (momentum), so the step time is its
+  3D length / v_max.
 * ``terrain_heuristic`` — a guidance heuristic, *not* admissible. The time to the goal if the
   vehicle drove each grid step at its steady-state full-torque speed on that step's slope
   (capped at v_max); uphill steps steeper than the vehicle can climb at steady state are walls.
@@ -31,14 +37,26 @@ _DJ = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
 
 EDGE_DISTANCE = 0
 EDGE_STEADY_SPEED = 1
+EDGE_ADMISSIBLE = 2
 
 
 @njit(cache=True)
 def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
-                 p_mg: float, p_roll: float, p_drag: float, max_climb_tan: float) -> float:
+                 p_mg: float, p_roll: float, p_drag: float, max_climb_tan: float,
+                 p_mass: float) -> float:
     """Time (s) to drive a grid step of horizontal length ``run`` (m) rising ``dz`` (m)."""
     if model == EDGE_DISTANCE:
         return run / vmax
+    if model == EDGE_ADMISSIBLE:
+        length = math.sqrt(run * run + dz * dz)
+        if dz > 0.0:
+            theta = math.atan2(dz, run)
+            a_n = p_drive - p_mg * (math.sin(theta) + p_roll * math.cos(theta))
+            # Stops short of the step's end even entering at v_max: a wall.
+            if a_n < 0.0 and p_mass / (2.0 * p_drag) * math.log1p(
+                    p_drag * vmax * vmax / -a_n) < length:
+                return math.inf
+        return length / vmax
     if dz > max_climb_tan * run:
         return math.inf
     theta = math.atan2(dz, run)
@@ -54,8 +72,8 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
 @njit(cache=True)
 def _dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float, goal_i: int,
               goal_j: int, model: int, vmax: float, p_drive: float, p_mg: float,
-              p_roll: float, p_drag: float, max_climb_tan: float, di: np.ndarray,
-              dj: np.ndarray) -> np.ndarray:
+              p_roll: float, p_drag: float, max_climb_tan: float, p_mass: float,
+              di: np.ndarray, dj: np.ndarray) -> np.ndarray:
     """Backward Dijkstra: cost[c] = cheapest time from cell c to the goal cell."""
     nrows, ncols = elevation_m.shape
     cost = np.full((nrows, ncols), np.inf)
@@ -104,7 +122,7 @@ def _dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float, goal_i:
             # The vehicle drives from (a, b) towards (i, j): that step's rise.
             dz = elevation_m[i, j] - elevation_m[a, b]
             t = _edge_time_s(model, dz, run, vmax, p_drive, p_mg, p_roll, p_drag,
-                             max_climb_tan)
+                             max_climb_tan, p_mass)
             nf = f + t
             if nf < cost[a, b]:
                 cost[a, b] = nf
@@ -143,7 +161,7 @@ def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, floa
                      vmax, vehicle.drive_force_n, mg,
                      vehicle.rolling_resistance_m / vehicle.wheel_radius_m,
                      vehicle.drag_kg_per_m, math.tan(vehicle.max_climbable_slope_rad()),
-                     _DI, _DJ)
+                     vehicle.mass_kg, _DI, _DJ)
 
 
 def obstacle_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
@@ -155,15 +173,28 @@ def obstacle_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
     return np.where(np.isfinite(t), np.maximum(t / _OCTILE_EXCESS - slack_s, 0.0), np.inf)
 
 
+def admissible_terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
+                                 goal_xy: tuple[float, float], goal_tolerance_m: float
+                                 ) -> np.ndarray:
+    """Admissible time lower bound (s) per cell, with unclimbable steps as walls (see above)."""
+    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
+    t = _run(terrain, vehicle, goal_xy, EDGE_ADMISSIBLE)
+    slack_s = (goal_tolerance_m + 2.0 * terrain.resolution_m) / vmax
+    return np.where(np.isfinite(t), np.maximum(t / _OCTILE_EXCESS - slack_s, 0.0), np.inf)
+
+
 def terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
                       goal_xy: tuple[float, float]) -> np.ndarray:
     """Guidance estimate (s) per cell at steady-state speed on each slope (not admissible)."""
     return _run(terrain, vehicle, goal_xy, EDGE_STEADY_SPEED)
 
 
-HEURISTICS = ("eq16", "obstacle", "terrain")
-"""Heuristic names: eq16 alone, or max(eq16, a grid): obstacle (admissible), terrain
-(guidance)."""
+HEURISTICS = ("eq16", "obstacle", "admissible", "terrain")
+"""Heuristic names: eq16 alone, or max(eq16, a grid): obstacle and admissible (both
+admissible; admissible also walls off unclimbable steps), terrain (guidance, not
+admissible)."""
+
+ADMISSIBLE_HEURISTICS = ("eq16", "obstacle", "admissible")
 
 # Grid value for cells the terrain guidance deems unreachable at steady state: large but
 # finite, so the search still reaches them by momentum when nothing else works.
@@ -178,6 +209,8 @@ def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
         return None
     if kind == "obstacle":
         return obstacle_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
+    if kind == "admissible":
+        return admissible_terrain_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
     if kind == "terrain":
         grid = terrain_heuristic(terrain, vehicle, goal_xy)
         return np.where(np.isfinite(grid), grid, _UNREACHABLE_GUIDANCE_S)

@@ -101,6 +101,7 @@ class HybridAStar(ob.Planner):
                        "suboptimality_bound": self.config.weight
                        if self.config.heuristic != "terrain" else None}
         config = self.config
+        t_start = time.perf_counter()
         segments, status = self._search_once(config, grid, ptc)
         if segments is None and status == "retime failed" and config.dynamics == "paper" \
                 and config.fallback_integrated and not ptc():
@@ -112,6 +113,8 @@ class HybridAStar(ob.Planner):
                 dataclasses.replace(config, dynamics="integrated"), grid, ptc)
             self._stats["paper_attempt"] = {k: v for k, v in first.items()
                                             if not k.startswith("_")}
+        if segments is not None and config.anytime:
+            segments = self._improve(segments, t_start, ptc)
         if segments is not None:
             self.getProblemDefinition().addSolutionPath(
                 self._path_control(segments), False, 0.0, self.getName())
@@ -123,6 +126,38 @@ class HybridAStar(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT if ptc()
                                     else ob.PlannerStatus.INFEASIBLE)
         return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+
+    def _improve(self, segments: list[Segment], t_start: float,
+                 ptc: ob.PlannerTerminationCondition) -> list[Segment]:
+        """Anytime mode: re-search with the admissible heuristic and decreasing weights while
+        time remains; keep the fastest path (ARA*-style restarts, no tree reuse)."""
+        problem = self._problem
+        best = segments
+        best_time = sum(g.duration_s for g in segments)
+        solutions = [{"elapsed_s": time.perf_counter() - t_start, "travel_time_s": best_time,
+                      "heuristic": self.config.heuristic, "weight": self.config.weight}]
+        grid = self._heuristics.get("admissible", problem.terrain, problem.vehicle,
+                                    problem.goal[:2], problem.goal_tolerance_m)
+        first_stats = dict(self._stats)
+        for weight in self.config.anytime_weights:
+            if ptc():
+                break
+            config = dataclasses.replace(self.config, heuristic="admissible", weight=weight,
+                                         anytime=False)
+            found, _ = self._search_once(config, grid, ptc)
+            if found is None:
+                continue
+            t = sum(g.duration_s for g in found)
+            if t < best_time:
+                best, best_time = found, t
+                solutions.append({"elapsed_s": time.perf_counter() - t_start,
+                                  "travel_time_s": t, "heuristic": "admissible",
+                                  "weight": weight})
+        self._stats = {**first_stats, "solutions": solutions,
+                       "anytime_final_weight": solutions[-1]["weight"],
+                       "suboptimality_bound": solutions[-1]["weight"]
+                       if solutions[-1]["heuristic"] != "terrain" else None}
+        return best
 
     def _search_once(self, config: SearchConfig, grid: Any,
                      ptc: ob.PlannerTerminationCondition) -> tuple[list[Segment] | None, str]:

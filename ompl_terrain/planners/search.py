@@ -59,6 +59,13 @@ class SearchConfig:
     min_speed_m_s: float = 0.2
     """A primitive ending slower than this (m/s) counts as a stall: a margin that keeps plans
     off the knife edge where the search's model and the propagator disagree."""
+    anytime: bool = False
+    """Anytime mode ("best path on timeout"): after the first solution, keep searching while
+    time remains with the admissible terrain heuristic and the decreasing weights of
+    ``anytime_weights``, returning the best path found (each improvement is recorded in the
+    statistics as ``solutions``)."""
+    anytime_weights: tuple[float, ...] = (2.0, 1.5, 1.2, 1.0)
+    """Weights of the anytime mode's successive searches (each >= 1, decreasing)."""
     fallback_integrated: bool = True
     """With ``dynamics="paper"``: when the path found does not replay over the real terrain,
     search again with ``"integrated"`` in the time that is left."""
@@ -84,6 +91,10 @@ class SearchConfig:
             ("heuristic", self.heuristic in HEURISTICS, f"one of {sorted(HEURISTICS)}"),
             ("batch_expansions", self.batch_expansions >= 1, ">= 1"),
             ("min_speed_m_s", self.min_speed_m_s >= 0, ">= 0"),
+            ("anytime_weights", len(self.anytime_weights) > 0
+             and all(w >= 1.0 for w in self.anytime_weights)
+             and list(self.anytime_weights) == sorted(self.anytime_weights, reverse=True),
+             "a non-empty decreasing sequence of weights >= 1"),
         ]
         for name, ok, allowed in checks:
             if not ok:
