@@ -202,9 +202,13 @@ _UNREACHABLE_GUIDANCE_S = 1.0e6
 
 
 def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
-                         goal_xy: tuple[float, float], goal_tolerance_m: float
-                         ) -> np.ndarray | None:
-    """The grid for heuristic ``kind`` (None for ``eq16``), in seconds per cell."""
+                         goal_xy: tuple[float, float], goal_tolerance_m: float,
+                         guidance_scale: float = 1.0) -> np.ndarray | None:
+    """The grid for heuristic ``kind`` (None for ``eq16``), in seconds per cell.
+
+    ``guidance_scale`` multiplies the ``terrain`` guidance grid: below 1 the search trusts it
+    less and explores around its corridor (shortcuts the steady-state model walls off).
+    """
     if kind == "eq16":
         return None
     if kind == "obstacle":
@@ -213,7 +217,7 @@ def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
         return admissible_terrain_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
     if kind == "terrain":
         grid = terrain_heuristic(terrain, vehicle, goal_xy)
-        return np.where(np.isfinite(grid), grid, _UNREACHABLE_GUIDANCE_S)
+        return np.where(np.isfinite(grid), grid * guidance_scale, _UNREACHABLE_GUIDANCE_S)
     raise ValueError(f"unknown heuristic {kind!r}; allowed: {', '.join(HEURISTICS)}")
 
 
@@ -231,14 +235,16 @@ class HeuristicCache:
         self.misses = 0
 
     def get(self, kind: str, terrain: TerrainMap, vehicle: VehicleParams,
-            goal_xy: tuple[float, float], goal_tolerance_m: float) -> np.ndarray | None:
+            goal_xy: tuple[float, float], goal_tolerance_m: float,
+            guidance_scale: float = 1.0) -> np.ndarray | None:
         key = (kind, terrain.fingerprint(), vehicle, round(goal_xy[0], 9),
-               round(goal_xy[1], 9), float(goal_tolerance_m))
+               round(goal_xy[1], 9), float(goal_tolerance_m), float(guidance_scale))
         if key in self._grids:
             self.hits += 1
             return self._grids[key]
         self.misses += 1
-        grid = build_heuristic_grid(kind, terrain, vehicle, goal_xy, goal_tolerance_m)
+        grid = build_heuristic_grid(kind, terrain, vehicle, goal_xy, goal_tolerance_m,
+                                    guidance_scale)
         if len(self._grids) >= self.max_entries:
             self._grids.pop(next(iter(self._grids)))
         self._grids[key] = grid

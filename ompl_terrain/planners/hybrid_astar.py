@@ -93,7 +93,8 @@ class HybridAStar(ob.Planner):
                                f"be 0, got {sv} m/s")
         t0 = time.perf_counter()
         grid = self._heuristics.get(self.config.heuristic, problem.terrain, problem.vehicle,
-                                    problem.goal[:2], problem.goal_tolerance_m)
+                                    problem.goal[:2], problem.goal_tolerance_m,
+                                    self.config.guidance_scale)
         self._stats = {"heuristic": self.config.heuristic,
                        "heuristic_time_s": time.perf_counter() - t0,
                        "heuristic_cache_hits": self._heuristics.hits,

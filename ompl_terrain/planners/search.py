@@ -72,6 +72,9 @@ class SearchConfig:
     retime: bool = True
     """Re-time the found path over the real terrain before returning it (see :func:`retime`):
     the returned controls then drive the vehicle along the planned primitives."""
+    guidance_scale: float = 1.0
+    """Multiplier on the ``terrain`` guidance grid (0 < scale <= 1): lower explores more
+    around the guided corridor and finds shortcuts it walls off, at the cost of expansions."""
     batch_expansions: int = 4096
     """Expansions per compiled batch between termination checks (adapted to ~5 ms)."""
 
@@ -80,7 +83,8 @@ class SearchConfig:
             ("primitive_length_m", self.primitive_length_m > 0, "> 0"),
             ("n_steering", self.n_steering >= 1 and int(self.n_steering) == self.n_steering,
              "an integer >= 1"),
-            ("heading_bins", 4 <= self.heading_bins <= 3600, "an integer in [4, 3600]"),
+            ("heading_bins", 4 <= self.heading_bins <= 3600
+             and int(self.heading_bins) == self.heading_bins, "an integer in [4, 3600]"),
             ("velocity_bin_m_s", self.velocity_bin_m_s >= 0, ">= 0"),
             ("dynamics", self.dynamics in DYNAMICS_MODES, f"one of {sorted(DYNAMICS_MODES)}"),
             ("substep_m", 0 < self.substep_m <= self.primitive_length_m,
@@ -91,6 +95,7 @@ class SearchConfig:
             ("heuristic", self.heuristic in HEURISTICS, f"one of {sorted(HEURISTICS)}"),
             ("batch_expansions", self.batch_expansions >= 1, ">= 1"),
             ("min_speed_m_s", self.min_speed_m_s >= 0, ">= 0"),
+            ("guidance_scale", 0 < self.guidance_scale <= 1, "in (0, 1]"),
             ("anytime_weights", len(self.anytime_weights) > 0
              and all(w >= 1.0 for w in self.anytime_weights)
              and list(self.anytime_weights) == sorted(self.anytime_weights, reverse=True),
@@ -100,6 +105,9 @@ class SearchConfig:
             if not ok:
                 raise ProblemError(
                     f"hybrid_astar parameter {name}={getattr(self, name)!r} must be {allowed}")
+        # Integral floats (72.0) are accepted; np.linspace and the compiled key need ints.
+        object.__setattr__(self, "n_steering", int(self.n_steering))
+        object.__setattr__(self, "heading_bins", int(self.heading_bins))
 
 
 @dataclass
