@@ -69,8 +69,8 @@ _OMPL_RUNTIME: dict[str, tuple[str, str]] = {
 #: Planners registered lazily by name: name -> (module that registers it, description).
 _LAZY_MODULES: dict[str, tuple[str, str]] = {
     "hybrid_astar": ("ompl_terrain.planners.hybrid_astar",
-                     "Hybrid-A* over the vehicle's motion primitives with the eq. 16 "
-                     "travel-time heuristic (this package)."),
+                     "Hybrid-A* over (x, y, psi, v) with simulated travel time as cost "
+                     "(the source paper's planner; this package)."),
 }
 
 _registry: dict[str, PlannerInfo] = {}

@@ -28,7 +28,8 @@ DYNAMICS_MODES = {"paper": dynamics.MODE_PAPER, "integrated": dynamics.MODE_INTE
 
 @dataclass(frozen=True)
 class SearchConfig:
-    """Hybrid-A* settings. Defaults are the paper's plain algorithm (no extra penalties)."""
+    """Hybrid-A* settings. The search itself is the paper's plain algorithm by default (no
+    extra penalties); only the heuristic defaults to the terrain guidance (``heuristic``)."""
 
     primitive_length_m: float = 2.0
     """Horizontal arc length p of every motion primitive (m)."""
@@ -52,10 +53,13 @@ class SearchConfig:
     """Extra time (s) added at each change of direction, beyond the simulated stop."""
     reverse_multiplier: float = 1.0
     """Multiplier on the travel time of reverse primitives (1 = physics only)."""
-    heuristic: str = "eq16"
-    """``"eq16"`` (3D distance / v_max, the paper), ``"obstacle"`` (max with an admissible
-    obstacle-aware grid search) or ``"terrain"`` (max with a slope-aware guidance grid; not
-    admissible). See :mod:`ompl_terrain.planners.heuristics`."""
+    heuristic: str = "terrain"
+    """``"eq16"`` (3D distance / v_max, the paper's plain algorithm), ``"obstacle"`` or
+    ``"admissible"`` (max with an admissible grid search: obstacles; obstacles and steps
+    unclimbable even at v_max), or ``"terrain"`` (max with a slope-aware guidance grid; not
+    admissible). The default is ``"terrain"``: on the bundled quarry it plans in 0.3 s with
+    ~460x fewer expansions than eq16 for 0.9 % more travel time (ISPRS samp53: ~2600x fewer,
+    4 % more; see the README). See :mod:`ompl_terrain.planners.heuristics`."""
     min_speed_m_s: float = 0.2
     """A primitive ending slower than this (m/s) counts as a stall: a margin that keeps plans
     off the knife edge where the search's model and the propagator disagree."""
