@@ -1,0 +1,172 @@
+"""Terrain-aware search guidance (issue 8): admissibility, cliffs, the cache, anytime mode."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from ompl_terrain.planners.heuristics import (
+    HeuristicCache,
+    admissible_terrain_heuristic,
+    build_heuristic_grid,
+)
+from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
+from ompl_terrain.planning import plan
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.scenario import load_scenario
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.params import VehicleParams
+
+V = VehicleParams()
+
+
+def random_terrain(seed: int, size: int = 40) -> TerrainMap:
+    """Smooth random hills with a few steep bumps and obstacle blobs, 1 m cells."""
+    rng = np.random.default_rng(seed)
+    z = ndimage.gaussian_filter(rng.normal(0.0, 1.0, (size, size)), 4.0) * 40.0
+    z += ndimage.gaussian_filter((rng.random((size, size)) > 0.985) * 30.0, 1.0)
+    obstacle = ndimage.binary_dilation(rng.random((size, size)) > 0.993, iterations=1)
+    obstacle[:4, :] = obstacle[-4:, :] = False
+    return TerrainMap(z, obstacle, np.ones((size, size), bool), 1.0, name=f"random{seed}")
+
+
+def optimal_path(terrain: TerrainMap, start, goal):
+    """The lattice optimum: plain A* with the admissible eq. 16 heuristic, weight 1."""
+    search = HybridAStarSearch(terrain, V, start, goal,
+                               config=SearchConfig(heuristic="eq16", dynamics="integrated"))
+    outcome = search.run()
+    return search, outcome
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_admissible_heuristic_never_exceeds_the_optimal_cost_to_go(seed):
+    terrain = random_terrain(seed)
+    start, goal = (5.5, 5.5, 0.3), (34.0, 33.0)
+    grid = admissible_terrain_heuristic(terrain, V, goal, 2.0)
+    search, outcome = optimal_path(terrain, start, goal)
+    if outcome.status != "exact":
+        pytest.skip(f"random terrain {seed} has no path from {start} to {goal}")
+    # Every state on the optimal path: the remaining time along it is its optimal cost-to-go.
+    times = np.cumsum([0.0] + [s.duration_s for s in outcome.segments])
+    total = times[-1]
+    states = [start] + [s.end_state for s in outcome.segments]
+    checked = 0
+    for t_done, state in zip(times, states, strict=True):
+        i, j = terrain.cell_of_local(state[0], state[1])
+        assert grid[i, j] <= total - t_done + 1e-9, (seed, state, grid[i, j], total - t_done)
+        checked += 1
+    assert checked > 5
+
+
+def test_admissible_heuristic_walls_are_unclimbable_steps():
+    # A 75° wall 10 m high: every uphill step across it stops the vehicle even at v_max.
+    n = 60
+    z = np.zeros((n, n))
+    z[:, 30:] = 10.0
+    z[:, 30] = 5.0
+    terrain = TerrainMap(z, np.zeros((n, n), bool), np.ones((n, n), bool), 1.0)
+    grid = admissible_terrain_heuristic(terrain, V, (50.0, 30.0), 2.0)
+    assert np.isinf(grid[:, :29]).all()      # the low side cannot reach the top
+    assert np.isfinite(grid[:, 31:]).all()
+    # downhill is no wall: from the top, the low side's goal is reachable
+    grid_down = admissible_terrain_heuristic(terrain, V, (10.0, 30.0), 2.0)
+    assert np.isfinite(grid_down).all()
+
+
+def cliff_map() -> tuple[TerrainMap, tuple, tuple]:
+    """A 4 m cliff (one cell: 76°) between start and goal; a 6° ramp round its south end."""
+    n = 80
+    y, x = np.mgrid[0:n, 0:n] + 0.5
+    z = np.where(x > 40.0, 4.0, 0.0).astype(float)
+    ramp = y < 20.0
+    z[ramp] = np.clip((x[ramp] - 5.0) * math.tan(math.radians(6.0)), 0.0, 4.0)
+    terrain = TerrainMap(z, np.zeros((n, n), bool), np.ones((n, n), bool), 1.0, name="cliff")
+    return terrain, (20.0, 60.0, 0.0), (55.0, 60.0)
+
+
+@pytest.fixture(scope="module")
+def cliff_runs():
+    terrain, start, goal = cliff_map()
+    problem = TerrainProblem(terrain, V, start, goal)
+    return {h: plan(problem, "hybrid_astar", time_limit_s=120, seed=1,
+                    planner_params={"heuristic": h})
+            for h in ("eq16", "admissible", "terrain")}
+
+
+def test_terrain_guidance_routes_round_a_cliff_with_far_fewer_expansions(cliff_runs):
+    plain, guided = cliff_runs["eq16"], cliff_runs["terrain"]
+    assert plain.success and guided.success
+    assert guided.expanded_nodes * 20 < plain.expanded_nodes
+    # both go round by the ramp in the south, not up the cliff
+    assert guided.y.min() < 20.0 and plain.y.min() < 20.0
+    assert guided.resim_travel_time_s <= 1.15 * plain.resim_travel_time_s
+
+
+def test_admissible_heuristic_reaches_the_same_goal_round_the_cliff(cliff_runs):
+    # Measured: on this map the admissible grid saves no expansions (the low side is on the
+    # optimal route anyway), and Hybrid-A*'s closed set, which keeps the first continuous
+    # state reaching a (cell, heading) key, lands on a path 6.5 % slower than the plain
+    # search's: the discretisation's noise, not a heuristic above the cost-to-go (the
+    # admissibility test checks that bound directly).
+    plain, aware = cliff_runs["eq16"], cliff_runs["admissible"]
+    assert aware.success and aware.y.min() < 20.0
+    assert aware.resim_travel_time_s <= 1.08 * plain.resim_travel_time_s
+
+
+def test_heuristic_cache_reuses_and_invalidates():
+    terrain, _, goal = cliff_map()
+    other_map, _, _ = cliff_map()
+    other_map = TerrainMap(other_map.elevation_m + 1.0, other_map.obstacle, other_map.valid, 1.0)
+    cache = HeuristicCache()
+    g1 = cache.get("terrain", terrain, V, goal, 2.0)
+    assert (cache.hits, cache.misses) == (0, 1)
+    g2 = cache.get("terrain", terrain, V, goal, 2.0)
+    assert g2 is g1 and (cache.hits, cache.misses) == (1, 1)
+    cache.get("terrain", terrain, V, (60.0, 50.0), 2.0)                       # new goal
+    cache.get("terrain", terrain, V.replace(drive_torque_nm=90.0), goal, 2.0)  # new vehicle
+    cache.get("terrain", other_map, V, goal, 2.0)                             # new map content
+    assert (cache.hits, cache.misses) == (1, 4)
+    np.testing.assert_array_equal(
+        g1, build_heuristic_grid("terrain", terrain, V, goal, 2.0))
+
+
+def test_planner_reuses_its_cache_when_replanning():
+    from ompl_terrain.planners.hybrid_astar import HybridAStar
+
+    terrain, start, goal = cliff_map()
+    problem = TerrainProblem(terrain, V, start, goal)
+    planner = HybridAStar(problem.space_information, problem)
+    ss = problem.simple_setup
+    ss.setPlanner(planner)
+    ss.solve(30.0)
+    first = planner.search_statistics()["heuristic_time_s"]
+    ss.clear()
+    ss.solve(30.0)
+    stats = planner.search_statistics()
+    assert stats["heuristic_cache_hits"] == 1
+    assert stats["heuristic_time_s"] <= first
+
+
+def test_anytime_solutions_never_get_worse():
+    scenario = load_scenario("smoke")
+    result = plan(scenario.problem(), "hybrid_astar", time_limit_s=5.0, seed=1,
+                  planner_params={"heuristic": "terrain", "anytime": True})
+    assert result.success
+    times = [s["travel_time_s"] for s in result.stats["solutions"]]
+    assert len(times) >= 1
+    assert all(b <= a for a, b in zip(times, times[1:], strict=False))
+    assert times[-1] <= times[0]
+    assert result.resim_travel_time_s == pytest.approx(times[-1], rel=1e-9)
+
+
+def test_weighted_search_reports_its_bound():
+    scenario = load_scenario("smoke")
+    result = plan(scenario.problem(), "hybrid_astar", time_limit_s=10.0, seed=1,
+                  planner_params={"heuristic": "admissible", "weight": 1.5})
+    assert result.success and result.stats["suboptimality_bound"] == 1.5
+    guided = plan(scenario.problem(), "hybrid_astar", time_limit_s=10.0, seed=1,
+                  planner_params={"heuristic": "terrain"})
+    assert guided.stats["suboptimality_bound"] is None
