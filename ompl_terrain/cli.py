@@ -113,9 +113,9 @@ def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
     scenario = load_scenario(args.scenario)
     case = scenario.case(args.variant)
     planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
+    out = _out_dir(args.out, scenario.name, "plan")  # a bad --out fails before planning
     con.note(f"planning {scenario.name} with {planner} ...")
     result = plan_case(scenario, case, planner, seed=args.seed, time_limit_s=args.time_limit)
-    out = _out_dir(args.out, scenario.name, "plan")
     written = _write_plan_outputs(out, scenario, case, result)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in _summary_lines(result):
@@ -134,9 +134,9 @@ def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
     planners = [p.strip() for p in args.planners.split(",")] if args.planners else None
     if args.runs is not None and args.runs < 1:
         raise OmplTerrainError(f"--runs must be >= 1, got {args.runs}")
+    out = _out_dir(args.out, scenario.name, "compare")
     comparison = compare(scenario, planners=planners, runs=args.runs,
                          time_limit_s=args.time_limit, progress=con.progress)
-    out = _out_dir(args.out, scenario.name, "compare")
     table = comparison.table()
     con.out(f"scenario {scenario.name}: {len(comparison.runs)} runs")
     con.out(table)
@@ -154,6 +154,13 @@ def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
                     colour_by_speed=False, title=f"{scenario.name} [{case.variant}]",
                     path=out / name)
         written.append(out / name)
+    if len(comparison.cases) > 1:  # and one figure with every variant's planners
+        first = comparison.cases[0]
+        path_figure(scenario.terrain(), list(best.values()), start=first.start,
+                    goal=first.goal[:2], colour_by_speed=False, title=scenario.name,
+                    labels=[f"{v}: {p} ({r.status})" for (v, p), r in best.items()],
+                    path=out / "paths.png")
+        written.append(out / "paths.png")
     con.out(f"wrote {', '.join(str(p) for p in written)}")
     return EXIT_OK if any(r.result.success for r in comparison.runs) else EXIT_NO_PATH
 
@@ -263,10 +270,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_BAD_INPUT
     try:
         return int(args.func(args, con))
-    except OmplTerrainError as exc:
+    except (OmplTerrainError, OSError) as exc:  # OSError: e.g. --out names a file
         if con.verbose:
             traceback.print_exc()
-        print(f"ompl-terrain: error: {exc}", file=sys.stderr)
+        print(f"ompl-terrain: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("ompl-terrain: interrupted", file=sys.stderr)

@@ -95,12 +95,16 @@ def _fmt(value: float | None, width: int, digits: int) -> str:
 
 def plan_case(scenario: Scenario, case: Case, planner: str, *, seed: int | None = None,
               time_limit_s: float | None = None) -> PlanResult:
-    """Plan one case of a scenario with one of its planners (or any registered planner)."""
+    """Plan one case of a scenario with one of its planners (or any registered planner:
+    its ``[planners.NAME]`` table and the scenario's time limit still apply)."""
     spec = next((p for p in case.planners if p.name == planner), None)
-    params = spec.params if spec else {}
-    limit = time_limit_s or (spec.time_limit_s if spec else 10.0)
-    return plan(scenario.problem(case), planner, time_limit_s=limit,
-                seed=scenario.seed if seed is None else seed, planner_params=params)
+    if spec is None:
+        spec = scenario.case(case.variant, planners=[planner]).planners[0]
+    limit = time_limit_s or spec.time_limit_s
+    problem = scenario.problem(case)
+    scenario.check_planner_params(case, problem)
+    return plan(problem, planner, time_limit_s=limit,
+                seed=scenario.seed if seed is None else seed, planner_params=spec.params)
 
 
 def compare(scenario: Scenario, *, planners: list[str] | None = None, runs: int | None = None,
@@ -120,6 +124,7 @@ def compare(scenario: Scenario, *, planners: list[str] | None = None, runs: int 
     done = 0
     for case in cases:
         problem = scenario.problem(case)
+        scenario.check_planner_params(case, problem)
         for spec in case.planners:
             for k in range(n_runs):
                 result = plan(problem, spec.name, time_limit_s=spec.time_limit_s,

@@ -22,15 +22,19 @@ def distance_along_m(result: PlanResult) -> np.ndarray:
 def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
                 start: Sequence[float], goal: Sequence[float],
                 expanded_xy: np.ndarray | None = None, title: str | None = None,
-                colour_by_speed: bool = True, path: str | os.PathLike[str] | None = None
-                ) -> Figure:
+                colour_by_speed: bool = True, path: str | os.PathLike[str] | None = None,
+                labels: Sequence[str] | None = None) -> Figure:
     """Hillshade, obstacles, start, goal and every result's path (coloured by speed when
-    there is one path), plus the expanded nodes when given."""
+    there is one path), plus the expanded nodes when given. ``labels`` (one per result)
+    replace the default legend entries ``"planner (status)"``."""
+    if labels is not None and len(labels) != len(results):
+        raise ValueError(f"{len(labels)} labels for {len(results)} results")
     paths = []
-    for r in results:
+    for k, r in enumerate(results):
         if r.x is None:
             continue
-        paths.append({"x": r.x, "y": r.y, "label": f"{r.planner} ({r.status})",
+        label = labels[k] if labels is not None else f"{r.planner} ({r.status})"
+        paths.append({"x": r.x, "y": r.y, "label": label,
                       "speed": np.abs(r.v) if colour_by_speed and len(results) == 1 else None})
     return plot_paths(terrain, paths, start=start, goal=goal, expanded_xy=expanded_xy,
                       title=title, path=path)

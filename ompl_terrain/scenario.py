@@ -18,7 +18,7 @@ from typing import Any
 
 import jsonschema
 
-from ompl_terrain.errors import OmplTerrainError, ScenarioError
+from ompl_terrain.errors import OmplTerrainError, ProblemError, ScenarioError
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -160,11 +160,63 @@ class Scenario:
         from ompl_terrain.problem import TerrainProblem
 
         case = case or self.case()
-        return TerrainProblem(
-            self.terrain(), case.vehicle, case.start,
-            case.goal[:2] if case.goal[2] is None else case.goal,
-            goal_tolerance_m=case.goal_tolerance_m,
-            goal_heading_tolerance_rad=case.goal_yaw_tolerance_rad, **problem_options)
+        try:
+            return TerrainProblem(
+                self.terrain(), case.vehicle, case.start,
+                case.goal[:2] if case.goal[2] is None else case.goal,
+                goal_tolerance_m=case.goal_tolerance_m,
+                goal_heading_tolerance_rad=case.goal_yaw_tolerance_rad, **problem_options)
+        except ProblemError as exc:  # start/goal off the map or on an obstacle, ...
+            raise ScenarioError(f"{self._where(case.variant)}: {exc}") from exc
+
+    def _where(self, variant: str) -> str:
+        return str(self.source) if variant == "default" and not self.raw.get("variants") \
+            else f"{self.source}: variants[{variant}]"
+
+    def planner_tables(self, variant: str | None = None) -> dict[str, dict[str, Any]]:
+        """Every ``[planners.NAME]`` table with a variant's overrides (``time_limit_s`` kept)."""
+        tables = copy.deepcopy(self.raw.get("planners", {}))
+        for v in self.raw.get("variants", []):
+            if v["name"] == variant:
+                for pname, over in v.get("planners", {}).items():
+                    tables.setdefault(pname, {}).update(over)
+        return tables
+
+    def check_planner_params(self, case: Case, problem: Any) -> None:
+        """Apply every ``[planners.NAME]`` table of ``case`` (with its variant's overrides) to
+        a throw-away planner allocated for ``problem``, so an unknown or ill-typed parameter is
+        a :class:`ScenarioError` naming the file and the table before anything is planned —
+        also for tables of planners the run does not use. Unavailable planners are skipped."""
+        from ompl_terrain.planners.registry import get_planner_info, make_planner
+        from ompl_terrain.planning import apply_planner_params
+
+        overridden = {p for v in self.raw.get("variants", []) if v["name"] == case.variant
+                      for p in v.get("planners", {})}
+        for pname, table in self.planner_tables(case.variant).items():
+            params = {k: v for k, v in table.items() if k != "time_limit_s"}
+            key = f"planners.{pname}" + (f" (with variants[{case.variant}] overrides)"
+                                         if pname in overridden else "")
+            try:
+                info = get_planner_info(pname)
+                if not info.available or not params:
+                    continue
+                planner = make_planner(info.name, problem.space_information, problem)
+                apply_planner_params(planner, params, info.name)
+            except OmplTerrainError as exc:
+                raise ScenarioError(f"{self.source}: {key}: {exc}") from exc
+            except (TypeError, ValueError) as exc:  # a value of the wrong type: find which
+                for name, value in params.items():
+                    try:
+                        apply_planner_params(
+                            make_planner(info.name, problem.space_information, problem),
+                            {name: value}, info.name)
+                    except (TypeError, ValueError):
+                        raise ScenarioError(f"{self.source}: {key}: {name} = {value!r} is not "
+                                            f"a valid value ({exc})") from exc
+                    except OmplTerrainError:
+                        pass
+                raise ScenarioError(f"{self.source}: {key}: invalid value in {params!r} "
+                                    f"({exc})") from exc
 
 
 def _expand(path_text: str, base: Path) -> Path:
@@ -172,31 +224,64 @@ def _expand(path_text: str, base: Path) -> Path:
     return p if p.is_absolute() else (base.parent / p)
 
 
-def _build_terrain(cfg: dict[str, Any], source: Path, frame: str) -> TerrainMap:
+_TERRAIN_COMMON = ("obstacle_tolerance_m", "min_obstacle_area_m2", "inflation_radius_m")
+
+
+def _check_terrain(cfg: dict[str, Any], source: Path, frame: str) -> None:
+    """The checks of a terrain table that need no loading: one source, keys that apply to
+    it, a known generator with known parameters, existing files, an ordered crop window."""
     sources = [k for k in ("synthetic", "dtm", "points") if k in cfg]
     if len(sources) != 1:
         raise ScenarioError(f"{source}: terrain needs exactly one of synthetic, dtm, points; "
                             f"got {sources or 'none'}")
-    common = {k: cfg[k] for k in ("obstacle_tolerance_m", "min_obstacle_area_m2",
-                                  "inflation_radius_m") if k in cfg}
+    if "synthetic" in cfg:
+        from ompl_terrain.terrain import synthetic
+
+        extra = set(cfg) - {"synthetic", "params"}
+        if extra:
+            raise ScenarioError(f"{source}: terrain keys {sorted(extra)} do not apply to a "
+                                "synthetic terrain (put generator options in terrain.params)")
+        try:
+            synthetic._lookup(cfg["synthetic"], synthetic.GENERATORS, cfg.get("params", {}))
+        except OmplTerrainError as exc:
+            key = "terrain.synthetic" if cfg["synthetic"] not in synthetic.GENERATORS \
+                else "terrain.params"
+            raise ScenarioError(f"{source}: {key}: {exc}") from exc
+        return
+    if "params" in cfg:
+        raise ScenarioError(f"{source}: terrain.params only applies to synthetic terrains")
+    if "dtm" in cfg:
+        if "resolution_m" in cfg:
+            raise ScenarioError(f"{source}: terrain.resolution_m applies to point sources only "
+                                "(a raster keeps its own grid)")
+        if "crop" in cfg and frame != "crs":
+            raise ScenarioError(f"{source}: terrain.crop on a raster needs frame = \"crs\"")
+    elif "dsm" in cfg or "resample_dsm" in cfg or "crop" in cfg:
+        raise ScenarioError(f"{source}: terrain.dsm, resample_dsm and crop apply to raster "
+                            "sources only")
+    if "crop" in cfg:
+        xmin, ymin, xmax, ymax = cfg["crop"]
+        if not (xmin < xmax and ymin < ymax):
+            raise ScenarioError(f"{source}: terrain.crop = {cfg['crop']!r} must be "
+                                "[xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax")
+    for key in ("dtm", "dsm", "points"):
+        if key in cfg and not _expand(cfg[key], source).is_file():
+            raise ScenarioError(f"{source}: terrain.{key}: no such file "
+                                f"{_expand(cfg[key], source)}")
+
+
+def _build_terrain(cfg: dict[str, Any], source: Path, frame: str) -> TerrainMap:
+    _check_terrain(cfg, source, frame)
+    common = {k: cfg[k] for k in _TERRAIN_COMMON if k in cfg}
     try:
         if "synthetic" in cfg:
             from ompl_terrain.terrain import synthetic
 
-            extra = set(cfg) - {"synthetic", "params"}
-            if extra:
-                raise ScenarioError(f"{source}: terrain keys {sorted(extra)} do not apply to a "
-                                    "synthetic terrain (put generator options in "
-                                    "terrain.params)")
             return synthetic.generate(cfg["synthetic"], **cfg.get("params", {}))
-        if "params" in cfg:
-            raise ScenarioError(f"{source}: terrain.params only applies to synthetic terrains")
         crop = cfg.get("crop")
         if "dtm" in cfg:
             from ompl_terrain.terrain.raster import load_geotiff
 
-            if crop is not None and frame != "crs":
-                raise ScenarioError(f"{source}: terrain.crop on a raster needs frame = \"crs\"")
             dsm = _expand(cfg["dsm"], source) if "dsm" in cfg else None
             return load_geotiff(_expand(cfg["dtm"], source), dsm,
                                 resample_dsm=cfg.get("resample_dsm", False),
@@ -206,9 +291,6 @@ def _build_terrain(cfg: dict[str, Any], source: Path, frame: str) -> TerrainMap:
                                 inflation_radius_m=common.get("inflation_radius_m", 0.0))
         from ompl_terrain.terrain.points import load_points
 
-        if "dsm" in cfg or "resample_dsm" in cfg or crop is not None:
-            raise ScenarioError(f"{source}: terrain.dsm, resample_dsm and crop apply to raster "
-                                "sources only")
         return load_points(_expand(cfg["points"], source),
                            resolution_m=cfg.get("resolution_m", 1.0), **common)
     except ScenarioError:
@@ -219,8 +301,73 @@ def _build_terrain(cfg: dict[str, Any], source: Path, frame: str) -> TerrainMap:
         raise ScenarioError(f"{source}: terrain.params: {exc}") from exc
 
 
-def _format_schema_error(source: Path, err: jsonschema.ValidationError) -> str:
-    key = ".".join(str(p) for p in err.absolute_path) or "(top level)"
+def _check_finite(value: Any, source: Path, key: str = "") -> None:
+    """TOML allows nan and inf, which slip past the schema's range checks: reject them."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ScenarioError(f"{source}: {key or '(top level)'} = {value!r}: must be a finite "
+                            "number")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_finite(v, source, f"{key}.{k}" if key else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_finite(v, source, f"{key}[{i}]")
+
+
+def _check_planner_names(raw: dict[str, Any], source: Path) -> None:
+    """Every planner a scenario names (planning.planners, [planners.NAME] tables, variants'
+    planner tables) must be registered (available or not), and every time_limit_s > 0."""
+    from ompl_terrain.planners.registry import get_planner_info
+
+    named = [(f"planning.planners[{i}]", n)
+             for i, n in enumerate(raw.get("planning", {}).get("planners", []))]
+    tables = [(f"planners.{n}", n, t) for n, t in raw.get("planners", {}).items()]
+    for v in raw.get("variants", []):
+        tables += [(f"variants[{v['name']}].planners.{n}", n, t)
+                   for n, t in v.get("planners", {}).items()]
+    named += [(key, n) for key, n, _ in tables]
+    for key, name in named:
+        try:
+            get_planner_info(name)
+        except OmplTerrainError as exc:
+            raise ScenarioError(f"{source}: {key}: {exc}") from exc
+    for key, _, table in tables:
+        limit = table.get("time_limit_s")
+        if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float))
+                                  or not limit > 0):
+            raise ScenarioError(f"{source}: {key}.time_limit_s must be a number > 0, "
+                                f"got {limit!r}")
+
+
+def _check_variants(raw: dict[str, Any], source: Path) -> None:
+    """Variant names unique; each variant's vehicle and goal valid once merged."""
+    names = [v["name"] for v in raw.get("variants", [])]
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise ScenarioError(f"{source}: variants: duplicate name(s) {dup} in {names}")
+    goal_schema = {k: v for k, v in _schema()["properties"]["goal"].items() if k != "required"}
+    goal_validator = jsonschema.Draft202012Validator(goal_schema)
+    if "yaw_tolerance_deg" in raw["goal"] and "yaw_deg" not in raw["goal"]:
+        raise ScenarioError(f"{source}: goal.yaw_tolerance_deg needs goal.yaw_deg")
+    for v in raw.get("variants", []):
+        where = f"variants[{v['name']}]"
+        errors = sorted(goal_validator.iter_errors(v.get("goal", {})),
+                        key=lambda e: list(e.absolute_path))
+        if errors:
+            raise ScenarioError(_format_schema_error(source, errors[0], f"{where}.goal"))
+        goal = {**raw["goal"], **v.get("goal", {})}
+        if "yaw_tolerance_deg" in goal and "yaw_deg" not in goal:
+            raise ScenarioError(f"{source}: {where}.goal.yaw_tolerance_deg needs goal.yaw_deg")
+        try:
+            VehicleParams().replace(**{**raw.get("vehicle", {}), **v.get("vehicle", {})})
+        except OmplTerrainError as exc:
+            raise ScenarioError(f"{source}: {where}.vehicle: {exc}") from exc
+
+
+def _format_schema_error(source: Path, err: jsonschema.ValidationError,
+                         prefix: str = "") -> str:
+    key = ".".join([prefix] * bool(prefix) + [str(p) for p in err.absolute_path]) \
+        or "(top level)"
     if err.validator == "additionalProperties":
         allowed = sorted(err.schema.get("properties", {}))
         extra = sorted(set(err.instance) - set(allowed)) if isinstance(err.instance, dict) \
@@ -257,14 +404,15 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     planning = raw.get("planning", {})
     scenario = Scenario(raw["name"], raw.get("description", ""), p.resolve(), raw,
                         int(planning.get("runs", 1)), int(planning.get("seed", 1)))
-    # Vehicle fields and variants are checked now, not at planning time.
+    # Everything that needs no terrain is checked now, not at planning time.
+    _check_finite(raw, p)
     try:
         VehicleParams().replace(**raw.get("vehicle", {}))
     except OmplTerrainError as exc:
         raise ScenarioError(f"{p}: vehicle: {exc}") from exc
-    names = [v["name"] for v in raw.get("variants", [])]
-    if len(set(names)) != len(names):
-        raise ScenarioError(f"{p}: variants: duplicate names in {names}")
+    _check_variants(raw, p)
+    _check_terrain(raw["terrain"], p, raw.get("frame", "local"))
+    _check_planner_names(raw, p)
     return scenario
 
 

@@ -1,0 +1,469 @@
+"""The ``ompl-terrain`` command end to end: plan, compare, scenarios, planners, terrain, exit
+codes and error messages."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+from test_scenario import BAD_CASES, GOOD, X0, Y0, ground, write, write_tif
+
+from ompl_terrain import cli
+from ompl_terrain.export import CSV_COLUMNS
+from ompl_terrain.scenario import load_scenario
+from ompl_terrain.terrain.raster import load_geotiff
+
+PLAN_FILES = ("path.geojson", "path.csv", "summary.json", "path.png", "profile.png")
+SMOKE_PLANNERS = ("hybrid_astar", "rrt", "kpiece", "est")
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def console_script() -> str:
+    here = Path(sys.executable).parent / "ompl-terrain"
+    found = str(here) if here.exists() else shutil.which("ompl-terrain")
+    if not found:
+        pytest.skip("the ompl-terrain console script is not installed")
+    return found
+
+
+def run(args: list[str], *, cwd: Path | None = None, script: bool = False,
+        timeout: float = 300.0) -> subprocess.CompletedProcess:
+    """Run the CLI in a subprocess (``python -m ompl_terrain.cli`` or the console script)."""
+    cmd = [console_script()] if script else [sys.executable, "-m", "ompl_terrain.cli"]
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    return subprocess.run(cmd + args, cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def check_png(path: Path, min_bytes: int = 10_000, min_side: int = 300) -> None:
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE, f"{path} is not a PNG"
+    assert len(data) >= min_bytes, f"{path}: only {len(data)} bytes"
+    assert data[12:16] == b"IHDR"
+    width, height = struct.unpack(">II", data[16:24])
+    assert width >= min_side and height >= min_side, (width, height)
+    img = imread(path)
+    assert img.shape[:2] == (height, width)
+    assert float(np.std(img[..., :3])) > 0.02, f"{path} is (nearly) uniform"
+
+
+def strict_json(text: str):
+    def no_constants(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+    return json.loads(text, parse_constant=no_constants)
+
+
+def one_line_error(stderr: str) -> str:
+    assert "Traceback" not in stderr, stderr
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("ompl-terrain: error: "), lines[0]
+    return lines[0]
+
+
+# ----------------------------------------------------------------------------------------
+# plan smoke: python -m and the console script
+# ----------------------------------------------------------------------------------------
+@pytest.fixture(scope="module", params=["module", "script"])
+def smoke_plan(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp(f"plan-{request.param}") / "out"
+    proc = run(["plan", "smoke", "--planner", "hybrid_astar", "--out", str(out)],
+               script=request.param == "script")
+    return proc, out
+
+
+def test_plan_smoke_exit_and_summary(smoke_plan):
+    proc, out = smoke_plan
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == ""  # not a terminal: no progress output
+    lines = proc.stdout.splitlines()
+    assert len(lines) <= 24  # one screen
+    text = proc.stdout
+    for label in ("status", "travel time", "path length", "max slope", "compute time",
+                  "nodes"):
+        assert any(line.startswith(label) for line in lines), f"no {label!r} line:\n{text}"
+    assert "exact" in next(line for line in lines if line.startswith("status"))
+    assert "expanded" in next(line for line in lines if line.startswith("nodes"))
+    for name in PLAN_FILES:
+        assert (out / name).is_file(), f"{name} not written"
+        assert name in text
+
+
+def test_plan_smoke_geojson(smoke_plan):
+    _, out = smoke_plan
+    terrain = load_scenario("smoke").terrain()
+    assert terrain.crs is None and (terrain.origin_x_m, terrain.origin_y_m) == (0.0, 0.0)
+    xmin, ymin, xmax, ymax = terrain.bounds_world
+    data = strict_json((out / "path.geojson").read_text())
+    assert data["type"] == "FeatureCollection"
+    assert "crs" not in data  # the map has no CRS
+    line, *points = data["features"]
+    assert line["geometry"]["type"] == "LineString"
+    assert line["properties"]["kind"] == "path"
+    assert line["properties"]["status"] == "exact"
+    coords = np.array(line["geometry"]["coordinates"])
+    assert coords.ndim == 2 and coords.shape[1] == 3 and len(coords) >= 10
+    assert len(points) == len(coords)
+    for pt, c in zip(points, coords, strict=True):
+        assert pt["geometry"]["type"] == "Point"
+        assert pt["geometry"]["coordinates"] == pytest.approx(list(c))
+        for key in ("t_s", "v_m_s", "z_m", "yaw_deg", "steer_deg", "torque_cmd"):
+            assert key in pt["properties"], key
+    assert np.all((coords[:, 0] >= xmin) & (coords[:, 0] <= xmax))
+    assert np.all((coords[:, 1] >= ymin) & (coords[:, 1] <= ymax))
+    t = np.array([p["properties"]["t_s"] for p in points])
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    z = np.array([p["properties"]["z_m"] for p in points])
+    assert z == pytest.approx(coords[:, 2])
+    assert z == pytest.approx([terrain.elevation_at(x, y) for x, y in coords[:, :2]], abs=1e-6)
+    assert coords[0, :2] == pytest.approx([8.0, 30.0])
+    assert np.hypot(coords[-1, 0] - 52.0, coords[-1, 1] - 30.0) <= 2.0 + 1e-6
+
+
+def test_plan_smoke_csv(smoke_plan):
+    _, out = smoke_plan
+    with open(out / "path.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == list(CSV_COLUMNS)
+    assert rows[0] == ["t_s", "x_m", "y_m", "z_m", "yaw_rad", "v_m_s", "steer_rad",
+                       "torque_cmd"]
+    arr = np.array(rows[1:], dtype=float)
+    assert arr.shape[1] == 8 and len(arr) >= 10
+    t, x, y = arr[:, 0], arr[:, 1], arr[:, 2]
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0), "times must strictly increase"
+    assert (x[0], y[0]) == pytest.approx((8.0, 30.0))
+    assert np.all(np.abs(arr[:, 7]) <= 1.0)
+    assert np.all(np.abs(arr[:, 6]) <= np.radians(40.0) + 1e-6)
+    geo = strict_json((out / "path.geojson").read_text())
+    assert len(geo["features"]) - 1 == len(arr)
+    summary = strict_json((out / "summary.json").read_text())
+    assert t[-1] == pytest.approx(summary["result"]["resim_travel_time_s"], abs=1e-5)
+
+
+def test_plan_smoke_summary_json(smoke_plan):
+    _, out = smoke_plan
+    s = strict_json((out / "summary.json").read_text())
+    assert s["scenario"] == "smoke" and s["variant"] == "default"
+    r = s["result"]
+    assert r["planner"] == "hybrid_astar" and r["status"] == "exact" and r["success"] is True
+    for key in ("resim_travel_time_s", "path_length_2d_m", "max_slope_deg", "compute_time_s",
+                "expanded_nodes"):
+        assert isinstance(r[key], (int, float)) and r[key] > 0, key
+    assert r["seed"] == 1 and r["time_limit_s"] == 5.0
+    assert 44.0 <= r["path_length_2d_m"] <= 80.0
+
+
+def test_plan_smoke_pngs(smoke_plan):
+    _, out = smoke_plan
+    check_png(out / "path.png")
+    check_png(out / "profile.png")
+
+
+# ----------------------------------------------------------------------------------------
+# plan on a map in a CRS (GeoTIFF, EPSG:32633), and the quiet flag
+# ----------------------------------------------------------------------------------------
+UTM_PLAN = """\
+    name = "utm-plan"
+    frame = "crs"
+    [terrain]
+    dtm = "dtm.tif"
+    [start]
+    x = 500010.0
+    y = 5460030.0
+    [goal]
+    x = 500050.0
+    y = 5460030.0
+    [planning]
+    planners = ["hybrid_astar"]
+    time_limit_s = 20.0
+    [planners.hybrid_astar]
+    heuristic = "terrain"
+"""
+
+
+def test_plan_geojson_in_map_crs(tmp_path, capsys):
+    write_tif(tmp_path / "dtm.tif", ground(60, 60))
+    scn = write(tmp_path / "utm.toml", UTM_PLAN)
+    out = tmp_path / "out"
+    assert cli.main(["plan", str(scn), "--out", str(out)]) == 0
+    assert "exact" in capsys.readouterr().out
+    data = strict_json((out / "path.geojson").read_text())
+    assert data["crs"]["properties"]["name"] == "urn:ogc:def:crs:EPSG::32633"
+    coords = np.array(data["features"][0]["geometry"]["coordinates"])
+    assert np.all((coords[:, 0] >= X0) & (coords[:, 0] <= X0 + 60.0))
+    assert np.all((coords[:, 1] >= Y0) & (coords[:, 1] <= Y0 + 60.0))
+    assert coords[0, :2] == pytest.approx([X0 + 10.0, Y0 + 30.0])
+    assert np.hypot(coords[-1, 0] - (X0 + 50.0), coords[-1, 1] - (Y0 + 30.0)) <= 2.0 + 1e-6
+    arr = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)  # local metres
+    assert arr[:, 1:3] + [X0, Y0] == pytest.approx(coords[:, :2])
+    for name in PLAN_FILES:
+        assert (out / name).is_file()
+
+
+def test_plan_quiet(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["plan", "smoke", "--planner", "hybrid_astar", "--quiet",
+                     "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == ""
+    assert all((out / name).is_file() for name in PLAN_FILES)
+
+
+def test_plan_planner_outside_the_scenario_list_keeps_its_table(tmp_path, capsys):
+    """``--planner X`` for a planner not in planning.planners still gets [planners.X] and the
+    scenario's time limit."""
+    scn = write(tmp_path / "t.toml", GOOD.replace('["hybrid_astar", "rrt"]', '["rrt"]')
+                + '[planners.hybrid_astar]\nheuristic = "terrain"\ntime_limit_s = 7.0\n')
+    out = tmp_path / "out"
+    assert cli.main(["plan", str(scn), "--planner", "hybrid_astar", "--out", str(out)]) == 0
+    r = strict_json((out / "summary.json").read_text())["result"]
+    assert r["time_limit_s"] == 7.0
+    assert r["stats"]["planner_params"] == {"heuristic": "terrain"}
+
+
+# ----------------------------------------------------------------------------------------
+# compare, scenarios, planners
+# ----------------------------------------------------------------------------------------
+def test_compare_smoke(tmp_path):
+    out = tmp_path / "cmp"
+    proc = run(["compare", "smoke", "--runs", "1", "--time-limit", "5", "--out", str(out)])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip() == ""  # not a terminal: no progress output
+    lines = proc.stdout.splitlines()
+    head = next(i for i, line in enumerate(lines) if line.startswith("variant"))
+    for col in ("planner", "success", "travel", "compute", "length"):
+        assert col in lines[head]
+    rows = {line.split()[1]: line.split() for line in lines[head + 2:head + 2 + 4]}
+    assert set(rows) == set(SMOKE_PLANNERS), proc.stdout
+    assert all(r[0] == "default" for r in rows.values())
+    assert rows["hybrid_astar"][2] == "100%"
+    data = strict_json((out / "compare.json").read_text())
+    assert {r["planner"] for r in data["rows"]} == set(SMOKE_PLANNERS)
+    assert all(r["runs"] == 1 for r in data["rows"])
+    assert all(r["time_limit_s"] == 5.0 for r in data["runs"])
+    assert (out / "compare.txt").read_text().strip() == "\n".join(
+        lines[head:head + 6]).strip()
+    check_png(out / "paths.png")
+
+
+def test_compare_variants_and_verbose_progress(tmp_path, capsys):
+    scn = write(tmp_path / "v.toml", GOOD.replace('["hybrid_astar", "rrt"]', '["hybrid_astar"]')
+                + '[planners.hybrid_astar]\nheuristic = "terrain"\n'
+                + '[[variants]]\nname = "weak"\nvehicle = { drive_torque_nm = 50.0 }\n'
+                + '[[variants]]\nname = "strong"\nvehicle = { drive_torque_nm = 120.0 }\n')
+    out = tmp_path / "out"
+    assert cli.main(["compare", str(scn), "--verbose", "--runs", "2", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    lines = captured.out.splitlines()
+    assert [line.split()[0] for line in lines if line.startswith("[")] == \
+        ["[1/4]", "[2/4]", "[3/4]", "[4/4]"]
+    rows = [line.split() for line in lines if line.startswith(("weak", "strong"))]
+    assert [(r[0], r[1], r[2]) for r in rows] == [("weak", "hybrid_astar", "100%"),
+                                                  ("strong", "hybrid_astar", "100%")]
+    data = strict_json((out / "compare.json").read_text())
+    assert [(r["variant"], r["runs"]) for r in data["rows"]] == [("weak", 2), ("strong", 2)]
+    for name in ("paths.png", "paths-weak.png", "paths-strong.png"):
+        check_png(out / name)
+
+
+def test_scenarios_lists_bundled():
+    proc = run(["scenarios"])
+    assert proc.returncode == 0, proc.stderr
+    names = [line.split()[0] for line in proc.stdout.splitlines() if line.strip()]
+    assert names == ["hill-torque-sweep", "quarry-floor-to-rim", "smoke", "two-pits-passage"]
+    assert all(len(line.split()) > 3 for line in proc.stdout.splitlines() if line.strip())
+
+
+def test_planners_lists_unavailable_with_reason():
+    proc = run(["planners"])
+    assert proc.returncode == 0, proc.stderr
+    lines = {line.split()[0]: line for line in proc.stdout.splitlines() if line.strip()}
+    for name in SMOKE_PLANNERS:
+        assert name in lines and "unavailable" not in lines[name]
+    for name in ("sst", "pdst"):
+        assert name in lines
+        assert "[unavailable: " in lines[name]
+        reason = lines[name].split("[unavailable: ", 1)[1].rstrip("]").strip()
+        assert len(reason) > 10, lines[name]
+
+
+# ----------------------------------------------------------------------------------------
+# terrain
+# ----------------------------------------------------------------------------------------
+@pytest.fixture
+def dtm_dsm(tmp_path):
+    z = ground(60, 70)
+    dsm = z.copy()
+    dsm[10:20, 30:40] += 4.0  # a 10 m x 10 m building
+    return (write_tif(tmp_path / "in" / "dtm.tif", z),
+            write_tif(tmp_path / "in" / "dsm.tif", dsm))
+
+
+def _stats(stdout: str) -> dict:
+    text = stdout[:stdout.index("\nwrote")]
+    return strict_json(text)
+
+
+def test_terrain_statistics_and_hillshade(dtm_dsm, tmp_path):
+    dtm, dsm = dtm_dsm
+    work = tmp_path / "work"
+    work.mkdir()
+    proc = run(["terrain", str(dtm), "--dsm", str(dsm)], cwd=work)
+    assert proc.returncode == 0, proc.stderr
+    stats = _stats(proc.stdout)
+    assert (stats["rows"], stats["cols"]) == (60, 70)
+    assert stats["resolution_m"] == 1.0
+    assert "32633" in stats["crs"]
+    assert stats["bounds_world"] == [X0, Y0, X0 + 70.0, Y0 + 60.0]
+    assert stats["obstacle_fraction"] == pytest.approx(100 / 4200)
+    assert stats["elevation_min_m"] == pytest.approx(100.0)
+    png = work / "dtm.hillshade.png"
+    assert str(png.name) in proc.stdout
+    check_png(png, min_bytes=5_000)
+
+
+def test_terrain_out_geotiff_loads_back(dtm_dsm, tmp_path, capsys):
+    dtm, dsm = dtm_dsm
+    target = tmp_path / "out" / "map.tif"
+    target.parent.mkdir()
+    assert cli.main(["terrain", str(dtm), "--dsm", str(dsm), "--out", str(target),
+                     "--inflation", "1.0"]) == 0
+    proc = capsys.readouterr()
+    assert proc.err == ""
+    original = load_geotiff(dtm, dsm, inflation_radius_m=1.0)
+    back = load_geotiff(target)
+    assert back.shape == original.shape == (60, 70)
+    assert back.crs.to_epsg() == 32633
+    assert (back.origin_x_m, back.origin_y_m) == (X0, Y0)
+    assert np.array_equal(back.obstacle, original.obstacle) and back.obstacle.any()
+    assert np.allclose(back.elevation_m, original.elevation_m)
+    check_png(target.with_suffix(".png"), min_bytes=5_000)
+    assert str(target) in proc.out
+    assert _stats(proc.out)["obstacle_fraction"] == pytest.approx(original.obstacle_fraction())
+
+
+def test_terrain_bad_sources(tmp_path, capsys):
+    assert cli.main(["terrain", str(tmp_path / "nope.tif")]) == 2
+    assert "nope.tif" in one_line_error(capsys.readouterr().err)
+    (tmp_path / "map.png").write_bytes(b"x")
+    assert cli.main(["terrain", str(tmp_path / "map.png")]) == 2
+    assert ".png" in one_line_error(capsys.readouterr().err)
+
+
+# ----------------------------------------------------------------------------------------
+# exit codes: bad input (2) and no path (1)
+# ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("edit,expected", [c[1:] for c in BAD_CASES],
+                         ids=[c[0] for c in BAD_CASES])
+def test_bad_scenario_exit_2(tmp_path, capsys, edit, expected):
+    scn = write(tmp_path / "bad-scenario.toml", edit(GOOD))
+    code = cli.main(["plan", str(scn), "--out", str(tmp_path / "out")])
+    msg = one_line_error(capsys.readouterr().err)
+    assert code == 2
+    assert "bad-scenario.toml" in msg
+    for part in expected:
+        assert part in msg, f"{part!r} not in {msg!r}"
+
+
+@pytest.mark.parametrize("name", ["invalid-toml", "unknown-planner-param"])
+def test_bad_scenario_subprocess(tmp_path, name):
+    """The same in a real process (found at load time, and at plan time); --verbose adds
+    the traceback."""
+    edit, expected = next(c[1:] for c in BAD_CASES if c[0] == name)
+    scn = write(tmp_path / "bad-scenario.toml", edit(GOOD))
+    proc = run(["plan", str(scn), "--out", str(tmp_path / "out")])
+    assert proc.returncode == 2
+    msg = one_line_error(proc.stderr)
+    assert all(part in msg for part in expected), msg
+    if name == "unknown-planner-param":
+        verbose = run(["plan", str(scn), "--verbose", "--out", str(tmp_path / "out")])
+        assert verbose.returncode == 2 and "Traceback" in verbose.stderr
+        assert verbose.stderr.strip().splitlines()[-1] == msg
+
+
+def test_compare_bad_scenario_exit_2(tmp_path, capsys):
+    edit, _ = next(c[1:] for c in BAD_CASES if c[0] == "unknown-ompl-planner-param")
+    scn = write(tmp_path / "bad-scenario.toml", edit(GOOD))
+    assert cli.main(["compare", str(scn), "--out", str(tmp_path / "out")]) == 2
+    assert "bogus_param" in one_line_error(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("command", ["plan", "compare"])
+def test_time_limit_zero_exit_2(tmp_path, command):
+    proc = run([command, "smoke", "--time-limit", "0", "--out", str(tmp_path / "out")])
+    assert proc.returncode == 2
+    assert "--time-limit" in one_line_error(proc.stderr)
+
+
+@pytest.mark.parametrize("args,expected", [
+    (["plan", "smoke", "--time-limit", "-1"], "--time-limit"),
+    (["plan", "smoke", "--time-limit", "nan"], "--time-limit"),
+    (["plan", "smoke", "--seed", "-1"], "seed"),
+    (["plan", "smoke", "--planner", "warp"], "warp"),
+    (["plan", "smoke", "--planner", "sst"], "not available"),
+    (["plan", "smoke", "--variant", "nope"], "nope"),
+    (["plan", "no-such-scenario"], "no-such-scenario"),
+    (["compare", "smoke", "--runs", "0"], "--runs"),
+    (["compare", "smoke", "--planners", "rrt,warp"], "warp"),
+])
+def test_bad_arguments_exit_2(tmp_path, capsys, args, expected):
+    assert cli.main(args + ["--out", str(tmp_path / "out")]) == 2
+    assert expected in one_line_error(capsys.readouterr().err)
+
+
+def test_out_is_a_file_exit_2(tmp_path, capsys):
+    blocker = tmp_path / "taken"
+    blocker.write_text("x")
+    assert cli.main(["plan", "smoke", "--out", str(blocker)]) == 2
+    assert "taken" in one_line_error(capsys.readouterr().err)
+
+
+RING = """\
+    name = "ring"
+    [terrain]
+    dtm = "dtm.tif"
+    dsm = "dsm.tif"
+    [start]
+    x = 20.0
+    y = 30.0
+    [goal]
+    x = 50.0
+    y = 30.0
+    [planning]
+    planners = ["hybrid_astar"]
+    time_limit_s = 20.0
+"""
+
+
+def test_unreachable_goal_exit_1(tmp_path):
+    """The start is enclosed by a 3 m wall ring (DSM): no path, exit code 1, summary and map
+    still written."""
+    z = ground(60, 60)
+    rows, cols = np.mgrid[0:60, 0:60]
+    xc, yc = cols + 0.5, 59 - rows + 0.5  # local cell centres (file row 0 = north)
+    r = np.hypot(xc - 20.0, yc - 30.0)
+    write_tif(tmp_path / "dtm.tif", z)
+    write_tif(tmp_path / "dsm.tif", z + np.where((r >= 7.0) & (r <= 10.0), 3.0, 0.0))
+    scn = write(tmp_path / "ring.toml", textwrap.dedent(RING))
+    out = tmp_path / "out"
+    proc = run(["plan", str(scn), "--out", str(out)])
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    status = next(line for line in proc.stdout.splitlines() if line.startswith("status"))
+    assert "none" in status
+    s = strict_json((out / "summary.json").read_text())
+    assert s["result"]["status"] == "none" and s["result"]["success"] is False
+    check_png(out / "path.png")
+    assert not (out / "path.geojson").exists() and not (out / "path.csv").exists()
