@@ -34,12 +34,17 @@ def planned(name: str, variant: str):
     return _cache[key]
 
 
-def max_climb_deg(terrain, result) -> float:
-    """Largest uphill slope along the direction of travel over the dense re-simulated path
-    (reversing: the travel heading is yaw + pi)."""
-    heading = np.where(result.v < 0.0, result.yaw + math.pi, result.yaw)
-    return max(math.degrees(terrain.slope_along_rad(float(x), float(y), float(h)))
-               for x, y, h in zip(result.x, result.y, heading, strict=True))
+def max_climb_deg(terrain, result, window_m: float = 2.0) -> float:
+    """Steepest climb along the path as the paper measures a slope (eq. 9): the rise over one
+    primitive's length of travel, atan(ΔH / p) with p = 2 m, maximised over the re-simulated
+    path. A single steep cell that the vehicle rolls onto and off again is not a climb."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(result.x), np.diff(result.y)))])
+    j = np.searchsorted(s, s + window_m)
+    ok = j < len(s)
+    i = np.flatnonzero(ok)
+    rise = result.z[j[ok]] - result.z[i]
+    run = s[j[ok]] - s[i]
+    return float(np.degrees(np.arctan2(rise, run)).max())
 
 
 def straight_line_m(case) -> float:
@@ -92,7 +97,7 @@ def test_torque_sweep_path_length_ordering():
 
 
 def test_torque_sweep_climbing_slope_ordering():
-    """Low torque: the smallest maximum climbing slope along the direction of travel."""
+    """Low torque: the smallest maximum climbing slope (per primitive, eq. 9)."""
     s = _sweep()
     climbs = {v: x["climb_deg"] for v, x in s.items()}
     assert min(climbs, key=climbs.get) == "low-torque", _report(s)
