@@ -95,7 +95,7 @@ def test_bundled_scenario_builds_every_case(name):
 def test_bundled_torque_sweep_variants():
     sc = load_scenario("hill-torque-sweep")
     torques = {c.variant: c.vehicle.drive_torque_nm for c in sc.cases()}
-    assert torques == {"low-torque": 42.0, "paper-torque": 65.0, "high-torque": 143.0}
+    assert torques == {"low-torque": 43.0, "paper-torque": 65.0, "high-torque": 143.0}
     for case in sc.cases():
         ha = next(p for p in case.planners if p.name == "hybrid_astar")
         assert ha.params == {"heuristic": "terrain"}

@@ -145,10 +145,12 @@ class _Arrays:
     """The search's growable arrays (struct of arrays, heap, hash table)."""
 
     def __init__(self, capacity: int) -> None:
+        # Positions and cost in float64; heading and speed need no more than float32 (1e-7
+        # relative), which keeps a node at 39 bytes: memory grows with expanded nodes.
         self.nx = np.empty(capacity)
         self.ny = np.empty(capacity)
-        self.nyaw = np.empty(capacity)
-        self.nv = np.empty(capacity)
+        self.nyaw = np.empty(capacity, dtype=np.float32)
+        self.nv = np.empty(capacity, dtype=np.float32)
         self.ng = np.empty(capacity)
         self.nparent = np.empty(capacity, dtype=np.int32)
         self.ndir = np.empty(capacity, dtype=np.int8)
@@ -164,9 +166,10 @@ class _Arrays:
         """Double whichever of nodes, heap and table cannot take ``room`` more entries."""
         n_nodes = int(counters[core.K_NODES])
         if n_nodes + room > self.nx.shape[0]:
+            # 1.5x rather than 2x: less slack in the largest arrays of a big search.
             for name in ("nx", "ny", "nyaw", "nv", "ng", "nparent", "ndir", "nsteer", "nflag"):
                 old = getattr(self, name)
-                new = np.empty(old.shape[0] * 2, dtype=old.dtype)
+                new = np.empty(old.shape[0] * 3 // 2 + room, dtype=old.dtype)
                 new[:n_nodes] = old[:n_nodes]
                 setattr(self, name, new)
         heap = int(counters[core.K_HEAP])
