@@ -29,6 +29,7 @@ import ompl.util as ou
 from ompl_terrain.terrain import queries
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle.kinematics import wrap_angle
 from ompl_terrain.vehicle.params import VehicleParams
 
 #: Weight of the speed component in the compound state distance: 1 m/s counts like 0.2 m.
@@ -240,7 +241,7 @@ class TerrainGoal(ob.GoalSampleableRegion):
             yaw = self._rng.uniformReal(-math.pi, math.pi)
         else:
             h = min(self.heading_tolerance_rad, math.pi)
-            yaw = math.remainder(self.yaw + self._rng.uniformReal(-h, h), 2.0 * math.pi)
+            yaw = float(wrap_angle(self.yaw + self._rng.uniformReal(-h, h)))
         set_state(state, self.x + r * math.cos(a), self.y + r * math.sin(a), yaw,
                   self._rng.uniformReal(0.0, self._v_max))
 

@@ -25,6 +25,7 @@ from ompl_terrain.ompl_space import (
     set_state,
 )
 from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.kinematics import wrap_angle
 from ompl_terrain.vehicle.params import VehicleParams
 
 #: Default control durations, in propagation steps (0.1 s each on a 1 m map): 0.2 s to 3 s.
@@ -123,8 +124,9 @@ class TerrainProblem:
         self.terrain = terrain
         self.vehicle = vehicle
         self.params = vehicle.as_array()
-        self.start = (sx, sy, math.remainder(syaw, 2.0 * math.pi), sv[0] if sv else 0.0)
-        self.goal = (gx, gy, math.remainder(gyaw[0], 2.0 * math.pi) if gyaw else None)
+        # Headings in [-π, π): OMPL's SO(2) bounds reject +π (math.remainder gives +π).
+        self.start = (sx, sy, float(wrap_angle(syaw)), sv[0] if sv else 0.0)
+        self.goal = (gx, gy, float(wrap_angle(gyaw[0])) if gyaw else None)
         self.goal_tolerance_m = _positive("goal_tolerance_m", goal_tolerance_m)
         self.goal_heading_tolerance_rad = None if goal_heading_tolerance_rad is None else \
             _positive("goal_heading_tolerance_rad", goal_heading_tolerance_rad, upper=math.pi)

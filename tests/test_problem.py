@@ -9,6 +9,7 @@ import pytest
 
 from ompl_terrain.errors import OmplTerrainError, ProblemError
 from ompl_terrain.ompl_space import set_state, state_values
+from ompl_terrain.planning import plan
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.result import resimulate
 from ompl_terrain.terrain.map import TerrainMap
@@ -308,3 +309,13 @@ def test_problem_errors_are_package_errors_and_wrong_types():
         TerrainProblem("map.tif", start=(1, 1, 0), goal=(2, 2))  # type: ignore[arg-type]
     with pytest.raises(ProblemError, match="vehicle"):
         TerrainProblem(FLAT, {"mass_kg": 3}, (5, 5, 0), (50, 50))  # type: ignore[arg-type]
+
+
+def test_a_start_heading_of_pi_is_within_ompl_bounds():
+    # OMPL's SO(2) bounds reject +π: a scenario's yaw_deg = 180 once made every OMPL planner
+    # report "no valid start state".
+    p = TerrainProblem(FLAT, VehicleParams(), (20.0, 20.0, math.pi), (60.0, 20.0, math.pi))
+    assert -math.pi <= p.start[2] < math.pi and -math.pi <= p.goal[2] < math.pi
+    assert p.space_information.satisfiesBounds(p._start_state)
+    result = plan(p, "rrt", time_limit_s=0.5, seed=1)
+    assert "no valid start" not in result.reason
