@@ -539,3 +539,21 @@ def test_simulate_controls_reports_the_failing_control():
                                                     np.array([2.0, 20.0]), 0.05)
     assert status == OBSTACLE and failed == 1
     assert OBST.is_obstacle(boundary[-1, 0], boundary[-1, 1])
+
+
+def test_a_whole_number_of_steps_replays_exactly_as_ompl_stepped_it():
+    # OMPL propagates a control of 15 steps as 15 calls of 0.1 s; re-simulation must take the
+    # same 15 steps (1.5 - 14 * 0.1 is 0.10000000000000009, a seed of divergence on rough
+    # terrain that once turned valid baseline paths into stalls on replay).
+    rng = np.random.default_rng(3)
+    tm = terrain(lambda x, y: 0.3 * np.sin(x / 2.0) * np.cos(y / 3.0)
+                 + 0.05 * rng.standard_normal(x.shape), 60, 60, 1.0)
+    e, o, va, r = tm.grids()
+    x, y, yaw, v = 20.0, 20.0, 0.4, 1.0
+    for _ in range(15):
+        _, x, y, yaw, v = propagate(e, o, va, r, P, x, y, yaw, v, 0.1, 0.7, 0.1)
+    start = np.array([20.0, 20.0, 0.4, 1.0])
+    status, _, boundary, _ = simulate_controls(e, o, va, r, P, start, np.array([[0.1, 0.7]]),
+                                               np.array([1.5]), 0.1)
+    assert status == OK
+    assert tuple(boundary[-1]) == (x, y, yaw, v)

@@ -417,7 +417,12 @@ def control_steps(duration_s: float, dt_max_s: float) -> tuple[int, float]:
     steps = max(1, int(math.ceil(duration_s / dt_max_s - 1e-9)))
     if steps == 1:
         return 1, duration_s
-    return steps, duration_s - (steps - 1) * dt_max_s
+    last = duration_s - (steps - 1) * dt_max_s
+    if abs(last - dt_max_s) <= 1e-9 * dt_max_s:
+        # A whole number of steps (OMPL's controls): take them exactly as OMPL did; the
+        # rounding of duration - (steps - 1) dt would seed a divergence on rough terrain.
+        last = dt_max_s
+    return steps, last
 
 
 @njit(cache=True)
