@@ -145,12 +145,13 @@ class _Arrays:
     """The search's growable arrays (struct of arrays, heap, hash table)."""
 
     def __init__(self, capacity: int) -> None:
-        # Positions and cost in float64; heading and speed need no more than float32 (1e-7
-        # relative), which keeps a node at 39 bytes: memory grows with expanded nodes.
+        # All float64: the integrated mode's path must replay bit for bit in the propagator,
+        # and a float32 heading or speed (tried: 8 bytes a node less) flips near-stall
+        # primitives between the search and the replay.
         self.nx = np.empty(capacity)
         self.ny = np.empty(capacity)
-        self.nyaw = np.empty(capacity, dtype=np.float32)
-        self.nv = np.empty(capacity, dtype=np.float32)
+        self.nyaw = np.empty(capacity)
+        self.nv = np.empty(capacity)
         self.ng = np.empty(capacity)
         self.nparent = np.empty(capacity, dtype=np.int32)
         self.ndir = np.empty(capacity, dtype=np.int8)
