@@ -1,0 +1,512 @@
+"""The task a process or Dask worker runs: one campaign run, from plain data to a plain record.
+
+:func:`run_task` receives a :meth:`RunSpec.to_task` dict (the scenario's file text and path,
+the variant, planner, parameters, seed and limits), rebuilds the scenario and problem in this
+process (OMPL objects do not pickle), applies the memory limit, plans, measures, and returns a
+JSON-ready dict: it never raises for a failing run (an exception becomes ``status="error"``
+with the reason), so only a dying worker process makes a task fail.
+
+Scenarios are cached per process (by file contents and path), so a worker builds each
+terrain once; every run gets a fresh problem and planner.
+
+Campaigns submit :func:`run_task_isolated`, which passes the task to a single-threaded child
+process kept by each Dask worker and runs :func:`run_task` there. Planning inside a Dask
+worker's executor thread, next to the worker's own Python threads, made OMPL's callbacks
+into the Python propagator intermittently receive a state wrapper of the wrong type
+(``TypeError: 'SE2StateType' object is not subscriptable``: 6 of 60 runs of the paper
+campaign); in the child's main thread it did not happen, and the memory limit and peak
+memory then concern the planning alone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import math
+import os
+import socket
+import tempfile
+import time
+import traceback
+from collections import OrderedDict
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+#: Status of a run that did not produce a planner result (exception, memory limit, worker
+#: lost twice).
+ERROR = "error"
+#: OMPL's PlannerStatus codes by lower-case name ("exact solution" -> 6 ...), plus the enum
+#: names the 2.0.1 wheel reports as "Unknown status" (abort, infeasible).
+STATUS_CODES = {"unknown status": 0, "invalid start": 1, "invalid goal": 2,
+                "unrecognized goal type": 3, "timeout": 4, "approximate solution": 5,
+                "exact solution": 6, "crash": 7, "abort": 8, "infeasible": 9}
+CRASH_CODE = 7
+_MAX_PATH_POINTS = 1500
+_CACHE_SIZE = 4
+_scenarios: OrderedDict[tuple[str, str], Any] = OrderedDict()
+_settings_cache: dict[tuple, dict[str, str]] = {}
+
+
+def scenario_from_text(text: str, path: str) -> Any:
+    """The :class:`~ompl_terrain.scenario.Scenario` of file contents ``text`` originally at
+    ``path`` (cached per process). Relative paths inside it resolve against ``path``; when
+    ``path`` holds exactly ``text`` it is read directly, else ``text`` goes through a
+    temporary file."""
+    from ompl_terrain.scenario import load_scenario
+
+    key = (hashlib.sha256(text.encode()).hexdigest(), path)
+    if key in _scenarios:
+        _scenarios.move_to_end(key)
+        return _scenarios[key]
+    original = Path(path)
+    try:
+        same = original.is_file() and original.read_text() == text
+    except OSError:
+        same = False
+    if same:
+        scenario = load_scenario(original)
+    else:
+        scenario = _load_text_beside(text, original)
+        scenario.source = original  # relative terrain paths resolve against the original
+    _scenarios[key] = scenario
+    while len(_scenarios) > _CACHE_SIZE:
+        _scenarios.popitem(last=False)
+    return scenario
+
+
+def _load_text_beside(text: str, original: Path) -> Any:
+    """Load scenario ``text`` from a temporary file beside ``original`` (so its relative
+    paths resolve as they did there; the name does not end in ``.toml``, so listing the
+    folder's scenarios never sees it), else from a temporary folder."""
+    from ompl_terrain.scenario import load_scenario
+
+    folder = original.parent
+    if folder.is_dir() and os.access(folder, os.W_OK):
+        fd, tmp = tempfile.mkstemp(prefix=f".{original.stem}.", suffix=".scenario-tmp",
+                                   dir=folder)
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+            return load_scenario(tmp)
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+    with tempfile.TemporaryDirectory(prefix="ompl-terrain-") as tmp_dir:
+        tmp_file = Path(tmp_dir) / (original.name or "scenario.toml")
+        tmp_file.write_text(text)
+        return load_scenario(tmp_file)
+
+
+# --- memory ----------------------------------------------------------------------------------
+def _proc_status_kb(field: str) -> int | None:
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def reset_peak_rss() -> bool:
+    """Reset this process's peak RSS (Linux ``/proc/self/clear_refs``); False if unsupported."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def peak_rss_mb() -> float | None:
+    """Peak resident set size of this process (MB): ``VmHWM``, else ``ru_maxrss``."""
+    kb = _proc_status_kb("VmHWM")
+    if kb is not None:
+        return kb / 1024.0
+    try:
+        import resource
+        import sys
+
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return rss / (1024.0 * 1024.0) if sys.platform == "darwin" else rss / 1024.0
+    except (ImportError, OSError):
+        return None
+
+
+@contextlib.contextmanager
+def memory_limit(limit_mb: float | None) -> Iterator[bool]:
+    """Limit this process's address space to its current size + ``limit_mb`` (soft
+    ``RLIMIT_AS``) for the block, then restore it. Yields whether the limit is in force
+    (False without ``resource``/``/proc``, without a limit, or when the hard limit is lower)."""
+    if not limit_mb:
+        yield False
+        return
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        yield False
+        return
+    size_kb = _proc_status_kb("VmSize")
+    try:
+        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    except (OSError, ValueError):
+        yield False
+        return
+    if size_kb is None:
+        yield False
+        return
+    new = size_kb * 1024 + int(limit_mb * 1024 * 1024)
+    if hard != resource.RLIM_INFINITY and new > hard:
+        new = hard
+    if soft != resource.RLIM_INFINITY and soft < new:
+        yield False  # a tighter limit is already set
+        return
+    try:
+        resource.setrlimit(resource.RLIMIT_AS, (new, hard))
+    except (OSError, ValueError):
+        yield False
+        return
+    try:
+        yield True
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
+@contextlib.contextmanager
+def _ompl_silent() -> Iterator[None]:
+    """OMPL's console output off for the block: workers share the console (and the progress
+    bar), and what OMPL would say is in the record's reason."""
+    import ompl.util as ou
+
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        yield
+    finally:
+        ou.setLogLevel(level)
+
+
+# --- one run -----------------------------------------------------------------------------------
+def _base_record(task: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "run_id": task["run_id"], "scenario": task["scenario"], "variant": task["variant"],
+        "planner": task["planner"], "run_index": int(task["run_index"]),
+        "seed": int(task["seed"]), "time_limit_s": float(task["time_limit_s"]),
+        "memory_limit_mb": task.get("memory_limit_mb"),
+        "status": ERROR, "success": False, "valid": False, "reason": "",
+        "worker": f"{socket.gethostname()}:{os.getpid()}", "host": socket.gethostname(),
+    }
+
+
+def _finite(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _planner_settings(problem: Any, planner: str, params: dict[str, Any],
+                      key: tuple) -> dict[str, str]:
+    """OMPL-style "common properties" of a planner: its declared parameters (printSettings),
+    a Python planner's ``config`` fields, the applied parameters, and the space information's
+    propagation settings (as OMPL's Benchmark lists them)."""
+    if key in _settings_cache:
+        return _settings_cache[key]
+    import dataclasses
+
+    from ompl_terrain.planners.registry import make_planner
+    from ompl_terrain.planning import apply_planner_params
+
+    out: dict[str, str] = {}
+    try:
+        pl = make_planner(planner, problem.space_information, problem)
+        apply_planner_params(pl, params, planner)
+        text = pl.printSettings()
+        if isinstance(text, str):
+            for line in text.splitlines():
+                if " = " in line:
+                    k, v = line.split(" = ", 1)
+                    out[k.strip()] = v.strip()
+        config = getattr(pl, "config", None)
+        if dataclasses.is_dataclass(config):
+            for f in dataclasses.fields(config):
+                out.setdefault(f.name, str(getattr(config, f.name)))
+        del pl
+    except Exception:  # settings are informative only
+        pass
+    for k, v in params.items():
+        out[str(k)] = str(v)
+    d = problem.describe()
+    out.setdefault("propagation_step_size", str(d.get("propagation_step_s")))
+    out.setdefault("min_control_duration", str(d.get("min_control_steps")))
+    out.setdefault("max_control_duration", str(d.get("max_control_steps")))
+    out = {k: " ".join(v.replace(";", ",").split()) for k, v in sorted(out.items())}
+    _settings_cache[key] = out
+    return out
+
+
+def _downsample(values: Any, step: int) -> list[float]:
+    arr = list(values)
+    picked = arr[::step]
+    if arr and (len(arr) - 1) % step:
+        picked.append(arr[-1])
+    return [round(float(v), 3) for v in picked]
+
+
+def run_task(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one campaign run (a :meth:`RunSpec.to_task` dict) and return its record.
+
+    The record holds the measures (status, compute time, re-simulated travel time, path
+    lengths, max slope, validity, graph size, expanded nodes, peak memory ...), the OMPL
+    benchmark properties, the planner's settings, the run's stats and a downsampled path.
+    """
+    started = time.time()
+    t0 = time.perf_counter()
+    record = _base_record(task)
+    record["started_at"] = started
+    limit_mb = task.get("memory_limit_mb")
+    try:
+        from ompl_terrain.planning import plan
+
+        scenario = scenario_from_text(task["scenario_text"], task["scenario_path"])
+        case = scenario.case(task["variant"], planners=[task["planner"]],
+                             time_limit_s=float(task["time_limit_s"]))
+        problem = scenario.problem(case)
+        params = dict(task.get("planner_params") or {})
+        record["planner_settings"] = _planner_settings(
+            problem, task["planner"], params,
+            (hashlib.sha256(task["scenario_text"].encode()).hexdigest(), task["scenario_path"],
+             task["variant"], task["planner"], repr(sorted(params.items()))))
+        peak_reset = reset_peak_rss()
+        with memory_limit(limit_mb) as enforced, _ompl_silent():
+            record["memory_limit_enforced"] = enforced
+            result = plan(problem, task["planner"], time_limit_s=float(task["time_limit_s"]),
+                          seed=int(task["seed"]), planner_params=params)
+        record["peak_memory_mb"] = peak_rss_mb()
+        record["peak_memory_is_per_run"] = peak_reset
+        record.update(_measures(result, problem))
+    except Exception as exc:
+        text = " ".join(f"{type(exc).__name__}: {exc}".split())
+        if _out_of_memory(exc):
+            record["reason"] = (f"memory limit of {limit_mb:g} MB exceeded ({text})"
+                                if record.get("memory_limit_enforced")
+                                else f"out of memory ({text})")
+        else:
+            record["reason"] = text
+        record["traceback"] = traceback.format_exc(limit=8)
+        record["peak_memory_mb"] = peak_rss_mb()
+        record["status_code"] = CRASH_CODE
+    finally:
+        record["wall_time_s"] = time.perf_counter() - t0
+        record["finished_at"] = time.time()
+    if record["status"] == ERROR and record.get("compute_time_s") is None:
+        record["compute_time_s"] = record["wall_time_s"]
+    return record
+
+
+def _out_of_memory(exc: BaseException) -> bool:
+    """Whether an exception is an allocation failure (Python, C++ or a thread that could not
+    get its stack under the address-space limit)."""
+    if isinstance(exc, MemoryError):
+        return True
+    text = str(exc)
+    return any(s in text for s in ("bad_alloc", "Cannot allocate memory",
+                                   "Resource temporarily unavailable",
+                                   "Unable to allocate"))
+
+
+def _measures(result: Any, problem: Any) -> dict[str, Any]:
+    """The record fields of a :class:`~ompl_terrain.result.PlanResult`."""
+    d = result.to_dict(include_path=False)
+    stats = d.pop("stats", {}) or {}
+    out: dict[str, Any] = {
+        "status": d["status"], "success": bool(d["success"]), "valid": bool(d["valid"]),
+        "reason": d["reason"], "invalid_reason": d["invalid_reason"],
+        "planner_status": d["planner_status"],
+        "status_code": STATUS_CODES.get(str(d["planner_status"]).strip().lower(), 0),
+        "compute_time_s": d["compute_time_s"],
+        "travel_time_s": d["resim_travel_time_s"],
+        "planner_travel_time_s": d["travel_time_s"],
+        "path_length_2d_m": d["path_length_2d_m"], "path_length_3d_m": d["path_length_3d_m"],
+        "max_slope_deg": d["max_slope_deg"], "goal_distance_m": d["goal_distance_m"],
+        "max_deviation_m": d["max_deviation_m"], "graph_vertices": d["graph_vertices"],
+        "graph_edges": d["graph_edges"], "expanded_nodes": d["expanded_nodes"],
+        "n_controls": result.n_controls if result.controls is not None else None,
+        "ompl_planner": stats.get("ompl_planner"),
+        "planner_solved": d["planner_status"] == "Exact solution",
+        "approximate_solution": d["planner_status"] == "Approximate solution",
+        "stats": stats,
+    }
+    pc = result.path_control
+    if pc is not None:
+        try:
+            out["solution_length"] = _finite(float(pc.length()))
+            out["correct_solution"] = bool(pc.check())
+            out["solution_clearance"] = _finite(float(pc.asGeometric().clearance()))
+        except Exception:
+            pass
+        out["solution_difference"] = float(stats.get("approximate_goal_distance_m", 0.0))
+    try:
+        out["valid_segment_fraction"] = _finite(float(
+            problem.space_information.getMotionValidator().getValidMotionFraction()))
+    except Exception:
+        pass
+    if result.x is not None:
+        n = len(result.x)
+        step = max(1, math.ceil(n / _MAX_PATH_POINTS))
+        out["path"] = {"x": _downsample(result.x, step), "y": _downsample(result.y, step),
+                       "v": _downsample(result.v, step)}
+    return out
+
+
+# --- a planning process per worker ---------------------------------------------------------------
+#: Seconds a run may take beyond its time limit (scenario loading, re-simulation, the first
+#: run's imports) before its planning process is killed.
+GRACE_S = 120.0
+_child: _PlanningProcess | None = None
+
+
+class _PlanningProcess:
+    """A child Python process that runs :func:`run_task` in its main thread, task after task.
+
+    Started on first use by a worker process and kept (imports and terrains are paid once).
+    Tasks and records travel over two pipes (``multiprocessing.connection``), so the child's
+    stdout/stderr stay the console's. The child exits when its parent goes away.
+    """
+
+    def __init__(self) -> None:
+        import subprocess
+        import sys
+        from multiprocessing.connection import Connection
+
+        import ompl_terrain
+
+        to_child_r, to_child_w = os.pipe()
+        from_child_r, from_child_w = os.pipe()
+        env = dict(os.environ)
+        root = str(Path(ompl_terrain.__file__).resolve().parent.parent)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "ompl_terrain.bench.worker", str(to_child_r),
+                 str(from_child_w), str(os.getpid())],
+                pass_fds=(to_child_r, from_child_w), env=env, stdin=subprocess.DEVNULL)
+        finally:
+            os.close(to_child_r)
+            os.close(from_child_w)
+        self._send = Connection(to_child_w, readable=False)
+        self._recv = Connection(from_child_r, writable=False)
+
+    def run(self, task: dict[str, Any], timeout_s: float) -> dict[str, Any]:
+        """The record of ``task``; EOFError/OSError when the child died, TimeoutError when it
+        did not answer in ``timeout_s``."""
+        self._send.send(task)
+        if not self._recv.poll(timeout_s):
+            raise TimeoutError(f"no result within {timeout_s:.0f} s")
+        return self._recv.recv()
+
+    def death(self) -> str:
+        """How the child ended (after a failed :meth:`run`)."""
+        import signal
+
+        try:
+            code = self.proc.wait(timeout=5)
+        except Exception:
+            return "it stopped answering"
+        if code < 0:
+            try:
+                return f"killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"killed by signal {-code}"
+        return f"exit code {code}"
+
+    def close(self) -> None:
+        for conn in (self._send, self._recv):
+            with contextlib.suppress(OSError):
+                conn.close()
+        if self.proc.poll() is None:
+            self.proc.kill()
+            with contextlib.suppress(Exception):
+                self.proc.wait(timeout=5)
+
+
+def _isolation_available() -> bool:
+    return os.name == "posix" and not os.environ.get("OMPL_TERRAIN_BENCH_IN_PROCESS")
+
+
+def run_task_isolated(task: dict[str, Any]) -> dict[str, Any]:
+    """:func:`run_task` in this worker's planning process (what campaigns submit).
+
+    Planning runs in the main thread of a dedicated single-threaded child, away from the Dask
+    worker's own threads, and the memory limit and peak-memory measure apply to that child
+    alone. A child that dies mid-run (a crash, the memory limit) is replaced and the run
+    tried once more; a second death, or no answer within the time limit + :data:`GRACE_S`,
+    gives an error record. Without POSIX pipes (or with ``OMPL_TERRAIN_BENCH_IN_PROCESS=1``)
+    it is :func:`run_task` itself.
+    """
+    global _child
+    if not _isolation_available():
+        return run_task(task)
+    timeout = float(task["time_limit_s"]) * 2.0 + GRACE_S
+    deaths = []
+    for _attempt in (1, 2):
+        if _child is None or _child.proc.poll() is not None:
+            if _child is not None:
+                _child.close()
+            _child = _PlanningProcess()
+        try:
+            record = _child.run(task, timeout)
+            record["planning_process_deaths"] = len(deaths)
+            return record
+        except TimeoutError:
+            _child.close()
+            _child = None
+            return _error_record(task, f"the run gave no result within {timeout:.0f} s (time "
+                                       f"limit {float(task['time_limit_s']):g} s); its planning "
+                                       "process was killed")
+        except (EOFError, OSError) as exc:
+            deaths.append(_child.death() if _child is not None else str(exc))
+            _child.close()
+            _child = None
+    return _error_record(task, "the planning process died while running it, twice ("
+                               + "; ".join(deaths) + ")")
+
+
+def _error_record(task: dict[str, Any], reason: str) -> dict[str, Any]:
+    record = _base_record(task)
+    now = time.time()
+    record.update(reason=reason, status_code=CRASH_CODE, started_at=None, finished_at=now)
+    return record
+
+
+def _serve(fd_in: int, fd_out: int, parent_pid: int) -> None:
+    """The planning process: run tasks from ``fd_in``, send records to ``fd_out``; exit at
+    end of input or when the parent process is gone."""
+    import threading
+    from multiprocessing.connection import Connection
+
+    def watch_parent() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(0)
+            time.sleep(1.0)
+
+    threading.Thread(target=watch_parent, daemon=True).start()
+    cin = Connection(fd_in, writable=False)
+    cout = Connection(fd_out, readable=False)
+    while True:
+        try:
+            task = cin.recv()
+        except (EOFError, OSError):
+            return
+        try:
+            cout.send(run_task(task))
+        except (BrokenPipeError, OSError):
+            return
+
+
+if __name__ == "__main__":
+    import sys
+
+    _serve(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]))
