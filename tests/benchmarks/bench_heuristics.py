@@ -15,22 +15,14 @@ import platform
 import time
 from pathlib import Path
 
+from bench_hybrid_astar import cpu_model  # noqa: E402  (the scripts' folder is on sys.path)
+
 from ompl_terrain.planning import plan
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.scenario import load_scenario
 
 HEURISTICS = ("eq16", "obstacle", "admissible", "terrain")
 SCENARIOS = ("smoke", "quarry-floor-to-rim", "two-pits-passage", "hill-torque-sweep")
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def cases(real: bool):
