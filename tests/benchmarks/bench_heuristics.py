@@ -15,7 +15,7 @@ import platform
 import time
 from pathlib import Path
 
-from bench_hybrid_astar import cpu_model  # noqa: E402  (the scripts' folder is on sys.path)
+from bench_hybrid_astar import cpu_model  # this folder is on sys.path when run as a script
 
 from ompl_terrain.planning import plan
 from ompl_terrain.problem import TerrainProblem
