@@ -28,6 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ompl_terrain.planners.search_core import heap_pop, heap_push
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -78,36 +79,14 @@ def _dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float, goal_i:
     nrows, ncols = elevation_m.shape
     cost = np.full((nrows, ncols), np.inf)
     done = np.zeros((nrows, ncols), dtype=np.bool_)
+    # Lazy deletion: a cell is pushed at most once per neighbour, so 8 per cell always fits.
     cap = nrows * ncols * 8 + 16
     hf = np.empty(cap)
     hi = np.empty(cap, dtype=np.int64)
-    size = 0
     cost[goal_i, goal_j] = 0.0
-    hf[0] = 0.0
-    hi[0] = goal_i * ncols + goal_j
-    size = 1
+    size = heap_push(hf, hi, 0, 0.0, goal_i * ncols + goal_j)
     while size > 0:
-        # pop
-        f = hf[0]
-        c = hi[0]
-        size -= 1
-        if size > 0:
-            lf = hf[size]
-            lc = hi[size]
-            k = 0
-            while True:
-                ch = 2 * k + 1
-                if ch >= size:
-                    break
-                if ch + 1 < size and hf[ch + 1] < hf[ch]:
-                    ch += 1
-                if hf[ch] >= lf:
-                    break
-                hf[k] = hf[ch]
-                hi[k] = hi[ch]
-                k = ch
-            hf[k] = lf
-            hi[k] = lc
+        f, c, size = heap_pop(hf, hi, size)
         i = c // ncols
         j = c - i * ncols
         if done[i, j]:
@@ -126,20 +105,7 @@ def _dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float, goal_i:
             nf = f + t
             if nf < cost[a, b]:
                 cost[a, b] = nf
-                if size >= cap:
-                    continue
-                # push
-                k = size
-                size += 1
-                while k > 0:
-                    par = (k - 1) >> 1
-                    if hf[par] <= nf:
-                        break
-                    hf[k] = hf[par]
-                    hi[k] = hi[par]
-                    k = par
-                hf[k] = nf
-                hi[k] = a * ncols + b
+                size = heap_push(hf, hi, size, nf, a * ncols + b)
     return cost
 
 
