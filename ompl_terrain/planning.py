@@ -358,6 +358,10 @@ def _no_path_reason(code, limit: float, compute_s: float, stats: dict, search_st
                     have_approx: bool) -> str:
     PS = ob.PlannerStatus
     extra = search_stats.get("reason")
+    if search_stats.get("search_outcome") == "exact" and search_stats.get("retime_failure"):
+        # The search found a path that its own dynamics model allowed but the terrain did not.
+        base = "no drivable path: the path found does not replay over the terrain"
+        return f"{base}; {extra}" if extra else base
     if code == PS.INFEASIBLE:
         base = "search space exhausted: the goal is unreachable from the start"
     elif code == PS.ABORT:

@@ -123,17 +123,15 @@ def test_flat_straight_ahead_is_straight_and_analytically_timed(heuristic):
 
 
 # --- wall with a gap ----------------------------------------------------------------------
-CORNER_CLIP = ("known bug: collisions are checked only at the ends of 0.25 m substeps (search "
-               "and propagator alike), so a motion may cut up to ~0.12 m into an obstacle "
-               "cell's corner between two checks; a re-simulated Hybrid-A* path (one "
-               "propagation per primitive) then has dense points inside obstacle cells and "
-               "is still reported valid")
+# Collisions are checked at the ends of 0.25 m substeps and, when a substep crosses diagonally
+# between cells, in the cell it cuts through (dynamics.segment_status): a motion cannot clip an
+# obstacle cell's corner between two checks.
 
 
 @pytest.mark.parametrize("heuristic", [
     "eq16", "obstacle",
-    # This path cuts the corner (42, 41) of the wall by 3 cm, at (41.90, 40.97).
-    pytest.param("terrain", marks=pytest.mark.xfail(reason=CORNER_CLIP, strict=False)),
+    # This path once cut the corner (42, 41) of the wall by 3 cm, at (41.90, 40.97).
+    "terrain",
 ])
 def test_wall_with_gap_goes_through_the_gap_without_touching_an_obstacle(heuristic):
     terrain, ps = _wall()
@@ -150,7 +148,6 @@ def test_wall_with_gap_goes_through_the_gap_without_touching_an_obstacle(heurist
     assert float(np.max(r.y)) > gy - 0.5 * ps["gap_width_m"]  # it went up to the gap
 
 
-@pytest.mark.xfail(reason=CORNER_CLIP, strict=True, raises=AssertionError)
 def test_resimulation_flags_a_motion_that_clips_an_obstacle_corner():
     """Deterministic: a straight full-torque drive whose line crosses the corner of the one
     obstacle cell [10, 11) x [10, 11) for 0.14 m, between two substep ends, replayed as

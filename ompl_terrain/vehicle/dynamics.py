@@ -89,6 +89,55 @@ def cell_status(obstacle: np.ndarray, valid: np.ndarray, res: float, x: float, y
     return OK
 
 
+@njit(cache=True, inline="always")
+def _side_cells(res: float, i0: int, j0: int, i1: int, j1: int, x0: float, y0: float,
+                x1: float, y1: float) -> tuple[int, int, int, int]:
+    """The cells a short segment passes through on its way between two diagonal neighbours.
+
+    Substeps are shorter than a cell, so consecutive checked points lie in the same or in
+    neighbouring cells; a diagonal step crosses a third cell, and one through (or within
+    rounding of) the shared corner counts as touching both, so the answer cannot flip with
+    the last bit of a coordinate. Returns two cells ``(i, j, i', j')`` (the same one twice
+    when only one is crossed), or ``-1`` indices when the step is not diagonal.
+    """
+    if i0 < 0 or i1 < 0 or i0 == i1 or j0 == j1:
+        return -1, -1, -1, -1
+    tx = (max(j0, j1) * res - x0) / (x1 - x0)
+    ty = (max(i0, i1) * res - y0) / (y1 - y0)
+    if tx < ty - 1e-9:
+        return i0, j1, i0, j1
+    if ty < tx - 1e-9:
+        return i1, j0, i1, j0
+    return i0, j1, i1, j0
+
+
+@njit(cache=True, inline="always")
+def _side_status(obstacle: np.ndarray, valid: np.ndarray, ia: int, ja: int, ib: int,
+                 jb: int) -> int:
+    if ia < 0:
+        return OK
+    if not (valid[ia, ja] and valid[ib, jb]):
+        return INVALID_CELL
+    if obstacle[ia, ja] or obstacle[ib, jb]:
+        return OBSTACLE
+    return OK
+
+
+@njit(cache=True)
+def segment_status(obstacle: np.ndarray, valid: np.ndarray, res: float, x0: float, y0: float,
+                   x1: float, y1: float) -> int:
+    """:func:`cell_status` at ``(x1, y1)`` and of the cell a diagonal step from ``(x0, y0)``
+    cuts through (so a motion cannot clip an obstacle's corner between two checks)."""
+    st = cell_status(obstacle, valid, res, x1, y1)
+    if st != OK:
+        return st
+    nrows, ncols = obstacle.shape
+    i0, j0 = _cell_index(res, nrows, ncols, x0, y0)
+    i1, j1 = _cell_index(res, nrows, ncols, x1, y1)
+    ia, ja, ib, jb = _side_cells(res, i0, j0, i1, j1, x0, y0, x1, y1)
+    return _side_status(obstacle, valid, ia, ja, ib, jb)
+
+
 @njit(cache=True)
 def _speed_cap(p: np.ndarray, direction: int) -> float:
     return p[P_VMAX] if direction > 0 else p[P_VREV_MAX]
@@ -175,7 +224,9 @@ def simulate_arc_stepped(
         chord = sigma * sin_half / half if half != 0.0 else sigma
         dx = chord * (cos_yaw * cos_half - sin_yaw * sin_half)
         dy = chord * (sin_yaw * cos_half + cos_yaw * sin_half)
+        pi, pj = _cell_index(res, nrows, ncols, xi, yi)
         for _ in range(n_sub):
+            px, py = xi, yi
             xi += dx
             yi += dy
             dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
@@ -186,6 +237,11 @@ def simulate_arc_stepped(
                 return INVALID_CELL, xi, yi, yaw_end, 0.0, 0.0, False
             if obstacle[i, j]:
                 return OBSTACLE, xi, yi, yaw_end, 0.0, 0.0, False
+            ia, ja, ib, jb = _side_cells(res, pi, pj, i, j, px, py, xi, yi)
+            st = _side_status(obstacle, valid, ia, ja, ib, jb)
+            if st != OK:
+                return st, xi, yi, yaw_end, 0.0, 0.0, False
+            pi, pj = i, j
         dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
         s = math.sqrt(dh * dh + arc_m * arc_m)
         # θ = atan(ΔH / p) (eq. 9), used through cos θ = p / s and sin θ = ΔH / s.
@@ -205,6 +261,7 @@ def simulate_arc_stepped(
     # −(cos(ψ+h) − cos ψ)/κ = sin ψ·a + cos ψ·c, where a = sin h/κ = (σ/2) sin h/h and
     # c = (1 − cos h)/κ = a sin h/(1 + cos h); the end is the chord 2a along ψ + h.
     half = 0.5 * kappa * sigma
+    pi, pj = _cell_index(res, nrows, ncols, xi, yi)
     a_mid = 0.5 * sigma * sin_half / half if half != 0.0 else 0.5 * sigma
     if cos_half >= 0.0:
         c_mid = a_mid * sin_half / (1.0 + cos_half)
@@ -224,6 +281,7 @@ def simulate_arc_stepped(
         sec_t = math.sqrt(1.0 + tan_t * tan_t)
         a_n = net_force_cs(p, 1.0, 1.0 / sec_t, tan_t / sec_t)
         reached, v, t, cap_here = advance_distance(m, b, a_n, v, ds * sec_t, v_cap)
+        px, py = xi, yi
         xi, yi = xn, yn
         cos_yaw, sin_yaw = c1, s1
         if not reached:
@@ -235,6 +293,11 @@ def simulate_arc_stepped(
             return INVALID_CELL, xi, yi, yaw_end, 0.0, 0.0, False
         if obstacle[i, j]:
             return OBSTACLE, xi, yi, yaw_end, 0.0, 0.0, False
+        ia, ja, ib, jb = _side_cells(res, pi, pj, i, j, px, py, xi, yi)
+        st = _side_status(obstacle, valid, ia, ja, ib, jb)
+        if st != OK:
+            return st, xi, yi, yaw_end, 0.0, 0.0, False
+        pi, pj = i, j
         t_total += t
         capped = capped or cap_here
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
@@ -276,6 +339,7 @@ def simulate_stop(
     c_step, s_step = math.cos(kappa * sigma), math.sin(kappa * sigma)
     travelled = 0.0
     for _ in range(100000):
+        x0, y0 = xi, yi
         # Slope at the substep's midpoint along the travel direction.
         cm = c_yaw * c_half - s_yaw * s_half
         sm = s_yaw * c_half + c_yaw * s_half
@@ -295,7 +359,7 @@ def simulate_stop(
             t_total += time_over_distance(m, b, a_n, v, 0.0, s_stop)
             travelled += s_stop / sec_t * direction
             xi, yi, yaw1 = advance_arc(x, y, yaw, travelled, kappa)
-            st = cell_status(obstacle, valid, res, xi, yi)
+            st = segment_status(obstacle, valid, res, x0, y0, xi, yi)
             if st != OK:
                 return st, xi, yi, yaw1, 0.0
             return OK, xi, yi, wrap_angle(yaw1), t_total
@@ -308,7 +372,7 @@ def simulate_stop(
             xi, yi = xi + (s1 - s_yaw) / kappa, yi - (c1 - c_yaw) / kappa
             c_yaw, s_yaw = c1, s1
         travelled += sigma
-        st = cell_status(obstacle, valid, res, xi, yi)
+        st = segment_status(obstacle, valid, res, x0, y0, xi, yi)
         if st != OK:
             return st, xi, yi, yaw + kappa * travelled, 0.0
         t_total += t
@@ -360,6 +424,7 @@ def propagate(
         else:
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
+        x0, y0 = x, y
         u_along = torque_command * direction
         v_cap = _speed_cap(p, direction)
         sigma = SUBSTEP_M * direction
@@ -379,7 +444,7 @@ def propagate(
             if t_stop >= remaining:
                 v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
                 x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-                st = cell_status(obstacle, valid, res, x, y)
+                st = segment_status(obstacle, valid, res, x0, y0, x, y)
                 return st, x, y, wrap_angle(yaw), v1 * direction
             x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
             v = 0.0
@@ -394,13 +459,13 @@ def propagate(
             elif tau >= remaining:
                 v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
                 x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-                st = cell_status(obstacle, valid, res, x, y)
+                st = segment_status(obstacle, valid, res, x0, y0, x, y)
                 return st, x, y, wrap_angle(yaw), v1 * direction
             else:
                 x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
                 v = v1 * direction
                 remaining -= tau
-        st = cell_status(obstacle, valid, res, x, y)
+        st = segment_status(obstacle, valid, res, x0, y0, x, y)
         if st != OK:
             return st, x, y, wrap_angle(yaw), v
     return OK, x, y, wrap_angle(yaw), v
