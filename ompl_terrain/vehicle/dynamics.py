@@ -123,19 +123,32 @@ def _side_status(obstacle: np.ndarray, valid: np.ndarray, ia: int, ja: int, ib: 
     return OK
 
 
+@njit(cache=True, inline="always")
+def _substep_status(obstacle: np.ndarray, valid: np.ndarray, res: float, nrows: int,
+                    ncols: int, pi: int, pj: int, px: float, py: float, x: float,
+                    y: float) -> tuple[int, int, int]:
+    """Status of a substep from ``(px, py)`` in cell ``(pi, pj)`` to ``(x, y)``: its end cell
+    and the cell a diagonal step cuts through. Returns ``(status, i, j)``, the end cell."""
+    i, j = _cell_index(res, nrows, ncols, x, y)
+    if i < 0:
+        return OFF_MAP, i, j
+    if not valid[i, j]:
+        return INVALID_CELL, i, j
+    if obstacle[i, j]:
+        return OBSTACLE, i, j
+    ia, ja, ib, jb = _side_cells(res, pi, pj, i, j, px, py, x, y)
+    return _side_status(obstacle, valid, ia, ja, ib, jb), i, j
+
+
 @njit(cache=True)
 def segment_status(obstacle: np.ndarray, valid: np.ndarray, res: float, x0: float, y0: float,
                    x1: float, y1: float) -> int:
     """:func:`cell_status` at ``(x1, y1)`` and of the cell a diagonal step from ``(x0, y0)``
     cuts through (so a motion cannot clip an obstacle's corner between two checks)."""
-    st = cell_status(obstacle, valid, res, x1, y1)
-    if st != OK:
-        return st
     nrows, ncols = obstacle.shape
     i0, j0 = _cell_index(res, nrows, ncols, x0, y0)
-    i1, j1 = _cell_index(res, nrows, ncols, x1, y1)
-    ia, ja, ib, jb = _side_cells(res, i0, j0, i1, j1, x0, y0, x1, y1)
-    return _side_status(obstacle, valid, ia, ja, ib, jb)
+    st, _, _ = _substep_status(obstacle, valid, res, nrows, ncols, i0, j0, x0, y0, x1, y1)
+    return st
 
 
 @njit(cache=True)
@@ -230,18 +243,10 @@ def simulate_arc_stepped(
             xi += dx
             yi += dy
             dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
-            i, j = _cell_index(res, nrows, ncols, xi, yi)
-            if i < 0:
-                return OFF_MAP, xi, yi, yaw_end, 0.0, 0.0, False
-            if not valid[i, j]:
-                return INVALID_CELL, xi, yi, yaw_end, 0.0, 0.0, False
-            if obstacle[i, j]:
-                return OBSTACLE, xi, yi, yaw_end, 0.0, 0.0, False
-            ia, ja, ib, jb = _side_cells(res, pi, pj, i, j, px, py, xi, yi)
-            st = _side_status(obstacle, valid, ia, ja, ib, jb)
+            st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
+                                         xi, yi)
             if st != OK:
                 return st, xi, yi, yaw_end, 0.0, 0.0, False
-            pi, pj = i, j
         dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
         s = math.sqrt(dh * dh + arc_m * arc_m)
         # θ = atan(ΔH / p) (eq. 9), used through cos θ = p / s and sin θ = ΔH / s.
@@ -286,18 +291,9 @@ def simulate_arc_stepped(
         cos_yaw, sin_yaw = c1, s1
         if not reached:
             return STALL, xi, yi, yaw_end, 0.0, 0.0, False
-        i, j = _cell_index(res, nrows, ncols, xi, yi)
-        if i < 0:
-            return OFF_MAP, xi, yi, yaw_end, 0.0, 0.0, False
-        if not valid[i, j]:
-            return INVALID_CELL, xi, yi, yaw_end, 0.0, 0.0, False
-        if obstacle[i, j]:
-            return OBSTACLE, xi, yi, yaw_end, 0.0, 0.0, False
-        ia, ja, ib, jb = _side_cells(res, pi, pj, i, j, px, py, xi, yi)
-        st = _side_status(obstacle, valid, ia, ja, ib, jb)
+        st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py, xi, yi)
         if st != OK:
             return st, xi, yi, yaw_end, 0.0, 0.0, False
-        pi, pj = i, j
         t_total += t
         capped = capped or cap_here
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
