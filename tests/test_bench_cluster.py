@@ -5,31 +5,20 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 import signal
 import sqlite3
 from pathlib import Path
 from typing import Any
 
 import pytest
+from test_bench import slow_scenario  # the same 1 cm-goal smoke field
 
 from ompl_terrain.bench import run_campaign
 from ompl_terrain.bench.campaign import Campaign
 from ompl_terrain.bench.runner import run_id_of_key
-from ompl_terrain.scenario import bundled_dir
 
 RUNS = 2
 PLANNERS = ["rrt", "est"]
-
-
-def slow_scenario(folder: Path) -> Path:
-    """The smoke field with a 1 cm goal: sampling planners use their whole time limit."""
-    text = (bundled_dir() / "smoke.toml").read_text()
-    text = text.replace('name = "smoke"', 'name = "slow-smoke"')
-    text = re.sub(r"tolerance_m = [0-9.]+", "tolerance_m = 0.01", text)
-    path = folder / "slow-smoke.toml"
-    path.write_text(text)
-    return path
 
 
 class Killer:
