@@ -16,8 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ompl_terrain.errors import ProblemError
+from ompl_terrain.planners import open_set
 from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.heuristics import HEURISTICS
+from ompl_terrain.planners.state_table import StateTable, TableLayout, claim_slot, key_parts
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.dynamics import SUBSTEP_M
@@ -142,9 +144,9 @@ class SearchOutcome:
 
 
 class _Arrays:
-    """The search's growable arrays (struct of arrays, heap, hash table)."""
+    """The search's growable arrays (struct of arrays, heap, state table)."""
 
-    def __init__(self, capacity: int) -> None:
+    def __init__(self, capacity: int, layout: TableLayout) -> None:
         # All float64: the integrated mode's path must replay bit for bit in the propagator,
         # and a float32 heading or speed (tried: 8 bytes a node less) flips near-stall
         # primitives between the search and the replay.
@@ -157,11 +159,9 @@ class _Arrays:
         self.ndir = np.empty(capacity, dtype=np.int8)
         self.nsteer = np.empty(capacity, dtype=np.int8)
         self.nflag = np.empty(capacity, dtype=np.uint8)
-        self.hf = np.empty(capacity)
-        self.hn = np.empty(capacity, dtype=np.int32)
-        table = 1 << max(4, int(math.ceil(math.log2(2 * capacity))))
-        self.tk = np.full(table, core.EMPTY_KEY, dtype=np.int64)
-        self.tv = np.empty(table, dtype=np.int32)
+        self.heap = np.empty(capacity, dtype=np.uint64)
+        self.table = StateTable(layout)
+        self.layout = layout.as_array()
 
     def grow(self, counters: np.ndarray, room: int) -> None:
         """Double whichever of nodes, heap and table cannot take ``room`` more entries."""
@@ -174,22 +174,16 @@ class _Arrays:
                 new[:n_nodes] = old[:n_nodes]
                 setattr(self, name, new)
         heap = int(counters[core.K_HEAP])
-        if heap + room > self.hf.shape[0]:
-            for name in ("hf", "hn"):
-                old = getattr(self, name)
-                new = np.empty(old.shape[0] * 2, dtype=old.dtype)
-                new[:heap] = old[:heap]
-                setattr(self, name, new)
-        # The kernel keeps the table at most half full (short linear-probing runs).
-        if 2 * (int(counters[core.K_TABLE_COUNT]) + room) > self.tk.shape[0]:
-            tk = np.full(self.tk.shape[0] * 2, core.EMPTY_KEY, dtype=np.int64)
-            tv = np.empty(self.tk.shape[0] * 2, dtype=np.int32)
-            core.table_rehash(self.tk, self.tv, tk, tv)
-            self.tk, self.tv = tk, tv
+        if heap + room > self.heap.shape[0]:
+            new = np.empty(self.heap.shape[0] * 2, dtype=self.heap.dtype)
+            new[:heap] = self.heap[:heap]
+            self.heap = new
+        self.table.ensure(int(counters[core.K_PAGES]) + room)
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in self.__dict__.values() if isinstance(a, np.ndarray))
+        own = sum(a.nbytes for a in self.__dict__.values() if isinstance(a, np.ndarray))
+        return own + self.table.nbytes
 
 
 class HybridAStarSearch:
@@ -221,7 +215,12 @@ class HybridAStarSearch:
         self.cfg = self._config_vector(goal_tolerance_m, goal_yaw_rad, goal_yaw_tolerance_rad,
                                        heuristic_grid is not None)
         self.grid_h = heuristic_grid if heuristic_grid is not None else np.zeros((1, 1))
-        self.arrays = _Arrays(initial_capacity)
+        self.primitives = core.primitive_table(self.params, self.steering_rad,
+                                               self.config.primitive_length_m,
+                                               self.config.substep_m)
+        self._scratch_f32 = np.empty(1, dtype=np.float32)
+        self.arrays = _Arrays(initial_capacity, TableLayout.for_map(
+            terrain.shape, self.config.heading_bins, self.config.velocity_bin_m_s > 0))
         self.counters = np.zeros(core.N_COUNTERS, dtype=np.int64)
         self.search_time_s = 0.0
         self._outcome: SearchOutcome | None = None
@@ -256,14 +255,13 @@ class HybridAStarSearch:
         a.nx[0], a.ny[0], a.nyaw[0], a.nv[0], a.ng[0] = x, y, yaw, 0.0, 0.0
         a.nparent[0], a.ndir[0], a.nsteer[0], a.nflag[0] = -1, 1, self.config.n_steering // 2, 0
         k[core.K_NODES] = 1
-        key = core.node_key(x, y, yaw, 0.0, 1, self.terrain.resolution_m, self.terrain.shape[1],
-                            self.config.heading_bins, self.config.velocity_bin_m_s)
-        slot = core.table_find(a.tk, key)
-        a.tk[slot], a.tv[slot] = key, 0
-        k[core.K_TABLE_COUNT] = 1
+        i, j, local = key_parts(x, y, yaw, 0.0, 1, self.terrain.resolution_m,
+                                self.config.heading_bins, self.config.velocity_bin_m_s)
+        slot, k[core.K_PAGES] = claim_slot(a.table.tile_dir, a.layout, 0, i, j, local)
+        a.table.pool[slot] = 0
         h = core.heuristic_s(self.terrain.elevation_m, self.terrain.resolution_m, self.cfg,
                              self.grid_h, x, y)
-        k[core.K_HEAP] = core.heap_push(a.hf, a.hn, 0, self.config.weight * h, 0)
+        k[core.K_HEAP] = open_set.push(a.heap, 0, open_set.make_key(self.config.weight * h, 0))
 
     # --- running ------------------------------------------------------------------------
     def run(self, should_stop: Callable[[], bool] | None = None,
@@ -280,9 +278,11 @@ class HybridAStarSearch:
                 return SearchOutcome("timeout")
             t0 = time.perf_counter()
             code = core.search_batch(
-                elev, obst, valid, res, self.params, self.cfg, self.steering_rad, self.grid_h,
+                elev, obst, valid, res, self.params, self.cfg, self.steering_rad,
+                self.primitives, self.grid_h,
                 a.nx, a.ny, a.nyaw, a.nv, a.ng, a.nparent, a.ndir, a.nsteer, a.nflag,
-                a.hf, a.hn, a.tk, a.tv, k, budget)
+                a.heap, a.table.tile_dir, a.table.pool, a.layout, k, self._scratch_f32,
+                self._scratch_f32.view(np.uint32), budget)
             elapsed = time.perf_counter() - t0
             self.search_time_s += elapsed
             if code == core.BATCH_NEED_ROOM:

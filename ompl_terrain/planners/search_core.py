@@ -1,11 +1,12 @@
 """The compiled Hybrid-A* search loop over (x, y, ψ, v), with travel time as cost.
 
-Everything per node lives in numpy arrays (struct of arrays), the open set is a binary heap
-of ``(f, node)`` and the closed set an open-addressing hash table from the discrete key
-``(cell row, cell col, heading bin, direction[, velocity bin])`` to the best node for it.
-Python owns the arrays (:class:`ompl_terrain.planners.search_state.SearchState`) and calls
-:func:`search_batch` repeatedly with a budget of expansions, checking OMPL's termination
-condition in between and growing the arrays when the kernel asks for room.
+Everything per node lives in numpy arrays (struct of arrays). The open set is a 4-ary heap
+of packed ``(f, node)`` keys (:mod:`.open_set`); the closed set is a paged dense table
+(:mod:`.state_table`) from the discrete key ``(cell row, cell col, heading bin, direction[,
+velocity bin])`` to the best node for it, or "closed". Python owns the arrays
+(:class:`ompl_terrain.planners.search.HybridAStarSearch`) and calls :func:`search_batch`
+repeatedly with a budget of expansions, checking OMPL's termination condition in between and
+growing the arrays when the kernel asks for room.
 
 A child reaching a key already held by an open node with a higher ``g`` replaces it (the old
 node is marked superseded and skipped when popped); a child reaching a closed key is dropped.
@@ -18,6 +19,15 @@ import math
 import numpy as np
 from numba import njit
 
+from ompl_terrain.planners import open_set
+from ompl_terrain.planners.state_table import (
+    CLOSED,
+    EMPTY,
+    L_PAGE_KEYS,
+    claim_slot,
+    find_slot,
+    key_parts,
+)
 from ompl_terrain.terrain.queries import elevation_at
 from ompl_terrain.vehicle.dynamics import (
     CANNOT_STOP,
@@ -30,7 +40,7 @@ from ompl_terrain.vehicle.dynamics import (
     simulate_stop,
 )
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m
-from ompl_terrain.vehicle.params import P_REAR_TO_CG, P_WHEELBASE
+from ompl_terrain.vehicle.params import P_REAR_TO_CG, P_VMAX, P_VREV_MAX, P_WHEELBASE
 
 # --- configuration vector ----------------------------------------------------------------
 C_ARC_M = 0
@@ -65,7 +75,7 @@ K_PRUNE_INVALID = 7
 K_PRUNE_CANNOT_STOP = 8
 K_PRUNE_CLOSED = 9
 K_PRUNE_WORSE = 10
-K_TABLE_COUNT = 11
+K_PAGES = 11
 K_HEAP_PEAK = 12
 K_GOAL_NODE = 13
 K_REPLACED = 14
@@ -80,8 +90,6 @@ BATCH_NEED_ROOM = 3
 
 FLAG_CLOSED = 1
 FLAG_SUPERSEDED = 2
-
-EMPTY_KEY = -1
 
 
 # --- binary heap on (f, node) ------------------------------------------------------------
@@ -127,53 +135,7 @@ def heap_pop(hf: np.ndarray, hn: np.ndarray, size: int) -> tuple[float, int, int
     return top_f, top_n, size
 
 
-# --- open-addressing hash table key -> node ----------------------------------------------
 @njit(cache=True, inline="always")
-def _slot(key: int, mask: int) -> int:
-    h = (key * 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF
-    return int((h >> 17) & mask)
-
-
-@njit(cache=True)
-def table_find(tk: np.ndarray, key: int) -> int:
-    """Slot holding ``key``, or the empty slot where it would go (capacity is a power of 2)."""
-    mask = tk.shape[0] - 1
-    s = _slot(key, mask)
-    while tk[s] != EMPTY_KEY and tk[s] != key:
-        s = (s + 1) & mask
-    return s
-
-
-@njit(cache=True)
-def table_rehash(tk_old: np.ndarray, tv_old: np.ndarray, tk: np.ndarray, tv: np.ndarray) -> None:
-    """Move every entry of the old table into the new (empty) one."""
-    for s in range(tk_old.shape[0]):
-        if tk_old[s] != EMPTY_KEY:
-            t = table_find(tk, tk_old[s])
-            tk[t] = tk_old[s]
-            tv[t] = tv_old[s]
-
-
-@njit(cache=True)
-def node_key(
-    x: float, y: float, yaw: float, v: float, direction: int, res: float, ncols: int,
-    heading_bins: int, vbin_m_s: float
-) -> int:
-    """Discrete key (cell, heading bin, direction[, velocity bin]) of a continuous node."""
-    i = int(y / res)
-    j = int(x / res)
-    two_pi = 2.0 * math.pi
-    a = yaw - two_pi * math.floor(yaw / two_pi)
-    hb = int(a / two_pi * heading_bins)
-    if hb >= heading_bins:
-        hb = heading_bins - 1
-    key = ((i * ncols + j) * heading_bins + hb) * 2 + (1 if direction > 0 else 0)
-    if vbin_m_s > 0.0:
-        key = key * 64 + min(int(v / vbin_m_s), 63)
-    return key
-
-
-@njit(cache=True)
 def heuristic_s(
     elevation_m: np.ndarray, res: float, cfg: np.ndarray, grid_h: np.ndarray, x: float, y: float
 ) -> float:
@@ -190,7 +152,7 @@ def heuristic_s(
     return h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def is_goal(cfg: np.ndarray, x: float, y: float, yaw: float) -> bool:
     """Whether a pose lies in the goal region (position and optional heading tolerance)."""
     dx = cfg[C_GOAL_X] - x
@@ -204,7 +166,7 @@ def is_goal(cfg: np.ndarray, x: float, y: float, yaw: float) -> bool:
     return abs(d) <= cfg[C_GOAL_YAW_TOL]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _count_prune(counters: np.ndarray, status: int) -> None:
     if status == STALL:
         counters[K_PRUNE_STALL] += 1
@@ -218,7 +180,41 @@ def _count_prune(counters: np.ndarray, status: int) -> None:
         counters[K_PRUNE_CANNOT_STOP] += 1
 
 
+# --- per-search table of primitive constants ---------------------------------------------
+T_KAPPA = 0  # curvature (1/m), the same in both direction rows
+T_STEP_C = 1  # cos and sin of one substep's turn kappa * sigma
+T_STEP_S = 2
+T_HALF_C = 3  # ... and of half of it
+T_HALF_S = 4
+T_END_X = 5  # the primitive's end pose in the body frame (paper eq. 6)
+T_END_Y = 6
+T_END_YAW = 7
+N_TABLE = 8
+
+
 @njit(cache=True)
+def primitive_table(p: np.ndarray, steering_rad: np.ndarray, arc_m: float, substep_m: float
+                    ) -> np.ndarray:
+    """``table[T_*, direction (0 forward, 1 reverse), steering]``: the constants of every
+    primitive, so that an expansion costs two trig calls."""
+    n_steer = steering_rad.shape[0]
+    n_sub = max(1, int(math.ceil(arc_m / substep_m - 1e-9)))
+    table = np.empty((N_TABLE, 2, n_steer))
+    for si in range(n_steer):
+        kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad[si])
+        for di in range(2):
+            sig = arc_m / n_sub * (1.0 if di == 0 else -1.0)
+            table[T_KAPPA, di, si] = kappa
+            table[T_STEP_C, di, si] = math.cos(kappa * sig)
+            table[T_STEP_S, di, si] = math.sin(kappa * sig)
+            table[T_HALF_C, di, si] = math.cos(0.5 * kappa * sig)
+            table[T_HALF_S, di, si] = math.sin(0.5 * kappa * sig)
+            table[T_END_X, di, si], table[T_END_Y, di, si], table[T_END_YAW, di, si] = \
+                advance_arc(0.0, 0.0, 0.0, sig * n_sub, kappa)
+    return table
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
 def search_batch(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,
@@ -227,6 +223,7 @@ def search_batch(
     p: np.ndarray,
     cfg: np.ndarray,
     steering_rad: np.ndarray,
+    prims: np.ndarray,
     grid_h: np.ndarray,
     nx: np.ndarray,
     ny: np.ndarray,
@@ -237,18 +234,25 @@ def search_batch(
     ndir: np.ndarray,
     nsteer: np.ndarray,
     nflag: np.ndarray,
-    hf: np.ndarray,
-    hn: np.ndarray,
-    tk: np.ndarray,
-    tv: np.ndarray,
+    heap: np.ndarray,
+    tile_dir: np.ndarray,
+    pool: np.ndarray,
+    layout: np.ndarray,
     counters: np.ndarray,
+    scratch_f32: np.ndarray,
+    scratch_u32: np.ndarray,
     max_expansions: int,
 ) -> int:
     """Expand up to ``max_expansions`` nodes; returns a ``BATCH_*`` outcome.
 
     ``BATCH_NEED_ROOM`` is returned *before* popping when the node arrays, the heap or the
-    hash table (load > 1/2) could not take one more expansion's children; the caller grows them
+    state table's page pool could not take one more expansion's children; the caller grows them
     and calls again. On ``BATCH_GOAL`` the goal node is ``counters[K_GOAL_NODE]``.
+
+    ``prims`` is :func:`primitive_table`; ``scratch_u32`` a ``uint32`` view of the one-element
+    ``float32`` array ``scratch_f32`` (for :func:`.open_set.pack`). Compiled without numba's
+    reference counting (``_nrt=False``): the kernel allocates nothing, and the incref/decref
+    pairs numba leaves around inlined helpers that take arrays were 30 % of its time.
     """
     nrows, ncols = elevation_m.shape
     n_steer = steering_rad.shape[0]
@@ -261,51 +265,33 @@ def search_batch(
     vbin = cfg[C_VBIN_M_S]
     weight = cfg[C_WEIGHT]
     min_speed = cfg[C_MIN_SPEED_M_S]
-    # Per (direction, steering) primitive constants, so an expansion costs two trig calls.
     n_sub = max(1, int(math.ceil(arc / substep - 1e-9)))
-    kappa = np.empty(n_steer)
-    step_c = np.empty((2, n_steer))
-    step_s = np.empty((2, n_steer))
-    half_c = np.empty((2, n_steer))
-    half_s = np.empty((2, n_steer))
-    end_x = np.empty((2, n_steer))
-    end_y = np.empty((2, n_steer))
-    end_yaw = np.empty((2, n_steer))
     # Without a velocity bin the key depends on the pose alone: a child landing on a closed
     # key is dropped before its collision check and dynamics are computed.
     key_before_dynamics = vbin <= 0.0
-    for si in range(n_steer):
-        kappa[si] = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad[si])
-        for di in range(2):
-            sig = arc / n_sub * (1.0 if di == 0 else -1.0)
-            step_c[di, si] = math.cos(kappa[si] * sig)
-            step_s[di, si] = math.sin(kappa[si] * sig)
-            half_c[di, si] = math.cos(0.5 * kappa[si] * sig)
-            half_s[di, si] = math.sin(0.5 * kappa[si] * sig)
-            # End of the primitive in the body frame (paper eq. 6), to look its key up first.
-            end_x[di, si], end_y[di, si], end_yaw[di, si] = advance_arc(
-                0.0, 0.0, 0.0, sig * n_sub, kappa[si])
     for _ in range(max_expansions):
         if counters[K_HEAP] == 0:
             return BATCH_EXHAUSTED
         if (counters[K_NODES] + max_children > nx.shape[0]
-                or counters[K_HEAP] + max_children > hf.shape[0]
-                or 2 * (counters[K_TABLE_COUNT] + max_children) > tk.shape[0]):
+                or counters[K_HEAP] + max_children > heap.shape[0]
+                or (counters[K_PAGES] + max_children) * layout[L_PAGE_KEYS] > pool.shape[0]):
             return BATCH_NEED_ROOM
-        _, node, size = heap_pop(hf, hn, counters[K_HEAP])
-        counters[K_HEAP] = size
+        top, counters[K_HEAP] = open_set.pop(heap, counters[K_HEAP])
+        node = open_set.node_of(top)
         if nflag[node] != 0:
             continue
         nflag[node] = FLAG_CLOSED
         x0 = nx[node]
         y0 = ny[node]
         yaw0 = nyaw[node]
+        v0 = nv[node]
+        d0 = int(ndir[node])
+        i0, j0, local0 = key_parts(x0, y0, yaw0, v0, d0, res, hbins, vbin)
+        pool[find_slot(tile_dir, layout, i0, j0, local0)] = CLOSED
         if is_goal(cfg, x0, y0, yaw0):
             counters[K_GOAL_NODE] = node
             return BATCH_GOAL
         counters[K_EXPANDED] += 1
-        v0 = nv[node]
-        d0 = int(ndir[node])
         g0 = ng[node]
         is_start = nparent[node] < 0
         # A direction change from motion first brakes to rest along the current arc; the
@@ -331,24 +317,39 @@ def search_batch(
             cos_a = math.cos(yawa)
             sin_a = math.sin(yawa)
             sigma = arc / n_sub * d
+            # A lower bound on any child's edge time this way: the same formula as dt below,
+            # with the primitive at the speed cap all along (its slope length >= arc).
+            lb = ta + arc / (p[P_VMAX] if d > 0 else p[P_VREV_MAX])
+            if d < 0:
+                lb *= cfg[C_REVERSE_MULTIPLIER]
+            if reversing_dir:
+                lb += cfg[C_DIR_CHANGE_PENALTY_S]
             for si in range(n_steer):
                 counters[K_GENERATED] += 1
                 if key_before_dynamics:
-                    ex = end_x[di, si]
-                    ey = end_y[di, si]
+                    ex = prims[T_END_X, di, si]
+                    ey = prims[T_END_Y, di, si]
                     xq = xa + cos_a * ex - sin_a * ey
                     yq = ya + sin_a * ex + cos_a * ey
                     if 0.0 <= xq < ncols * res and 0.0 <= yq < nrows * res:
-                        key = node_key(xq, yq, yawa + end_yaw[di, si], 0.0, d, res, ncols,
-                                       hbins, vbin)
-                        slot = table_find(tk, key)
-                        if tk[slot] != EMPTY_KEY and nflag[tv[slot]] & FLAG_CLOSED:
-                            counters[K_PRUNE_CLOSED] += 1
-                            continue
+                        iq, jq, localq = key_parts(xq, yq, yawa + prims[T_END_YAW, di, si], 0.0, d,
+                                                   res, hbins, vbin)
+                        slot = find_slot(tile_dir, layout, iq, jq, localq)
+                        if slot >= 0:
+                            other = pool[slot]
+                            if other == CLOSED:
+                                counters[K_PRUNE_CLOSED] += 1
+                                continue
+                            # The open node there is at least as fast as this child could
+                            # be (no primitive beats arc / v_cap): drop it undriven.
+                            if other != EMPTY and ng[other] <= g0 + lb:
+                                counters[K_PRUNE_WORSE] += 1
+                                continue
                 st, x1, y1, yaw1, v1, t1, _capped = simulate_arc_stepped(
                     elevation_m, obstacle, valid, res, p, xa, ya, yawa, cos_a, sin_a, va, d,
-                    kappa[si], n_sub, sigma, step_c[di, si], step_s[di, si], half_c[di, si],
-                    half_s[di, si], mode)
+                    prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
+                    prims[T_STEP_S, di, si], prims[T_HALF_C, di, si], prims[T_HALF_S, di, si],
+                    mode)
                 if st != OK:
                     _count_prune(counters, st)
                     continue
@@ -367,21 +368,19 @@ def search_batch(
                     # The admissible grid proves the goal unreachable from here.
                     counters[K_PRUNE_UNREACHABLE] += 1
                     continue
-                key = node_key(x1, y1, yaw1, v1, d, res, ncols, hbins, vbin)
-                slot = table_find(tk, key)
-                if tk[slot] != EMPTY_KEY:
-                    other = tv[slot]
-                    if nflag[other] & FLAG_CLOSED:
-                        counters[K_PRUNE_CLOSED] += 1
-                        continue
+                i1, j1, local1 = key_parts(x1, y1, yaw1, v1, d, res, hbins, vbin)
+                slot, counters[K_PAGES] = claim_slot(tile_dir, layout, counters[K_PAGES], i1,
+                                                     j1, local1)
+                other = pool[slot]
+                if other == CLOSED:
+                    counters[K_PRUNE_CLOSED] += 1
+                    continue
+                if other != EMPTY:
                     if ng[other] <= g1:
                         counters[K_PRUNE_WORSE] += 1
                         continue
                     nflag[other] = FLAG_SUPERSEDED
                     counters[K_REPLACED] += 1
-                else:
-                    tk[slot] = key
-                    counters[K_TABLE_COUNT] += 1
                 child = counters[K_NODES]
                 counters[K_NODES] += 1
                 nx[child] = x1
@@ -393,8 +392,10 @@ def search_batch(
                 ndir[child] = d
                 nsteer[child] = si
                 nflag[child] = 0
-                tv[slot] = child
-                counters[K_HEAP] = heap_push(hf, hn, counters[K_HEAP], g1 + weight * h, child)
+                pool[slot] = child
+                counters[K_HEAP] = open_set.push(
+                    heap, counters[K_HEAP],
+                    open_set.pack(g1 + weight * h, child, scratch_f32, scratch_u32))
                 if counters[K_HEAP] > counters[K_HEAP_PEAK]:
                     counters[K_HEAP_PEAK] = counters[K_HEAP]
     return BATCH_CONTINUE

@@ -41,7 +41,7 @@ def _bilinear_setup(nrows: int, ncols: int, res: float, x: float, y: float):
     return i0, j0, tx, ty
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def elevation_at(elevation_m: np.ndarray, res: float, x: float, y: float) -> float:
     """Bilinear bare-ground elevation (m) at local point ``(x, y)`` (m)."""
     nrows, ncols = elevation_m.shape
@@ -55,7 +55,7 @@ def elevation_at(elevation_m: np.ndarray, res: float, x: float, y: float) -> flo
     return (z00 * (1.0 - tx) + z01 * tx) * (1.0 - ty) + (z10 * (1.0 - tx) + z11 * tx) * ty
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gradient_at(elevation_m: np.ndarray, res: float, x: float, y: float) -> tuple[float, float]:
     """Gradient ``(dz/dx, dz/dy)`` (m/m) of the bilinear surface at local ``(x, y)``.
 

@@ -140,7 +140,7 @@ def _substep_status(obstacle: np.ndarray, valid: np.ndarray, res: float, nrows: 
     return _side_status(obstacle, valid, ia, ja, ib, jb), i, j
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def segment_status(obstacle: np.ndarray, valid: np.ndarray, res: float, x0: float, y0: float,
                    x1: float, y1: float) -> int:
     """:func:`cell_status` at ``(x1, y1)`` and of the cell a diagonal step from ``(x0, y0)``
@@ -151,7 +151,7 @@ def segment_status(obstacle: np.ndarray, valid: np.ndarray, res: float, x0: floa
     return st
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _speed_cap(p: np.ndarray, direction: int) -> float:
     return p[P_VMAX] if direction > 0 else p[P_VREV_MAX]
 
@@ -192,7 +192,7 @@ def simulate_arc(
         2.0 * sin_half * cos_half, cos_half, sin_half, mode)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def simulate_arc_stepped(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,
@@ -299,7 +299,7 @@ def simulate_arc_stepped(
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def simulate_stop(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,

@@ -54,7 +54,7 @@ def net_force_n(p: np.ndarray, torque_command: float, slope_rad: float) -> float
     return net_force_cs(p, torque_command, math.cos(slope_rad), math.sin(slope_rad))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def net_force_cs(p: np.ndarray, torque_command: float, cos_slope: float, sin_slope: float
                  ) -> float:
     """:func:`net_force_n` given cos θ and sin θ (saves the trigonometry in hot loops)."""
