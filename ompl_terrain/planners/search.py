@@ -220,7 +220,9 @@ class HybridAStarSearch:
             if self.config.n_steering > 1 else np.zeros(1)
         self.cfg = self._config_vector(goal_tolerance_m, goal_yaw_rad, goal_yaw_tolerance_rad,
                                        heuristic_grid is not None)
-        self.grid_h = heuristic_grid if heuristic_grid is not None else np.zeros((1, 1))
+        grid = heuristic_grid if heuristic_grid is not None else np.zeros((1, 1))
+        # The kernel takes (rows, cols, speed nodes): a per-cell grid is one speed node.
+        self.grid_h = grid[:, :, None] if grid.ndim == 2 else grid
         self.arrays = _Arrays(initial_capacity)
         self.counters = np.zeros(core.N_COUNTERS, dtype=np.int64)
         self.search_time_s = 0.0
@@ -262,7 +264,7 @@ class HybridAStarSearch:
         a.tk[slot], a.tv[slot] = key, 0
         k[core.K_TABLE_COUNT] = 1
         h = core.heuristic_s(self.terrain.elevation_m, self.terrain.resolution_m, self.cfg,
-                             self.grid_h, x, y)
+                             self.grid_h, x, y, 0.0)
         k[core.K_HEAP] = core.heap_push(a.hf, a.hn, 0, self.config.weight * h, 0)
 
     # --- running ------------------------------------------------------------------------

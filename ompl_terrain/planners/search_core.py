@@ -175,16 +175,30 @@ def node_key(
 
 @njit(cache=True)
 def heuristic_s(
-    elevation_m: np.ndarray, res: float, cfg: np.ndarray, grid_h: np.ndarray, x: float, y: float
+    elevation_m: np.ndarray, res: float, cfg: np.ndarray, grid_h: np.ndarray, x: float, y: float,
+    v: float
 ) -> float:
-    """Lower bound on travel time (s): eq. 16 to the goal region's edge, max the grid bound."""
+    """Lower bound on travel time (s): eq. 16 to the goal region's edge, max the grid bound.
+
+    ``grid_h[row, col, k]``: one value per cell (k = 0 only), or one per speed node
+    k · v_max / (n − 1) (the momentum guidance), interpolated linearly at the speed ``v``.
+    """
     dx = cfg[C_GOAL_X] - x
     dy = cfg[C_GOAL_Y] - y
     dz = cfg[C_GOAL_Z] - elevation_at(elevation_m, res, x, y)
     d = math.sqrt(dx * dx + dy * dy + dz * dz) - cfg[C_GOAL_TOL_M]
     h = d / cfg[C_VMAX] if d > 0.0 else 0.0
     if cfg[C_USE_GRID_H] > 0.0:
-        hg = grid_h[int(y / res), int(x / res)]
+        i = int(y / res)
+        j = int(x / res)
+        n_v = grid_h.shape[2]
+        if n_v == 1:
+            hg = grid_h[i, j, 0]
+        else:
+            s = abs(v) / cfg[C_VMAX] * (n_v - 1)
+            k = min(int(s), n_v - 2)
+            f = min(s - k, 1.0)
+            hg = grid_h[i, j, k] + f * (grid_h[i, j, k + 1] - grid_h[i, j, k])
         if hg > h:
             h = hg
     return h
@@ -362,7 +376,7 @@ def search_batch(
                 if reversing_dir:
                     dt += cfg[C_DIR_CHANGE_PENALTY_S]
                 g1 = g0 + dt
-                h = heuristic_s(elevation_m, res, cfg, grid_h, x1, y1)
+                h = heuristic_s(elevation_m, res, cfg, grid_h, x1, y1, v1)
                 if h == math.inf:
                     # The admissible grid proves the goal unreachable from here.
                     counters[K_PRUNE_UNREACHABLE] += 1
