@@ -8,16 +8,20 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.heuristics import (
     HeuristicCache,
     admissible_terrain_heuristic,
     build_heuristic_grid,
+    momentum_heuristic,
+    terrain_heuristic,
 )
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
 from ompl_terrain.planning import plan
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.scenario import load_scenario
 from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.longitudinal import advance_distance, net_force_n
 from ompl_terrain.vehicle.params import VehicleParams
 
 V = VehicleParams()
@@ -93,7 +97,7 @@ def cliff_runs():
     problem = TerrainProblem(terrain, V, start, goal)
     return {h: plan(problem, "hybrid_astar", time_limit_s=120, seed=1,
                     planner_params={"heuristic": h})
-            for h in ("eq16", "admissible", "terrain")}
+            for h in ("eq16", "admissible", "terrain", "momentum")}
 
 
 def test_terrain_guidance_routes_round_a_cliff_with_far_fewer_expansions(cliff_runs):
@@ -169,4 +173,104 @@ def test_weighted_search_reports_its_bound():
     assert result.success and result.stats["suboptimality_bound"] == 1.5
     guided = plan(scenario.problem(), "hybrid_astar", time_limit_s=10.0, seed=1,
                   planner_params={"heuristic": "terrain"})
+    assert guided.stats["suboptimality_bound"] is None
+
+
+def corridor(profile: np.ndarray) -> TerrainMap:
+    """A one-cell-wide corridor (row 2 of 5, the rest obstacles) with elevation ``profile``
+    along its columns: grid paths are the 1D profile, so the closed form is an exact oracle."""
+    z = np.tile(profile, (5, 1))
+    obstacle = np.ones(z.shape, bool)
+    obstacle[2, :] = False
+    return TerrainMap(z, obstacle, np.ones(z.shape, bool), 1.0)
+
+
+def exact_time_s(profile: np.ndarray, j: int, v: float) -> float:
+    """Full-torque closed-form time from column j at speed v to the profile's last column
+    over the same 1 m steps (inf when the vehicle slows below the 0.2 m/s stall margin)."""
+    t = 0.0
+    for c in range(j, len(profile) - 1):
+        dz = profile[c + 1] - profile[c]
+        ok, v, dt, _ = advance_distance(V.mass_kg, V.drag_kg_per_m,
+                                        net_force_n(V.as_array(), 1.0, math.atan(dz)), v,
+                                        math.hypot(1.0, dz), V.max_speed_m_s)
+        if not ok or v < 0.2:
+            return math.inf
+        t += dt
+    return t
+
+
+SPEEDS = np.linspace(0.0, V.max_speed_m_s, 11)
+
+
+def test_momentum_guidance_matches_the_closed_form_on_flat_ground():
+    profile = np.zeros(60)
+    grid = momentum_heuristic(corridor(profile), V, (59.5, 2.5))
+    steady = terrain_heuristic(corridor(profile), V, (59.5, 2.5))
+    assert grid.shape == (5, 60, 11)
+    for d in (1, 3, 10, 20, 59):
+        for k, v in enumerate(SPEEDS):
+            exact = exact_time_s(profile, 59 - d, v)
+            # 2s/(v0 + v1) per step: worst from rest over the first metre (measured +3.3 %)
+            tol = 0.04 if d < 10 else 0.015
+            assert grid[2, 59 - d, k] == pytest.approx(exact, rel=tol), (d, v)
+        # faster is never slower on flat ground
+        assert np.all(np.diff(grid[2, 59 - d, :]) <= 1e-12)
+    # the steady-state grid ignores the acceleration from rest: 40 % low over 10 m
+    assert steady[2, 49] < 0.7 * exact_time_s(profile, 49, 0.0)
+
+
+@pytest.mark.parametrize("n_steep, deg", [(4, 14.0), (4, 20.0), (20, 14.0)])
+def test_momentum_guidance_crosses_short_steep_runs_only_with_enough_speed(n_steep, deg):
+    profile = np.zeros(60)
+    profile[30:] = np.minimum(np.arange(1, 31), n_steep) * math.tan(math.radians(deg))
+    terrain = corridor(profile)
+    grid = momentum_heuristic(terrain, V, (59.5, 2.5))
+    # every run here is steeper than the steady-state climb limit: a wall for that grid
+    assert np.isinf(terrain_heuristic(terrain, V, (59.5, 2.5))[2, :30]).all()
+    errors = []
+    for j in range(0, 30):
+        for k, v in enumerate(SPEEDS):
+            exact = exact_time_s(profile, j, v)
+            # The verdict (can it get over from this speed?) is the closed form's everywhere.
+            assert np.isfinite(grid[2, j, k]) == np.isfinite(exact), (j, v)
+            if np.isfinite(exact):
+                errors.append(grid[2, j, k] / exact - 1.0)
+    if n_steep == 20:
+        assert not errors                      # a 20 m climb at 14°: no speed carries it
+    else:
+        # Where a lower speed node stalls the upper node's value is taken: optimistic by up
+        # to 11.4 % (measured, 14° bump), else within the flat-ground accuracy.
+        assert errors and max(abs(e) for e in errors) < 0.12
+        if len(errors) > 20:                   # the 14° bump; at 20° only 2 states get over
+            assert abs(float(np.median(errors))) < 0.02
+
+
+def test_heuristic_s_interpolates_the_speed_grid():
+    terrain, _, goal = cliff_map()
+    cfg = np.zeros(core.N_CONFIG)
+    cfg[core.C_GOAL_X], cfg[core.C_GOAL_Y] = goal
+    cfg[core.C_GOAL_TOL_M] = 2.0
+    cfg[core.C_VMAX] = 5.0
+    cfg[core.C_USE_GRID_H] = 1.0
+    grid = np.zeros(terrain.shape + (11,))
+    grid[10, 20, :] = 100.0 - np.arange(11) * 3.0       # 100, 97, ... 70 s at 0 ... 5 m/s
+    elev = terrain.elevation_m
+    assert core.heuristic_s(elev, 1.0, cfg, grid, 20.5, 10.5, 0.0) == pytest.approx(100.0)
+    assert core.heuristic_s(elev, 1.0, cfg, grid, 20.5, 10.5, 1.25) == pytest.approx(92.5)
+    assert core.heuristic_s(elev, 1.0, cfg, grid, 20.5, 10.5, -1.25) == pytest.approx(92.5)
+    assert core.heuristic_s(elev, 1.0, cfg, grid, 20.5, 10.5, 5.0) == pytest.approx(70.0)
+    # one speed node: the cell's value whatever the speed; eq. 16 where the grid is lower
+    flat = grid[:, :, 7:8]
+    assert core.heuristic_s(elev, 1.0, cfg, flat, 20.5, 10.5, 3.3) == pytest.approx(79.0)
+    d = math.hypot(goal[0] - 30.5, goal[1] - 10.5, terrain.elevation_at(30.5, 10.5)) - 2.0
+    assert core.heuristic_s(elev, 1.0, cfg, flat, 30.5, 10.5, 3.3) == pytest.approx(d / 5.0)
+
+
+def test_momentum_guidance_routes_round_a_cliff(cliff_runs):
+    plain, guided = cliff_runs["eq16"], cliff_runs["momentum"]
+    assert guided.success and guided.y.min() < 20.0
+    assert guided.expanded_nodes * 20 < plain.expanded_nodes
+    # measured: 38x fewer expansions, +7.6 % travel time (terrain guidance: +6.7 %)
+    assert guided.resim_travel_time_s <= 1.10 * plain.resim_travel_time_s
     assert guided.stats["suboptimality_bound"] is None

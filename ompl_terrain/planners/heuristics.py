@@ -19,6 +19,15 @@ paper's eq. 16 by ``max``:
   vehicle drove each grid step at its steady-state full-torque speed on that step's slope
   (capped at v_max); uphill steps steeper than the vehicle can climb at steady state are walls.
   It knows the walls a quarry has, so it cuts expansions sharply; weigh the travel-time loss.
+* ``momentum_heuristic`` — a guidance heuristic over (cell, speed), *not* admissible: a
+  ``(rows, cols, MOMENTUM_SPEED_NODES)`` grid of the time to the goal from each cell entered
+  at each speed node, driving every grid step at full torque with the longitudinal model's
+  closed form (see :func:`_momentum_dijkstra`). The search looks it up at the child's speed
+  (``search_core.heuristic_s`` interpolates linearly). It knows the acceleration from rest and
+  the momentum that carries the vehicle over short steep runs, which the steady-state grid
+  gets wrong on a real DTM: along the ISPRS samp53 path, per-metre steady-state times sum to
+  395 s against the 269 s the vehicle drives, because the speed only relaxes over
+  m/2b = 5 m and does not follow each metre's slope.
 """
 
 from __future__ import annotations
@@ -30,7 +39,8 @@ from numba import njit
 
 from ompl_terrain.planners.search_core import heap_pop, heap_push
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.longitudinal import net_force_cs
+from ompl_terrain.vehicle.params import P_DRAG, P_MASS, VehicleParams
 
 _OCTILE_EXCESS = 1.0 / math.cos(math.pi / 8.0)
 _DI = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
@@ -155,10 +165,10 @@ def terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
     return _run(terrain, vehicle, goal_xy, EDGE_STEADY_SPEED)
 
 
-HEURISTICS = ("eq16", "obstacle", "admissible", "terrain")
+HEURISTICS = ("eq16", "obstacle", "admissible", "terrain", "momentum")
 """Heuristic names: eq16 alone, or max(eq16, a grid): obstacle and admissible (both
-admissible; admissible also walls off unclimbable steps), terrain (guidance, not
-admissible)."""
+admissible; admissible also walls off unclimbable steps), terrain and momentum (guidance,
+not admissible; momentum is a grid over (cell, speed))."""
 
 ADMISSIBLE_HEURISTICS = ("eq16", "obstacle", "admissible")
 
@@ -181,8 +191,9 @@ def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
         return obstacle_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
     if kind == "admissible":
         return admissible_terrain_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
-    if kind == "terrain":
-        grid = terrain_heuristic(terrain, vehicle, goal_xy)
+    if kind in ("terrain", "momentum"):
+        grid = terrain_heuristic(terrain, vehicle, goal_xy) if kind == "terrain" \
+            else momentum_heuristic(terrain, vehicle, goal_xy)
         return np.where(np.isfinite(grid), grid * guidance_scale, _UNREACHABLE_GUIDANCE_S)
     raise ValueError(f"unknown heuristic {kind!r}; allowed: {', '.join(HEURISTICS)}")
 
@@ -215,3 +226,120 @@ class HeuristicCache:
             self._grids.pop(next(iter(self._grids)))
         self._grids[key] = grid
         return grid
+
+
+# --- momentum-aware guidance over (cell, speed) ------------------------------------------
+@njit(cache=True)
+def _momentum_dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float,
+                       goal_i: int, goal_j: int, p: np.ndarray, vmax: float, n_speeds: int,
+                       min_speed: float, di: np.ndarray, dj: np.ndarray) -> np.ndarray:
+    """Cost-to-go J[i, j, k] (s) from cell (i, j) at speed k·vmax/(n_speeds − 1).
+
+    A backward Dijkstra over cells whose label is a vector over speeds. Each grid step is
+    driven at full torque with the closed-form speed of the longitudinal model (v² relaxes
+    towards A/b over the length m/2b, capped at v_max), so the estimate knows the
+    acceleration from rest and the momentum that carries over short steep runs; the step
+    time is 2s/(v0 + v1) and the next cell's cost is interpolated linearly in speed.
+    Feasibility is tracked exactly in continuous speed: ``vmin[c]``, the lowest speed from
+    which the goal is reachable from c, goes back through each step by the inverse of the
+    closed form, v0² = (v1² − (A/b)(1 − E)) / E with E = e^(−2bs/m). A speed node at or
+    above a step's entry limit is feasible even when the lower node it interpolates from is
+    not (it then takes the upper node's value): snapping feasibility to nodes instead walls
+    off runs a vehicle reaches at a speed between two nodes. A cell is final when popped
+    with its lowest cost over speeds; it then updates its neighbours' vectors, so every
+    cell's values come from cells final before it (no cycles, one pass).
+    """
+    nrows, ncols = elevation_m.shape
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    dv = vmax / (n_speeds - 1)
+    cost = np.full((nrows, ncols, n_speeds), np.inf)
+    best = np.full((nrows, ncols), np.inf)
+    done = np.zeros((nrows, ncols), dtype=np.bool_)
+    cap = nrows * ncols * 8 + 16
+    hf = np.empty(cap)
+    hi = np.empty(cap, dtype=np.int64)
+    vmin = np.full((nrows, ncols), np.inf)
+    cost[goal_i, goal_j, :] = 0.0
+    best[goal_i, goal_j] = 0.0
+    vmin[goal_i, goal_j] = 0.0
+    size = heap_push(hf, hi, 0, 0.0, goal_i * ncols + goal_j)
+    while size > 0:
+        f, c, size = heap_pop(hf, hi, size)
+        i = c // ncols
+        j = c - i * ncols
+        if done[i, j] or f > best[i, j]:
+            continue
+        done[i, j] = True
+        zb = elevation_m[i, j]
+        for n in range(8):
+            a = i + di[n]
+            e_ = j + dj[n]
+            if a < 0 or a >= nrows or e_ < 0 or e_ >= ncols or done[a, e_] \
+                    or not passable[a, e_]:
+                continue
+            # The vehicle drives from (a, e_) into (i, j).
+            run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
+            dz = zb - elevation_m[a, e_]
+            s = math.sqrt(run * run + dz * dz)
+            vt2 = net_force_cs(p, 1.0, run / s, dz / s) / b
+            e = math.exp(-2.0 * b * s / m)
+            # Lowest entry speed that leaves the step fast enough to go on from (i, j).
+            v_need = max(vmin[i, j], min_speed)
+            v0_need = math.sqrt(max((v_need * v_need - vt2 * (1.0 - e)) / e, 0.0))
+            if v0_need > vmax:
+                continue
+            if v0_need < vmin[a, e_]:
+                vmin[a, e_] = v0_need
+            improved = False
+            for k in range(n_speeds):
+                v0 = k * dv
+                if v0 < v0_need:
+                    continue
+                v1 = math.sqrt(max(vt2 * (1.0 - e) + v0 * v0 * e, v_need * v_need))
+                if v1 >= vmax:
+                    jb = cost[i, j, n_speeds - 1]
+                    v1 = vmax
+                else:
+                    x = v1 / dv
+                    k0 = int(x)
+                    fr = x - k0
+                    lo = cost[i, j, k0]
+                    hi_ = cost[i, j, k0 + 1]
+                    if lo == np.inf:
+                        jb = hi_
+                    elif hi_ == np.inf:
+                        jb = lo
+                    else:
+                        jb = lo + fr * (hi_ - lo)
+                if jb == np.inf:
+                    continue
+                cand = 2.0 * s / (v0 + v1) + jb
+                if cand < cost[a, e_, k]:
+                    cost[a, e_, k] = cand
+                    if cand < best[a, e_]:
+                        best[a, e_] = cand
+                        improved = True
+            if improved:
+                size = heap_push(hf, hi, size, best[a, e_], a * ncols + e_)
+    return cost
+
+
+MOMENTUM_SPEED_NODES = 11
+"""Speed nodes of the momentum guidance: 0, 0.5, ..., 5 m/s for the default vehicle."""
+
+
+def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
+                       goal_xy: tuple[float, float], n_speeds: int = MOMENTUM_SPEED_NODES,
+                       min_speed_m_s: float = 0.2) -> np.ndarray:
+    """Guidance estimate (s) per (row, col, speed node) at full torque with momentum (not
+    admissible); speed node k is k · v_max / (n_speeds − 1), v_max the larger speed cap.
+    Steps that would slow the vehicle below ``min_speed_m_s`` (the search's stall margin)
+    are infeasible from that speed."""
+    passable = (terrain.valid & ~terrain.obstacle).copy()
+    gi, gj = _goal_cell(terrain, goal_xy)
+    passable[gi, gj] = True
+    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
+    return _momentum_dijkstra(terrain.elevation_m, passable, terrain.resolution_m, gi, gj,
+                              vehicle.as_array(), vmax, int(n_speeds), float(min_speed_m_s),
+                              _DI, _DJ)

@@ -22,7 +22,7 @@ import ompl.control as oc
 
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
-from ompl_terrain.planners.heuristics import HeuristicCache
+from ompl_terrain.planners.heuristics import ADMISSIBLE_HEURISTICS, HeuristicCache
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
 
 MAX_EXPANDED_POINTS = 200_000
@@ -100,7 +100,7 @@ class HybridAStar(ob.Planner):
                        "heuristic_cache_hits": self._heuristics.hits,
                        "weight": self.config.weight,
                        "suboptimality_bound": self.config.weight
-                       if self.config.heuristic != "terrain" else None}
+                       if self.config.heuristic in ADMISSIBLE_HEURISTICS else None}
         config = self.config
         t_start = time.perf_counter()
         segments, status = self._search_once(config, grid, ptc)
@@ -157,7 +157,7 @@ class HybridAStar(ob.Planner):
         self._stats = {**first_stats, "solutions": solutions,
                        "anytime_final_weight": solutions[-1]["weight"],
                        "suboptimality_bound": solutions[-1]["weight"]
-                       if solutions[-1]["heuristic"] != "terrain" else None}
+                       if solutions[-1]["heuristic"] in ADMISSIBLE_HEURISTICS else None}
         return best
 
     def _search_once(self, config: SearchConfig, grid: Any,

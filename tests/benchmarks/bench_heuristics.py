@@ -21,7 +21,7 @@ from ompl_terrain.planning import plan
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.scenario import load_scenario
 
-HEURISTICS = ("eq16", "obstacle", "admissible", "terrain")
+HEURISTICS = ("eq16", "obstacle", "admissible", "terrain", "momentum")
 SCENARIOS = ("smoke", "quarry-floor-to-rim", "two-pits-passage", "hill-torque-sweep")
 
 
