@@ -214,7 +214,9 @@ class HybridAStarSearch:
             if self.config.n_steering > 1 else np.zeros(1)
         self.cfg = self._config_vector(goal_tolerance_m, goal_yaw_rad, goal_yaw_tolerance_rad,
                                        heuristic_grid is not None)
-        self.grid_h = heuristic_grid if heuristic_grid is not None else np.zeros((1, 1))
+        grid = heuristic_grid if heuristic_grid is not None else np.zeros((1, 1))
+        # The kernel takes (rows, cols, speed nodes): a per-cell grid is one speed node.
+        self.grid_h = grid[:, :, None] if grid.ndim == 2 else grid
         self.primitives = core.primitive_table(self.params, self.steering_rad,
                                                self.config.primitive_length_m,
                                                self.config.substep_m)
@@ -260,7 +262,7 @@ class HybridAStarSearch:
         slot, k[core.K_PAGES] = claim_slot(a.table.tile_dir, a.layout, 0, i, j, local)
         a.table.pool[slot] = 0
         h = core.heuristic_s(self.terrain.elevation_m, self.terrain.resolution_m, self.cfg,
-                             self.grid_h, x, y)
+                             self.grid_h, x, y, 0.0)
         k[core.K_HEAP] = open_set.push(a.heap, 0, open_set.make_key(self.config.weight * h, 0))
 
     # --- running ------------------------------------------------------------------------
