@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from ompl_terrain.planners.heuristics import build_heuristic_grid
 from ompl_terrain.planning import plan
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.terrain.raster import load_geotiff
@@ -36,6 +37,12 @@ def test_real_quarry_floor_to_rim_with_the_default_guidance(samp53):
     assert result.path_length_2d_m > 2.0 * math.dist(START[:2], GOAL)
     # climbing 50 m at no more than v_max takes at least the straight-line time
     assert result.resim_travel_time_s > math.dist(START[:2], GOAL) / 5.0
+    # ... and at least the admissible terrain bound (walls the vehicle cannot climb even at
+    # v_max), which on this map is above the straight-line time (76 s against 63 s)
+    bound = build_heuristic_grid("admissible", samp53, problem.vehicle, GOAL, 2.0)
+    i, j = samp53.cell_of_local(*START[:2])
+    assert bound[i, j] > 1.1 * math.dist(START[:2], GOAL) / 5.0
+    assert result.resim_travel_time_s >= bound[i, j]
 
 
 def test_real_quarry_rim_is_out_of_reach_of_a_weak_vehicle(samp53):

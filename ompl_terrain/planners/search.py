@@ -55,13 +55,15 @@ class SearchConfig:
     """Extra time (s) added at each change of direction, beyond the simulated stop."""
     reverse_multiplier: float = 1.0
     """Multiplier on the travel time of reverse primitives (1 = physics only)."""
-    heuristic: str = "terrain"
+    heuristic: str = "momentum"
     """``"eq16"`` (3D distance / v_max, the paper's plain algorithm), ``"obstacle"`` or
     ``"admissible"`` (max with an admissible grid search: obstacles; obstacles and steps
-    unclimbable even at v_max), or ``"terrain"`` (max with a slope-aware guidance grid; not
-    admissible). The default is ``"terrain"``: on the bundled quarry it plans in 0.3 s with
-    ~460x fewer expansions than eq16 for 0.9 % more travel time (ISPRS samp53: ~2600x fewer,
-    4 % more; see the README). See :mod:`ompl_terrain.planners.heuristics`."""
+    unclimbable even at v_max), ``"terrain"`` (max with a grid at steady-state speeds) or
+    ``"momentum"`` (max with a grid over (cell, speed) at full torque; the two guidance grids
+    are not admissible). The default is ``"momentum"``: on the real ISPRS samp53 quarry it
+    plans in 0.3 s with ~480x fewer expansions than eq16 for 0.5 % more travel time (the
+    steady-state grid: 4 % more). Its weak spot is smooth hills near the stall limit (10 s on
+    the bundled hill at 43 N m). See the README and :mod:`ompl_terrain.planners.heuristics`."""
     min_speed_m_s: float = 0.2
     """A primitive ending slower than this (m/s) counts as a stall: a margin that keeps plans
     off the knife edge where the search's model and the propagator disagree."""
