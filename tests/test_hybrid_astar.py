@@ -460,6 +460,9 @@ def test_unknown_parameter_lists_the_allowed_ones():
     ("weight", 0.5), ("heading_bins", 3), ("heading_bins", 72.5), ("dynamics", "foo"),
     ("heuristic", "foo"), ("n_steering", 0), ("primitive_length_m", 0.0),
     ("velocity_bin_m_s", -0.5),
+    # wrong types are named too, not a TypeError from a comparison
+    ("weight", "2"), ("weight", float("nan")), ("allow_reverse", 1), ("heuristic", 3),
+    ("anytime_weights", ["fast"]), ("heading_bins", True),
 ])
 def test_bad_parameter_values_raise(name, value):
     with pytest.raises(ProblemError, match=name):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -87,6 +87,7 @@ class SearchConfig:
     """Expansions per compiled batch between termination checks (adapted to ~5 ms)."""
 
     def __post_init__(self) -> None:
+        self._check_types()
         checks = [
             ("primitive_length_m", self.primitive_length_m > 0, "> 0"),
             ("n_steering", self.n_steering >= 1 and int(self.n_steering) == self.n_steering,
@@ -113,9 +114,36 @@ class SearchConfig:
             if not ok:
                 raise ProblemError(
                     f"hybrid_astar parameter {name}={getattr(self, name)!r} must be {allowed}")
+        object.__setattr__(self, "anytime_weights", tuple(float(w) for w in self.anytime_weights))
         # Integral floats (72.0) are accepted; np.linspace and the compiled key need ints.
         object.__setattr__(self, "n_steering", int(self.n_steering))
         object.__setattr__(self, "heading_bins", int(self.heading_bins))
+
+
+    def _check_types(self) -> None:
+        """Reject a value of the wrong type (``weight="2"``, ``allow_reverse=1``, NaN) with an
+        error naming the parameter, before any range check compares it."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type in ("float", "int"):
+                ok = _is_number(value)
+                expected = "a finite number"
+            elif f.type == "bool":
+                ok = isinstance(value, (bool, np.bool_))
+                expected = "true or false"
+            elif f.type == "str":
+                ok = isinstance(value, str)
+                expected = "a string"
+            else:  # the tuple of anytime weights
+                ok = isinstance(value, (tuple, list)) and all(_is_number(w) for w in value)
+                expected = "a list of numbers"
+            if not ok:
+                raise ProblemError(f"hybrid_astar parameter {f.name}={value!r} must be {expected}")
+
+
+def _is_number(value: object) -> bool:
+    return (isinstance(value, (int, float, np.integer, np.floating))
+            and not isinstance(value, (bool, np.bool_)) and math.isfinite(value))
 
 
 @dataclass
