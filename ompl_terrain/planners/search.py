@@ -174,35 +174,22 @@ class SearchOutcome:
 
 
 class _Arrays:
-    """The search's growable arrays (struct of arrays, heap, state table)."""
+    """The search's growable arrays (node records, heap, state table)."""
 
     def __init__(self, capacity: int, layout: TableLayout) -> None:
-        # All float64: the integrated mode's path must replay bit for bit in the propagator,
-        # and a float32 heading or speed (tried: 8 bytes a node less) flips near-stall
-        # primitives between the search and the replay.
-        self.nx = np.empty(capacity)
-        self.ny = np.empty(capacity)
-        self.nyaw = np.empty(capacity)
-        self.nv = np.empty(capacity)
-        self.ng = np.empty(capacity)
-        self.nparent = np.empty(capacity, dtype=np.int32)
-        self.ndir = np.empty(capacity, dtype=np.int8)
-        self.nsteer = np.empty(capacity, dtype=np.int8)
-        self.nflag = np.empty(capacity, dtype=np.uint8)
+        self.nodes = np.empty(capacity, dtype=core.NODE_DTYPE)
         self.heap = np.empty(capacity, dtype=np.uint64)
         self.table = StateTable(layout)
         self.layout = layout.as_array()
 
     def grow(self, counters: np.ndarray, room: int) -> None:
-        """Double whichever of nodes, heap and table cannot take ``room`` more entries."""
+        """Grow whichever of nodes, heap and table cannot take ``room`` more entries."""
         n_nodes = int(counters[core.K_NODES])
-        if n_nodes + room > self.nx.shape[0]:
-            # 1.5x rather than 2x: less slack in the largest arrays of a big search.
-            for name in ("nx", "ny", "nyaw", "nv", "ng", "nparent", "ndir", "nsteer", "nflag"):
-                old = getattr(self, name)
-                new = np.empty(old.shape[0] * 3 // 2 + room, dtype=old.dtype)
-                new[:n_nodes] = old[:n_nodes]
-                setattr(self, name, new)
+        if n_nodes + room > self.nodes.shape[0]:
+            # 1.5x rather than 2x: less slack in the largest array of a big search.
+            new = np.empty(self.nodes.shape[0] * 3 // 2 + room, dtype=core.NODE_DTYPE)
+            new[:n_nodes] = self.nodes[:n_nodes]
+            self.nodes = new
         heap = int(counters[core.K_HEAP])
         if heap + room > self.heap.shape[0]:
             new = np.empty(self.heap.shape[0] * 2, dtype=self.heap.dtype)
@@ -284,8 +271,7 @@ class HybridAStarSearch:
     def _push_start(self) -> None:
         a, k = self.arrays, self.counters
         x, y, yaw = self.start
-        a.nx[0], a.ny[0], a.nyaw[0], a.nv[0], a.ng[0] = x, y, yaw, 0.0, 0.0
-        a.nparent[0], a.ndir[0], a.nsteer[0], a.nflag[0] = -1, 1, self.config.n_steering // 2, 0
+        a.nodes[0] = (x, y, yaw, 0.0, 0.0, -1, 1, self.config.n_steering // 2, 0, 0)
         k[core.K_NODES] = 1
         i, j, local = key_parts(x, y, yaw, 0.0, 1, self.terrain.resolution_m,
                                 self.config.heading_bins, self.config.velocity_bin_m_s)
@@ -312,7 +298,7 @@ class HybridAStarSearch:
             code = core.search_batch(
                 elev, obst, valid, res, self.params, self.cfg, self.steering_rad,
                 self.primitives, self.grid_h,
-                a.nx, a.ny, a.nyaw, a.nv, a.ng, a.nparent, a.ndir, a.nsteer, a.nflag,
+                a.nodes,
                 a.heap, a.table.tile_dir, a.table.pool, a.layout, k, self._scratch_f32,
                 self._scratch_f32.view(np.uint32), budget)
             elapsed = time.perf_counter() - t0
@@ -337,31 +323,32 @@ class HybridAStarSearch:
         n = goal_node
         while n >= 0:
             chain.append(n)
-            n = int(a.nparent[n])
+            n = int(a.nodes["parent"][n])
         chain.reverse()
         elev, obst, valid, res = self.terrain.grids()
         segments: list[Segment] = []
         moves: list[tuple[str, float, int]] = []
         mode = DYNAMICS_MODES[self.config.dynamics]
         for parent, child in zip(chain[:-1], chain[1:], strict=True):
-            d0, d1 = int(a.ndir[parent]), int(a.ndir[child])
-            x, y, yaw, v = a.nx[parent], a.ny[parent], a.nyaw[parent], a.nv[parent]
+            p_rec, c_rec = a.nodes[parent], a.nodes[child]
+            d0, d1 = int(p_rec["dir"]), int(c_rec["dir"])
+            x, y, yaw, v = (float(p_rec[k]) for k in ("x", "y", "yaw", "v"))
             if d1 != d0 and v > 0.0:
-                steer0 = float(self.steering_rad[a.nsteer[parent]])
+                steer0 = float(self.steering_rad[p_rec["steer"]])
                 st, x, y, yaw, t_stop = dynamics.simulate_stop(
                     elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
                     self.config.substep_m)
                 segments.append(Segment(steer0, float(-d0), t_stop, (x, y, yaw, 0.0)))
                 moves.append(("stop", steer0, d0))
                 v = 0.0
-            steer1 = float(self.steering_rad[a.nsteer[child]])
+            steer1 = float(self.steering_rad[c_rec["steer"]])
             st, x1, y1, yaw1, v1, t1, _ = dynamics.simulate_arc(
                 elev, obst, valid, res, self.params, x, y, yaw, v, d1, steer1,
                 self.config.primitive_length_m, self.config.substep_m, mode)
             assert st == dynamics.OK, "a stored edge no longer simulates"
             segments.append(Segment(steer1, float(d1), t1, (x1, y1, yaw1, v1 * d1)))
             moves.append(("drive", steer1, d1))
-        return SearchOutcome("exact", segments, float(a.ng[goal_node]), moves)
+        return SearchOutcome("exact", segments, float(a.nodes["g"][goal_node]), moves)
 
     # --- reporting ----------------------------------------------------------------------
     def expanded_xy(self, max_points: int | None = None) -> np.ndarray:
@@ -369,10 +356,10 @@ class HybridAStarSearch:
         ``max_points``."""
         a = self.arrays
         n = int(self.counters[core.K_NODES])
-        closed = np.flatnonzero(a.nflag[:n] == core.FLAG_CLOSED)
+        closed = np.flatnonzero(a.nodes["flag"][:n] == core.FLAG_CLOSED)
         if max_points is not None and closed.size > max_points:
             closed = closed[:: int(math.ceil(closed.size / max_points))]
-        return np.column_stack([a.nx[closed], a.ny[closed]])
+        return np.column_stack([a.nodes["x"][closed], a.nodes["y"][closed]])
 
 
     def statistics(self) -> dict[str, float | int]:

@@ -1,6 +1,6 @@
 """The compiled Hybrid-A* search loop over (x, y, ψ, v), with travel time as cost.
 
-Everything per node lives in numpy arrays (struct of arrays). The open set is a 4-ary heap
+Every node is a record of one numpy array (:data:`NODE_DTYPE`). The open set is a 4-ary heap
 of packed ``(f, node)`` keys (:mod:`.open_set`); the closed set is a paged dense table
 (:mod:`.state_table`) from the discrete key ``(cell row, cell col, heading bin, direction[,
 velocity bin])`` to the best node for it, or "closed". Python owns the arrays
@@ -37,7 +37,7 @@ from ompl_terrain.vehicle.dynamics import (
     OK,
     STALL,
     simulate_arc_stepped,
-    simulate_stop,
+    simulate_stop_stepped,
 )
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m
 from ompl_terrain.vehicle.params import P_REAR_TO_CG, P_VMAX, P_VREV_MAX, P_WHEELBASE
@@ -90,6 +90,18 @@ BATCH_NEED_ROOM = 3
 
 FLAG_CLOSED = 1
 FLAG_SUPERSEDED = 2
+
+NODE_DTYPE = np.dtype([
+    ("x", np.float64), ("y", np.float64), ("yaw", np.float64), ("v", np.float64),
+    ("g", np.float64), ("parent", np.int32), ("dir", np.int8), ("steer", np.int8),
+    ("flag", np.uint8), ("pad", np.uint8)])
+"""One search node, 48 bytes: pose (local m, rad), speed (m/s, >= 0, along ``dir``), cost so
+far ``g`` (s), parent node (-1 at the start), direction (+1/-1), steering index, flags.
+
+One record, not one array per field: a popped node is a random place in millions of nodes,
+and its fields then share one or two cache lines instead of nine. All float64: the
+integrated mode's path must replay bit for bit in the propagator, and a float32 heading or
+speed (tried) flips near-stall primitives between the search and the replay."""
 
 
 # --- binary heap on (f, node) ------------------------------------------------------------
@@ -203,7 +215,11 @@ T_HALF_S = 4
 T_END_X = 5  # the primitive's end pose in the body frame (paper eq. 6)
 T_END_Y = 6
 T_END_YAW = 7
-N_TABLE = 8
+T_STOP_STEP_C = 8  # cos and sin of a braking substep's turn kappa * substep, and its half
+T_STOP_STEP_S = 9
+T_STOP_HALF_C = 10
+T_STOP_HALF_S = 11
+N_TABLE = 12
 
 
 @njit(cache=True)
@@ -225,6 +241,12 @@ def primitive_table(p: np.ndarray, steering_rad: np.ndarray, arc_m: float, subst
             table[T_HALF_S, di, si] = math.sin(0.5 * kappa * sig)
             table[T_END_X, di, si], table[T_END_Y, di, si], table[T_END_YAW, di, si] = \
                 advance_arc(0.0, 0.0, 0.0, sig * n_sub, kappa)
+            # A stop brakes in substeps of exactly substep_m (see simulate_stop).
+            stop = substep_m * (1.0 if di == 0 else -1.0)
+            table[T_STOP_STEP_C, di, si] = math.cos(kappa * stop)
+            table[T_STOP_STEP_S, di, si] = math.sin(kappa * stop)
+            table[T_STOP_HALF_C, di, si] = math.cos(0.5 * kappa * stop)
+            table[T_STOP_HALF_S, di, si] = math.sin(0.5 * kappa * stop)
     return table
 
 
@@ -239,15 +261,7 @@ def search_batch(
     steering_rad: np.ndarray,
     prims: np.ndarray,
     grid_h: np.ndarray,
-    nx: np.ndarray,
-    ny: np.ndarray,
-    nyaw: np.ndarray,
-    nv: np.ndarray,
-    ng: np.ndarray,
-    nparent: np.ndarray,
-    ndir: np.ndarray,
-    nsteer: np.ndarray,
-    nflag: np.ndarray,
+    nodes: np.ndarray,
     heap: np.ndarray,
     tile_dir: np.ndarray,
     pool: np.ndarray,
@@ -286,36 +300,42 @@ def search_batch(
     for _ in range(max_expansions):
         if counters[K_HEAP] == 0:
             return BATCH_EXHAUSTED
-        if (counters[K_NODES] + max_children > nx.shape[0]
+        if (counters[K_NODES] + max_children > nodes.shape[0]
                 or counters[K_HEAP] + max_children > heap.shape[0]
                 or (counters[K_PAGES] + max_children) * layout[L_PAGE_KEYS] > pool.shape[0]):
             return BATCH_NEED_ROOM
         top, counters[K_HEAP] = open_set.pop(heap, counters[K_HEAP])
         node = open_set.node_of(top)
-        if nflag[node] != 0:
+        if nodes[node].flag != 0:
             continue
-        nflag[node] = FLAG_CLOSED
-        x0 = nx[node]
-        y0 = ny[node]
-        yaw0 = nyaw[node]
-        v0 = nv[node]
-        d0 = int(ndir[node])
+        nodes[node].flag = FLAG_CLOSED
+        x0 = nodes[node].x
+        y0 = nodes[node].y
+        yaw0 = nodes[node].yaw
+        v0 = nodes[node].v
+        d0 = int(nodes[node].dir)
         i0, j0, local0 = key_parts(x0, y0, yaw0, v0, d0, res, hbins, vbin)
         pool[find_slot(tile_dir, layout, i0, j0, local0)] = CLOSED
         if is_goal(cfg, x0, y0, yaw0):
             counters[K_GOAL_NODE] = node
             return BATCH_GOAL
         counters[K_EXPANDED] += 1
-        g0 = ng[node]
-        is_start = nparent[node] < 0
+        g0 = nodes[node].g
+        is_start = nodes[node].parent < 0
         # A direction change from motion first brakes to rest along the current arc; the
         # stop is the same for every child of the other direction, so compute it once.
+        cos0 = math.cos(yaw0)
+        sin0 = math.sin(yaw0)
         stop_status = OK
         xs, ys, yaws, t_stop = x0, y0, yaw0, 0.0
         if n_dirs == 2 and v0 > 0.0:
-            stop_status, xs, ys, yaws, t_stop = simulate_stop(
-                elevation_m, obstacle, valid, res, p, x0, y0, yaw0, v0, d0,
-                steering_rad[nsteer[node]], substep)
+            dis = 0 if d0 > 0 else 1
+            s0 = nodes[node].steer
+            stop_status, xs, ys, yaws, t_stop = simulate_stop_stepped(
+                elevation_m, obstacle, valid, res, p, x0, y0, yaw0, cos0, sin0, v0, d0,
+                prims[T_KAPPA, dis, s0], substep * d0, prims[T_STOP_HALF_C, dis, s0],
+                prims[T_STOP_HALF_S, dis, s0], prims[T_STOP_STEP_C, dis, s0],
+                prims[T_STOP_STEP_S, dis, s0])
         for di in range(n_dirs):
             d = 1 if di == 0 else -1
             reversing_dir = d != d0 and not is_start
@@ -326,10 +346,12 @@ def search_batch(
                         _count_prune(counters, stop_status)
                     continue
                 xa, ya, yawa, va, ta = xs, ys, yaws, 0.0, t_stop
+                cos_a = math.cos(yawa)
+                sin_a = math.sin(yawa)
             else:
                 xa, ya, yawa, va, ta = x0, y0, yaw0, v0, 0.0
-            cos_a = math.cos(yawa)
-            sin_a = math.sin(yawa)
+                cos_a = cos0
+                sin_a = sin0
             sigma = arc / n_sub * d
             # A lower bound on any child's edge time this way: the same formula as dt below,
             # with the primitive at the speed cap all along (its slope length >= arc).
@@ -356,7 +378,7 @@ def search_batch(
                                 continue
                             # The open node there is at least as fast as this child could
                             # be (no primitive beats arc / v_cap): drop it undriven.
-                            if other != EMPTY and ng[other] <= g0 + lb:
+                            if other != EMPTY and nodes[other].g <= g0 + lb:
                                 counters[K_PRUNE_WORSE] += 1
                                 continue
                 st, x1, y1, yaw1, v1, t1, _capped = simulate_arc_stepped(
@@ -390,22 +412,22 @@ def search_batch(
                     counters[K_PRUNE_CLOSED] += 1
                     continue
                 if other != EMPTY:
-                    if ng[other] <= g1:
+                    if nodes[other].g <= g1:
                         counters[K_PRUNE_WORSE] += 1
                         continue
-                    nflag[other] = FLAG_SUPERSEDED
+                    nodes[other].flag = FLAG_SUPERSEDED
                     counters[K_REPLACED] += 1
                 child = counters[K_NODES]
                 counters[K_NODES] += 1
-                nx[child] = x1
-                ny[child] = y1
-                nyaw[child] = yaw1
-                nv[child] = v1
-                ng[child] = g1
-                nparent[child] = node
-                ndir[child] = d
-                nsteer[child] = si
-                nflag[child] = 0
+                nodes[child].x = x1
+                nodes[child].y = y1
+                nodes[child].yaw = yaw1
+                nodes[child].v = v1
+                nodes[child].g = g1
+                nodes[child].parent = node
+                nodes[child].dir = d
+                nodes[child].steer = si
+                nodes[child].flag = 0
                 pool[slot] = child
                 counters[K_HEAP] = open_set.push(
                     heap, counters[K_HEAP],

@@ -299,7 +299,7 @@ def simulate_arc_stepped(
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def simulate_stop(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,
@@ -321,18 +321,47 @@ def simulate_stop(
     up a wall it could never climb. Returns ``(status, x, y, yaw, time_s)``;
     ``CANNOT_STOP`` when a slope downhill is too steep for the brakes to hold the vehicle.
     """
+    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    sigma = substep_m * direction
+    return simulate_stop_stepped(
+        elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
+        direction, kappa, sigma, math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma),
+        math.cos(kappa * sigma), math.sin(kappa * sigma))
+
+
+@njit(cache=True, inline="always")
+def simulate_stop_stepped(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    x: float,
+    y: float,
+    yaw: float,
+    c_yaw: float,
+    s_yaw: float,
+    speed: float,
+    direction: int,
+    kappa: float,
+    sigma: float,
+    c_half: float,
+    s_half: float,
+    c_step: float,
+    s_step: float,
+) -> tuple[int, float, float, float, float]:
+    """:func:`simulate_stop` with the trigonometry precomputed (the search's hot path):
+    substeps of signed arc ``sigma`` (m) at curvature ``kappa`` (1/m), ``c_/s_half`` and
+    ``c_/s_step`` the cosine and sine of ``kappa·sigma/2`` and ``kappa·sigma``, ``c_/s_yaw``
+    of the start heading."""
     if speed <= 0.0:
         return OK, x, y, yaw, 0.0
     m = p[P_MASS]
     b = p[P_DRAG]
-    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    substep_m = abs(sigma)
     v = speed
     t_total = 0.0
     xi, yi = x, y
-    sigma = substep_m * direction
-    c_yaw, s_yaw = math.cos(yaw), math.sin(yaw)
-    c_half, s_half = math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma)
-    c_step, s_step = math.cos(kappa * sigma), math.sin(kappa * sigma)
     travelled = 0.0
     for _ in range(100000):
         x0, y0 = xi, yi
