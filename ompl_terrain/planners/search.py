@@ -184,17 +184,14 @@ class _Arrays:
 
     def grow(self, counters: np.ndarray, room: int) -> None:
         """Grow whichever of nodes, heap and table cannot take ``room`` more entries."""
-        n_nodes = int(counters[core.K_NODES])
-        if n_nodes + room > self.nodes.shape[0]:
+        # In place (realloc, which moves large blocks by remapping pages, not copying them):
+        # copying hundreds of MB of nodes took 13 % of a large search's wall time. Nothing
+        # else holds a view of these arrays while the search runs.
+        if int(counters[core.K_NODES]) + room > self.nodes.shape[0]:
             # 1.5x rather than 2x: less slack in the largest array of a big search.
-            new = np.empty(self.nodes.shape[0] * 3 // 2 + room, dtype=core.NODE_DTYPE)
-            new[:n_nodes] = self.nodes[:n_nodes]
-            self.nodes = new
-        heap = int(counters[core.K_HEAP])
-        if heap + room > self.heap.shape[0]:
-            new = np.empty(self.heap.shape[0] * 2, dtype=self.heap.dtype)
-            new[:heap] = self.heap[:heap]
-            self.heap = new
+            self.nodes.resize(self.nodes.shape[0] * 3 // 2 + room, refcheck=False)
+        if int(counters[core.K_HEAP]) + room > self.heap.shape[0]:
+            self.heap.resize(self.heap.shape[0] * 2, refcheck=False)
         self.table.ensure(int(counters[core.K_PAGES]) + room)
 
     @property

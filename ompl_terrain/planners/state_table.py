@@ -90,10 +90,11 @@ class StateTable:
         """Grow the pool (doubling) to hold at least ``pages_needed`` pages."""
         if pages_needed <= self.capacity_pages():
             return
+        old_size = self.pool.shape[0]
         new_pages = max(pages_needed, 2 * self.capacity_pages())
-        pool = np.full(new_pages * self.layout.page_keys, EMPTY, dtype=np.int32)
-        pool[: self.pool.shape[0]] = self.pool
-        self.pool = pool
+        # In place (realloc remaps large blocks instead of copying them); see search._Arrays.
+        self.pool.resize(new_pages * self.layout.page_keys, refcheck=False)
+        self.pool[old_size:] = EMPTY
 
     @property
     def nbytes(self) -> int:
