@@ -182,8 +182,8 @@ def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
                          guidance_scale: float = 1.0) -> np.ndarray | None:
     """The grid for heuristic ``kind`` (None for ``eq16``), in seconds per cell.
 
-    ``guidance_scale`` multiplies the ``terrain`` guidance grid: below 1 the search trusts it
-    less and explores around its corridor (shortcuts the steady-state model walls off).
+    ``guidance_scale`` multiplies a guidance grid (``terrain`` or ``momentum``): below 1 the
+    search trusts it less and explores around its corridor (shortcuts the grid walls off).
     """
     if kind == "eq16":
         return None

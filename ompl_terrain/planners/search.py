@@ -81,8 +81,9 @@ class SearchConfig:
     """Re-time the found path over the real terrain before returning it (see :func:`retime`):
     the returned controls then drive the vehicle along the planned primitives."""
     guidance_scale: float = 1.0
-    """Multiplier on the ``terrain`` guidance grid (0 < scale <= 1): lower explores more
-    around the guided corridor and finds shortcuts it walls off, at the cost of expansions."""
+    """Multiplier on the guidance grid, ``terrain`` or ``momentum`` (0 < scale <= 1): lower
+    explores more around the guided corridor and finds shortcuts it walls off, at the cost of
+    expansions."""
     batch_expansions: int = 4096
     """Expansions per compiled batch between termination checks (adapted to ~5 ms)."""
 
