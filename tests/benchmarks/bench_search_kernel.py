@@ -1,0 +1,71 @@
+#!/usr/bin/env python
+"""Time the compiled Hybrid-A* search alone (no OMPL, no re-simulation) on a bundled scenario.
+
+Run: ``python tests/benchmarks/bench_search_kernel.py [scenario] [--repeats N]``. Prints, per
+run, the wall time of the search, the time inside the compiled kernel, expanded nodes per
+second of kernel time, and the path's cost (which must be identical across code versions
+that claim to change speed only).
+
+To compare two commits side by side, check each out in a worktree and alternate runs::
+
+    git worktree add /tmp/old <commit>
+    for i in 1 2 3; do
+      PYTHONPATH=/tmp/old python tests/benchmarks/bench_search_kernel.py --repeats 1
+      python tests/benchmarks/bench_search_kernel.py --repeats 1
+    done
+
+The host's speed drifts, so only runs interleaved like this compare.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
+from ompl_terrain.scenario import load_scenario
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("scenario", nargs="?", default="quarry-floor-to-rim")
+    parser.add_argument("--heuristic", default="eq16")
+    parser.add_argument("--dynamics", default="paper")
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario)
+    terrain = scenario.terrain()
+    case = scenario.case()
+    config = SearchConfig(heuristic=args.heuristic, dynamics=args.dynamics,
+                          fallback_integrated=False)
+    grid = None
+    if args.heuristic != "eq16":
+        from ompl_terrain.planners.heuristics import build_heuristic_grid
+
+        grid = build_heuristic_grid(args.heuristic, terrain, case.vehicle, case.goal[:2],
+                                    case.goal_tolerance_m)
+    # Warm the JIT up on a tiny query first.
+    warm = HybridAStarSearch(terrain, case.vehicle, case.start, case.start[:2],
+                             goal_tolerance_m=case.goal_tolerance_m, config=config,
+                             heuristic_grid=grid)
+    warm.run()
+    rates = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        search = HybridAStarSearch(terrain, case.vehicle, case.start, case.goal[:2],
+                                   goal_tolerance_m=case.goal_tolerance_m, config=config,
+                                   heuristic_grid=grid)
+        outcome = search.run()
+        wall = time.perf_counter() - t0
+        expanded = search.statistics()["expanded_nodes"]
+        rate = expanded / search.search_time_s
+        rates.append(rate)
+        print(f"{args.scenario} {args.heuristic} {args.dynamics}: {outcome.status}, "
+              f"{expanded} expanded, wall {wall:.2f} s, kernel {search.search_time_s:.2f} s, "
+              f"{rate / 1e3:.0f} k nodes/s, cost {outcome.cost_s:.6f} s", flush=True)
+    print(f"median {statistics.median(rates) / 1e3:.0f} k nodes/s over {len(rates)} runs")
+
+
+if __name__ == "__main__":
+    main()
