@@ -509,3 +509,16 @@ def test_statistics_after_plan():
     # Every generated child is pruned (for one reason) or stored (new key or replacing a
     # worse open node); the start is stored without being generated.
     assert s["generated_children"] == sum(pruned.values()) + s["stored_nodes"] - 1
+
+
+@pytest.mark.parametrize("options", [{}, {"dynamics": "integrated"}, {"anytime": True},
+                                     {"heuristic": "eq16"}, {"heuristic": "terrain"}])
+def test_setup_warm_up_runs_the_configured_search(options):
+    # HybridAStar.setup compiles the kernels with a real query, outside solve's time limit
+    from ompl_terrain.planners.search import SearchConfig
+    from ompl_terrain.planners.warmup import warm_up
+    from ompl_terrain.vehicle.params import VehicleParams
+
+    outcomes = warm_up(SearchConfig(**options), VehicleParams())
+    assert outcomes and all(o == "exact" for o in outcomes)
+    assert len(outcomes) == (2 if options.get("anytime") else 1)

@@ -24,6 +24,7 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
 from ompl_terrain.planners.heuristics import ADMISSIBLE_HEURISTICS, HeuristicCache
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
+from ompl_terrain.planners.warmup import warm_up
 
 MAX_EXPANDED_POINTS = 200_000
 """Expanded-node positions kept for plots (a regular subsample beyond this)."""
@@ -84,6 +85,12 @@ class HybridAStar(ob.Planner):
             raise ProblemError(f"unknown hybrid_astar parameter(s) {unknown}; allowed: "
                                f"{', '.join(sorted(allowed))}")
         self.config = dataclasses.replace(self.config, **params)
+
+    def setup(self) -> None:
+        """OMPL's setup (outside the time limit): compile the search's kernels here, so that a
+        cold process's first ``solve`` is not spent in numba's compiler."""
+        super().setup()
+        warm_up(self.config, self._problem.vehicle)
 
     def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
         problem = self._problem

@@ -1,0 +1,37 @@
+"""Compile the Hybrid-A*'s kernels before a timed solve.
+
+numba compiles a kernel on its first call: about 15 s for the search in a cold process, about
+1 s from the on-disk cache. OMPL times a planner's ``solve`` against the limit but not its
+``setup``, so :meth:`HybridAStar.setup <ompl_terrain.planners.hybrid_astar.HybridAStar.setup>`
+calls :func:`warm_up`, which runs every kernel the configured search will run on a tiny flat
+map. Once they are compiled it costs about a millisecond.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ompl_terrain.planners.heuristics import build_heuristic_grid
+from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, retime
+from ompl_terrain.terrain.synthetic import flat
+from ompl_terrain.vehicle.params import VehicleParams
+
+
+def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
+    """Plan 9 m across a 16 m flat map with ``config`` (and, for the anytime mode, with the
+    admissible heuristic it switches to), re-timing the path as ``solve`` does. Returns each
+    query's outcome (``"exact"`` unless the vehicle cannot drive on flat ground at all)."""
+    terrain = flat(width_m=16.0, height_m=16.0)
+    start, goal, tolerance_m = (3.0, 8.0, 0.0), (12.0, 8.0), 2.0
+    heuristics = {config.heuristic} | ({"admissible"} if config.anytime else set())
+    outcomes = []
+    for heuristic in sorted(heuristics):
+        grid = build_heuristic_grid(heuristic, terrain, vehicle, goal, tolerance_m,
+                                    config.guidance_scale)
+        search = HybridAStarSearch(terrain, vehicle, start, goal, goal_tolerance_m=tolerance_m,
+                                   config=config, heuristic_grid=grid)
+        outcome = search.run()
+        if outcome.status == "exact" and config.retime:
+            retime(terrain, vehicle, start, outcome, config.primitive_length_m, math.inf)
+        outcomes.append(outcome.status)
+    return outcomes
