@@ -294,8 +294,7 @@ class HybridAStarSearch:
                 return SearchOutcome("timeout")
             t0 = time.perf_counter()
             code = core.search_batch(
-                elev, obst, valid, res, self.params, self.cfg, self.steering_rad,
-                self.primitives, self.grid_h,
+                elev, obst, valid, res, self.params, self.cfg, self.primitives, self.grid_h,
                 a.nodes,
                 a.heap, a.table.tile_dir, a.table.pool, a.layout, k, self._scratch_f32,
                 self._scratch_f32.view(np.uint32), budget)

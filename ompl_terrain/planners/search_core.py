@@ -258,7 +258,6 @@ def search_batch(
     res: float,
     p: np.ndarray,
     cfg: np.ndarray,
-    steering_rad: np.ndarray,
     prims: np.ndarray,
     grid_h: np.ndarray,
     nodes: np.ndarray,
@@ -283,7 +282,7 @@ def search_batch(
     pairs numba leaves around inlined helpers that take arrays were 30 % of its time.
     """
     nrows, ncols = elevation_m.shape
-    n_steer = steering_rad.shape[0]
+    n_steer = prims.shape[2]
     n_dirs = 2 if cfg[C_ALLOW_REVERSE] > 0.0 else 1
     max_children = n_steer * n_dirs
     arc = cfg[C_ARC_M]
