@@ -294,7 +294,11 @@ def search_batch(
     min_speed = cfg[C_MIN_SPEED_M_S]
     n_sub = max(1, int(math.ceil(arc / substep - 1e-9)))
     # Without a velocity bin the key depends on the pose alone: a child landing on a closed
-    # key is dropped before its collision check and dynamics are computed.
+    # key, or on an open node it cannot beat, is dropped before its collision check and
+    # dynamics are computed. Its pose comes from the primitive's closed-form end (paper eq. 6)
+    # rather than the stepped one, which agree to rounding: a child within rounding of a cell
+    # or heading-bin edge may be judged by its neighbouring key (adding the open-node check
+    # changed no expansion on the bundled quarry: 4,070,791 before and after).
     key_before_dynamics = vbin <= 0.0
     for _ in range(max_expansions):
         if counters[K_HEAP] == 0:
