@@ -127,6 +127,15 @@ class TerrainPropagator:
         self._p = params
         self.calls = 0
 
+    def warm_up(self, x: float, y: float, yaw: float) -> None:
+        """Compile the kernels this propagator calls (numba compiles on the first call, seconds
+        in a cold process) with one short step from ``(x, y, yaw)`` at rest; OMPL then does
+        not count the compilation into a planner's solve time. Not counted in ``calls``."""
+        st, _, _, _, _ = dynamics.propagate(self._elev, self._obst, self._valid, self._res,
+                                            self._p, float(x), float(y), float(yaw), 0.0, 0.0,
+                                            1.0, 0.01)
+        dynamics.motion_failed(st, 1.0, 0.0)
+
     def __call__(self, start, control, duration, result) -> None:
         self.calls += 1
         s0 = start[0]
@@ -170,6 +179,11 @@ class TerrainValidityChecker:
                 queries.max_slope_rad(self._elev, self._res, x, y) > self.max_slope_rad:
             return False
         return True
+
+    def warm_up(self, x: float, y: float) -> None:
+        """Compile the kernels :meth:`check` calls (see :meth:`TerrainPropagator.warm_up`)."""
+        queries.is_free(self._obst, self._valid, self._res, float(x), float(y))
+        queries.max_slope_rad(self._elev, self._res, float(x), float(y))
 
     def __call__(self, state) -> bool:
         self.calls += 1

@@ -275,6 +275,7 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
     applied = apply_planner_params(pl, planner_params, info.name)
     ss.setPlanner(pl)
     ss.setup()
+    problem.warm_up()
     problem.propagator.calls = 0
     problem.validity_checker.calls = 0
     t0 = time.perf_counter()

@@ -214,6 +214,19 @@ class TerrainProblem:
         self.simple_setup = ss
         self.space_information = si
 
+    def warm_up(self) -> None:
+        """Compile the propagator's and validity checker's numba kernels now.
+
+        numba compiles a kernel on its first call (seconds in a cold process, about a second
+        from its on-disk cache), and inside ``solve`` that time would count against the
+        planner's limit: the first RRT run of a fresh benchmark worker lost most of a 1 s
+        limit to it. :func:`ompl_terrain.planning.plan` calls this before solving; call it
+        yourself before timing ``simple_setup.solve``. Cheap once compiled.
+        """
+        x, y, yaw = self.start[:3]
+        self.propagator.warm_up(x, y, yaw)
+        self.validity_checker.warm_up(x, y)
+
     # --- queries ---------------------------------------------------------------------------
     def heuristic_s(self, x: float, y: float) -> float:
         """Lower bound on the travel time (s) from ``(x, y)`` to the goal (paper eq. 16)."""

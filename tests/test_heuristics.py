@@ -137,6 +137,24 @@ def test_heuristic_cache_reuses_and_invalidates():
         g1, build_heuristic_grid("terrain", terrain, V, goal, 2.0))
 
 
+def test_heuristic_cache_keeps_within_its_byte_budget():
+    terrain, _, goal = cliff_map()
+    one = build_heuristic_grid("momentum", terrain, V, goal, 2.0).nbytes
+    cache = HeuristicCache(max_entries=4, max_bytes=2 * one)
+    goals = [(goal[0] - k, goal[1]) for k in range(4)]
+    for g in goals:
+        cache.get("momentum", terrain, V, g, 2.0)
+        assert cache.nbytes <= 2 * one
+    assert len(cache) == 2
+    cache.get("momentum", terrain, V, goals[-1], 2.0)   # the newest stays
+    assert cache.hits == 1
+    # One grid over the budget is still kept: it is the one in use.
+    small = HeuristicCache(max_bytes=one // 2)
+    small.get("momentum", terrain, V, goal, 2.0)
+    small.get("momentum", terrain, V, goals[1], 2.0)
+    assert len(small) == 1 and small.nbytes == one
+
+
 def test_planner_reuses_its_cache_when_replanning():
     from ompl_terrain.planners.hybrid_astar import HybridAStar
 

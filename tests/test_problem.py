@@ -104,6 +104,34 @@ def test_propagator_is_the_compiled_kernel():
     assert state_values(result) == pytest.approx((x, y, yaw, v), abs=1e-12)
 
 
+def test_warm_up_compiles_the_kernels_solve_calls():
+    """After warm_up, a solve compiles nothing more: warm_up called the propagator's and the
+    checker's kernels with the types OMPL's callbacks pass them. A fresh process, because
+    numba's dispatchers keep their compiled signatures for the process's lifetime."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        from ompl_terrain.planning import plan
+        from ompl_terrain.problem import TerrainProblem
+        from ompl_terrain.terrain.synthetic import flat
+        from ompl_terrain.terrain import queries
+        from ompl_terrain.vehicle import dynamics
+        kernels = (dynamics.propagate, dynamics.motion_failed, queries.is_free,
+                   queries.max_slope_rad)
+        problem = TerrainProblem(flat(width_m=30.0, height_m=30.0), None, (5.0, 5.0, 0.0),
+                                 (25.0, 25.0), max_pose_slope_deg=30.0)
+        problem.warm_up()
+        after_warm_up = [len(k.signatures) for k in kernels]
+        plan(problem, "rrt", time_limit_s=0.3, seed=1)
+        print(after_warm_up, [len(k.signatures) for k in kernels])
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, check=True).stdout.split("\n")[-2]
+    assert out == "[1, 1, 1, 1] [1, 1, 1, 1]", out
+
+
 def test_obstacle_leaves_offending_pose_and_motion_stops_before_it():
     p = problem()
     # Heading east at 4 m/s towards the obstacle block at x = 40..42 m, y = 10..20 m.

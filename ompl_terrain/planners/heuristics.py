@@ -194,7 +194,12 @@ def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
     if kind in ("terrain", "momentum"):
         grid = terrain_heuristic(terrain, vehicle, goal_xy) if kind == "terrain" \
             else momentum_heuristic(terrain, vehicle, goal_xy)
-        return np.where(np.isfinite(grid), grid * guidance_scale, _UNREACHABLE_GUIDANCE_S)
+        # In place: on a 2 km map the momentum grid is 350 MB, and np.where's temporaries
+        # (the product, the result) took peak memory past the 1.5 GB target.
+        if guidance_scale != 1.0:
+            grid *= guidance_scale
+        grid[np.isinf(grid)] = _UNREACHABLE_GUIDANCE_S
+        return grid
     raise ValueError(f"unknown heuristic {kind!r}; allowed: {', '.join(HEURISTICS)}")
 
 
@@ -205,8 +210,11 @@ class HeuristicCache:
     map content, vehicle, goal or tolerance is a different key.
     """
 
-    def __init__(self, max_entries: int = 4) -> None:
+    def __init__(self, max_entries: int = 4, max_bytes: int = 512 * 2**20) -> None:
+        """Keep at most ``max_entries`` grids, and beyond the newest one at most
+        ``max_bytes`` in all (a momentum grid of a 2 km map is 350 MB), oldest out first."""
         self.max_entries = max_entries
+        self.max_bytes = max_bytes
         self._grids: dict[tuple, np.ndarray | None] = {}
         self.hits = 0
         self.misses = 0
@@ -220,12 +228,26 @@ class HeuristicCache:
             self.hits += 1
             return self._grids[key]
         self.misses += 1
+        while len(self._grids) >= self.max_entries:
+            self._grids.pop(next(iter(self._grids)))
         grid = build_heuristic_grid(kind, terrain, vehicle, goal_xy, goal_tolerance_m,
                                     guidance_scale)
-        if len(self._grids) >= self.max_entries:
+        while self._grids and self.nbytes + _nbytes(grid) > self.max_bytes:
             self._grids.pop(next(iter(self._grids)))
         self._grids[key] = grid
         return grid
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the cached grids."""
+        return sum(_nbytes(g) for g in self._grids.values())
+
+    def __len__(self) -> int:
+        return len(self._grids)
+
+
+def _nbytes(grid: np.ndarray | None) -> int:
+    return 0 if grid is None else int(grid.nbytes)
 
 
 # --- momentum-aware guidance over (cell, speed) ------------------------------------------

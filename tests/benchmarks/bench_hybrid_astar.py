@@ -399,7 +399,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"== memory: {size:g} m x {size:g} m flat map at 1 m ({int(size) ** 2:,} cells), "
               f"{n_obst:,} obstacles, goal {0.95 * size:g} m away, {args.memory_cap:g} s ==")
         print(HEADER, flush=True)
-        for heuristic in ("eq16", "obstacle"):
+        # momentum is the default; its grid (cell x speed) is the largest heuristic array.
+        for heuristic in ("eq16", "obstacle", "momentum"):
             mspec = {"kind": "memory", "size_m": size, "obstacles": n_obst,
                      "params": {"heuristic": heuristic, "dynamics": "paper"},
                      "cap_s": args.memory_cap, "repeats": 1, "repeat_below_s": 0.0}
