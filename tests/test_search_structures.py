@@ -106,3 +106,58 @@ def test_key_parts_bins_heading_direction_and_speed():
     assert key_parts(0.5, 0.5, 2.0 * math.pi, 0.0, 1, res, 72, 0.0)[2] == 1
     # With a 0.5 m/s bin, 1.2 m/s is bin 2 of 64.
     assert key_parts(0.5, 0.5, 0.0, 1.2, 1, res, 72, 0.5)[2] == 1 * 64 + 2
+
+
+# --- map clearance: skipping cell checks far from blocked cells -------------------------------
+def test_clearance_is_the_distance_to_the_nearest_blocked_cell_or_the_edge():
+    from ompl_terrain.terrain.obstacles import clearance_m
+
+    rng = np.random.default_rng(11)
+    rows, cols, res = 17, 23, 0.5
+    obstacle = rng.random((rows, cols)) > 0.97
+    valid = rng.random((rows, cols)) > 0.02
+    got = clearance_m(obstacle, valid, res)
+    # Oracle: brute force over every blocked cell centre, the ring just outside the map included.
+    blocked = [(i, j) for i in range(-1, rows + 1) for j in range(-1, cols + 1)
+               if not (0 <= i < rows and 0 <= j < cols) or obstacle[i, j] or not valid[i, j]]
+    b = np.array(blocked, dtype=float)
+    for i in range(rows):
+        for j in range(cols):
+            want = res * np.sqrt(((b - (i, j)) ** 2).sum(axis=1)).min()
+            assert got[i, j] == pytest.approx(want, rel=1e-6), (i, j)
+    assert got.dtype == np.float32 and got.shape == (rows, cols)
+
+
+def test_skipping_cell_checks_by_clearance_changes_no_result(monkeypatch):
+    """The search with the clearance shortcut and the search that checks every substep (zero
+    clearance everywhere) expand the same nodes and return the same path, next to obstacles,
+    invalid cells and the map edge, in both dynamics modes."""
+    from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
+    from ompl_terrain.terrain.map import TerrainMap
+    from ompl_terrain.terrain.synthetic import wall_with_gap, wall_with_gap_poses
+    from ompl_terrain.vehicle.params import VehicleParams
+
+    base = wall_with_gap(width_m=60.0, height_m=40.0, wall_x_m=30.0, gap_width_m=5.0)
+    valid = base.valid.copy()
+    valid[30:34, 40:44] = False
+    terrain = TerrainMap(base.elevation_m, base.obstacle, valid, base.resolution_m)
+    poses = wall_with_gap_poses(width_m=60.0, height_m=40.0, wall_x_m=30.0, gap_width_m=5.0)
+    assert (terrain.clearance_m() > 2.0 + math.sqrt(2.0)).any()   # the shortcut is taken
+    for dynamics in ("paper", "integrated"):
+        def run(dynamics=dynamics):
+            search = HybridAStarSearch(terrain, VehicleParams(), poses["start"], poses["goal"],
+                                       config=SearchConfig(heuristic="eq16", dynamics=dynamics))
+            out = search.run()
+            return out.status, search.statistics(), [s.end_state for s in out.segments]
+
+        fast = run()
+        monkeypatch.setattr(TerrainMap, "clearance_m",
+                            lambda self: np.zeros(self.shape, dtype=np.float32))
+        checked = run()
+        monkeypatch.undo()
+        assert fast[0] == checked[0] == "exact"
+        for key in ("expanded_nodes", "generated_children", "pruned_obstacle",
+                    "pruned_off_map", "pruned_invalid_cell"):
+            assert fast[1][key] == checked[1][key], key
+        assert fast[1]["pruned_obstacle"] > 0
+        assert fast[2] == checked[2]

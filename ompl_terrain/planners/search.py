@@ -286,6 +286,7 @@ class HybridAStarSearch:
         if self._outcome is not None:
             return self._outcome
         elev, obst, valid, res = self.terrain.grids()
+        clearance = self.terrain.clearance_m()
         a, k = self.arrays, self.counters
         budget = min(self.config.batch_expansions, 256)
         while True:
@@ -293,10 +294,9 @@ class HybridAStarSearch:
                 return SearchOutcome("timeout")
             t0 = time.perf_counter()
             code = core.search_batch(
-                elev, obst, valid, res, self.params, self.cfg, self.primitives, self.grid_h,
-                a.nodes,
-                a.heap, a.table.tile_dir, a.table.pool, a.layout, k, self._scratch_f32,
-                self._scratch_f32.view(np.uint32), budget)
+                elev, obst, valid, clearance, res, self.params, self.cfg, self.primitives,
+                self.grid_h, a.nodes, a.heap, a.table.tile_dir, a.table.pool, a.layout, k,
+                self._scratch_f32, self._scratch_f32.view(np.uint32), budget)
             elapsed = time.perf_counter() - t0
             self.search_time_s += elapsed
             if code == core.BATCH_NEED_ROOM:

@@ -255,6 +255,7 @@ def search_batch(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,
     valid: np.ndarray,
+    clearance: np.ndarray,
     res: float,
     p: np.ndarray,
     cfg: np.ndarray,
@@ -300,6 +301,10 @@ def search_batch(
     # or heading-bin edge may be judged by its neighbouring key (adding the open-node check
     # changed no expansion on the bundled quarry: 4,070,791 before and after).
     key_before_dynamics = vbin <= 0.0
+    # A primitive stays within its arc of its start, so from a cell whose clearance exceeds
+    # this no substep can meet a blocked cell and the per-substep checks are skipped (the
+    # results are the same, checked or not).
+    free_reach = arc + math.sqrt(2.0) * res
     for _ in range(max_expansions):
         if counters[K_HEAP] == 0:
             return BATCH_EXHAUSTED
@@ -356,6 +361,7 @@ def search_batch(
                 cos_a = cos0
                 sin_a = sin0
             sigma = arc / n_sub * d
+            check_cells = clearance[int(ya / res), int(xa / res)] <= free_reach
             # A lower bound on any child's edge time this way: the same formula as dt below,
             # with the primitive at the speed cap all along (its slope length >= arc).
             lb = ta + arc / (p[P_VMAX] if d > 0 else p[P_VREV_MAX])
@@ -388,7 +394,7 @@ def search_batch(
                     elevation_m, obstacle, valid, res, p, xa, ya, yawa, cos_a, sin_a, va, d,
                     prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
                     prims[T_STEP_S, di, si], prims[T_HALF_C, di, si], prims[T_HALF_S, di, si],
-                    mode)
+                    mode, check_cells)
                 if st != OK:
                     _count_prune(counters, st)
                     continue

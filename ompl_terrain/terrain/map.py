@@ -39,6 +39,7 @@ class TerrainMap:
     surface_m: np.ndarray | None = None
     name: str = "terrain"
     _fingerprint: list[str] = field(default_factory=list, repr=False, compare=False)
+    _clearance: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
@@ -218,6 +219,16 @@ class TerrainMap:
             h.update(str(self.crs).encode())
             self._fingerprint.append(h.hexdigest())
         return self._fingerprint[0]
+
+    def clearance_m(self) -> np.ndarray:
+        """Distance (m, ``float32`` per cell) from each cell's centre to the nearest obstacle,
+        invalid or off-map cell centre (:func:`ompl_terrain.terrain.obstacles.clearance_m`);
+        computed once per map."""
+        if not self._clearance:
+            from ompl_terrain.terrain.obstacles import clearance_m
+
+            self._clearance.append(clearance_m(self.obstacle, self.valid, self.resolution_m))
+        return self._clearance[0]
 
     def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """``(elevation_m, obstacle, valid, resolution_m)``: the plain arrays kernels take."""

@@ -97,3 +97,19 @@ def classify_obstacles(
         seeds = valid & (dsm - dtm > tol)
     seeds = remove_small(seeds, resolution_m, min_area_m2)
     return inflate(seeds, resolution_m, inflation_radius_m)
+
+
+def clearance_m(obstacle: np.ndarray, valid: np.ndarray, resolution_m: float) -> np.ndarray:
+    """Distance (m) from each cell's centre to the centre of the nearest blocked cell: an
+    obstacle, an invalid cell, or a cell just outside the map (so the map edge counts).
+
+    ``float32``, the shape of the masks. A motion that stays within ``r`` metres of a point
+    in cell c only touches cells whose centres lie within ``r + √2·res`` of c's centre, so
+    where ``clearance > r + √2·res`` it cannot meet a blocked cell, and the search skips its
+    per-substep cell checks there.
+    """
+    res = _check_resolution(resolution_m)
+    blocked = np.pad(~np.asarray(valid, dtype=bool) | np.asarray(obstacle, dtype=bool), 1,
+                     constant_values=True)
+    dist = ndimage.distance_transform_edt(~blocked)[1:-1, 1:-1]
+    return np.ascontiguousarray(dist * res, dtype=np.float32)

@@ -189,7 +189,7 @@ def simulate_arc(
     return simulate_arc_stepped(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, n_sub, sigma, 1.0 - 2.0 * sin_half * sin_half,
-        2.0 * sin_half * cos_half, cos_half, sin_half, mode)
+        2.0 * sin_half * cos_half, cos_half, sin_half, mode, True)
 
 
 @njit(cache=True, inline="always")
@@ -214,6 +214,7 @@ def simulate_arc_stepped(
     cos_half: float,
     sin_half: float,
     mode: int,
+    check_cells: bool,
 ) -> tuple[int, float, float, float, float, float, bool]:
     """:func:`simulate_arc` with the trigonometry precomputed (the search's hot path).
 
@@ -221,6 +222,9 @@ def simulate_arc_stepped(
     ``cos_step, sin_step`` are of ``kappa·sigma``, ``cos_half, sin_half`` of half that, and
     ``cos_yaw, sin_yaw`` of the start heading. The substep poses come from rotating the
     heading vector, exactly the circle of :func:`~ompl_terrain.vehicle.kinematics.advance_arc`.
+    ``check_cells=False`` skips the per-substep cell checks: only for a caller that knows no
+    blocked cell lies within reach (the search, from the map's clearance), where every check
+    would pass.
     """
     m = p[P_MASS]
     b = p[P_DRAG]
@@ -243,10 +247,11 @@ def simulate_arc_stepped(
             xi += dx
             yi += dy
             dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
-            st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
-                                         xi, yi)
-            if st != OK:
-                return st, xi, yi, yaw_end, 0.0, 0.0, False
+            if check_cells:
+                st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px,
+                                             py, xi, yi)
+                if st != OK:
+                    return st, xi, yi, yaw_end, 0.0, 0.0, False
         dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
         s = math.sqrt(dh * dh + arc_m * arc_m)
         # θ = atan(ΔH / p) (eq. 9), used through cos θ = p / s and sin θ = ΔH / s.
@@ -291,9 +296,11 @@ def simulate_arc_stepped(
         cos_yaw, sin_yaw = c1, s1
         if not reached:
             return STALL, xi, yi, yaw_end, 0.0, 0.0, False
-        st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py, xi, yi)
-        if st != OK:
-            return st, xi, yi, yaw_end, 0.0, 0.0, False
+        if check_cells:
+            st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
+                                         xi, yi)
+            if st != OK:
+                return st, xi, yi, yaw_end, 0.0, 0.0, False
         t_total += t
         capped = capped or cap_here
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
