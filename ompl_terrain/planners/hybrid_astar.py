@@ -88,9 +88,11 @@ class HybridAStar(ob.Planner):
 
     def setup(self) -> None:
         """OMPL's setup (outside the time limit): compile the search's kernels here, so that a
-        cold process's first ``solve`` is not spent in numba's compiler."""
+        cold process's first ``solve`` is not spent in numba's compiler, and compute the map's
+        clearance grid (once per map; 0.5 s for 4 million cells)."""
         super().setup()
         warm_up(self.config, self._problem.vehicle)
+        self._problem.terrain.clearance_m()
 
     def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
         problem = self._problem
