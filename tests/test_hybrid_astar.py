@@ -373,6 +373,20 @@ def test_time_limit_is_honoured_on_a_large_map():
     assert r.compute_time_s < 0.3 + 0.25, r.compute_time_s
 
 
+@pytest.mark.parametrize("heuristic", ["momentum", "admissible"])
+def test_time_limit_is_honoured_while_the_heuristic_grid_is_built(heuristic):
+    # 2000 x 1000 m: the momentum grid alone takes over a second here, the admissible grid
+    # a few tenths; the limit counts from the start of solve and covers both.
+    terrain = synthetic.flat(width_m=2000.0, height_m=1000.0)
+    problem = TerrainProblem(terrain, None, (20.0, 500.0, 0.0), (1980.0, 500.0))
+    r = _plan(problem, time_limit_s=0.2, heuristic=heuristic)
+    assert r.status == "none"
+    assert "time limit" in r.reason, r.reason
+    assert r.compute_time_s < 0.3 + 0.25, r.compute_time_s
+    if heuristic == "momentum":
+        assert "while building the heuristic grid" in r.reason, r.reason
+
+
 # --- re-simulation, goal region, primitives -----------------------------------------------
 RESIM_CASES = [(s, d) for s in ("smoke", "quarry") for d in ("paper", "integrated")]
 

@@ -22,7 +22,7 @@ paper's eq. 16 by ``max``:
 * ``momentum_heuristic`` — a guidance heuristic over (cell, speed), *not* admissible: a
   ``(rows, cols, MOMENTUM_SPEED_NODES)`` grid of the time to the goal from each cell entered
   at each speed node, driving every grid step at full torque with the longitudinal model's
-  closed form (see :func:`_momentum_dijkstra`). The search looks it up at the child's speed
+  closed form (see :func:`_momentum_batch`). The search looks it up at the child's speed
   (``search_core.heuristic_s`` interpolates linearly). It knows the acceleration from rest and
   the momentum that carries the vehicle over short steep runs, which the steady-state grid
   gets wrong on a real DTM: along the ISPRS samp53 path, per-metre steady-state times sum to
@@ -33,6 +33,7 @@ paper's eq. 16 by ``max``:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numba import njit
@@ -81,21 +82,19 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
 
 
 @njit(cache=True)
-def _dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float, goal_i: int,
-              goal_j: int, model: int, vmax: float, p_drive: float, p_mg: float,
-              p_roll: float, p_drag: float, max_climb_tan: float, p_mass: float,
-              di: np.ndarray, dj: np.ndarray) -> np.ndarray:
-    """Backward Dijkstra: cost[c] = cheapest time from cell c to the goal cell."""
+def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
+                    vmax: float, p_drive: float, p_mg: float, p_roll: float, p_drag: float,
+                    max_climb_tan: float, p_mass: float, di: np.ndarray, dj: np.ndarray,
+                    cost: np.ndarray, done: np.ndarray, hf: np.ndarray, hi: np.ndarray,
+                    size: int, max_pops: int) -> int:
+    """Up to ``max_pops`` steps of a backward Dijkstra, cost[c] = cheapest time from cell c
+    to the goal cell; the state (``cost``, ``done``, the heap ``hf``/``hi`` of ``size``
+    entries) is the caller's, so the search resumes where it stopped. Returns the heap size
+    (0: finished)."""
     nrows, ncols = elevation_m.shape
-    cost = np.full((nrows, ncols), np.inf)
-    done = np.zeros((nrows, ncols), dtype=np.bool_)
-    # Lazy deletion: a cell is pushed at most once per neighbour, so 8 per cell always fits.
-    cap = nrows * ncols * 8 + 16
-    hf = np.empty(cap)
-    hi = np.empty(cap, dtype=np.int64)
-    cost[goal_i, goal_j] = 0.0
-    size = heap_push(hf, hi, 0, 0.0, goal_i * ncols + goal_j)
-    while size > 0:
+    for _ in range(max_pops):
+        if size == 0:
+            break
         f, c, size = heap_pop(hf, hi, size)
         i = c // ncols
         j = c - i * ncols
@@ -116,7 +115,51 @@ def _dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float, goal_i:
             if nf < cost[a, b]:
                 cost[a, b] = nf
                 size = heap_push(hf, hi, size, nf, a * ncols + b)
-    return cost
+    return size
+
+
+class HeuristicInterrupted(Exception):
+    """The caller's ``should_stop`` returned True while a heuristic grid was being built."""
+
+
+# Grid-search steps between two calls of should_stop: a few milliseconds of work.
+_POPS_PER_BATCH = 8192
+
+
+def _drain(batch: Callable[[int], int], size: int, should_stop: Callable[[], bool] | None
+           ) -> None:
+    """Call ``batch(size) -> size`` until the heap is empty, checking ``should_stop`` in
+    between (OMPL's termination condition: the grid counts against the planner's limit)."""
+    while size > 0:
+        if should_stop is not None and should_stop():
+            raise HeuristicInterrupted("time limit reached while building the heuristic grid")
+        size = batch(size)
+
+
+def _full(shape: tuple[int, ...], value: float, should_stop: Callable[[], bool] | None
+          ) -> np.ndarray:
+    """``np.full(shape, value)``, filled a few MB at a time with ``should_stop`` checked in
+    between: first writes fault pages in at about 0.6 GB/s on these machines, so the 350 MB
+    momentum grid of a 2 km map takes 0.6 s to fill."""
+    out = np.empty(shape)
+    rows = out.reshape(shape[0], -1)
+    step = max(1, (1 << 19) // max(rows.shape[1], 1))  # rows per 4 MB
+    for r in range(0, shape[0], step):
+        if should_stop is not None and should_stop():
+            raise HeuristicInterrupted("time limit reached while building the heuristic grid")
+        rows[r:r + step] = value
+    return out
+
+
+def _start_heap(n_cells: int, goal_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid searches' heap, holding the goal. Lazy deletion pushes a cell at most once
+    per neighbour that becomes final, so 8 per cell always fits (np.empty: only the part in
+    use becomes resident)."""
+    hf = np.empty(n_cells * 8 + 16)
+    hi = np.empty(n_cells * 8 + 16, dtype=np.int64)
+    hf[0] = 0.0
+    hi[0] = goal_index
+    return hf, hi
 
 
 def _goal_cell(terrain: TerrainMap, goal_xy: tuple[float, float]) -> tuple[int, int]:
@@ -126,43 +169,51 @@ def _goal_cell(terrain: TerrainMap, goal_xy: tuple[float, float]) -> tuple[int, 
 
 
 def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, float],
-         model: int) -> np.ndarray:
+         model: int, should_stop: Callable[[], bool] | None = None) -> np.ndarray:
     passable = terrain.valid & ~terrain.obstacle
     gi, gj = _goal_cell(terrain, goal_xy)
     passable = passable.copy()
     passable[gi, gj] = True
     mg = vehicle.mass_kg * vehicle.gravity_m_s2
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    return _dijkstra(terrain.elevation_m, passable, terrain.resolution_m, gi, gj, model,
-                     vmax, vehicle.drive_force_n, mg,
-                     vehicle.rolling_resistance_m / vehicle.wheel_radius_m,
-                     vehicle.drag_kg_per_m, math.tan(vehicle.max_climbable_slope_rad()),
-                     vehicle.mass_kg, _DI, _DJ)
+    rows, cols = terrain.shape
+    cost = np.full((rows, cols), np.inf)
+    cost[gi, gj] = 0.0
+    done = np.zeros((rows, cols), dtype=np.bool_)
+    hf, hi = _start_heap(rows * cols, gi * cols + gj)
+    args = (terrain.elevation_m, passable, terrain.resolution_m, model, vmax,
+            vehicle.drive_force_n, mg, vehicle.rolling_resistance_m / vehicle.wheel_radius_m,
+            vehicle.drag_kg_per_m, math.tan(vehicle.max_climbable_slope_rad()), vehicle.mass_kg,
+            _DI, _DJ, cost, done, hf, hi)
+    _drain(lambda size: _dijkstra_batch(*args, size, _POPS_PER_BATCH), 1, should_stop)
+    return cost
 
 
 def obstacle_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
-                       goal_xy: tuple[float, float], goal_tolerance_m: float) -> np.ndarray:
+                       goal_xy: tuple[float, float], goal_tolerance_m: float,
+                       should_stop: Callable[[], bool] | None = None) -> np.ndarray:
     """Admissible time lower bound (s) per cell: obstacle-aware distance / v_max (see above)."""
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    t = _run(terrain, vehicle, goal_xy, EDGE_DISTANCE)
+    t = _run(terrain, vehicle, goal_xy, EDGE_DISTANCE, should_stop)
     slack_s = (goal_tolerance_m + 2.0 * terrain.resolution_m) / vmax
     return np.where(np.isfinite(t), np.maximum(t / _OCTILE_EXCESS - slack_s, 0.0), np.inf)
 
 
 def admissible_terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
-                                 goal_xy: tuple[float, float], goal_tolerance_m: float
-                                 ) -> np.ndarray:
+                                 goal_xy: tuple[float, float], goal_tolerance_m: float,
+                                 should_stop: Callable[[], bool] | None = None) -> np.ndarray:
     """Admissible time lower bound (s) per cell, with unclimbable steps as walls (see above)."""
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    t = _run(terrain, vehicle, goal_xy, EDGE_ADMISSIBLE)
+    t = _run(terrain, vehicle, goal_xy, EDGE_ADMISSIBLE, should_stop)
     slack_s = (goal_tolerance_m + 2.0 * terrain.resolution_m) / vmax
     return np.where(np.isfinite(t), np.maximum(t / _OCTILE_EXCESS - slack_s, 0.0), np.inf)
 
 
 def terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
-                      goal_xy: tuple[float, float]) -> np.ndarray:
+                      goal_xy: tuple[float, float],
+                      should_stop: Callable[[], bool] | None = None) -> np.ndarray:
     """Guidance estimate (s) per cell at steady-state speed on each slope (not admissible)."""
-    return _run(terrain, vehicle, goal_xy, EDGE_STEADY_SPEED)
+    return _run(terrain, vehicle, goal_xy, EDGE_STEADY_SPEED, should_stop)
 
 
 HEURISTICS = ("eq16", "obstacle", "admissible", "terrain", "momentum")
@@ -179,21 +230,25 @@ _UNREACHABLE_GUIDANCE_S = 1.0e6
 
 def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
                          goal_xy: tuple[float, float], goal_tolerance_m: float,
-                         guidance_scale: float = 1.0) -> np.ndarray | None:
+                         guidance_scale: float = 1.0,
+                         should_stop: Callable[[], bool] | None = None) -> np.ndarray | None:
     """The grid for heuristic ``kind`` (None for ``eq16``), in seconds per cell.
 
     ``guidance_scale`` multiplies a guidance grid (``terrain`` or ``momentum``): below 1 the
     search trusts it less and explores around its corridor (shortcuts the grid walls off).
+    ``should_stop`` is polled every few milliseconds; when it returns True the build stops
+    with :class:`HeuristicInterrupted`.
     """
     if kind == "eq16":
         return None
     if kind == "obstacle":
-        return obstacle_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
+        return obstacle_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m, should_stop)
     if kind == "admissible":
-        return admissible_terrain_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m)
+        return admissible_terrain_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m,
+                                            should_stop)
     if kind in ("terrain", "momentum"):
-        grid = terrain_heuristic(terrain, vehicle, goal_xy) if kind == "terrain" \
-            else momentum_heuristic(terrain, vehicle, goal_xy)
+        grid = terrain_heuristic(terrain, vehicle, goal_xy, should_stop) if kind == "terrain" \
+            else momentum_heuristic(terrain, vehicle, goal_xy, should_stop=should_stop)
         # In place: on a 2 km map the momentum grid is 350 MB, and np.where's temporaries
         # (the product, the result) took peak memory past the 1.5 GB target.
         if guidance_scale != 1.0:
@@ -221,7 +276,10 @@ class HeuristicCache:
 
     def get(self, kind: str, terrain: TerrainMap, vehicle: VehicleParams,
             goal_xy: tuple[float, float], goal_tolerance_m: float,
-            guidance_scale: float = 1.0) -> np.ndarray | None:
+            guidance_scale: float = 1.0, should_stop: Callable[[], bool] | None = None
+            ) -> np.ndarray | None:
+        """The cached grid, or a new one (:func:`build_heuristic_grid`; an interrupted build
+        raises :class:`HeuristicInterrupted` and caches nothing)."""
         key = (kind, terrain.fingerprint(), vehicle, round(goal_xy[0], 9),
                round(goal_xy[1], 9), float(goal_tolerance_m), float(guidance_scale))
         if key in self._grids:
@@ -231,7 +289,7 @@ class HeuristicCache:
         while len(self._grids) >= self.max_entries:
             self._grids.pop(next(iter(self._grids)))
         grid = build_heuristic_grid(kind, terrain, vehicle, goal_xy, goal_tolerance_m,
-                                    guidance_scale)
+                                    guidance_scale, should_stop)
         while self._grids and self.nbytes + _nbytes(grid) > self.max_bytes:
             self._grids.pop(next(iter(self._grids)))
         self._grids[key] = grid
@@ -252,10 +310,14 @@ def _nbytes(grid: np.ndarray | None) -> int:
 
 # --- momentum-aware guidance over (cell, speed) ------------------------------------------
 @njit(cache=True)
-def _momentum_dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float,
-                       goal_i: int, goal_j: int, p: np.ndarray, vmax: float, n_speeds: int,
-                       min_speed: float, di: np.ndarray, dj: np.ndarray) -> np.ndarray:
-    """Cost-to-go J[i, j, k] (s) from cell (i, j) at speed k·vmax/(n_speeds − 1).
+def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p: np.ndarray,
+                    vmax: float, n_speeds: int, min_speed: float, di: np.ndarray,
+                    dj: np.ndarray, cost: np.ndarray, best: np.ndarray, done: np.ndarray,
+                    vmin: np.ndarray, hf: np.ndarray, hi: np.ndarray, size: int,
+                    max_pops: int) -> int:
+    """Up to ``max_pops`` steps of the search for the cost-to-go J[i, j, k] = ``cost`` (s)
+    from cell (i, j) at speed k·vmax/(n_speeds − 1); the state arrays are the caller's (see
+    :func:`momentum_heuristic`), so it resumes where it stopped. Returns the heap size.
 
     A backward Dijkstra over cells whose label is a vector over speeds. Each grid step is
     driven at full torque with the closed-form speed of the longitudinal model (v² relaxes
@@ -275,18 +337,9 @@ def _momentum_dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float
     m = p[P_MASS]
     b = p[P_DRAG]
     dv = vmax / (n_speeds - 1)
-    cost = np.full((nrows, ncols, n_speeds), np.inf)
-    best = np.full((nrows, ncols), np.inf)
-    done = np.zeros((nrows, ncols), dtype=np.bool_)
-    cap = nrows * ncols * 8 + 16
-    hf = np.empty(cap)
-    hi = np.empty(cap, dtype=np.int64)
-    vmin = np.full((nrows, ncols), np.inf)
-    cost[goal_i, goal_j, :] = 0.0
-    best[goal_i, goal_j] = 0.0
-    vmin[goal_i, goal_j] = 0.0
-    size = heap_push(hf, hi, 0, 0.0, goal_i * ncols + goal_j)
-    while size > 0:
+    for _ in range(max_pops):
+        if size == 0:
+            break
         f, c, size = heap_pop(hf, hi, size)
         i = c // ncols
         j = c - i * ncols
@@ -344,7 +397,7 @@ def _momentum_dijkstra(elevation_m: np.ndarray, passable: np.ndarray, res: float
                         improved = True
             if improved:
                 size = heap_push(hf, hi, size, best[a, e_], a * ncols + e_)
-    return cost
+    return size
 
 
 MOMENTUM_SPEED_NODES = 11
@@ -353,7 +406,8 @@ MOMENTUM_SPEED_NODES = 11
 
 def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
                        goal_xy: tuple[float, float], n_speeds: int = MOMENTUM_SPEED_NODES,
-                       min_speed_m_s: float = 0.2) -> np.ndarray:
+                       min_speed_m_s: float = 0.2,
+                       should_stop: Callable[[], bool] | None = None) -> np.ndarray:
     """Guidance estimate (s) per (row, col, speed node) at full torque with momentum (not
     admissible); speed node k is k · v_max / (n_speeds − 1), v_max the larger speed cap.
     Steps that would slow the vehicle below ``min_speed_m_s`` (the search's stall margin)
@@ -362,6 +416,16 @@ def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
     gi, gj = _goal_cell(terrain, goal_xy)
     passable[gi, gj] = True
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    return _momentum_dijkstra(terrain.elevation_m, passable, terrain.resolution_m, gi, gj,
-                              vehicle.as_array(), vmax, int(n_speeds), float(min_speed_m_s),
-                              _DI, _DJ)
+    rows, cols = terrain.shape
+    n_speeds = int(n_speeds)
+    cost = _full((rows, cols, n_speeds), np.inf, should_stop)
+    best = np.full((rows, cols), np.inf)
+    vmin = np.full((rows, cols), np.inf)
+    cost[gi, gj, :] = best[gi, gj] = vmin[gi, gj] = 0.0
+    done = np.zeros((rows, cols), dtype=np.bool_)
+    hf, hi = _start_heap(rows * cols, gi * cols + gj)
+    args = (terrain.elevation_m, passable, terrain.resolution_m, vehicle.as_array(), vmax,
+            n_speeds, float(min_speed_m_s), _DI, _DJ, cost, best, done, vmin, hf, hi)
+    # A momentum step does about 11 times a plain step's work: fewer per batch.
+    _drain(lambda size: _momentum_batch(*args, size, _POPS_PER_BATCH // 8), 1, should_stop)
+    return cost

@@ -22,7 +22,11 @@ import ompl.control as oc
 
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
-from ompl_terrain.planners.heuristics import ADMISSIBLE_HEURISTICS, HeuristicCache
+from ompl_terrain.planners.heuristics import (
+    ADMISSIBLE_HEURISTICS,
+    HeuristicCache,
+    HeuristicInterrupted,
+)
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
 from ompl_terrain.planners.warmup import warm_up
 
@@ -101,15 +105,21 @@ class HybridAStar(ob.Planner):
             raise ProblemError("hybrid_astar starts from rest: the problem's start speed must "
                                f"be 0, got {sv} m/s")
         t0 = time.perf_counter()
-        grid = self._heuristics.get(self.config.heuristic, problem.terrain, problem.vehicle,
-                                    problem.goal[:2], problem.goal_tolerance_m,
-                                    self.config.guidance_scale)
         self._stats = {"heuristic": self.config.heuristic,
-                       "heuristic_time_s": time.perf_counter() - t0,
-                       "heuristic_cache_hits": self._heuristics.hits,
                        "weight": self.config.weight,
                        "suboptimality_bound": self.config.weight
                        if self.config.heuristic in ADMISSIBLE_HEURISTICS else None}
+        try:
+            grid = self._heuristics.get(self.config.heuristic, problem.terrain,
+                                        problem.vehicle, problem.goal[:2],
+                                        problem.goal_tolerance_m, self.config.guidance_scale,
+                                        should_stop=lambda: bool(ptc()))
+        except HeuristicInterrupted as exc:
+            self._stats.update({"heuristic_time_s": time.perf_counter() - t0,
+                                "search_outcome": "timeout", "reason": str(exc)})
+            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        self._stats.update({"heuristic_time_s": time.perf_counter() - t0,
+                            "heuristic_cache_hits": self._heuristics.hits})
         config = self.config
         t_start = time.perf_counter()
         segments, status = self._search_once(config, grid, ptc)
@@ -146,11 +156,15 @@ class HybridAStar(ob.Planner):
         best_time = sum(g.duration_s for g in segments)
         solutions = [{"elapsed_s": time.perf_counter() - t_start, "travel_time_s": best_time,
                       "heuristic": self.config.heuristic, "weight": self.config.weight}]
-        grid = self._heuristics.get("admissible", problem.terrain, problem.vehicle,
-                                    problem.goal[:2], problem.goal_tolerance_m)
+        try:
+            grid = self._heuristics.get("admissible", problem.terrain, problem.vehicle,
+                                        problem.goal[:2], problem.goal_tolerance_m,
+                                        should_stop=lambda: bool(ptc()))
+        except HeuristicInterrupted:
+            grid = None  # no time left to improve: the first path stands
         first_stats = dict(self._stats)
         for weight in self.config.anytime_weights:
-            if ptc():
+            if grid is None or ptc():
                 break
             config = dataclasses.replace(self.config, heuristic="admissible", weight=weight,
                                          anytime=False)
