@@ -22,11 +22,8 @@ import ompl.control as oc
 
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
-from ompl_terrain.planners.heuristics import (
-    ADMISSIBLE_HEURISTICS,
-    HeuristicCache,
-    HeuristicInterrupted,
-)
+from ompl_terrain.planners.grid_search import HeuristicInterrupted
+from ompl_terrain.planners.heuristics import ADMISSIBLE_HEURISTICS, HeuristicCache
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
 from ompl_terrain.planners.warmup import warm_up
 

@@ -1,0 +1,67 @@
+"""Plumbing shared by the grid heuristics' backward searches: the 8-neighbourhood, the
+goal cell, the heap, and running a search in batches so that OMPL's termination condition is
+checked every few milliseconds while a grid is built."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ompl_terrain.terrain.map import TerrainMap
+
+# Row and column offsets of the 8 neighbours.
+DI = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
+DJ = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
+
+
+class HeuristicInterrupted(Exception):
+    """The caller's ``should_stop`` returned True while a heuristic grid was being built."""
+
+
+# Grid-search steps between two calls of should_stop: a few milliseconds of work.
+POPS_PER_BATCH = 8192
+
+
+def drain(batch: Callable[[int], int], size: int, should_stop: Callable[[], bool] | None
+           ) -> None:
+    """Call ``batch(size) -> size`` until the heap is empty, checking ``should_stop`` in
+    between (OMPL's termination condition: the grid counts against the planner's limit)."""
+    while size > 0:
+        if should_stop is not None and should_stop():
+            raise HeuristicInterrupted("time limit reached while building the heuristic grid")
+        size = batch(size)
+
+
+def full(shape: tuple[int, ...], value: float, should_stop: Callable[[], bool] | None
+          ) -> np.ndarray:
+    """``np.full(shape, value)``, filled a few MB at a time with ``should_stop`` checked in
+    between: first writes fault pages in at about 0.6 GB/s on these machines, so the 350 MB
+    momentum grid of a 2 km map takes 0.6 s to fill."""
+    out = np.empty(shape)
+    rows = out.reshape(shape[0], -1)
+    step = max(1, (1 << 19) // max(rows.shape[1], 1))  # rows per 4 MB
+    for r in range(0, shape[0], step):
+        if should_stop is not None and should_stop():
+            raise HeuristicInterrupted("time limit reached while building the heuristic grid")
+        rows[r:r + step] = value
+    return out
+
+
+def start_heap(n_cells: int, goal_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid searches' heap, holding the goal. Lazy deletion pushes a cell at most once
+    per neighbour that becomes final, so 8 per cell always fits (np.empty: only the part in
+    use becomes resident)."""
+    hf = np.empty(n_cells * 8 + 16)
+    hi = np.empty(n_cells * 8 + 16, dtype=np.int64)
+    hf[0] = 0.0
+    hi[0] = goal_index
+    return hf, hi
+
+
+def goal_cell(terrain: TerrainMap, goal_xy: tuple[float, float]) -> tuple[int, int]:
+    i, j = terrain.cell_of_local(*goal_xy)
+    rows, cols = terrain.shape
+    return min(max(i, 0), rows - 1), min(max(j, 0), cols - 1)
+
+

@@ -1,0 +1,147 @@
+"""Momentum-aware guidance over (cell, speed): a backward search from the goal whose label
+per cell is a vector over speed nodes, each grid step driven at full torque with the
+longitudinal model's closed form (see :func:`_momentum_batch`). Not admissible."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+from ompl_terrain.planners.grid_search import (
+    DI,
+    DJ,
+    POPS_PER_BATCH,
+    drain,
+    full,
+    goal_cell,
+    start_heap,
+)
+from ompl_terrain.planners.search_core import heap_pop, heap_push
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.longitudinal import net_force_cs
+from ompl_terrain.vehicle.params import P_DRAG, P_MASS, VehicleParams
+
+
+@njit(cache=True)
+def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p: np.ndarray,
+                    vmax: float, n_speeds: int, min_speed: float, di: np.ndarray,
+                    dj: np.ndarray, cost: np.ndarray, best: np.ndarray, done: np.ndarray,
+                    vmin: np.ndarray, hf: np.ndarray, hi: np.ndarray, size: int,
+                    max_pops: int) -> int:
+    """Up to ``max_pops`` steps of the search for the cost-to-go J[i, j, k] = ``cost`` (s)
+    from cell (i, j) at speed k·vmax/(n_speeds − 1); the state arrays are the caller's (see
+    :func:`momentum_heuristic`), so it resumes where it stopped. Returns the heap size.
+
+    A backward Dijkstra over cells whose label is a vector over speeds. Each grid step is
+    driven at full torque with the closed-form speed of the longitudinal model (v² relaxes
+    towards A/b over the length m/2b, capped at v_max), so the estimate knows the
+    acceleration from rest and the momentum that carries over short steep runs; the step
+    time is 2s/(v0 + v1) and the next cell's cost is interpolated linearly in speed.
+    Feasibility is tracked exactly in continuous speed: ``vmin[c]``, the lowest speed from
+    which the goal is reachable from c, goes back through each step by the inverse of the
+    closed form, v0² = (v1² − (A/b)(1 − E)) / E with E = e^(−2bs/m). A speed node at or
+    above a step's entry limit is feasible even when the lower node it interpolates from is
+    not (it then takes the upper node's value): snapping feasibility to nodes instead walls
+    off runs a vehicle reaches at a speed between two nodes. A cell is final when popped
+    with its lowest cost over speeds; it then updates its neighbours' vectors, so every
+    cell's values come from cells final before it (no cycles, one pass).
+    """
+    nrows, ncols = elevation_m.shape
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    dv = vmax / (n_speeds - 1)
+    for _ in range(max_pops):
+        if size == 0:
+            break
+        f, c, size = heap_pop(hf, hi, size)
+        i = c // ncols
+        j = c - i * ncols
+        if done[i, j] or f > best[i, j]:
+            continue
+        done[i, j] = True
+        zb = elevation_m[i, j]
+        for n in range(8):
+            a = i + di[n]
+            e_ = j + dj[n]
+            if a < 0 or a >= nrows or e_ < 0 or e_ >= ncols or done[a, e_] \
+                    or not passable[a, e_]:
+                continue
+            # The vehicle drives from (a, e_) into (i, j).
+            run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
+            dz = zb - elevation_m[a, e_]
+            s = math.sqrt(run * run + dz * dz)
+            vt2 = net_force_cs(p, 1.0, run / s, dz / s) / b
+            e = math.exp(-2.0 * b * s / m)
+            # Lowest entry speed that leaves the step fast enough to go on from (i, j).
+            v_need = max(vmin[i, j], min_speed)
+            v0_need = math.sqrt(max((v_need * v_need - vt2 * (1.0 - e)) / e, 0.0))
+            if v0_need > vmax:
+                continue
+            if v0_need < vmin[a, e_]:
+                vmin[a, e_] = v0_need
+            improved = False
+            for k in range(n_speeds):
+                v0 = k * dv
+                if v0 < v0_need:
+                    continue
+                v1 = math.sqrt(max(vt2 * (1.0 - e) + v0 * v0 * e, v_need * v_need))
+                if v1 >= vmax:
+                    jb = cost[i, j, n_speeds - 1]
+                    v1 = vmax
+                else:
+                    x = v1 / dv
+                    k0 = int(x)
+                    fr = x - k0
+                    lo = cost[i, j, k0]
+                    hi_ = cost[i, j, k0 + 1]
+                    if lo == np.inf:
+                        jb = hi_
+                    elif hi_ == np.inf:
+                        jb = lo
+                    else:
+                        jb = lo + fr * (hi_ - lo)
+                if jb == np.inf:
+                    continue
+                cand = 2.0 * s / (v0 + v1) + jb
+                if cand < cost[a, e_, k]:
+                    cost[a, e_, k] = cand
+                    if cand < best[a, e_]:
+                        best[a, e_] = cand
+                        improved = True
+            if improved:
+                size = heap_push(hf, hi, size, best[a, e_], a * ncols + e_)
+    return size
+
+
+MOMENTUM_SPEED_NODES = 11
+"""Speed nodes of the momentum guidance: 0, 0.5, ..., 5 m/s for the default vehicle."""
+
+
+def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
+                       goal_xy: tuple[float, float], n_speeds: int = MOMENTUM_SPEED_NODES,
+                       min_speed_m_s: float = 0.2,
+                       should_stop: Callable[[], bool] | None = None) -> np.ndarray:
+    """Guidance estimate (s) per (row, col, speed node) at full torque with momentum (not
+    admissible); speed node k is k · v_max / (n_speeds − 1), v_max the larger speed cap.
+    Steps that would slow the vehicle below ``min_speed_m_s`` (the search's stall margin)
+    are infeasible from that speed."""
+    passable = (terrain.valid & ~terrain.obstacle).copy()
+    gi, gj = goal_cell(terrain, goal_xy)
+    passable[gi, gj] = True
+    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
+    rows, cols = terrain.shape
+    n_speeds = int(n_speeds)
+    cost = full((rows, cols, n_speeds), np.inf, should_stop)
+    best = np.full((rows, cols), np.inf)
+    vmin = np.full((rows, cols), np.inf)
+    cost[gi, gj, :] = best[gi, gj] = vmin[gi, gj] = 0.0
+    done = np.zeros((rows, cols), dtype=np.bool_)
+    hf, hi = start_heap(rows * cols, gi * cols + gj)
+    args = (terrain.elevation_m, passable, terrain.resolution_m, vehicle.as_array(), vmax,
+            n_speeds, float(min_speed_m_s), DI, DJ, cost, best, done, vmin, hf, hi)
+    # A momentum step does about 11 times a plain step's work: fewer per batch.
+    drain(lambda size: _momentum_batch(*args, size, POPS_PER_BATCH // 8), 1, should_stop)
+    return cost
