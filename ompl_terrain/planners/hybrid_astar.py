@@ -102,6 +102,7 @@ class HybridAStar(ob.Planner):
             raise ProblemError("hybrid_astar starts from rest: the problem's start speed must "
                                f"be 0, got {sv} m/s")
         t0 = time.perf_counter()
+        self._search = None
         self._stats = {"heuristic": self.config.heuristic,
                        "weight": self.config.weight,
                        "suboptimality_bound": self.config.weight
