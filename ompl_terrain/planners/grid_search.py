@@ -24,7 +24,7 @@ POPS_PER_BATCH = 8192
 
 
 def drain(batch: Callable[[int], int], size: int, should_stop: Callable[[], bool] | None
-           ) -> None:
+          ) -> None:
     """Call ``batch(size) -> size`` until the heap is empty, checking ``should_stop`` in
     between (OMPL's termination condition: the grid counts against the planner's limit)."""
     while size > 0:
@@ -34,7 +34,7 @@ def drain(batch: Callable[[int], int], size: int, should_stop: Callable[[], bool
 
 
 def full(shape: tuple[int, ...], value: float, should_stop: Callable[[], bool] | None
-          ) -> np.ndarray:
+         ) -> np.ndarray:
     """``np.full(shape, value)``, filled a few MB at a time with ``should_stop`` checked in
     between: first writes fault pages in at about 0.6 GB/s on these machines, so the 350 MB
     momentum grid of a 2 km map takes 0.6 s to fill."""
@@ -59,9 +59,16 @@ def start_heap(n_cells: int, goal_index: int) -> tuple[np.ndarray, np.ndarray]:
     return hf, hi
 
 
-def goal_cell(terrain: TerrainMap, goal_xy: tuple[float, float]) -> tuple[int, int]:
+def passable_and_goal(terrain: TerrainMap, goal_xy: tuple[float, float]
+                      ) -> tuple[np.ndarray, int, int]:
+    """``(passable, goal row, goal col)``: the cells a grid search may enter (valid and free
+    of obstacles, and the goal's cell whatever it holds) and the goal's cell, clamped to the
+    map."""
     i, j = terrain.cell_of_local(*goal_xy)
     rows, cols = terrain.shape
-    return min(max(i, 0), rows - 1), min(max(j, 0), cols - 1)
+    gi, gj = min(max(i, 0), rows - 1), min(max(j, 0), cols - 1)
+    passable = terrain.valid & ~terrain.obstacle
+    passable[gi, gj] = True
+    return passable, gi, gj
 
 

@@ -46,7 +46,7 @@ from ompl_terrain.planners.grid_search import (
     DJ,
     POPS_PER_BATCH,
     drain,
-    goal_cell,
+    passable_and_goal,
     start_heap,
 )
 from ompl_terrain.planners.momentum_grid import momentum_heuristic
@@ -129,10 +129,7 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
 
 def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, float],
          model: int, should_stop: Callable[[], bool] | None = None) -> np.ndarray:
-    passable = terrain.valid & ~terrain.obstacle
-    gi, gj = goal_cell(terrain, goal_xy)
-    passable = passable.copy()
-    passable[gi, gj] = True
+    passable, gi, gj = passable_and_goal(terrain, goal_xy)
     mg = vehicle.mass_kg * vehicle.gravity_m_s2
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
     rows, cols = terrain.shape

@@ -16,7 +16,7 @@ from ompl_terrain.planners.grid_search import (
     POPS_PER_BATCH,
     drain,
     full,
-    goal_cell,
+    passable_and_goal,
     start_heap,
 )
 from ompl_terrain.planners.search_core import heap_pop, heap_push
@@ -128,9 +128,7 @@ def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
     admissible); speed node k is k · v_max / (n_speeds − 1), v_max the larger speed cap.
     Steps that would slow the vehicle below ``min_speed_m_s`` (the search's stall margin)
     are infeasible from that speed."""
-    passable = (terrain.valid & ~terrain.obstacle).copy()
-    gi, gj = goal_cell(terrain, goal_xy)
-    passable[gi, gj] = True
+    passable, gi, gj = passable_and_goal(terrain, goal_xy)
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
     rows, cols = terrain.shape
     n_speeds = int(n_speeds)
