@@ -292,3 +292,39 @@ def test_momentum_guidance_routes_round_a_cliff(cliff_runs):
     # measured: 38x fewer expansions, +7.6 % travel time (terrain guidance: +6.7 %)
     assert guided.resim_travel_time_s <= 1.10 * plain.resim_travel_time_s
     assert guided.stats["suboptimality_bound"] is None
+
+
+@pytest.mark.parametrize("kind", ["admissible", "terrain", "momentum"])
+def test_grid_built_in_small_batches_is_the_grid_built_at_once(kind, monkeypatch):
+    """The grid searches stop every few thousand steps to check the time limit; where they
+    stop must not change the grid."""
+    from ompl_terrain.planners import heuristics, momentum_grid
+
+    terrain = random_terrain(4)
+    goal = (30.0, 31.0)
+    polls = []
+
+    def should_stop() -> bool:
+        polls.append(1)
+        return False
+
+    monkeypatch.setattr(heuristics, "POPS_PER_BATCH", 1 << 40)
+    monkeypatch.setattr(momentum_grid, "POPS_PER_BATCH", 1 << 40)
+    at_once = build_heuristic_grid(kind, terrain, V, goal, 2.0)
+    monkeypatch.setattr(heuristics, "POPS_PER_BATCH", 7)
+    monkeypatch.setattr(momentum_grid, "POPS_PER_BATCH", 7 * 8)
+    batched = build_heuristic_grid(kind, terrain, V, goal, 2.0, should_stop=should_stop)
+    np.testing.assert_array_equal(at_once, batched)
+    assert len(polls) > 10  # it did stop and ask, many times
+
+
+def test_an_interrupted_grid_build_raises_and_caches_nothing():
+    from ompl_terrain.planners.grid_search import HeuristicInterrupted
+
+    terrain, _, goal = cliff_map()
+    cache = HeuristicCache()
+    with pytest.raises(HeuristicInterrupted, match="time limit"):
+        cache.get("momentum", terrain, V, goal, 2.0, should_stop=lambda: True)
+    assert len(cache) == 0
+    grid = cache.get("momentum", terrain, V, goal, 2.0)
+    np.testing.assert_array_equal(grid, build_heuristic_grid("momentum", terrain, V, goal, 2.0))
