@@ -129,7 +129,7 @@ def _make_stepped_driver(stepped):
                 st, x1, y1, yaw1, v1, t1, _c = stepped(
                     elev, obst, valid, res, p, xs[k], ys[k], yaws[k], math.cos(yaws[k]),
                     math.sin(yaws[k]), speeds[k], d, kappa[si], n_sub, sigma, step_c[di, si],
-                    step_s[di, si], half_c[di, si], half_s[di, si], mode)
+                    step_s[di, si], half_c[di, si], half_s[di, si], mode, True)
                 acc += x1 + t1
                 if st == OK:
                     n_ok += 1
