@@ -202,7 +202,7 @@ class HybridAStar(ob.Planner):
         if not config.retime:
             return outcome.segments, "exact"
         retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw), outcome,
-                              config.primitive_length_m, self.replay_step_s)
+                              self.replay_step_s)
         self._stats["retime_failure"] = why
         if why is not None:
             self._stats["reason"] = (f"the {config.dynamics}-model path fails when replayed "

@@ -18,6 +18,7 @@ import numpy as np
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.planners import open_set
 from ompl_terrain.planners import search_core as core
+from ompl_terrain.planners.analytic import ReedsSheppShot, drive_shot
 from ompl_terrain.planners.heuristics import HEURISTICS
 from ompl_terrain.planners.state_table import StateTable, TableLayout, claim_slot, key_parts
 from ompl_terrain.terrain.map import TerrainMap
@@ -26,6 +27,10 @@ from ompl_terrain.vehicle.dynamics import SUBSTEP_M
 from ompl_terrain.vehicle.params import VehicleParams
 
 DYNAMICS_MODES = {"paper": dynamics.MODE_PAPER, "integrated": dynamics.MODE_INTEGRATED}
+# Analytic expansion shoots only from nodes this close to the goal (m; a long curve rarely
+# survives real terrain and costs milliseconds to read back and drive), proportionally more
+# often the closer they are.
+_SHOT_RANGE_M = 50.0
 
 
 @dataclass(frozen=True)
@@ -86,6 +91,12 @@ class SearchConfig:
     expansions."""
     batch_expansions: int = 4096
     """Expansions per compiled batch between termination checks (adapted to ~5 ms)."""
+    analytic_every: int = 0
+    """Analytic expansion (0 = off, the paper's algorithm): a Reeds–Shepp shot to the goal
+    from the node expanded last, driven with the dynamic model and accepted when it drives
+    into the goal region (:mod:`ompl_terrain.planners.analytic`); tried every
+    ``analytic_every · d / 50 m`` expansions from nodes at d < 50 m from the goal (none
+    from farther)."""
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -104,6 +115,8 @@ class SearchConfig:
             ("reverse_multiplier", self.reverse_multiplier >= 1.0, ">= 1"),
             ("heuristic", self.heuristic in HEURISTICS, f"one of {sorted(HEURISTICS)}"),
             ("batch_expansions", self.batch_expansions >= 1, ">= 1"),
+            ("analytic_every", self.analytic_every >= 0
+             and int(self.analytic_every) == self.analytic_every, "an integer >= 0"),
             ("min_speed_m_s", self.min_speed_m_s >= 0, ">= 0"),
             ("guidance_scale", 0 < self.guidance_scale <= 1, "in (0, 1]"),
             ("anytime_weights", len(self.anytime_weights) > 0
@@ -119,6 +132,7 @@ class SearchConfig:
         # Integral floats (72.0) are accepted; np.linspace and the compiled key need ints.
         object.__setattr__(self, "n_steering", int(self.n_steering))
         object.__setattr__(self, "heading_bins", int(self.heading_bins))
+        object.__setattr__(self, "analytic_every", int(self.analytic_every))
 
     def _check_types(self) -> None:
         """Reject a value of the wrong type (``weight="2"``, ``allow_reverse=1``, NaN) with an
@@ -168,9 +182,12 @@ class SearchOutcome:
     """The path as the search computed it (its dynamics mode, its substep)."""
     cost_s: float = math.nan
     """Travel time of the path as the search's dynamics model computed it (s)."""
-    moves: list[tuple[str, float, int]] = field(default_factory=list)
-    """The path as manoeuvres ``(kind, steering_rad, direction)``, kind ``"stop"`` (brake to
-    rest) or ``"drive"`` (one primitive at full torque): what :func:`retime` replays."""
+    moves: list[tuple[str, float, int, float]] = field(default_factory=list)
+    """The path as manoeuvres ``(kind, steering_rad, direction, arc_m)``, kind ``"stop"``
+    (brake to rest; arc 0) or ``"drive"`` (full torque over ``arc_m``, a primitive or a
+    segment of the analytic shot): what :func:`retime` replays."""
+    analytic: bool = False
+    """The path ends with a Reeds–Shepp shot (analytic expansion)."""
 
 
 class _Arrays:
@@ -223,6 +240,8 @@ class HybridAStarSearch:
         self.params = vehicle.as_array()
         self.start = (float(start[0]), float(start[1]), float(start[2]))
         self.goal_xy = (float(goal_xy[0]), float(goal_xy[1]))
+        self.goal_yaw_rad = goal_yaw_rad
+        self.goal_yaw_tolerance_rad = goal_yaw_tolerance_rad
         self.steering_rad = np.linspace(-vehicle.max_steering_rad, vehicle.max_steering_rad,
                                         self.config.n_steering) \
             if self.config.n_steering > 1 else np.zeros(1)
@@ -239,6 +258,10 @@ class HybridAStarSearch:
             terrain.shape, self.config.heading_bins, self.config.velocity_bin_m_s > 0))
         self.counters = np.zeros(core.N_COUNTERS, dtype=np.int64)
         self.search_time_s = 0.0
+        self._shot = ReedsSheppShot(terrain, vehicle) if self.config.analytic_every > 0 \
+            else None
+        self.shots = 0
+        self.shot_hits = 0
         self._outcome: SearchOutcome | None = None
         self._push_start()
 
@@ -289,9 +312,18 @@ class HybridAStarSearch:
         clearance = self.terrain.clearance_m()
         a, k = self.arrays, self.counters
         budget = min(self.config.batch_expansions, 256)
+        next_shot = self.config.analytic_every
         while True:
             if should_stop is not None and should_stop():
                 return SearchOutcome("timeout")
+            if self._shot is not None:
+                if k[core.K_EXPANDED] >= next_shot:
+                    self._outcome = self._try_shot(int(k[core.K_LAST_EXPANDED]))
+                    if self._outcome is not None:
+                        return self._outcome
+                    next_shot = k[core.K_EXPANDED] + self._shot_interval(
+                        int(k[core.K_LAST_EXPANDED]))
+                budget = max(1, min(budget, int(next_shot - k[core.K_EXPANDED])))
             t0 = time.perf_counter()
             code = core.search_batch(
                 elev, obst, valid, clearance, res, self.params, self.cfg, self.primitives,
@@ -313,7 +345,57 @@ class HybridAStarSearch:
                 budget = int(min(max(budget * min(max(scale, 0.5), 2.0), 16),
                                  self.config.batch_expansions * 64))
 
+    # --- analytic expansion ---------------------------------------------------------------
+    def _shot_goal(self, x: float, y: float) -> tuple[float, float, float]:
+        """The pose a shot aims at: the goal centre, with the goal's heading when it has one,
+        else the bearing from ``(x, y)`` to the goal (so an open approach is straight)."""
+        gx, gy = self.goal_xy
+        yaw = self.goal_yaw_rad if self.goal_yaw_tolerance_rad is not None \
+            else math.atan2(gy - y, gx - x)
+        return gx, gy, yaw
+
+    def _shot_distance_m(self, node: int) -> float:
+        rec = self.arrays.nodes[node]
+        return math.hypot(float(rec["x"]) - self.goal_xy[0], float(rec["y"]) - self.goal_xy[1])
+
+    def _shot_interval(self, node: int) -> int:
+        """Expansions until the next shot: ``analytic_every · d / 50 m`` (at least 1)."""
+        d = self._shot_distance_m(node)
+        return max(1, int(self.config.analytic_every * min(1.0, d / _SHOT_RANGE_M)))
+
+    def _try_shot(self, node: int) -> SearchOutcome | None:
+        """A Reeds–Shepp shot from ``node`` to the goal: the search's outcome when it drives
+        into the goal region, else None (also when the node is out of range)."""
+        if self._shot_distance_m(node) > _SHOT_RANGE_M:
+            return None
+        self.shots += 1
+        rec = self.arrays.nodes[node]
+        x, y, yaw = float(rec["x"]), float(rec["y"]), float(rec["yaw"])
+        state = (x, y, yaw, float(rec["v"]), int(rec["dir"]),
+                 float(self.steering_rad[rec["steer"]]))
+        driven = drive_shot(self._shot, self.terrain, state, self._shot_goal(x, y),
+                            DYNAMICS_MODES[self.config.dynamics], self.config.substep_m,
+                            self.config.min_speed_m_s, self.config.primitive_length_m)
+        if driven is None:
+            return None
+        ex, ey, eyaw, _ = driven[-1][5]
+        if not core.is_goal(self.cfg, ex, ey, eyaw):
+            return None
+        self.shot_hits += 1
+        segments, moves = self._chain(node)
+        for kind, steer, d, arc_m, t, end in driven:
+            segments.append(Segment(steer, float(-d if kind == "stop" else d), t, end))
+            moves.append((kind, steer, d, arc_m))
+        cost = float(rec["g"]) + sum(t for _, _, _, _, t, _ in driven)
+        return SearchOutcome("exact", segments, cost, moves, analytic=True)
+
     def _build_outcome(self, goal_node: int) -> SearchOutcome:
+        segments, moves = self._chain(goal_node)
+        return SearchOutcome("exact", segments, float(self.arrays.nodes["g"][goal_node]), moves)
+
+    def _chain(self, goal_node: int
+               ) -> tuple[list[Segment], list[tuple[str, float, int, float]]]:
+        """The segments and manoeuvres from the start to ``goal_node``, re-driven."""
         a = self.arrays
         chain = []
         n = goal_node
@@ -323,7 +405,7 @@ class HybridAStarSearch:
         chain.reverse()
         elev, obst, valid, res = self.terrain.grids()
         segments: list[Segment] = []
-        moves: list[tuple[str, float, int]] = []
+        moves: list[tuple[str, float, int, float]] = []
         mode = DYNAMICS_MODES[self.config.dynamics]
         for parent, child in zip(chain[:-1], chain[1:], strict=True):
             p_rec, c_rec = a.nodes[parent], a.nodes[child]
@@ -335,7 +417,7 @@ class HybridAStarSearch:
                     elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
                     self.config.substep_m)
                 segments.append(Segment(steer0, float(-d0), t_stop, (x, y, yaw, 0.0)))
-                moves.append(("stop", steer0, d0))
+                moves.append(("stop", steer0, d0, 0.0))
                 v = 0.0
             steer1 = float(self.steering_rad[c_rec["steer"]])
             st, x1, y1, yaw1, v1, t1, _ = dynamics.simulate_arc(
@@ -343,8 +425,8 @@ class HybridAStarSearch:
                 self.config.primitive_length_m, self.config.substep_m, mode)
             assert st == dynamics.OK, "a stored edge no longer simulates"
             segments.append(Segment(steer1, float(d1), t1, (x1, y1, yaw1, v1 * d1)))
-            moves.append(("drive", steer1, d1))
-        return SearchOutcome("exact", segments, float(a.nodes["g"][goal_node]), moves)
+            moves.append(("drive", steer1, d1, self.config.primitive_length_m))
+        return segments, moves
 
     # --- reporting ----------------------------------------------------------------------
     def expanded_xy(self, max_points: int | None = None) -> np.ndarray:
@@ -378,12 +460,13 @@ class HybridAStarSearch:
             "open_set_peak": int(k[core.K_HEAP_PEAK]),
             "search_time_s": self.search_time_s,
             "search_memory_bytes": self.arrays.nbytes,
+            "analytic_shots": self.shots,
+            "analytic_hits": self.shot_hits,
         }
 
 
 def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, float, float],
-           outcome: SearchOutcome, primitive_length_m: float, dt_max_s: float
-           ) -> tuple[list[Segment], str | None]:
+           outcome: SearchOutcome, dt_max_s: float) -> tuple[list[Segment], str | None]:
     """Re-time a found path with the time-domain propagator that will replay it.
 
     The search's durations come from its own dynamics mode (the paper's one slope per
@@ -400,9 +483,10 @@ def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, floa
     x, y, yaw = start
     v = 0.0
     out: list[Segment] = []
-    for (kind, steer, direction), guess in zip(outcome.moves, outcome.segments, strict=True):
+    for (kind, steer, direction, arc_m), guess in zip(outcome.moves, outcome.segments,
+                                                      strict=True):
         u = float(-direction) if kind == "stop" else float(direction)
-        arc = 0.0 if kind == "stop" else primitive_length_m * direction
+        arc = 0.0 if kind == "stop" else arc_m * direction
         st, duration = dynamics.time_to_drive(elev, obst, valid, res, p, x, y, yaw, v, steer,
                                               u, arc, dt_max_s, guess.duration_s)
         if st != dynamics.OK:

@@ -80,7 +80,8 @@ K_HEAP_PEAK = 12
 K_GOAL_NODE = 13
 K_REPLACED = 14
 K_PRUNE_UNREACHABLE = 15
-N_COUNTERS = 16
+K_LAST_EXPANDED = 16  # the node expanded last (analytic expansion shoots from it)
+N_COUNTERS = 17
 
 # --- batch outcome -----------------------------------------------------------------------
 BATCH_CONTINUE = 0
@@ -328,6 +329,7 @@ def search_batch(
             counters[K_GOAL_NODE] = node
             return BATCH_GOAL
         counters[K_EXPANDED] += 1
+        counters[K_LAST_EXPANDED] = node
         g0 = nodes[node].g
         is_start = nodes[node].parent < 0
         # A direction change from motion first brakes to rest along the current arc; the

@@ -32,6 +32,6 @@ def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
                                    config=config, heuristic_grid=grid)
         outcome = search.run()
         if outcome.status == "exact" and config.retime:
-            retime(terrain, vehicle, start, outcome, config.primitive_length_m, math.inf)
+            retime(terrain, vehicle, start, outcome, math.inf)
         outcomes.append(outcome.status)
     return outcomes

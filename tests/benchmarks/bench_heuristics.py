@@ -87,6 +87,8 @@ def main() -> None:
     parser.add_argument("--scenarios", default=",".join(SCENARIOS),
                         help="bundled scenarios ('' for none)")
     parser.add_argument("--weight", type=float, default=1.0)
+    parser.add_argument("--analytic-every", type=int, default=0,
+                        help="analytic expansion interval (0 = off)")
     parser.add_argument("--heuristics", default=",".join(HEURISTICS))
     args = parser.parse_args()
     print(f"# machine: {platform.platform()}, {cpu_model()}, {os.cpu_count()} cores; "
@@ -100,7 +102,8 @@ def main() -> None:
         base = None
         for heuristic in args.heuristics.split(","):
             r = plan(problem, "hybrid_astar", time_limit_s=args.limit, seed=1,
-                     planner_params={"heuristic": heuristic, "weight": args.weight})
+                     planner_params={"heuristic": heuristic, "weight": args.weight,
+                                     "analytic_every": args.analytic_every})
             t = r.resim_travel_time_s if r.success else None
             if heuristic == "eq16":
                 base = t
