@@ -7,6 +7,8 @@ import logging
 import os
 import signal
 import sqlite3
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -22,28 +24,40 @@ PLANNERS = ["rrt", "est"]
 
 
 class Killer:
-    """Once a run has finished, SIGKILL the process of a worker that is running another."""
+    """Once a run has finished, SIGKILL the process of a worker that is running another.
+
+    A thread watches for that moment: checking only when a run is recorded missed it when
+    the last runs in flight finished together (nothing running then, and the next runs not
+    yet submitted), which left nothing killed, about one test run in six.
+    """
 
     def __init__(self) -> None:
         self.client: Any = None
         self.pids: dict[str, int] = {}
         self.killed_pid: int | None = None
         self.killed_run: str | None = None
+        self._recorded = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
 
     def on_client(self, client: Any) -> None:
         self.client = client
         self.pids = dict(client.run(os.getpid))
+        self._thread.start()
 
     def on_record(self, record: dict[str, Any], done: int, total: int) -> None:
-        if self.killed_pid is not None:
-            return
-        for worker, keys in self.client.processing().items():
-            if keys and worker in self.pids:
-                self.killed_run = run_id_of_key(keys[0])
-                self.killed_pid = self.pids[worker]
-                os.kill(self.killed_pid, signal.SIGKILL)
-                return
-        # Nothing in flight right now (both runs just finished): try after the next one.
+        self._recorded.set()
+
+    def _watch(self) -> None:
+        self._recorded.wait(timeout=120.0)
+        deadline = time.monotonic() + 60.0
+        while self.killed_pid is None and time.monotonic() < deadline:
+            for worker, keys in self.client.processing().items():
+                if keys and worker in self.pids:
+                    self.killed_run = run_id_of_key(keys[0])
+                    self.killed_pid = self.pids[worker]
+                    os.kill(self.killed_pid, signal.SIGKILL)
+                    return
+            time.sleep(0.02)
 
 
 def check_accounted(out: Path, killer: Killer) -> list[sqlite3.Row]:

@@ -66,8 +66,8 @@ class SearchConfig:
     unclimbable even at v_max), ``"terrain"`` (max with a grid at steady-state speeds) or
     ``"momentum"`` (max with a grid over (cell, speed) at full torque; the two guidance grids
     are not admissible). The default is ``"momentum"``: on the real ISPRS samp53 quarry it
-    plans in 0.3 s with ~480x fewer expansions than eq16 for 1.2 % more travel time (the
-    steady-state grid: 4.8 % more). Its weak spot is smooth hills near the stall limit (9 s on
+    plans in 0.25 s with ~480x fewer expansions than eq16 for 1.2 % more travel time (the
+    steady-state grid: 4.8 % more). Its weak spot is smooth hills near the stall limit (7 s on
     the bundled hill at 43 N m). See the README and :mod:`ompl_terrain.planners.heuristics`."""
     min_speed_m_s: float = 0.2
     """A primitive ending slower than this (m/s) counts as a stall: a margin that keeps plans
