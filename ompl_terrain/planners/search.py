@@ -186,8 +186,6 @@ class SearchOutcome:
     """The path as manoeuvres ``(kind, steering_rad, direction, arc_m)``, kind ``"stop"``
     (brake to rest; arc 0) or ``"drive"`` (full torque over ``arc_m``, a primitive or a
     segment of the analytic shot): what :func:`retime` replays."""
-    analytic: bool = False
-    """The path ends with a Reeds–Shepp shot (analytic expansion)."""
 
 
 class _Arrays:
@@ -318,11 +316,14 @@ class HybridAStarSearch:
                 return SearchOutcome("timeout")
             if self._shot is not None:
                 if k[core.K_EXPANDED] >= next_shot:
-                    self._outcome = self._try_shot(int(k[core.K_LAST_EXPANDED]))
-                    if self._outcome is not None:
-                        return self._outcome
-                    next_shot = k[core.K_EXPANDED] + self._shot_interval(
-                        int(k[core.K_LAST_EXPANDED]))
+                    node = int(k[core.K_LAST_EXPANDED])
+                    d = self._distance_to_goal_m(node)
+                    if d <= _SHOT_RANGE_M:
+                        self._outcome = self._try_shot(node)
+                        if self._outcome is not None:
+                            return self._outcome
+                    next_shot = k[core.K_EXPANDED] + max(1, int(
+                        self.config.analytic_every * min(1.0, d / _SHOT_RANGE_M)))
                 budget = max(1, min(budget, int(next_shot - k[core.K_EXPANDED])))
             t0 = time.perf_counter()
             code = core.search_batch(
@@ -354,20 +355,13 @@ class HybridAStarSearch:
             else math.atan2(gy - y, gx - x)
         return gx, gy, yaw
 
-    def _shot_distance_m(self, node: int) -> float:
+    def _distance_to_goal_m(self, node: int) -> float:
         rec = self.arrays.nodes[node]
         return math.hypot(float(rec["x"]) - self.goal_xy[0], float(rec["y"]) - self.goal_xy[1])
 
-    def _shot_interval(self, node: int) -> int:
-        """Expansions until the next shot: ``analytic_every · d / 50 m`` (at least 1)."""
-        d = self._shot_distance_m(node)
-        return max(1, int(self.config.analytic_every * min(1.0, d / _SHOT_RANGE_M)))
-
     def _try_shot(self, node: int) -> SearchOutcome | None:
         """A Reeds–Shepp shot from ``node`` to the goal: the search's outcome when it drives
-        into the goal region, else None (also when the node is out of range)."""
-        if self._shot_distance_m(node) > _SHOT_RANGE_M:
-            return None
+        into the goal region, else None."""
         self.shots += 1
         rec = self.arrays.nodes[node]
         x, y, yaw = float(rec["x"]), float(rec["y"]), float(rec["yaw"])
@@ -387,7 +381,7 @@ class HybridAStarSearch:
             segments.append(Segment(steer, float(-d if kind == "stop" else d), t, end))
             moves.append((kind, steer, d, arc_m))
         cost = float(rec["g"]) + sum(t for _, _, _, _, t, _ in driven)
-        return SearchOutcome("exact", segments, cost, moves, analytic=True)
+        return SearchOutcome("exact", segments, cost, moves)
 
     def _build_outcome(self, goal_node: int) -> SearchOutcome:
         segments, moves = self._chain(goal_node)
