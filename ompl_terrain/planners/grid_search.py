@@ -23,13 +23,17 @@ class HeuristicInterrupted(Exception):
 POPS_PER_BATCH = 8192
 
 
+def _stop_if_asked(should_stop: Callable[[], bool] | None) -> None:
+    if should_stop is not None and should_stop():
+        raise HeuristicInterrupted("time limit reached while building the heuristic grid")
+
+
 def drain(batch: Callable[[int], int], size: int, should_stop: Callable[[], bool] | None
           ) -> None:
     """Call ``batch(size) -> size`` until the heap is empty, checking ``should_stop`` in
     between (OMPL's termination condition: the grid counts against the planner's limit)."""
     while size > 0:
-        if should_stop is not None and should_stop():
-            raise HeuristicInterrupted("time limit reached while building the heuristic grid")
+        _stop_if_asked(should_stop)
         size = batch(size)
 
 
@@ -42,8 +46,7 @@ def full(shape: tuple[int, ...], value: float, should_stop: Callable[[], bool] |
     rows = out.reshape(shape[0], -1)
     step = max(1, (1 << 19) // max(rows.shape[1], 1))  # rows per 4 MB
     for r in range(0, shape[0], step):
-        if should_stop is not None and should_stop():
-            raise HeuristicInterrupted("time limit reached while building the heuristic grid")
+        _stop_if_asked(should_stop)
         rows[r:r + step] = value
     return out
 
