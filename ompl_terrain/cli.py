@@ -76,7 +76,11 @@ def _summary_lines(result: Any) -> list[str]:
         f"{f(result.travel_time_s, 's')})",
         f"path length    {f(result.path_length_2d_m, 'm', 1)} 2D, "
         f"{f(result.path_length_3d_m, 'm', 1)} 3D",
-        f"max slope      {f(result.max_slope_deg, 'deg', 1)}",
+        f"pitch          {f(result.max_pitch_up_deg, 'deg', 1)} up, "
+        f"{f(result.max_pitch_down_deg, 'deg', 1)} down; roll {f(result.max_roll_deg, 'deg', 1)}",
+        f"envelope       lateral {f(result.max_lateral_accel_m_s2, 'm/s2', 2)}, traction margin "
+        f"{f(result.min_traction_margin, '', 2)}, wheel load "
+        f"{f(result.min_wheel_load_fraction, '', 2)}",
         f"compute time   {f(result.compute_time_s, 's', 3)} (limit {result.time_limit_s:g} s)",
         f"nodes          {result.expanded_nodes if result.expanded_nodes is not None else '-'} "
         f"expanded, {result.graph_vertices if result.graph_vertices is not None else '-'} "

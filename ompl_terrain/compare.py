@@ -50,7 +50,9 @@ class Comparison:
                 "median_travel_time_s": _median([r.resim_travel_time_s for r in ok]),
                 "median_compute_time_s": _median([r.compute_time_s for r in rs]),
                 "median_path_length_m": _median([r.path_length_2d_m for r in ok]),
-                "median_max_slope_deg": _median([r.max_slope_deg for r in ok]),
+                "median_max_pitch_up_deg": _median([r.max_pitch_up_deg for r in ok]),
+                "median_max_pitch_down_deg": _median([r.max_pitch_down_deg for r in ok]),
+                "median_max_roll_deg": _median([r.max_roll_deg for r in ok]),
                 "median_expanded_nodes": _median([r.expanded_nodes for r in ok
                                                   if r.expanded_nodes is not None]),
                 "failures": sorted({r.reason for r in rs if not r.success}),
@@ -60,7 +62,8 @@ class Comparison:
     def table(self) -> str:
         """The summary as a fixed-width text table."""
         head = (f"{'variant':14s} {'planner':13s} {'success':>8s} {'travel s':>9s} "
-                f"{'compute s':>10s} {'length m':>9s} {'slope°':>7s} {'nodes':>9s}")
+                f"{'compute s':>10s} {'length m':>9s} {'pitch+°':>7s} {'pitch-°':>7s} "
+                f"{'roll°':>6s} {'nodes':>9s}")
         lines = [head, "-" * len(head)]
         for row in self.rows():
             lines.append(
@@ -68,7 +71,9 @@ class Comparison:
                 f"{row['success_rate'] * 100:7.0f}% {_fmt(row['median_travel_time_s'], 9, 1)} "
                 f"{_fmt(row['median_compute_time_s'], 10, 2)} "
                 f"{_fmt(row['median_path_length_m'], 9, 1)} "
-                f"{_fmt(row['median_max_slope_deg'], 7, 1)} "
+                f"{_fmt(row['median_max_pitch_up_deg'], 7, 1)} "
+                f"{_fmt(row['median_max_pitch_down_deg'], 7, 1)} "
+                f"{_fmt(row['median_max_roll_deg'], 6, 1)} "
                 f"{_fmt(row['median_expanded_nodes'], 9, 0)}")
         return "\n".join(lines)
 

@@ -42,18 +42,48 @@ def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
 
 def profile_figure(result: PlanResult, *, title: str | None = None,
                    path: str | os.PathLike[str] | None = None) -> Figure:
-    """Speed and elevation against distance along the path."""
-    fig = Figure(figsize=(8.0, 4.5))
-    ax = fig.add_subplot(1, 1, 1)
+    """Against distance along the path: signed speed with the arc's speed cap, shaded by the
+    limit that bounds the speed (drive torque, traction, speed cap, side force, braking);
+    elevation; body pitch along travel and roll (the last two panels when the result carries
+    envelope margins)."""
+    from ompl_terrain.vehicle import margins as mg
+    from ompl_terrain.vehicle.envelope import LIMIT_NAMES
+
+    rows = result.margins if result.margins is not None and len(result.margins) else None
+    fig = Figure(figsize=(8.0, 7.5 if rows is not None else 4.5))
+    n_axes = 3 if rows is not None else 1
+    ax = fig.add_subplot(n_axes, 1, 1)
     s = distance_along_m(result)
-    ax.plot(s, np.abs(result.v), color="tab:red", label="speed")
-    ax.set_xlabel("distance along path (m)")
-    ax.set_ylabel("speed (m/s)", color="tab:red")
-    ax2 = ax.twinx()
+    ax.plot(s, result.v, color="tab:red", label="speed (signed: < 0 reversing)")
+    if rows is not None:
+        cap = rows[:, mg.M_SPEED_CAP] * np.sign(np.where(result.v == 0, 1.0, result.v))
+        ax.plot(s, cap, color="0.4", lw=0.8, ls="--", label="speed cap on the arc")
+        colours = ("none", "tab:orange", "tab:blue", "tab:purple", "tab:gray")
+        codes = rows[:, mg.M_LIMIT].astype(int)
+        for k, name in enumerate(LIMIT_NAMES):
+            if k == 0 or not (codes == k).any():
+                continue
+            ax.fill_between(s, 0, 1, where=codes == k, transform=ax.get_xaxis_transform(),
+                            color=colours[k], alpha=0.15, lw=0, label=f"bound by {name}")
+    ax.axhline(0.0, color="0.5", lw=0.5)
+    ax.set_ylabel("speed (m/s)")
+    ax.set_title(title or f"{result.planner}: speed, elevation and attitude")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=7)
+    ax2 = ax.twinx() if rows is None else fig.add_subplot(n_axes, 1, 2, sharex=ax)
     ax2.plot(s, result.z, color="tab:green", label="elevation")
     ax2.set_ylabel("elevation (m)", color="tab:green")
-    ax.set_title(title or f"{result.planner}: speed and elevation")
-    ax.grid(alpha=0.3)
+    if rows is not None:
+        ax2.grid(alpha=0.3)
+        ax3 = fig.add_subplot(n_axes, 1, 3, sharex=ax)
+        ax3.plot(s, rows[:, mg.M_PITCH_DEG], color="tab:brown", label="pitch along travel")
+        ax3.plot(s, rows[:, mg.M_ROLL_DEG], color="tab:cyan", label="roll")
+        ax3.set_ylabel("deg")
+        ax3.grid(alpha=0.3)
+        ax3.legend(loc="best", fontsize=7)
+        ax3.set_xlabel("distance along path (m)")
+    else:
+        ax.set_xlabel("distance along path (m)")
     if path is not None:
         save_figure(fig, path)
     return fig

@@ -110,6 +110,10 @@ def build_control_space(space: ob.StateSpace, vehicle: VehicleParams) -> oc.Real
     return cspace
 
 
+# Failures the validity checker sees at the pose the propagator leaves.
+_FAILS_AT_POSE = (dynamics.OBSTACLE, dynamics.OFF_MAP, dynamics.INVALID_CELL)
+
+
 class TerrainPropagator:
     """OMPL ``StatePropagatorFn``: the vehicle's time-domain motion over the terrain.
 
@@ -118,8 +122,9 @@ class TerrainPropagator:
     kernel step, exactly what :func:`~ompl_terrain.vehicle.dynamics.simulate_controls` redoes
     when re-simulating a path. On an obstacle, invalid cell or the map edge the result is left
     at the offending pose, so OMPL's per-step validity check rejects it. A stall under a drive
-    command (the vehicle cannot move the way it is told to) writes NaN into the state, which
-    the validity checker rejects too: re-simulation counts such a stall as a failure.
+    command, or a limit of the vehicle envelope (runaway, side force, tip-over, step), writes
+    NaN into the state, which the validity checker rejects too: re-simulation counts each as
+    a failure.
     """
 
     def __init__(self, terrain: TerrainMap, params: np.ndarray) -> None:
@@ -148,7 +153,9 @@ class TerrainPropagator:
         st, x1, y1, yaw1, v1 = dynamics.propagate(
             self._elev, self._obst, self._valid, self._res, self._p,
             float(x), float(y), float(yaw), float(v), steer, u, duration)
-        if st == dynamics.STALL and dynamics.motion_failed(st, u, float(v)):
+        if dynamics.motion_failed(st, u, float(v)) and st not in _FAILS_AT_POSE:
+            # A stall, or an envelope failure (runaway, side force, tip-over, step), leaves a
+            # pose that looks fine to the validity checker: mark the state invalid.
             x1 = math.nan
         r0 = result[0]
         r0.setX(x1)

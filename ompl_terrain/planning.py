@@ -334,6 +334,9 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
     result.path_length_2d_m = res.path_length_2d_m
     result.path_length_3d_m = res.path_length_3d_m
     result.max_slope_deg = res.max_slope_deg
+    for key, value in res.envelope.items():
+        setattr(result, key, value)
+    result.margins = res.margins
     result.goal_distance_m = res.end_goal_distance_m
     stats["max_heading_deviation_rad"] = res.max_heading_deviation_rad
     if not res.ok:

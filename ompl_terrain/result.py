@@ -17,6 +17,7 @@ import numpy as np
 
 from ompl_terrain.terrain import queries
 from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle import margins as envelope_margins
 
 if TYPE_CHECKING:
     from ompl_terrain.problem import TerrainProblem
@@ -58,6 +59,14 @@ class Resimulation:
     """Largest |slope along the direction of travel| met (deg)."""
     end_goal_distance_m: float
     """2-D distance of the re-simulated end from the goal centre."""
+    margins: np.ndarray = field(
+        default_factory=lambda: np.empty((0, envelope_margins.N_MARGIN_COLS)))
+    """``(m, 7)`` envelope margins per dense row (:func:`ompl_terrain.vehicle.margins.
+    envelope_along`: pitch, roll, lateral acceleration, friction use, wheel load, bounding
+    limit, speed cap)."""
+    envelope: dict = field(default_factory=dict)
+    """The path's extremes (:func:`ompl_terrain.vehicle.margins.summarise`) and the share of
+    time each limit bounded the speed (``speed_limited_by``)."""
 
 
 def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndarray,
@@ -132,7 +141,11 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
             max_dev_yaw = float(np.nanmax(dyaw)) if np.isfinite(dyaw).any() else math.inf
     dxy = np.hypot(np.diff(dense[:, 1]), np.diff(dense[:, 2]))
     dz = np.diff(dense[:, 3])
+    margin_rows = np.asarray(envelope_margins.envelope_along(elev, res, problem.params, dense))
+    extremes = envelope_margins.summarise(margin_rows)
+    extremes["speed_limited_by"] = envelope_margins.limit_shares(margin_rows, dense[:, 0])
     return Resimulation(
+        margins=margin_rows, envelope=extremes,
         ok=bool(ok), reaches_goal=reaches_goal, reason=reason, status_code=int(st),
         failed_control_index=int(failed), boundary_states=boundary, dense=dense,
         travel_time_s=float(dense[-1, 0]) if m else 0.0,
@@ -178,6 +191,23 @@ class PlanResult:
     path_length_2d_m: float | None = None
     path_length_3d_m: float | None = None
     max_slope_deg: float | None = None
+    """Largest |terrain slope along the travel direction| at the reference point (deg)."""
+    max_pitch_up_deg: float | None = None
+    """Largest body pitch uphill along the travel direction, from the four wheels (deg)."""
+    max_pitch_down_deg: float | None = None
+    """Largest body pitch downhill along the travel direction, signed (deg, <= 0)."""
+    max_roll_deg: float | None = None
+    """Largest |body roll| from the four wheels (deg)."""
+    max_lateral_accel_m_s2: float | None = None
+    """Largest |v² κ| (m/s²)."""
+    min_traction_margin: float | None = None
+    """Smallest 1 − tyre force / μN along the path (None with the traction limit off)."""
+    min_wheel_load_fraction: float | None = None
+    """Smallest wheel normal force as a fraction of an equal share (load transfer)."""
+    speed_limited_by: dict | None = None
+    """Share of the travel time during which each limit bounded the speed."""
+    margins: np.ndarray | None = None
+    """``(m, 7)`` envelope margins per path row (see :mod:`ompl_terrain.vehicle.margins`)."""
     goal_distance_m: float | None = None
     """2-D distance of the (re-simulated) path's end from the goal centre."""
     graph_vertices: int | None = None
@@ -228,7 +258,10 @@ class PlanResult:
                      "valid", "invalid_reason", "compute_time_s", "time_limit_s",
                      "travel_time_s", "resim_travel_time_s", "max_deviation_m",
                      "path_length_2d_m", "path_length_3d_m", "max_slope_deg",
-                     "goal_distance_m", "graph_vertices", "graph_edges", "expanded_nodes"):
+                     "max_pitch_up_deg", "max_pitch_down_deg", "max_roll_deg",
+                     "max_lateral_accel_m_s2", "min_traction_margin",
+                     "min_wheel_load_fraction", "speed_limited_by", "goal_distance_m",
+                     "graph_vertices", "graph_edges", "expanded_nodes"):
             out[name] = _jsonable(getattr(self, name))
         out["stats"] = _jsonable({k: v for k, v in self.stats.items()
                                   if not str(k).startswith("_")})
@@ -247,8 +280,13 @@ class PlanResult:
             return (f"{self.planner}: {self.status} ({self.reason}) in "
                     f"{self.compute_time_s:.2f} s")
         return (f"{self.planner}: {self.status}, travel {self.travel_time_s:.1f} s, "
-                f"length {self.path_length_2d_m:.1f} m, max slope {self.max_slope_deg:.1f} deg, "
+                f"length {self.path_length_2d_m:.1f} m, pitch {_deg(self.max_pitch_up_deg)}/"
+                f"{_deg(self.max_pitch_down_deg)} deg, roll {_deg(self.max_roll_deg)} deg, "
                 f"computed in {self.compute_time_s:.2f} s ({self.reason})")
+
+
+def _deg(value: float | None) -> str:
+    return "-" if value is None else f"{value:+.1f}"
 
 
 def _jsonable(value: Any) -> Any:

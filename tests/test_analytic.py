@@ -47,21 +47,35 @@ def test_segments_read_back_the_reeds_shepp_curve():
         assert sum(a for _, _, a in manoeuvres) == pytest.approx(shot.space.distance(s1, s2))
 
 
-def test_a_driven_shot_ends_at_the_goal_pose_after_its_stops():
-    """With braking before each cusp (which overshoots it) and the curve recomputed after
-    each stop, the dynamic model still ends at the goal pose."""
-    shot = ReedsSheppShot(FLAT, V)
+@pytest.mark.parametrize("vehicle", [VehicleParams.paper(), V], ids=["paper", "envelope"])
+def test_a_driven_shot_ends_at_the_goal_pose_after_its_stops(vehicle):
+    """With braking before each cusp (which overshoots it), and before each arc whose
+    side-force cap is below the speed, and the curve recomputed after each, the dynamic
+    model still ends at the goal pose."""
+    shot = ReedsSheppShot(FLAT, vehicle)
     for start, goal in random_pairs(20, seed=5):
         driven = drive_shot(shot, FLAT, (*start, 0.0, 1, 0.0), goal, MODE_PAPER, 0.25, 0.2,
                             2.0)
         assert driven is not None
         x, y, yaw, _ = driven[-1][5]
-        assert math.hypot(x - goal[0], y - goal[1]) < 0.3
+        assert math.hypot(x - goal[0], y - goal[1]) < 0.35
         kinds = [k for k, *_ in driven]
         assert kinds[-1] == "drive"
-        # A stop comes exactly where the direction of travel changes.
-        dirs = [d for k, _, d, *_ in driven if k == "drive"]
-        assert kinds.count("stop") == sum(a != b for a, b in zip(dirs[:-1], dirs[1:], strict=True))
+        # Every change of the direction of travel comes after a stop; with the paper's model
+        # (no braking before arcs) a stop comes exactly there.
+        changes = stops = 0
+        last_dir = None
+        for kind, _, d, *_ in driven:
+            if kind == "stop":
+                stops += 1
+                last_dir = None
+            elif kind == "drive":
+                assert last_dir is None or d == last_dir
+                changes += last_dir is None and stops > 0
+                last_dir = d
+        assert changes == stops
+        if vehicle.profile == "paper":
+            assert "brake" not in kinds
 
 
 def test_a_shot_into_an_obstacle_is_refused():
@@ -75,9 +89,13 @@ def test_a_shot_into_an_obstacle_is_refused():
 @pytest.mark.parametrize("heuristic", ["eq16", "momentum"])
 def test_search_with_analytic_expansion_ends_with_a_shot_that_replays(heuristic):
     """On open ground a shot reaches the goal long before the lattice does; plan()
-    re-simulates the whole path (primitives, then the shot's segments) into the goal."""
+    re-simulates the whole path (primitives, then the shot's segments) into the goal.
+
+    With the paper's model: under the envelope the shot brakes to the side-force cap at the
+    start of each sharper arc, overshoots the curve's segment ends and rarely lands well
+    (see the envelope test below)."""
     terrain = synthetic.flat(width_m=120.0, height_m=120.0)
-    problem = TerrainProblem(terrain, V, (20.0, 20.0, 0.0), (95.0, 90.0))
+    problem = TerrainProblem(terrain, VehicleParams.paper(), (20.0, 20.0, 0.0), (95.0, 90.0))
     plain = plan(problem, "hybrid_astar", time_limit_s=30.0, seed=0,
                  planner_params={"heuristic": heuristic})
     shot = plan(problem, "hybrid_astar", time_limit_s=30.0, seed=0,
@@ -108,3 +126,13 @@ def test_analytic_every_must_be_a_non_negative_integer():
     for bad in (-1, 2.5):
         with pytest.raises(ProblemError, match="analytic_every"):
             SearchConfig(analytic_every=bad)
+
+
+def test_an_analytic_shot_under_the_envelope_replays_when_it_is_taken():
+    terrain = synthetic.flat(width_m=120.0, height_m=120.0)
+    problem = TerrainProblem(terrain, V, (20.0, 20.0, 0.0), (95.0, 90.0))
+    shot = plan(problem, "hybrid_astar", time_limit_s=30.0, seed=0,
+                planner_params={"heuristic": "eq16", "analytic_every": 50})
+    assert shot.status == "exact" and shot.valid
+    assert shot.stats["analytic_hits"] == 1
+    assert shot.max_lateral_accel_m_s2 <= V.max_lateral_accel_m_s2() * (1 + 1e-6)

@@ -135,7 +135,8 @@ def test_bench_writes_a_row_per_run(smoke_dir: Path) -> None:
             assert r["valid"] == 1
             assert r["travel_time_s"] > 0 and r["path_length_2d_m"] > 40.0
             assert r["path_length_3d_m"] >= r["path_length_2d_m"]
-            assert r["max_slope_deg"] is not None
+            assert r["max_roll_deg"] is not None and r["max_pitch_down_deg"] <= 0.0
+            assert 0.0 < r["min_wheel_load_fraction"] <= 1.5
     hybrid = [r for r in got if r["planner"] == "hybrid_astar"]
     assert all(r["success"] for r in hybrid)  # the smoke field is easy
     assert all(r["expanded_nodes"] > 0 for r in hybrid)
@@ -162,8 +163,9 @@ def test_ompl_logs_load_with_readBenchmarkLog(smoke_dir: Path, tmp_path: Path) -
             assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 4
             cols = {r[1] for r in conn.execute("PRAGMA table_info(runs)")}
             assert {"time", "memory", "status", "solved", "graph_states", "travel_time",
-                    "path_length_2d", "path_length_3d", "max_slope", "resim_valid",
-                    "expanded_nodes", "seed"} <= cols
+                    "path_length_2d", "path_length_3d", "max_pitch_up", "max_pitch_down",
+                    "max_roll", "max_lateral_accel", "min_traction_margin", "min_wheel_load",
+                    "resim_valid", "expanded_nodes", "seed"} <= cols
             exp = conn.execute("SELECT name, timelimit, runcount, scenario, campaign_id "
                                "FROM experiments").fetchone()
             assert exp[:4] == ("smoke", 2.0, 2, "smoke")

@@ -90,7 +90,7 @@ def test_plan_smoke_exit_and_summary(smoke_plan):
     lines = proc.stdout.splitlines()
     assert len(lines) <= 24  # one screen
     text = proc.stdout
-    for label in ("status", "travel time", "path length", "max slope", "compute time",
+    for label in ("status", "travel time", "path length", "pitch", "envelope", "compute time",
                   "nodes"):
         assert any(line.startswith(label) for line in lines), f"no {label!r} line:\n{text}"
     assert "exact" in next(line for line in lines if line.startswith("status"))
@@ -158,8 +158,10 @@ def test_plan_smoke_summary_json(smoke_plan):
     r = s["result"]
     assert r["planner"] == "hybrid_astar" and r["status"] == "exact" and r["success"] is True
     for key in ("resim_travel_time_s", "path_length_2d_m", "max_slope_deg", "compute_time_s",
-                "expanded_nodes"):
+                "expanded_nodes", "max_pitch_up_deg", "max_roll_deg", "min_wheel_load_fraction"):
         assert isinstance(r[key], (int, float)) and r[key] > 0, key
+    assert r["max_pitch_down_deg"] <= 0.0
+    assert 0.0 < r["min_traction_margin"] <= 1.0
     assert r["seed"] == 1 and r["time_limit_s"] == 5.0
     assert 44.0 <= r["path_length_2d_m"] <= 80.0
 

@@ -29,7 +29,9 @@ from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.longitudinal import advance_distance, net_force_n
 from ompl_terrain.vehicle.params import VehicleParams
 
-V = VehicleParams()
+# These tests pin the paper's model (closed forms, the midpoint rule); the envelope has its own
+# oracles in test_envelope.py.
+V = VehicleParams.paper()
 P = V.as_array()
 M, B = V.mass_kg, V.drag_kg_per_m
 A_FLAT = 4 * V.drive_torque_nm / V.wheel_radius_m - M * V.gravity_m_s2 * \

@@ -416,13 +416,20 @@ def test_path_ends_in_the_goal_region(scene, dynamics):
 
 def _check_primitives(r: PlanResult) -> int:
     """Every drive control covers exactly one 2 m horizontal arc; every other control is a
-    stop (brakes to rest). Returns the number of stops."""
+    stop (brakes to rest) or brakes to the side-force speed cap of the arc that follows.
+    Returns the number of stops."""
     stops = 0
-    for (delta, u), s0, s1 in zip(r.controls, r.states[:-1], r.states[1:], strict=True):
-        if u * s0[3] < 0.0:  # a stop before a change of direction: brakes to rest
-            stops += 1
+    controls = list(zip(r.controls, r.states[:-1], r.states[1:], strict=True))
+    for k, ((delta, u), s0, s1) in enumerate(controls):
+        if u * s0[3] < 0.0:
             # (re-timed by bisection to 1e-9 s: "rest" is a speed of ~1e-9 m/s)
-            assert abs(s1[3]) < 1e-6
+            if abs(s1[3]) < 1e-6:  # a stop before a change of direction: brakes to rest
+                stops += 1
+                continue
+            # Braking to the next arc's cap: sqrt(a_lat,max * r_N) at its steering.
+            next_delta = float(controls[k + 1][0][0])
+            cap = VEHICLE.arc_speed_cap_m_s(next_delta, reverse=s0[3] < 0)
+            assert abs(s1[3]) == pytest.approx(cap, abs=1e-6) and abs(s0[3]) > cap
             continue
         assert u == math.copysign(1.0, s1[3])
         kappa = curvature_per_m(VEHICLE.wheelbase_m, VEHICLE.rear_to_cg_m, float(delta))

@@ -111,6 +111,21 @@ def test_as_array_layout():
         params_mod.P_BRAKE: 4.0,
         params_mod.P_WHEELS: 2.0,
     }
+    # The envelope (on by default): mu, body, tip-over tangents, lateral cap and step.
+    up, down, roll = (math.atan2(0.9, 0.5) / 1.5, math.atan2(1.1, 0.5) / 1.5,
+                      math.atan2(0.6, 0.5) / 1.5)
+    expected.update({
+        params_mod.P_ENVELOPE: 63.0,
+        params_mod.P_MU: 0.6,
+        params_mod.P_TRACK: 1.2,
+        params_mod.P_CG_HEIGHT: 0.5,
+        params_mod.P_TAN_PITCH_UP: math.tan(up),
+        params_mod.P_TAN_PITCH_DOWN: math.tan(down),
+        params_mod.P_TAN_ROLL: math.tan(roll),
+        params_mod.P_A_LAT_MAX: min(0.6 * 9.8, 9.8 * 0.6 / 0.5 / 1.5),
+        params_mod.P_MAX_STEP: 0.2,
+        params_mod.P_SAFETY: 1.5,
+    })
     assert sorted(expected) == list(range(params_mod.N_PARAMS))
     for index, value in expected.items():
         assert p[index] == pytest.approx(value), index

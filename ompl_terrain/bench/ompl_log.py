@@ -35,7 +35,12 @@ Per-run properties (OMPL's standard names first; "—" where OMPL has no such pr
 ``planner_travel_time REAL``       travel time the planner reports (s)
 ``path_length_2d REAL``            horizontal length of the re-simulated path (m)
 ``path_length_3d REAL``            length over the terrain surface (m)
-``max_slope REAL``                 largest slope along the direction of travel met (deg)
+``max_pitch_up REAL``              largest body pitch uphill along travel, four wheels (deg)
+``max_pitch_down REAL``            largest body pitch downhill along travel, signed (deg, <= 0)
+``max_roll REAL``                  largest |body roll| over the four wheels (deg)
+``max_lateral_accel REAL``         largest |v² κ| (m/s²)
+``min_traction_margin REAL``       smallest 1 - tyre force / μN (traction limit on)
+``min_wheel_load REAL``            smallest wheel normal force / equal share (load transfer)
 ``goal_distance REAL``             distance of the re-simulated end from the goal centre (m)
 ``resim_valid BOOLEAN``            the path re-simulated without collision, stall or slope breach
 ``resim_max_deviation REAL``       largest planner-vs-re-simulation position difference (m)
@@ -90,7 +95,12 @@ _PROPERTIES: tuple[tuple[str, Any, str], ...] = (
     ("planner_travel_time REAL", "planner_travel_time_s", "real"),
     ("path_length_2d REAL", "path_length_2d_m", "real"),
     ("path_length_3d REAL", "path_length_3d_m", "real"),
-    ("max_slope REAL", "max_slope_deg", "real"),
+    ("max_pitch_up REAL", "max_pitch_up_deg", "real"),
+    ("max_pitch_down REAL", "max_pitch_down_deg", "real"),
+    ("max_roll REAL", "max_roll_deg", "real"),
+    ("max_lateral_accel REAL", "max_lateral_accel_m_s2", "real"),
+    ("min_traction_margin REAL", "min_traction_margin", "real"),
+    ("min_wheel_load REAL", "min_wheel_load_fraction", "real"),
     ("goal_distance REAL", "goal_distance_m", "real"),
     ("resim_valid BOOLEAN", "valid", "bool"),
     ("resim_max_deviation REAL", "max_deviation_m", "real"),

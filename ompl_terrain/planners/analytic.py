@@ -116,11 +116,12 @@ def drive_shot(shot: ReedsSheppShot, terrain: TerrainMap,
     slope per piece, which over a 30 m segment would be no model of the terrain at all).
 
     Braking to rest before a change of direction carries the vehicle past the curve's cusp
-    (the curve turns on the spot there), so after each stop the curve is computed again from
-    where the vehicle stands, at most ``max_curves`` times in all. Returns ``[(kind,
-    steering_rad, direction, arc_m, duration_s, end_state)]`` (kind ``"stop"`` or
-    ``"drive"``, end_state ``(x, y, ψ, signed v)``), or None when a manoeuvre collides,
-    leaves the map or stalls."""
+    (the curve turns on the spot there), and braking to a sharper arc's side-force cap carries
+    it past the segment's end, so after each the curve is computed again from where the
+    vehicle stands, at most ``max_curves`` times in all. Returns ``[(kind,
+    steering_rad, direction, arc_m, duration_s, end_state)]`` (kind ``"stop"``, ``"brake"``
+    (to the speed in the arc_m slot) or ``"drive"``, end_state ``(x, y, ψ, signed v)``), or
+    None when a manoeuvre collides, leaves the map or stalls."""
     elev, obst, valid, res = terrain.grids()
     vehicle = shot.vehicle
     p = vehicle.as_array()
@@ -138,7 +139,19 @@ def drive_shot(shot: ReedsSheppShot, terrain: TerrainMap,
                 v = 0.0
                 if i > 0:
                     break  # past the cusp: a new curve from here
-            steer, d = turn * vehicle.max_steering_rad, direction
+            new_steer = turn * vehicle.max_steering_rad
+            cap = dynamics.arc_speed_cap_of(p, direction, new_steer)
+            if v > cap:
+                # Slow to the next arc's side-force cap along the current one first.
+                st, x, y, yaw, t = dynamics.simulate_brake(elev, obst, valid, res, p, x, y,
+                                                           yaw, v, d, steer, substep_m, cap)
+                if st != dynamics.OK:
+                    return None
+                out.append(("brake", steer, d, cap, t, (x, y, yaw, cap * d)))
+                v = cap
+                if i > 0:
+                    break  # braking carried it along the last segment: a new curve from here
+            steer, d = new_steer, direction
             n_pieces = max(1, math.ceil(arc_m / piece_m - 1e-9))
             for _ in range(n_pieces):
                 st, x, y, yaw, v, t, _ = dynamics.simulate_arc(

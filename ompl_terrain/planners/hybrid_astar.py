@@ -212,7 +212,9 @@ class HybridAStar(ob.Planner):
         # How far the replayed path strays from the search's own primitives.
         self._stats["retime_max_deviation_m"] = max(
             (math.hypot(a.end_state[0] - b.end_state[0], a.end_state[1] - b.end_state[1])
-             for a, b in zip(outcome.segments, retimed, strict=True)), default=0.0)
+             for a, b in zip(outcome.segments, [g for g in retimed if not g.inserted],
+                             strict=True)), default=0.0)
+        self._stats["retime_inserted_brakes"] = sum(g.inserted for g in retimed)
         return retimed, "exact"
 
     def _path_control(self, segments: list[Segment]) -> oc.PathControl:

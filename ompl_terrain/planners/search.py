@@ -19,6 +19,7 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.planners import open_set
 from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.analytic import ReedsSheppShot, drive_shot
+from ompl_terrain.planners.envelope_grid import gradient_bound_grid
 from ompl_terrain.planners.heuristics import HEURISTICS
 from ompl_terrain.planners.state_table import StateTable, TableLayout, claim_slot, key_parts
 from ompl_terrain.terrain.map import TerrainMap
@@ -169,6 +170,8 @@ class Segment:
     duration_s: float
     end_state: tuple[float, float, float, float]
     """``(x, y, ψ, v)`` after the segment, as the search computed it (v signed)."""
+    inserted: bool = False
+    """Added by :func:`retime` (a brake to an arc's speed cap the search did not plan)."""
 
 
 @dataclass
@@ -251,6 +254,7 @@ class HybridAStarSearch:
         self.primitives = core.primitive_table(self.params, self.steering_rad,
                                                self.config.primitive_length_m,
                                                self.config.substep_m)
+        self.grad_bound = gradient_bound_grid(terrain, vehicle, self.config.primitive_length_m)
         self._scratch_f32 = np.empty(1, dtype=np.float32)
         self.arrays = _Arrays(initial_capacity, TableLayout.for_map(
             terrain.shape, self.config.heading_bins, self.config.velocity_bin_m_s > 0))
@@ -327,7 +331,8 @@ class HybridAStarSearch:
                 budget = max(1, min(budget, int(next_shot - k[core.K_EXPANDED])))
             t0 = time.perf_counter()
             code = core.search_batch(
-                elev, obst, valid, clearance, res, self.params, self.cfg, self.primitives,
+                elev, obst, valid, clearance, self.grad_bound, res, self.params, self.cfg,
+                self.primitives,
                 self.grid_h, a.nodes, a.heap, a.table.tile_dir, a.table.pool, a.layout, k,
                 self._scratch_f32, self._scratch_f32.view(np.uint32), budget)
             elapsed = time.perf_counter() - t0
@@ -378,7 +383,8 @@ class HybridAStarSearch:
         self.shot_hits += 1
         segments, moves = self._chain(node)
         for kind, steer, d, arc_m, t, end in driven:
-            segments.append(Segment(steer, float(-d if kind == "stop" else d), t, end))
+            segments.append(Segment(steer, float(-d if kind in ("stop", "brake") else d), t,
+                                    end))
             moves.append((kind, steer, d, arc_m))
         cost = float(rec["g"]) + sum(t for _, _, _, _, t, _ in driven)
         return SearchOutcome("exact", segments, cost, moves)
@@ -405,6 +411,7 @@ class HybridAStarSearch:
             p_rec, c_rec = a.nodes[parent], a.nodes[child]
             d0, d1 = int(p_rec["dir"]), int(c_rec["dir"])
             x, y, yaw, v = (float(p_rec[k]) for k in ("x", "y", "yaw", "v"))
+            steer1 = float(self.steering_rad[c_rec["steer"]])
             if d1 != d0 and v > 0.0:
                 steer0 = float(self.steering_rad[p_rec["steer"]])
                 st, x, y, yaw, t_stop = dynamics.simulate_stop(
@@ -413,7 +420,18 @@ class HybridAStarSearch:
                 segments.append(Segment(steer0, float(-d0), t_stop, (x, y, yaw, 0.0)))
                 moves.append(("stop", steer0, d0, 0.0))
                 v = 0.0
-            steer1 = float(self.steering_rad[c_rec["steer"]])
+            cap = float(self.primitives[core.T_VCAP, 0 if d1 > 0 else 1, c_rec["steer"]])
+            if v > cap:
+                # Slowed to the arc's side-force cap along the current arc first (the search
+                # did the same, see search_core).
+                steer0 = float(self.steering_rad[p_rec["steer"]])
+                st, x, y, yaw, t_brake = dynamics.simulate_brake(
+                    elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
+                    self.config.substep_m, cap)
+                assert st == dynamics.OK, "a stored braking no longer simulates"
+                segments.append(Segment(steer0, float(-d0), t_brake, (x, y, yaw, cap * d0)))
+                moves.append(("brake", steer0, d0, cap))
+                v = cap
             st, x1, y1, yaw1, v1, t1, _ = dynamics.simulate_arc(
                 elev, obst, valid, res, self.params, x, y, yaw, v, d1, steer1,
                 self.config.primitive_length_m, self.config.substep_m, mode)
@@ -447,6 +465,11 @@ class HybridAStarSearch:
             "pruned_off_map": int(k[core.K_PRUNE_OFFMAP]),
             "pruned_invalid_cell": int(k[core.K_PRUNE_INVALID]),
             "pruned_cannot_stop": int(k[core.K_PRUNE_CANNOT_STOP]),
+            "pruned_runaway": int(k[core.K_PRUNE_RUNAWAY]),
+            "pruned_side_force": int(k[core.K_PRUNE_LATERAL]),
+            "pruned_tip_over": int(k[core.K_PRUNE_TIP_OVER]),
+            "pruned_step": int(k[core.K_PRUNE_STEP]),
+            "pre_brakes": int(k[core.K_PRE_BRAKES]),
             "pruned_unreachable": int(k[core.K_PRUNE_UNREACHABLE]),
             "pruned_closed": int(k[core.K_PRUNE_CLOSED]),
             "pruned_worse": int(k[core.K_PRUNE_WORSE]),
@@ -470,19 +493,44 @@ def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, floa
     stepped at ``dt_max_s`` exactly as re-simulation steps it, covers the primitive's arc
     (or, for a stop, comes to rest), chaining the true speeds from the start. Returns
     ``(segments, None)``, or ``(segments so far, reason)`` when a manoeuvre fails on the real
-    terrain (a stall or a collision the search's model did not see).
+    terrain (a stall or a collision the search's model did not see). Where the true speed at
+    the start of an arc is above the arc's side-force cap (the paper mode's one slope per
+    primitive can misjudge it), a brake to the cap along the current arc is inserted first
+    (``Segment.inserted``).
     """
     elev, obst, valid, res = terrain.grids()
     p = vehicle.as_array()
     x, y, yaw = start
     v = 0.0
     out: list[Segment] = []
+    last_steer = 0.0
     for (kind, steer, direction, arc_m), guess in zip(outcome.moves, outcome.segments,
                                                       strict=True):
-        u = float(-direction) if kind == "stop" else float(direction)
-        arc = 0.0 if kind == "stop" else arc_m * direction
+        if kind == "drive" and v * direction > 0.0:
+            cap = dynamics.arc_speed_cap_of(p, direction, steer)
+            if abs(v) > cap:
+                # The true speed here is above the arc's side-force cap (the paper mode's one
+                # slope per primitive misjudged it): brake to the cap along the current arc
+                # first, as the search does where it sees the need.
+                u = float(-direction)
+                st, duration = dynamics.time_to_drive(
+                    elev, obst, valid, res, p, x, y, yaw, v, last_steer, u, 0.0, dt_max_s,
+                    0.1, cap)
+                if st != dynamics.OK:
+                    return out, f"brake {len(out)}: {dynamics.STATUS_NAMES[st]}"
+                st, x, y, yaw, v = dynamics.propagate_control(
+                    elev, obst, valid, res, p, x, y, yaw, v, last_steer, u, duration, dt_max_s)
+                if st != dynamics.OK:
+                    return out, f"brake {len(out)}: {dynamics.STATUS_NAMES[st]}"
+                out.append(Segment(last_steer, u, duration, (x, y, yaw, v), inserted=True))
+        last_steer = steer
+        # A "brake" move slows to the speed in its arc_m slot (the next arc's cap).
+        braking = kind in ("stop", "brake")
+        u = float(-direction) if braking else float(direction)
+        arc = 0.0 if braking else arc_m * direction
+        target = arc_m if kind == "brake" else 0.0
         st, duration = dynamics.time_to_drive(elev, obst, valid, res, p, x, y, yaw, v, steer,
-                                              u, arc, dt_max_s, guess.duration_s)
+                                              u, arc, dt_max_s, guess.duration_s, target)
         if st != dynamics.OK:
             return out, f"{kind} {len(out)}: {dynamics.STATUS_NAMES[st]}"
         st, x, y, yaw, v = dynamics.propagate_control(elev, obst, valid, res, p, x, y, yaw, v,

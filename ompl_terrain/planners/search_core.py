@@ -29,14 +29,20 @@ from ompl_terrain.planners.state_table import (
     key_parts,
 )
 from ompl_terrain.terrain.queries import elevation_at
+from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle.dynamics import (
     CANNOT_STOP,
     INVALID_CELL,
+    LATERAL,
     OBSTACLE,
     OFF_MAP,
     OK,
+    RUNAWAY,
     STALL,
+    STEP,
+    TIP_OVER,
     simulate_arc_stepped,
+    simulate_brake_stepped,
     simulate_stop_stepped,
 )
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m
@@ -81,7 +87,12 @@ K_GOAL_NODE = 13
 K_REPLACED = 14
 K_PRUNE_UNREACHABLE = 15
 K_LAST_EXPANDED = 16  # the node expanded last (analytic expansion shoots from it)
-N_COUNTERS = 17
+K_PRUNE_RUNAWAY = 17  # the envelope's limits (ompl_terrain.vehicle.envelope)
+K_PRUNE_LATERAL = 18
+K_PRUNE_TIP_OVER = 19
+K_PRUNE_STEP = 20
+K_PRE_BRAKES = 21  # children entered after braking to their arc's side-force cap
+N_COUNTERS = 22
 
 # --- batch outcome -----------------------------------------------------------------------
 BATCH_CONTINUE = 0
@@ -205,6 +216,14 @@ def _count_prune(counters: np.ndarray, status: int) -> None:
         counters[K_PRUNE_INVALID] += 1
     elif status == CANNOT_STOP:
         counters[K_PRUNE_CANNOT_STOP] += 1
+    elif status == RUNAWAY:
+        counters[K_PRUNE_RUNAWAY] += 1
+    elif status == LATERAL:
+        counters[K_PRUNE_LATERAL] += 1
+    elif status == TIP_OVER:
+        counters[K_PRUNE_TIP_OVER] += 1
+    elif status == STEP:
+        counters[K_PRUNE_STEP] += 1
 
 
 # --- per-search table of primitive constants ---------------------------------------------
@@ -220,7 +239,8 @@ T_STOP_STEP_C = 8  # cos and sin of a braking substep's turn kappa * substep, an
 T_STOP_STEP_S = 9
 T_STOP_HALF_C = 10
 T_STOP_HALF_S = 11
-N_TABLE = 12
+T_VCAP = 12  # the arc's speed cap (m/s): the direction's, and the side-force cap
+N_TABLE = 13
 
 
 @njit(cache=True)
@@ -248,6 +268,7 @@ def primitive_table(p: np.ndarray, steering_rad: np.ndarray, arc_m: float, subst
             table[T_STOP_STEP_S, di, si] = math.sin(kappa * stop)
             table[T_STOP_HALF_C, di, si] = math.cos(0.5 * kappa * stop)
             table[T_STOP_HALF_S, di, si] = math.sin(0.5 * kappa * stop)
+            table[T_VCAP, di, si] = env.arc_speed_cap(p, 1 if di == 0 else -1, kappa)
     return table
 
 
@@ -257,6 +278,7 @@ def search_batch(
     obstacle: np.ndarray,
     valid: np.ndarray,
     clearance: np.ndarray,
+    grad_bound: np.ndarray,
     res: float,
     p: np.ndarray,
     cfg: np.ndarray,
@@ -278,10 +300,14 @@ def search_batch(
     state table's page pool could not take one more expansion's children; the caller grows them
     and calls again. On ``BATCH_GOAL`` the goal node is ``counters[K_GOAL_NODE]``.
 
-    ``prims`` is :func:`primitive_table`; ``scratch_u32`` a ``uint32`` view of the one-element
-    ``float32`` array ``scratch_f32`` (for :func:`.open_set.pack`). Compiled without numba's
-    reference counting (``_nrt=False``): the kernel allocates nothing, and the incref/decref
-    pairs numba leaves around inlined helpers that take arrays were 30 % of its time.
+    ``grad_bound[i, j]`` bounds the terrain gradient within reach of a primitive from cell
+    ``(i, j)`` (:func:`ompl_terrain.planners.envelope_grid.gradient_bound_grid`): the paper
+    mode skips the envelope's wheels where it proves they cannot matter. ``prims`` is
+    :func:`primitive_table`; ``scratch_u32`` a
+    ``uint32`` view of the one-element ``float32`` array ``scratch_f32`` (for
+    :func:`.open_set.pack`). Compiled without numba's reference counting
+    (``_nrt=False``): the kernel allocates nothing, and the incref/decref pairs numba leaves
+    around inlined helpers that take arrays were 30 % of its time.
     """
     nrows, ncols = elevation_m.shape
     n_steer = prims.shape[2]
@@ -364,6 +390,15 @@ def search_batch(
                 sin_a = sin0
             sigma = arc / n_sub * d
             check_cells = clearance[int(ya / res), int(xa / res)] <= free_reach
+            bound_a = grad_bound[int(ya / res), int(xa / res)]
+            # Children on arcs whose side-force cap is below the speed first brake to it along
+            # the current arc (two caps at most: the steering set is symmetric).
+            brake_v0 = -1.0
+            brake_v1 = -1.0
+            bst = bst0 = bst1 = OK
+            xb0 = yb0 = yawb0 = tb0 = xb1 = yb1 = yawb1 = tb1 = 0.0
+            dis0 = 0 if d0 > 0 else 1
+            s_par = nodes[node].steer
             # A lower bound on any child's edge time this way: the same formula as dt below,
             # with the primitive at the speed cap all along (its slope length >= arc).
             lb = ta + arc / (p[P_VMAX] if d > 0 else p[P_VREV_MAX])
@@ -373,13 +408,48 @@ def search_batch(
                 lb += cfg[C_DIR_CHANGE_PENALTY_S]
             for si in range(n_steer):
                 counters[K_GENERATED] += 1
+                xc, yc, yawc, vc, tc = xa, ya, yawa, va, 0.0
+                cos_c, sin_c = cos_a, sin_a
+                cap = prims[T_VCAP, di, si]
+                if va > cap:
+                    if cap == brake_v0:
+                        bst, xc, yc, yawc, tc = bst0, xb0, yb0, yawb0, tb0
+                    elif cap == brake_v1:
+                        bst, xc, yc, yawc, tc = bst1, xb1, yb1, yawb1, tb1
+                    else:
+                        bst, xc, yc, yawc, tc = simulate_brake_stepped(
+                            elevation_m, obstacle, valid, res, p, xa, ya, yawa, cos_a, sin_a,
+                            va, d, prims[T_KAPPA, dis0, s_par], substep * d,
+                            prims[T_STOP_STEP_C, dis0, s_par], prims[T_STOP_STEP_S, dis0, s_par],
+                            prims[T_STOP_HALF_C, dis0, s_par], prims[T_STOP_HALF_S, dis0, s_par],
+                            cap)
+                        if brake_v0 < 0.0:
+                            brake_v0 = cap
+                            bst0, xb0, yb0, yawb0, tb0 = bst, xc, yc, yawc, tc
+                        else:
+                            brake_v1 = cap
+                            bst1, xb1, yb1, yawb1, tb1 = bst, xc, yc, yawc, tc
+                    if bst != OK:
+                        _count_prune(counters, bst)
+                        continue
+                    counters[K_PRE_BRAKES] += 1
+                    vc = cap
+                    cos_c = math.cos(yawc)
+                    sin_c = math.sin(yawc)
+                    # The arc starts where the braking ended: its shortcuts are judged there.
+                    ic, jc = int(yc / res), int(xc / res)
+                    check_cells_c = clearance[ic, jc] <= free_reach
+                    bound_c = grad_bound[ic, jc]
+                else:
+                    check_cells_c = check_cells
+                    bound_c = bound_a
                 if key_before_dynamics:
                     ex = prims[T_END_X, di, si]
                     ey = prims[T_END_Y, di, si]
-                    xq = xa + cos_a * ex - sin_a * ey
-                    yq = ya + sin_a * ex + cos_a * ey
+                    xq = xc + cos_c * ex - sin_c * ey
+                    yq = yc + sin_c * ex + cos_c * ey
                     if 0.0 <= xq < ncols * res and 0.0 <= yq < nrows * res:
-                        iq, jq, localq = key_parts(xq, yq, yawa + prims[T_END_YAW, di, si], 0.0, d,
+                        iq, jq, localq = key_parts(xq, yq, yawc + prims[T_END_YAW, di, si], 0.0, d,
                                                    res, hbins, vbin)
                         slot = find_slot(tile_dir, layout, iq, jq, localq)
                         if slot >= 0:
@@ -393,10 +463,10 @@ def search_batch(
                                 counters[K_PRUNE_WORSE] += 1
                                 continue
                 st, x1, y1, yaw1, v1, t1, _capped = simulate_arc_stepped(
-                    elevation_m, obstacle, valid, res, p, xa, ya, yawa, cos_a, sin_a, va, d,
+                    elevation_m, obstacle, valid, res, p, xc, yc, yawc, cos_c, sin_c, vc, d,
                     prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
                     prims[T_STEP_S, di, si], prims[T_HALF_C, di, si], prims[T_HALF_S, di, si],
-                    mode, check_cells)
+                    mode, check_cells_c, float(bound_c))
                 if st != OK:
                     _count_prune(counters, st)
                     continue
@@ -404,7 +474,7 @@ def search_batch(
                     # Crawling over a crest: too close to a stall for the plan to be trusted.
                     counters[K_PRUNE_STALL] += 1
                     continue
-                dt = ta + t1
+                dt = ta + tc + t1
                 if d < 0:
                     dt *= cfg[C_REVERSE_MULTIPLIER]
                 if reversing_dir:

@@ -40,6 +40,7 @@ class TerrainMap:
     name: str = "terrain"
     _fingerprint: list[str] = field(default_factory=list, repr=False, compare=False)
     _clearance: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
+    _gradient_bounds: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
@@ -229,6 +230,41 @@ class TerrainMap:
 
             self._clearance.append(clearance_m(self.obstacle, self.valid, self.resolution_m))
         return self._clearance[0]
+
+    def max_gradient_within(self, radius_m: float) -> np.ndarray:
+        """Per cell, an upper bound on |∇z| (m/m) of the bilinear surface anywhere within
+        ``radius_m`` (m) of any point of the cell (``float32``; cached per radius).
+
+        Within a patch between four cell centres the bilinear gradient's components are
+        bounded by the patch's larger edge differences (the clamped outer half cell is flatter
+        still), so the bound is the maximum of those patch bounds over a square window that
+        covers the disc: conservative, never below the true value.
+        """
+        key = round(float(radius_m), 6)
+        if key not in self._gradient_bounds:
+            from scipy import ndimage
+
+            z = self.elevation_m
+            res = self.resolution_m
+            if min(z.shape) < 2:
+                bound = np.zeros(z.shape, dtype=np.float32)
+            else:
+                dx = np.abs(np.diff(z, axis=1)) / res  # (n, m-1)
+                dy = np.abs(np.diff(z, axis=0)) / res  # (n-1, m)
+                gx = np.maximum(dx[:-1], dx[1:])  # (n-1, m-1) per patch
+                gy = np.maximum(dy[:, :-1], dy[:, 1:])
+                patch = np.hypot(gx, gy)
+                # padded[i, j] is patch (i-1, j-1): cell (i, j) touches padded[i..i+1, j..j+1],
+                # and a point within the radius the rows i-half .. i+half+1; the odd window
+                # i-half-1 .. i+half+1 covers them (one patch more than needed).
+                padded = np.pad(patch, 1, mode="edge")
+                half = int(np.ceil(radius_m / res)) + 1
+                bound = ndimage.maximum_filter(padded, size=2 * half + 3, mode="nearest")
+                bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]],
+                                             dtype=np.float32)
+            bound.setflags(write=False)
+            self._gradient_bounds[key] = bound
+        return self._gradient_bounds[key]
 
     def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """``(elevation_m, obstacle, valid, resolution_m)``: the plain arrays kernels take."""

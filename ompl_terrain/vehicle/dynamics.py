@@ -24,6 +24,13 @@ import numpy as np
 from numba import njit
 
 from ompl_terrain.terrain.queries import elevation_at, gradient_at
+from ompl_terrain.vehicle import envelope as env
+from ompl_terrain.vehicle.envelope import (  # noqa: F401 (re-exported)
+    LATERAL,
+    RUNAWAY,
+    STEP,
+    TIP_OVER,
+)
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m, wrap_angle
 from ompl_terrain.vehicle.longitudinal import (
     advance_distance,
@@ -34,11 +41,22 @@ from ompl_terrain.vehicle.longitudinal import (
 )
 from ompl_terrain.vehicle.params import (
     P_DRAG,
+    P_ENVELOPE,
+    P_GRAVITY,
     P_MASS,
+    P_MAX_STEP,
     P_REAR_TO_CG,
+    P_ROLLING,
+    P_TAN_PITCH_DOWN,
+    P_TAN_PITCH_UP,
+    P_TAN_ROLL,
+    P_TORQUE,
+    P_TRACK,
     P_VMAX,
     P_VREV_MAX,
+    P_WHEEL_RADIUS,
     P_WHEELBASE,
+    P_WHEELS,
 )
 
 MODE_PAPER = 0
@@ -56,8 +74,12 @@ OBSTACLE = 2
 OFF_MAP = 3
 INVALID_CELL = 4
 CANNOT_STOP = 5
+# RUNAWAY = 6, LATERAL = 7, TIP_OVER = 8, STEP = 9: the envelope's (ompl_terrain.vehicle.envelope)
 
-STATUS_NAMES = ("ok", "stall", "obstacle", "off-map", "invalid cell", "cannot stop")
+STATUS_NAMES = ("ok", "stall", "obstacle", "off-map", "invalid cell", "cannot stop",
+                "runaway (brakes cannot hold the speed cap)",
+                "side force (beyond traction or the arc's speed cap)",
+                "tip-over (pitch, roll or wheel load)", "step (a wheel rises or drops too far)")
 
 
 @njit(cache=True, inline="always")
@@ -172,13 +194,15 @@ def simulate_arc(
     arc_m: float,
     substep_m: float,
     mode: int,
+    grad_bound: float = math.inf,
 ) -> tuple[int, float, float, float, float, float, bool]:
     """Drive a primitive of horizontal arc ``arc_m`` (m) at full torque from speed ``speed``.
 
     ``direction`` is +1 forward or -1 reverse; ``speed >= 0`` (m/s) is along that direction.
     The pose is checked for obstacles, invalid cells and the map edge every ``substep_m``
     (m, horizontal) in both modes. Returns
-    ``(status, x, y, yaw, speed_end, time_s, speed_cap_used)``.
+    ``(status, x, y, yaw, speed_end, time_s, speed_cap_used)``. ``grad_bound``: see
+    :func:`simulate_arc_stepped`.
     """
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
     n_sub = max(1, int(math.ceil(arc_m / substep_m - 1e-9)))
@@ -189,7 +213,7 @@ def simulate_arc(
     return simulate_arc_stepped(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, n_sub, sigma, 1.0 - 2.0 * sin_half * sin_half,
-        2.0 * sin_half * cos_half, cos_half, sin_half, mode, True)
+        2.0 * sin_half * cos_half, cos_half, sin_half, mode, True, grad_bound)
 
 
 @njit(cache=True, inline="always")
@@ -215,6 +239,7 @@ def simulate_arc_stepped(
     sin_half: float,
     mode: int,
     check_cells: bool,
+    grad_bound: float = math.inf,
 ) -> tuple[int, float, float, float, float, float, bool]:
     """:func:`simulate_arc` with the trigonometry precomputed (the search's hot path).
 
@@ -224,13 +249,22 @@ def simulate_arc_stepped(
     heading vector, exactly the circle of :func:`~ompl_terrain.vehicle.kinematics.advance_arc`.
     ``check_cells=False`` skips the per-substep cell checks: only for a caller that knows no
     blocked cell lies within reach (the search, from the map's clearance), where every check
-    would pass.
+    would pass. ``grad_bound`` (m/m) bounds the terrain gradient within reach of the
+    primitive (the search's, from :meth:`TerrainMap.max_gradient_within`): the paper mode
+    skips the envelope's per-substep wheel evaluation where that proves it cannot matter.
+
+    With the envelope on, the speed cap is also the arc's side-force cap, and a start speed
+    above it fails (``LATERAL``): the caller brakes first (:func:`simulate_brake`).
     """
     m = p[P_MASS]
     b = p[P_DRAG]
     v_cap = _speed_cap(p, direction)
     arc_m = abs(sigma) * n_sub
     yaw_end = yaw + kappa * sigma * n_sub
+    if p[P_ENVELOPE] != 0.0:
+        return _env_arc(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw, speed,
+                        direction, kappa, n_sub, sigma, cos_step, sin_step, cos_half, sin_half,
+                        yaw_end, mode, check_cells, grad_bound)
     xi, yi = x, y
     nrows, ncols = obstacle.shape
     if mode == MODE_PAPER:
@@ -306,6 +340,400 @@ def simulate_arc_stepped(
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
 
 
+# --- the envelope profile ----------------------------------------------------------------
+# With any envelope limit on (p[P_ENVELOPE] != 0) every motion runs through _env_piece at each
+# substep: the body's wheels on the DTM give the slope, pitch and roll; the friction circle
+# bounds the tyre force; holding the speed cap, load transfer, tip-over and steps are checked.
+# With every limit off the functions below are never called and the paper's model runs
+# unchanged (bit for bit).
+
+
+@njit(cache=True, inline="always")
+def _entry_status(p: np.ndarray, direction: int, kappa: float, speed: float) -> int:
+    """LATERAL when the vehicle enters an arc faster than its side-force cap (it must brake
+    before the arc; see :func:`simulate_brake`), else OK."""
+    cap = env.arc_speed_cap(p, direction, kappa)
+    if speed > cap * (1.0 + 1e-9) + 1e-12 and cap < _speed_cap(p, direction):
+        return LATERAL
+    return OK
+
+
+@njit(cache=True, inline="always")
+def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: int,
+               kappa: float, u_along: float, v0: float, v_cap: float, run_m: float,
+               xe: float, ye: float, ce: float, se: float, z0fl: float, z0fr: float,
+               z0rl: float, z0rr: float
+               ) -> tuple[int, float, bool, float, float, bool, float, float, float, float,
+                          float]:
+    """One substep of horizontal run ``run_m`` (m) ending at pose ``(xe, ye)``, heading
+    ``(ce, se)``, from speed ``v0`` under torque command ``u_along`` (signed along travel),
+    the start's wheel heights ``z0*`` given.
+
+    Returns ``(status, A, reached, v1, time_s, capped, sec θ, zfl, zfr, zrl, zrr)``: the net
+    force A (N) the substep integrates, the closed-form motion over the whole substep at the
+    speed cap ``v_cap`` (``reached`` False when it comes to rest first), and the end's wheel
+    heights for the next substep. A status other than OK is the first limit broken.
+    """
+    zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xe, ye, ce, se)
+    tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+    st = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr, zrl - z0rl,
+                             zrr - z0rr)
+    if st != OK:
+        return st, 0.0, False, 0.0, 0.0, False, 1.0, zfl, zfr, zrl, zrr
+    z_mean0 = 0.25 * (z0fl + z0fr + z0rl + z0rr)
+    z_mean1 = 0.25 * (zfl + zfr + zrl + zrr)
+    tan_t = env.body_slope(p, z_mean0, z_mean1, tan_pitch, direction, run_m)
+    sec_t = math.sqrt(1.0 + tan_t * tan_t)
+    cos_t = 1.0 / sec_t
+    sin_t = tan_t / sec_t
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    g = p[P_GRAVITY]
+    f_z, g_lat = env.specific_forces(p, cos_t, tan_roll)
+    # Rolling resistance on the true normal force (the paper's m g cos θ, times cos φ).
+    rolling = m * f_z * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+    gravity = m * g * sin_t
+    f_y0 = v0 * v0 * kappa + g_lat
+    free = env.free_long_force(p, f_z, f_y0)
+    if free < 0.0:
+        return LATERAL, 0.0, False, 0.0, 0.0, False, sec_t, zfl, zfr, zrl, zrr
+    force, bound = env.tyre_force(p, u_along, free)
+    a_n = force - rolling - gravity
+    s = run_m * sec_t
+    reached, v1, t, capped = advance_distance(m, b, a_n, v0, s, v_cap)
+    f_y_hi = f_y0
+    if reached and v1 > v0 and kappa != 0.0:
+        f_y1 = v1 * v1 * kappa + g_lat
+        if abs(f_y1) > abs(f_y0):
+            f_y_hi = f_y1
+            free = env.free_long_force(p, f_z, f_y1)
+            if free < 0.0:
+                return LATERAL, 0.0, False, 0.0, 0.0, False, sec_t, zfl, zfr, zrl, zrr
+            force1, bound1 = env.tyre_force(p, u_along, free)
+            if bound1 and abs(force1) < abs(force):
+                # At the (higher) end speed the turn takes more of the grip than the drive
+                # left it: drive the substep again on what is left then.
+                force = force1
+                a_n = force - rolling - gravity
+                reached, v1, t, capped = advance_distance(m, b, a_n, v0, s, v_cap)
+    fx_worst = force - rolling
+    if capped:
+        # Held at the cap: the tyres give exactly what balances the slope, rolling and drag.
+        hold = rolling + gravity + b * v_cap * v_cap
+        f_y_cap = v_cap * v_cap * kappa + g_lat
+        if abs(f_y_cap) > abs(f_y_hi):
+            f_y_hi = f_y_cap
+        st = env.hold_status(p, f_z, f_y_cap, hold)
+        if st != OK:
+            return st, a_n, reached, v1, t, capped, sec_t, zfl, zfr, zrl, zrr
+        if abs(hold - rolling) > abs(fx_worst):
+            fx_worst = hold - rolling
+    st = env.load_status(p, f_z, direction * fx_worst / m, f_y_hi)
+    return st, a_n, reached, v1, t, capped, sec_t, zfl, zfr, zrl, zrr
+
+
+@njit(cache=True)
+def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
+             p: np.ndarray, x: float, y: float, cos_yaw: float, sin_yaw: float, speed: float,
+             direction: int, kappa: float, n_sub: int, sigma: float, cos_step: float,
+             sin_step: float, cos_half: float, sin_half: float, yaw_end: float, mode: int,
+             check_cells: bool, grad_bound: float
+             ) -> tuple[int, float, float, float, float, float, bool]:
+    """:func:`simulate_arc_stepped` with the envelope (see there)."""
+    v_cap = env.arc_speed_cap(p, direction, kappa)
+    st = _entry_status(p, direction, kappa, speed)
+    if st != OK:
+        return st, x, y, yaw_end, 0.0, 0.0, False
+    if speed > v_cap:
+        speed = v_cap
+    if mode == MODE_PAPER:
+        return _env_arc_paper(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw,
+                              speed, direction, kappa, n_sub, sigma, cos_step, sin_step,
+                              cos_half, sin_half, yaw_end, check_cells, grad_bound, v_cap)
+    nrows, ncols = obstacle.shape
+    ds = abs(sigma)
+    xi, yi = x, y
+    pi, pj = _cell_index(res, nrows, ncols, xi, yi)
+    half = 0.5 * kappa * sigma
+    chord = sigma * sin_half / half if half != 0.0 else sigma
+    # The chord of a substep along its mean heading, turned by kappa*sigma per substep.
+    dx = chord * (cos_yaw * cos_half - sin_yaw * sin_half)
+    dy = chord * (sin_yaw * cos_half + cos_yaw * sin_half)
+    z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, xi, yi, cos_yaw, sin_yaw)
+    v = speed
+    t_total = 0.0
+    capped = False
+    for _ in range(n_sub):
+        px, py = xi, yi
+        xi += dx
+        yi += dy
+        dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        cos_yaw, sin_yaw = (cos_yaw * cos_step - sin_yaw * sin_step,
+                            sin_yaw * cos_step + cos_yaw * sin_step)
+        if check_cells:
+            st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
+                                         xi, yi)
+            if st != OK:
+                return st, xi, yi, yaw_end, 0.0, 0.0, False
+        st, _a, reached, v, t, cap_here, _sec, z0fl, z0fr, z0rl, z0rr = _env_piece(
+            elevation_m, res, p, direction, kappa, 1.0, v, v_cap, ds, xi, yi, cos_yaw, sin_yaw,
+            z0fl, z0fr, z0rl, z0rr)
+        if st != OK:
+            return st, xi, yi, yaw_end, 0.0, 0.0, False
+        if not reached:
+            return STALL, xi, yi, yaw_end, 0.0, 0.0, False
+        t_total += t
+        capped = capped or cap_here
+    return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
+
+
+@njit(cache=True, inline="always")
+def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
+                  cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
+                  g_lat_hi: float) -> tuple[int, float, float, bool, float]:
+    """The paper mode's one closed-form piece over slope length ``s`` within traction: the
+    normal force at roll cosine ``cos_roll``, the side force of the turn plus the lateral
+    gravity in ``[g_lat_lo, g_lat_hi]`` that loads the tyres most. Returns
+    ``(status, v1, time_s, capped, free_n)``, ``free_n`` the friction left at the highest
+    speed (for the caller's check that the roll could not matter)."""
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    g = p[P_GRAVITY]
+    rolling = m * g * cos_t * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+    gravity = m * g * sin_t
+    f_z = g * cos_t * cos_roll
+    turn = speed * speed * kappa
+    free = env.free_long_force(p, f_z, max(abs(turn + g_lat_lo), abs(turn + g_lat_hi)))
+    if free < 0.0:
+        return LATERAL, 0.0, 0.0, False, free
+    force, bound = env.tyre_force(p, 1.0, free)
+    reached, v1, t, capped = advance_distance(m, b, force - rolling - gravity, speed, s, v_cap)
+    if reached and v1 > speed and kappa != 0.0:
+        turn = v1 * v1 * kappa
+        free = env.free_long_force(p, f_z, max(abs(turn + g_lat_lo), abs(turn + g_lat_hi)))
+        if free < 0.0:
+            return LATERAL, 0.0, 0.0, False, free
+        force1, bound1 = env.tyre_force(p, 1.0, free)
+        if bound1 and force1 < force:
+            force = force1
+            reached, v1, t, capped = advance_distance(m, b, force - rolling - gravity, speed,
+                                                      s, v_cap)
+    if not reached:
+        return STALL, 0.0, 0.0, False, free
+    if capped:
+        turn = v_cap * v_cap * kappa
+        f_y_cap = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
+        st = env.hold_status(p, f_z, f_y_cap, rolling + gravity + b * v_cap * v_cap)
+        if st != OK:
+            return st, 0.0, 0.0, False, free
+        free = min(free, env.free_long_force(p, f_z, f_y_cap))
+    return OK, v1, t, capped, free
+
+
+@njit(cache=True)
+def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
+                   res: float, p: np.ndarray, x: float, y: float, cos_yaw: float,
+                   sin_yaw: float, speed: float, direction: int, kappa: float, n_sub: int,
+                   sigma: float, cos_step: float, sin_step: float, cos_half: float,
+                   sin_half: float, yaw_end: float, check_cells: bool, grad_bound: float,
+                   v_cap: float) -> tuple[int, float, float, float, float, float, bool]:
+    """The paper mode under the envelope: the paper's one slope per primitive (eq. 9, from
+    the reference point's end elevations) for the speed, within traction; the wheel geometry
+    (tilt, steps) and the roll that loads the tyres sideways from the four wheels at every
+    substep.
+
+    ``grad_bound`` (m/m, inf when unknown) bounds the terrain gradient within reach of the
+    primitive. The wheels are skipped where it proves their answers cannot matter: tilt and
+    steps are then within their limits (mean value theorem), and the friction left with the
+    worst roll the bound allows still exceeds what the drive and the brakes at the cap ask
+    (so traction never binds and the roll changes nothing). The verdicts and speeds are the
+    same as with the wheels evaluated (a test checks it)."""
+    nrows, ncols = obstacle.shape
+    ds = abs(sigma)
+    half = 0.5 * kappa * sigma
+    chord = sigma * sin_half / half if half != 0.0 else sigma
+    dx0 = chord * (cos_yaw * cos_half - sin_yaw * sin_half)
+    dy0 = chord * (sin_yaw * cos_half + cos_yaw * sin_half)
+    # Positions and cells first (the paper's model needs only the end point).
+    xi, yi = x, y
+    dx, dy = dx0, dy0
+    pi, pj = _cell_index(res, nrows, ncols, xi, yi)
+    for _ in range(n_sub):
+        px, py = xi, yi
+        xi += dx
+        yi += dy
+        dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        if check_cells:
+            st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
+                                         xi, yi)
+            if st != OK:
+                return st, xi, yi, yaw_end, 0.0, 0.0, False
+    arc_m = ds * n_sub
+    dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
+    s = math.sqrt(dh * dh + arc_m * arc_m)
+    cos_t = arc_m / s
+    sin_t = dh / s
+    # Could the wheels change anything? Geometry: within its limits below the safe gradient.
+    reach = math.hypot(max(p[P_WHEELBASE] - p[P_REAR_TO_CG], p[P_REAR_TO_CG]),
+                       0.5 * p[P_TRACK])
+    safe = min(p[P_TAN_PITCH_UP], p[P_TAN_PITCH_DOWN], p[P_TAN_ROLL],
+               p[P_MAX_STEP] / (ds * (1.0 + abs(kappa) * reach)))
+    need_geometry = grad_bound > safe
+    need_roll = False
+    if not env.traction_on(p):
+        st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t, 1.0,
+                                                 0.0, 0.0)
+    elif grad_bound < math.inf:
+        # With the worst roll the bound allows: when the drive is still not limited by grip
+        # and the cap still held, the true roll (smaller) gives this same motion.
+        sec_b = math.sqrt(1.0 + grad_bound * grad_bound)
+        g_b = p[P_GRAVITY] * grad_bound / sec_b
+        st, v1, t, capped, free_b = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
+                                                  1.0 / sec_b, -g_b, g_b)
+        drive = p[P_WHEELS] * p[P_TORQUE] / p[P_WHEEL_RADIUS]
+        need_roll = not (st == OK and 0.25 * p[P_WHEELS] * free_b >= drive)
+    else:
+        need_roll = True
+        st, v1, t, capped = OK, 0.0, 0.0, False
+    if not (need_geometry or need_roll):
+        if st != OK:
+            return st, xi, yi, yaw_end, 0.0, 0.0, False
+        return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
+    # The wheels at every substep.
+    g_lat_lo = g_lat_hi = 0.0
+    cos_roll = 1.0
+    xw, yw = x, y
+    dx, dy = dx0, dy0
+    z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw, sin_yaw)
+    for _ in range(n_sub):
+        xw += dx
+        yw += dy
+        dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        cos_yaw, sin_yaw = (cos_yaw * cos_step - sin_yaw * sin_step,
+                            sin_yaw * cos_step + cos_yaw * sin_step)
+        zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw, sin_yaw)
+        tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+        st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
+                                   zrl - z0rl, zrr - z0rr)
+        if st_g != OK:
+            return st_g, xw, yw, yaw_end, 0.0, 0.0, False
+        z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+        sec_r = math.sqrt(1.0 + tan_roll * tan_roll)
+        g_lat = p[P_GRAVITY] * tan_roll / sec_r
+        g_lat_lo = min(g_lat_lo, g_lat)
+        g_lat_hi = max(g_lat_hi, g_lat)
+        cos_roll = min(cos_roll, 1.0 / sec_r)
+    if need_roll:
+        st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
+                                                 cos_roll, g_lat_lo, g_lat_hi)
+    if st != OK:
+        return st, xi, yi, yaw_end, 0.0, 0.0, False
+    return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
+
+
+@njit(cache=True)
+def _brake_distance_m(m: float, b: float, a_n: float, v0: float, v1: float) -> float:
+    """Slope length (m) to slow from ``v0`` to ``v1`` under ``A < 0``:
+    (m/2b) ln((b v0² − A) / (b v1² − A))."""
+    return m / (2.0 * b) * math.log((b * v0 * v0 - a_n) / (b * v1 * v1 - a_n))
+
+
+@njit(cache=True, inline="always")
+def simulate_brake_stepped(
+    elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
+    p: np.ndarray, x: float, y: float, yaw: float, c_yaw: float, s_yaw: float, speed: float,
+    direction: int, kappa: float, sigma: float, c_step: float, s_step: float, c_half: float,
+    s_half: float, target_speed: float
+) -> tuple[int, float, float, float, float]:
+    """Brake at full service brakes within traction along the current arc from ``speed`` to
+    ``target_speed`` (m/s, 0 = a stop). Substeps of signed arc ``sigma``; returns
+    ``(status, x, y, yaw, time_s)``, ``CANNOT_STOP`` when the brakes cannot slow it."""
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    ds = abs(sigma)
+    half = 0.5 * kappa * sigma
+    chord = sigma * s_half / half if half != 0.0 else sigma
+    dx = chord * (c_yaw * c_half - s_yaw * s_half)
+    dy = chord * (s_yaw * c_half + c_yaw * s_half)
+    z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y, c_yaw, s_yaw)
+    v = speed
+    t_total = 0.0
+    xi, yi = x, y
+    travelled = 0.0
+    for _ in range(100000):
+        x0, y0 = xi, yi
+        xn, yn = xi + dx, yi + dy
+        c1 = c_yaw * c_step - s_yaw * s_step
+        s1 = s_yaw * c_step + c_yaw * s_step
+        st, a_n, reached, v1, t, _cap, sec_t, zfl, zfr, zrl, zrr = _env_piece(
+            elevation_m, res, p, direction, kappa, -1.0, v, math.inf, ds, xn, yn, c1, s1,
+            z0fl, z0fr, z0rl, z0rr)
+        if st != OK:
+            return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
+        if a_n >= 0.0:
+            return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
+        s_piece = ds * sec_t
+        s_target = _brake_distance_m(m, b, a_n, v, target_speed)
+        if s_target <= s_piece:
+            t_total += time_over_distance(m, b, a_n, v, target_speed, s_target)
+            travelled += s_target / sec_t * direction
+            xi, yi, yaw1 = advance_arc(x, y, yaw, travelled, kappa)
+            st = segment_status(obstacle, valid, res, x0, y0, xi, yi)
+            if st != OK:
+                return st, xi, yi, yaw1, 0.0
+            return OK, xi, yi, wrap_angle(yaw1), t_total
+        xi, yi = xn, yn
+        dx, dy = dx * c_step - dy * s_step, dx * s_step + dy * c_step
+        c_yaw, s_yaw = c1, s1
+        z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+        travelled += sigma
+        st = segment_status(obstacle, valid, res, x0, y0, xi, yi)
+        if st != OK:
+            return st, xi, yi, yaw + kappa * travelled, 0.0
+        v = v1
+        t_total += t
+    return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
+
+
+@njit(cache=True)
+def simulate_brake(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    x: float,
+    y: float,
+    yaw: float,
+    speed: float,
+    direction: int,
+    steering_rad: float,
+    substep_m: float,
+    target_speed: float,
+) -> tuple[int, float, float, float, float]:
+    """Brake along the current arc from ``speed`` to ``target_speed`` (m/s): before an arc
+    whose side-force cap is below the speed (:func:`arc_speed_cap_of`), or to rest (0).
+    Returns ``(status, x, y, yaw, time_s)``; with the paper's model only stops exist."""
+    if target_speed <= 0.0:
+        return simulate_stop(elevation_m, obstacle, valid, res, p, x, y, yaw, speed,
+                             direction, steering_rad, substep_m)
+    if speed <= target_speed:
+        return OK, x, y, yaw, 0.0
+    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    sigma = substep_m * direction
+    return simulate_brake_stepped(
+        elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
+        direction, kappa, sigma, math.cos(kappa * sigma), math.sin(kappa * sigma),
+        math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma), target_speed)
+
+
+@njit(cache=True)
+def arc_speed_cap_of(p: np.ndarray, direction: int, steering_rad: float) -> float:
+    """Speed cap (m/s) on the arc of steering ``steering_rad`` in ``direction``."""
+    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    return env.arc_speed_cap(p, direction, kappa)
+
+
 @njit(cache=True)
 def simulate_stop(
     elevation_m: np.ndarray,
@@ -363,6 +791,10 @@ def simulate_stop_stepped(
     of the start heading."""
     if speed <= 0.0:
         return OK, x, y, yaw, 0.0
+    if p[P_ENVELOPE] != 0.0:
+        return simulate_brake_stepped(elevation_m, obstacle, valid, res, p, x, y, yaw, c_yaw,
+                                      s_yaw, speed, direction, kappa, sigma, c_step, s_step,
+                                      c_half, s_half, 0.0)
     m = p[P_MASS]
     b = p[P_DRAG]
     substep_m = abs(sigma)
@@ -438,6 +870,9 @@ def propagate(
     it stays put and the status is ``STALL``. The pose is checked after every substep; on the
     first bad one the motion stops there with that status. Returns ``(status, x, y, yaw, v)``.
     """
+    if p[P_ENVELOPE] != 0.0:
+        return _env_propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v, steering_rad,
+                              torque_command, duration_s)
     m = p[P_MASS]
     b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
@@ -497,6 +932,111 @@ def propagate(
                 x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
                 v = v1 * direction
                 remaining -= tau
+        st = segment_status(obstacle, valid, res, x0, y0, x, y)
+        if st != OK:
+            return st, x, y, wrap_angle(yaw), v
+    return OK, x, y, wrap_angle(yaw), v
+
+
+@njit(cache=True)
+def _env_propagate(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    x: float,
+    y: float,
+    yaw: float,
+    v: float,
+    steering_rad: float,
+    torque_command: float,
+    duration_s: float,
+) -> tuple[int, float, float, float, float]:
+    """:func:`propagate` with the envelope: the same substeps and closed-form pieces, each
+    through :func:`_env_piece` (a substep cut short by the duration takes the forces and
+    checks of the whole substep, as the search, which always drives whole ones, does; a
+    sliver under 1 µm takes those of the substep before)."""
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    remaining = duration_s if math.isfinite(duration_s) else 0.0
+    z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y, math.cos(yaw),
+                                               math.sin(yaw))
+    a_prev = math.nan
+    cos_prev = 1.0
+    for _ in range(10000000):
+        if remaining <= 1e-12:
+            break
+        if v > 0.0:
+            direction = 1
+        elif v < 0.0:
+            direction = -1
+        elif torque_command > 0.0:
+            direction = 1
+        elif torque_command < 0.0:
+            direction = -1
+        else:
+            return STALL, x, y, wrap_angle(yaw), 0.0
+        speed = abs(v)
+        st = _entry_status(p, direction, kappa, speed)
+        if st != OK:
+            return st, x, y, wrap_angle(yaw), v
+        x0, y0 = x, y
+        u_along = torque_command * direction
+        v_cap = env.arc_speed_cap(p, direction, kappa)
+        if speed > v_cap:
+            speed = v_cap
+        sigma = SUBSTEP_M * direction
+        if remaining * max(speed, v_cap) < 1e-6 and a_prev == a_prev and speed > 0.0:
+            # A sliver of a substep (re-timing by bisection ends a primitive ~1e-9 s past its
+            # last whole substep): it moves on the forces of the substep before, rather than
+            # judging the whole 0.25 m ahead that the search, which drove whole substeps,
+            # never looked at.
+            v1, dist, _ = advance_time(m, b, a_prev, speed, remaining, v_cap)
+            x, y, yaw = advance_arc(x, y, yaw, dist * cos_prev * direction, kappa)
+            st = segment_status(obstacle, valid, res, x0, y0, x, y)
+            return st, x, y, wrap_angle(yaw), v1 * direction
+        xe, ye, yawe = advance_arc(x, y, yaw, sigma, kappa)
+        st, a_n, reached, v1, tau, _c, sec_t, zfl, zfr, zrl, zrr = _env_piece(
+            elevation_m, res, p, direction, kappa, u_along, speed, v_cap, SUBSTEP_M, xe, ye,
+            math.cos(yawe), math.sin(yawe), z0fl, z0fr, z0rl, z0rr)
+        if st != OK:
+            return st, x, y, wrap_angle(yaw), v
+        a_prev = a_n
+        cos_prev = 1.0 / sec_t
+        cos_t = 1.0 / sec_t
+        s_piece = SUBSTEP_M * sec_t
+        if speed == 0.0 and a_n <= 0.0:
+            return STALL, x, y, wrap_angle(yaw), 0.0
+        if a_n < 0.0 and stopping_distance_m(m, b, a_n, speed) <= s_piece:
+            s_stop = stopping_distance_m(m, b, a_n, speed)
+            t_stop = time_over_distance(m, b, a_n, speed, 0.0, s_stop)
+            if t_stop >= remaining:
+                v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+                x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+                st = segment_status(obstacle, valid, res, x0, y0, x, y)
+                return st, x, y, wrap_angle(yaw), v1 * direction
+            x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
+            z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y, math.cos(yaw),
+                                                       math.sin(yaw))
+            v = 0.0
+            remaining -= t_stop
+        elif not reached:
+            x, y, yaw = xe, ye, yawe
+            z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+            v = 0.0
+            remaining -= time_over_distance(m, b, a_n, speed, 0.0, s_piece)
+        elif tau >= remaining:
+            v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+            x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+            st = segment_status(obstacle, valid, res, x0, y0, x, y)
+            return st, x, y, wrap_angle(yaw), v1 * direction
+        else:
+            x, y, yaw = xe, ye, yawe
+            z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+            v = v1 * direction
+            remaining -= tau
         st = segment_status(obstacle, valid, res, x0, y0, x, y)
         if st != OK:
             return st, x, y, wrap_angle(yaw), v
@@ -592,11 +1132,13 @@ def time_to_drive(
     arc_m: float,
     dt_max_s: float,
     guess_s: float,
+    target_speed_m_s: float = 0.0,
 ) -> tuple[int, float]:
     """Duration (s) for which control ``(δ, u = ±1)`` from ``(x, y, ψ, v)`` covers the signed
     horizontal arc ``arc_m`` under :func:`propagate_control` — so that replaying the control
     for that duration ends where the primitive ends. A braking control (``u`` opposing ``v``)
-    with ``arc_m = 0`` asks instead for the time to come to rest. Bisection to 1e-9 s.
+    with ``arc_m = 0`` asks instead for the time to slow to ``target_speed_m_s`` (0: to come
+    to rest). Bisection to 1e-9 s.
     Returns ``(status, duration_s)``; a status other than OK means the motion fails first.
     """
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
@@ -610,7 +1152,7 @@ def time_to_drive(
         if st != OK:
             return st, False
         if stopping:
-            return OK, v1 * sign <= 0.0
+            return OK, v1 * sign <= target_speed_m_s
         return OK, _arc_travelled(x, y, yaw, x1, y1, yaw1, kappa) * sign >= abs(arc_m)
 
     lo = 0.0

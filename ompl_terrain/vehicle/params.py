@@ -23,7 +23,45 @@ P_VMAX = 9
 P_VREV_MAX = 10
 P_BRAKE = 11
 P_WHEELS = 12
-N_PARAMS = 13
+# The envelope (see ``ompl_terrain.vehicle.envelope``): derived limits, 0 or inf when off.
+P_ENVELOPE = 13  # bit mask of the ENV_* limits that are on; 0 = the paper's model exactly
+P_MU = 14  # friction coefficient (inf when the traction limit is off)
+P_TRACK = 15
+P_CG_HEIGHT = 16
+P_TAN_PITCH_UP = 17  # tan of the nose-up (front wheels unload) tip-over limit / safety
+P_TAN_PITCH_DOWN = 18  # tan of the nose-down (rear wheels unload) limit
+P_TAN_ROLL = 19
+P_A_LAT_MAX = 20  # lateral acceleration cap (m/s²; inf when the side-force limit is off)
+P_MAX_STEP = 21  # largest rise or drop of one wheel over one substep (m; inf when off)
+P_SAFETY = 22
+N_PARAMS = 23
+
+# Bits of P_ENVELOPE.
+ENV_TRACTION = 1
+ENV_BRAKING = 2
+ENV_SIDE_FORCE = 4
+ENV_TIP_OVER = 8
+ENV_STEP = 16
+ENV_EXACT_SLOPE = 32
+
+_LIMIT_FLAGS = (("traction_limit", ENV_TRACTION), ("braking_limit", ENV_BRAKING),
+                ("side_force_limit", ENV_SIDE_FORCE), ("tip_over_limit", ENV_TIP_OVER),
+                ("step_limit", ENV_STEP), ("exact_substep_slope", ENV_EXACT_SLOPE))
+
+FRICTION_COEFFS = {
+    "asphalt, dry": 0.8,
+    "gravel": 0.6,
+    "dirt, dry": 0.6,
+    "grass, dry": 0.45,
+    "grass, wet": 0.3,
+    "mud": 0.25,
+}
+"""Typical peak tyre-ground friction coefficients μ (dimensionless). Sources: Wong, *Theory
+of Ground Vehicles* (4th ed., 2008), Table 1.4 (asphalt dry 0.8-0.9, gravel 0.6, earth road
+dry 0.68, wet 0.55); Gillespie, *Fundamentals of Vehicle Dynamics* (1992), ch. 10; grass and
+mud from the ranges of Wong Table 2.6 (sandy loam, clay) and of tractive-performance tests
+of small UGVs, e.g. Iagnemma & Dubowsky, *Mobile Robots in Rough Terrain* (2004). The
+default, 0.6, is dry dirt or gravel."""
 
 
 @dataclass(frozen=True)
@@ -32,6 +70,14 @@ class VehicleParams:
 
     Defaults are the source paper's Table 2 vehicle; ``max_speed_m_s``,
     ``max_reverse_speed_m_s`` and ``braking_decel_m_s2`` are ours (the paper leaves them open).
+
+    On top of the paper's model an *envelope* of physical limits is on by default: traction
+    (friction circle), brakes that must hold the speed cap, a side-force speed cap on arcs,
+    static tip-over over the four wheels with load transfer, a wheel step limit and exact
+    per-substep slopes. :meth:`paper` switches all of it off. The body defaults (track
+    1.2 m, centre of gravity 0.5 m high) are a small 500 kg utility UGV of the paper's 1.5 m
+    wheelbase: e.g. Clearpath Warthog (track 1.1 m, 0.53 m tall CG class), Polaris Ranger
+    class side-by-sides (track 1.2-1.3 m, CG about 0.5-0.6 m).
     """
 
     mass_kg: float = 500.0
@@ -55,19 +101,90 @@ class VehicleParams:
     max_speed_m_s: float = 5.0
     """Forward speed cap v_max (m/s): the vehicle brakes to hold it; heuristics divide by it.
     Above the default vehicle's flat-ground terminal speed (4.02 m/s), so it binds downhill."""
-    max_reverse_speed_m_s: float = 5.0
-    """Reverse speed cap (m/s); the same as forward by default (the paper treats both alike)."""
+    max_reverse_speed_m_s: float = 2.0
+    """Reverse speed cap (m/s). Slower than forward: a vehicle's sensors and its driver face
+    forward, and robot stacks limit reverse the same way (Nav2's MPPI controller defaults to
+    0.35 m/s back against 0.5 forward; its Smac planner and PythonRobotics' hybrid A* both
+    penalise reverse 2x or more). The paper treats both alike (:meth:`paper`: 5 m/s)."""
     braking_decel_m_s2: float = 3.0
     """Deceleration (m/s²) used when the vehicle must stop (direction change, goal stop)."""
     n_driven_wheels: int = 4
     """Driven wheels (4 for the paper's 4WD car); the drive force is n · M_m / r."""
 
+    # --- the envelope: what a real vehicle cannot do (each limit on, each switchable) ----
+    friction_coeff: float = 0.6
+    """Tyre-ground friction coefficient μ (friction circle: drive, brake and side force
+    together at most μN). 0.6 is dry dirt or gravel; see :data:`FRICTION_COEFFS`."""
+    track_width_m: float = 1.2
+    """Track width t (m), wheel centre to wheel centre across the vehicle."""
+    cg_height_m: float = 0.5
+    """Height h of the centre of gravity above the ground (m)."""
+    stability_safety_factor: float = 1.5
+    """Divides the static tip-over angles and the roll-over lateral acceleration (>= 1)."""
+    max_step_m: float = 0.2
+    """Largest rise or drop (m) of one wheel's contact point over one substep (0.25 m of
+    travel): about the wheel radius, the highest kerb a pushed rigid wheel can mount."""
+    traction_limit: bool = True
+    """Drive and brake forces limited by the friction circle; sliding sideways fails."""
+    braking_limit: bool = True
+    """Brakes give at most ``braking_decel_m_s2`` within traction: a speed cap they cannot
+    hold downhill (runaway) or a stop they cannot make is infeasible."""
+    side_force_limit: bool = True
+    """Speed on an arc of curvature κ at most sqrt(a_lat,max / κ), a_lat,max the smaller of
+    μ g and the roll-over acceleration g (t/2) / h / safety factor."""
+    tip_over_limit: bool = True
+    """Pitch and roll of the plane through the four wheel contacts below the tip-over angles
+    atan(l_r / h) (nose up), atan((l - l_r) / h) (nose down), atan((t/2) / h), each divided
+    by the safety factor; and every wheel keeps a positive normal force under load transfer."""
+    step_limit: bool = True
+    """No wheel rises or drops more than ``max_step_m`` over one substep."""
+    exact_substep_slope: bool = True
+    """The slope a substep integrates is its exact height change (end elevations of the body),
+    not the midpoint gradient, so no bench or stall hides between samples."""
+
+    @classmethod
+    def paper(cls, **changes: float) -> VehicleParams:
+        """The source paper's model exactly: every envelope limit off and reverse as fast as
+        forward (today's results bit for bit), with ``changes`` applied."""
+        values: dict = {name: False for name, _ in _LIMIT_FLAGS}
+        values["max_reverse_speed_m_s"] = 5.0
+        values.update(changes)
+        return cls(**values)
+
+    @property
+    def profile(self) -> str:
+        """``"paper"`` when every envelope limit is off, ``"envelope"`` when all are on,
+        else ``"custom"``."""
+        flags = self.envelope_flags
+        if flags == 0:
+            return "paper"
+        return "envelope" if flags == sum(bit for _, bit in _LIMIT_FLAGS) else "custom"
+
+    @property
+    def envelope_flags(self) -> int:
+        """Bit mask of the envelope limits that are on (``ENV_*``)."""
+        return sum(bit for name, bit in _LIMIT_FLAGS if getattr(self, name))
+
     def __post_init__(self) -> None:
+        flags = {name for name, _ in _LIMIT_FLAGS}
         for f in fields(self):
             value = getattr(self, f.name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool) \
-                    or not math.isfinite(value):
+            if f.name in flags:
+                if not isinstance(value, (bool, np.bool_)):
+                    raise VehicleParamsError(
+                        f"vehicle.{f.name} must be true or false, got {value!r}")
+                continue
+            if not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or isinstance(value, (bool, np.bool_)) or not math.isfinite(value):
                 raise VehicleParamsError(f"vehicle.{f.name} must be a finite number, got {value!r}")
+        for name in ("friction_coeff", "track_width_m", "max_step_m"):
+            if getattr(self, name) <= 0:
+                raise VehicleParamsError(f"vehicle.{name} must be > 0, got {getattr(self, name)}")
+        if self.cg_height_m < 0:
+            raise VehicleParamsError(f"vehicle.cg_height_m must be >= 0, got {self.cg_height_m}")
+        if self.stability_safety_factor < 1:
+            raise VehicleParamsError(
+                f"vehicle.stability_safety_factor must be >= 1, got {self.stability_safety_factor}")
         positive = ("mass_kg", "wheelbase_m", "wheel_radius_m", "gravity_m_s2",
                     "max_speed_m_s", "max_reverse_speed_m_s", "braking_decel_m_s2")
         for name in positive:
@@ -145,13 +262,31 @@ class VehicleParams:
         return self.turning_radius_m(self.max_steering_rad)
 
     def replace(self, **changes: float) -> VehicleParams:
-        """A copy with some fields changed (validated); unknown names raise."""
+        """A copy with some fields changed (validated); unknown names raise.
+
+        ``profile="paper"`` first switches every envelope limit off and sets the paper's
+        reverse cap, ``profile="envelope"`` restores the envelope defaults; the other changes
+        then apply on top (so a scenario can say ``profile = "paper"`` and change one key).
+        """
+        changes = dict(changes)
+        profile = changes.pop("profile", None)
         known = {f.name for f in fields(self)}
         unknown = sorted(set(changes) - known)
         if unknown:
             raise VehicleParamsError(
-                f"unknown vehicle parameter(s) {unknown}; allowed: {sorted(known)}")
+                f"unknown vehicle parameter(s) {unknown}; allowed: {sorted(known | {'profile'})}")
         values = asdict(self)
+        if profile is not None:
+            if profile == "paper":
+                values.update({name: False for name, _ in _LIMIT_FLAGS})
+                values["max_reverse_speed_m_s"] = 5.0
+            elif profile == "envelope":
+                defaults = VehicleParams()
+                values.update({name: True for name, _ in _LIMIT_FLAGS})
+                values["max_reverse_speed_m_s"] = defaults.max_reverse_speed_m_s
+            else:
+                raise VehicleParamsError(
+                    f"vehicle.profile must be 'paper' or 'envelope', got {profile!r}")
         values.update(changes)
         return VehicleParams(**values)
 
@@ -171,4 +306,48 @@ class VehicleParams:
         p[P_VREV_MAX] = self.max_reverse_speed_m_s
         p[P_BRAKE] = self.braking_decel_m_s2
         p[P_WHEELS] = float(self.n_driven_wheels)
+        flags = self.envelope_flags
+        p[P_ENVELOPE] = float(flags)
+        p[P_MU] = self.friction_coeff if flags & ENV_TRACTION else math.inf
+        p[P_TRACK] = self.track_width_m
+        p[P_CG_HEIGHT] = self.cg_height_m
+        up, down, roll = self.tip_over_angles_rad()
+        s = self.stability_safety_factor
+        on = bool(flags & ENV_TIP_OVER)
+        p[P_TAN_PITCH_UP] = math.tan(up / s) if on else math.inf
+        p[P_TAN_PITCH_DOWN] = math.tan(down / s) if on else math.inf
+        p[P_TAN_ROLL] = math.tan(roll / s) if on else math.inf
+        p[P_A_LAT_MAX] = self.max_lateral_accel_m_s2() if flags & ENV_SIDE_FORCE else math.inf
+        p[P_MAX_STEP] = self.max_step_m if flags & ENV_STEP else math.inf
+        p[P_SAFETY] = s
         return p
+
+    # --- the envelope's derived limits -------------------------------------------------
+    def tip_over_angles_rad(self) -> tuple[float, float, float]:
+        """Static tip-over angles (rad), no safety factor: nose up ``atan(l_r / h)`` (the
+        front wheels unload), nose down ``atan((l - l_r) / h)``, roll ``atan((t/2) / h)``."""
+        h = self.cg_height_m
+        if h == 0.0:
+            return math.pi / 2, math.pi / 2, math.pi / 2
+        return (math.atan2(self.rear_to_cg_m, h),
+                math.atan2(self.wheelbase_m - self.rear_to_cg_m, h),
+                math.atan2(0.5 * self.track_width_m, h))
+
+    def max_lateral_accel_m_s2(self) -> float:
+        """a_lat,max (m/s²): the smaller of the tyres' μ g (when the traction limit is on) and
+        the roll-over threshold g (t/2) / h divided by the safety factor."""
+        g = self.gravity_m_s2
+        traction = self.friction_coeff * g if self.traction_limit else math.inf
+        h = self.cg_height_m
+        rollover = g * 0.5 * self.track_width_m / h / self.stability_safety_factor \
+            if h > 0 else math.inf
+        return min(traction, rollover)
+
+    def arc_speed_cap_m_s(self, steering_rad: float, reverse: bool = False) -> float:
+        """Speed cap (m/s) on the arc of steering δ: the direction's cap, and with the
+        side-force limit on, sqrt(a_lat,max / κ)."""
+        cap = self.max_reverse_speed_m_s if reverse else self.max_speed_m_s
+        r_n = self.turning_radius_m(steering_rad)
+        if self.side_force_limit and math.isfinite(r_n):
+            cap = min(cap, math.sqrt(self.max_lateral_accel_m_s2() * r_n))
+        return cap

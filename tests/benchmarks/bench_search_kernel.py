@@ -20,11 +20,24 @@ The host's speed drifts, so only runs interleaved like this compare.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import platform
 import statistics
 import time
 
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
 from ompl_terrain.scenario import load_scenario
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux), else what the platform says."""
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def main() -> None:
@@ -33,10 +46,15 @@ def main() -> None:
     parser.add_argument("--heuristic", default="eq16")
     parser.add_argument("--dynamics", default="paper")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--profile", choices=("envelope", "paper"), default=None,
+                        help="vehicle profile (code before the envelope has only the paper's)")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     terrain = scenario.terrain()
     case = scenario.case()
+    if args.profile is not None and hasattr(type(case.vehicle), "paper"):
+        case = dataclasses.replace(case, vehicle=case.vehicle.replace(profile=args.profile))
+    print(f"cpu: {cpu_model()}; profile {args.profile or 'default'}", flush=True)
     config = SearchConfig(heuristic=args.heuristic, dynamics=args.dynamics,
                           fallback_integrated=False)
     grid = None

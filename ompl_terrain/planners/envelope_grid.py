@@ -1,0 +1,34 @@
+"""The search's bound on the terrain gradient within reach of a primitive.
+
+The paper mode's search evaluates the envelope's wheels (tilt, steps, the roll that loads the
+tyres) at every substep of a primitive, unless a bound on the terrain gradient proves their
+answer cannot matter (:func:`ompl_terrain.vehicle.dynamics.simulate_arc_stepped`), as Nav2's
+Smac checks the full footprint only near obstacles. The body plane's slopes are mean height
+differences over the wheelbase and the track, and a wheel's rise over a substep a height
+difference over at most its travel, so each is at most the bound times its span (mean value
+theorem). This module gives the bound per start cell.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.params import VehicleParams
+
+
+def wheel_reach_m(vehicle: VehicleParams) -> float:
+    """Largest distance (m) from the centre of gravity to a wheel contact."""
+    ahead = max(vehicle.wheelbase_m - vehicle.rear_to_cg_m, vehicle.rear_to_cg_m)
+    return math.hypot(ahead, 0.5 * vehicle.track_width_m)
+
+
+def gradient_bound_grid(terrain: TerrainMap, vehicle: VehicleParams,
+                        primitive_length_m: float) -> np.ndarray:
+    """``float32`` per cell: a bound on |∇z| (m/m) anywhere a wheel of a primitive starting
+    in the cell can touch (the primitive's arc plus the wheels' reach plus the cell)."""
+    reach = primitive_length_m + wheel_reach_m(vehicle) + math.sqrt(2.0) * \
+        terrain.resolution_m
+    return terrain.max_gradient_within(reach)

@@ -1,0 +1,70 @@
+"""Record what Hybrid-A* returns on every bundled scenario with the paper's vehicle model.
+
+Run with any checkout on ``PYTHONPATH``: before the vehicle envelope the default vehicle *is*
+the paper's model; after it, ``VehicleParams.paper()`` (``profile = "paper"``) is meant to give
+the same results bit for bit. ``tests/data/paper_profile_reference.json`` was written by this
+script from commit abea762 (the last commit before the envelope):
+
+    PYTHONPATH=<checkout of abea762> python tests/benchmarks/paper_profile_reference.py \
+        --out tests/data/paper_profile_reference.json
+
+and ``tests/test_envelope_paper_profile.py`` compares today's code against it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+CASES = ("smoke", "quarry-floor-to-rim", "two-pits-passage", "hill-torque-sweep")
+
+
+def paper_vehicle(vehicle):
+    """The paper's model in whichever code is imported."""
+    return vehicle.replace(profile="paper") if hasattr(type(vehicle), "paper") else vehicle
+
+
+def run_case(name: str, variant: str, time_limit_s: float = 300.0) -> dict:
+    import ompl_terrain as ot
+    from ompl_terrain.compare import plan_case
+
+    scenario = ot.load_scenario(name)
+    case = scenario.case(variant)
+    case = dataclasses.replace(case, vehicle=paper_vehicle(case.vehicle))
+    result = plan_case(scenario, case, "hybrid_astar", seed=1, time_limit_s=time_limit_s)
+    path = result.path_array()
+    return {
+        "status": result.status,
+        "travel_time_s": repr(result.travel_time_s),
+        "resim_travel_time_s": repr(result.resim_travel_time_s),
+        "expanded_nodes": result.expanded_nodes,
+        "n_controls": result.n_controls,
+        "path_sha256": None if path is None else hashlib.sha256(
+            np.ascontiguousarray(path).tobytes()).hexdigest(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    import ompl_terrain as ot
+
+    out = {"module": ot.__file__, "cases": {}}
+    for name in CASES:
+        for variant in ot.load_scenario(name).variant_names():
+            key = f"{name}/{variant}"
+            out["cases"][key] = run_case(name, variant)
+            print(key, out["cases"][key], file=sys.stderr)
+    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

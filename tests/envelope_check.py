@@ -1,0 +1,135 @@
+"""An independent check of a path against the vehicle envelope, from the DTM alone.
+
+It shares no code with the simulator: the DTM is interpolated with scipy's
+``RegularGridInterpolator`` (bilinear between cell centres), the path is resampled every
+0.1 m of travel, the four wheel contacts are placed from the pose, and pitch, roll, wheel
+steps, lateral acceleration (from the steering angle by the bicycle model), the friction
+demand (longitudinal force from the speed's own rate of change) and the wheel loads are
+recomputed in numpy. Used by the tests and by ``tests/benchmarks/bench_envelope.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+
+
+def dtm_interpolator(terrain):
+    """Bilinear elevation at local (x, y), clamped to the outermost cell centres."""
+    z = terrain.elevation_m
+    res = terrain.resolution_m
+    ys = (np.arange(z.shape[0]) + 0.5) * res
+    xs = (np.arange(z.shape[1]) + 0.5) * res
+    f = RegularGridInterpolator((ys, xs), z, method="linear")
+
+    def elevation(x, y):
+        xc = np.clip(x, xs[0], xs[-1])
+        yc = np.clip(y, ys[0], ys[-1])
+        return f(np.column_stack([yc, xc]))
+    return elevation
+
+
+def resample(result, step_m: float = 0.1) -> dict[str, np.ndarray]:
+    """The path at every ``step_m`` of horizontal travel (poses, speed and the control held),
+    with its time, interpolated linearly between the re-simulated rows."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(result.x), np.diff(result.y)))])
+    keep = np.concatenate([[True], np.diff(s) > 1e-9])
+    s_u = s[keep]
+    grid = np.arange(0.0, s_u[-1], step_m)
+    idx = np.clip(np.searchsorted(s_u, grid, side="right") - 1, 0, len(s_u) - 1)
+    rows = np.flatnonzero(keep)
+    out = {"s": grid}
+    for name in ("t", "x", "y", "v"):
+        out[name] = np.interp(grid, s_u, getattr(result, name)[keep])
+    yaw = np.unwrap(result.yaw[keep])
+    out["yaw"] = np.interp(grid, s_u, yaw)
+    # The control in force over the interval ending at the next row.
+    nxt = rows[np.clip(idx + 1, 0, len(rows) - 1)]
+    out["steer"] = result.steer[nxt]
+    out["torque"] = result.torque[nxt]
+    return out
+
+
+def envelope_report(terrain, vehicle, result, step_m: float = 0.1) -> dict[str, float]:
+    """Extremes of the envelope quantities along the path, recomputed from the DTM."""
+    elev = dtm_interpolator(terrain)
+    r = resample(result, step_m)
+    x, y, yaw, v = r["x"], r["y"], r["yaw"], r["v"]
+    c, s = np.cos(yaw), np.sin(yaw)
+    lf = vehicle.wheelbase_m - vehicle.rear_to_cg_m
+    lr = vehicle.rear_to_cg_m
+    ht = vehicle.track_width_m / 2
+    wheels = {}
+    for name, ahead, left in (("fl", lf, ht), ("fr", lf, -ht), ("rl", -lr, ht),
+                              ("rr", -lr, -ht)):
+        wheels[name] = elev(x + ahead * c - left * s, y + ahead * s + left * c)
+    tan_pitch = (wheels["fl"] + wheels["fr"] - wheels["rl"] - wheels["rr"]) / (
+        2 * vehicle.wheelbase_m)
+    tan_roll = (wheels["fl"] + wheels["rl"] - wheels["fr"] - wheels["rr"]) / (
+        2 * vehicle.track_width_m)
+    direction = np.where(v < 0, -1.0, np.where(v > 0, 1.0, np.sign(r["torque"]) + (
+        r["torque"] == 0)))
+    pitch_travel = np.degrees(np.arctan(tan_pitch * direction))
+    roll = np.degrees(np.arctan(tan_roll))
+    # Wheel steps: each wheel's height change over 0.25 m of travel (the simulator's substep).
+    k = max(1, int(round(0.25 / step_m)))
+    steps = max(float(np.abs(w[k:] - w[:-k]).max()) if len(w) > k else 0.0
+                for w in wheels.values())
+    # Lateral acceleration from the steering angle (bicycle model, paper eqs. 2-3).
+    delta = r["steer"]
+    with np.errstate(divide="ignore"):
+        r_b = vehicle.wheelbase_m / np.tan(np.abs(delta))
+    kappa = np.where(delta == 0, 0.0, np.sign(delta) / np.hypot(lr, r_b))
+    a_lat = v ** 2 * kappa
+    # Friction demand over each 0.1 m interval: longitudinal force from the speed's rate.
+    g, m, b = vehicle.gravity_m_s2, vehicle.mass_kg, vehicle.drag_kg_per_m
+    speed = np.abs(v)
+    dt = np.diff(r["t"])
+    ok = dt > 1e-9
+    dvdt = np.where(ok, np.diff(speed) / np.where(ok, dt, 1.0), 0.0)
+    mid = slice(0, len(speed) - 1)
+    cos_t = 1 / np.sqrt(1 + tan_pitch[mid] ** 2)
+    sin_t = tan_pitch[mid] * direction[mid] * cos_t
+    sec_r = np.sqrt(1 + tan_roll[mid] ** 2)
+    f_z = g * cos_t / sec_r
+    g_lat = g * tan_roll[mid] / sec_r
+    v_mid = 0.5 * (speed[1:] + speed[:-1])
+    rolling = m * f_z * vehicle.rolling_resistance_m / vehicle.wheel_radius_m
+    f_x = m * dvdt + rolling + m * g * sin_t + b * v_mid ** 2
+    f_y = m * (v_mid ** 2 * kappa[mid] + g_lat)
+    use = np.hypot(f_x, f_y) / (vehicle.friction_coeff * m * f_z)
+    h = vehicle.cg_height_m
+    fx_heading = direction[mid] * (f_x - rolling) / m
+    front = lr / vehicle.wheelbase_m - fx_heading * h / (vehicle.wheelbase_m * f_z)
+    rear = 1 - lr / vehicle.wheelbase_m + fx_heading * h / (vehicle.wheelbase_m * f_z)
+    side = 0.5 - np.abs(f_y / m) * h / (vehicle.track_width_m * f_z)
+    load = 4 * np.minimum(front, rear) * side
+    return {
+        "max_pitch_up_deg": float(pitch_travel.max()),
+        "max_pitch_down_deg": float(pitch_travel.min()),
+        "max_roll_deg": float(np.abs(roll).max()),
+        "max_step_m": steps,
+        "max_lateral_accel_m_s2": float(np.abs(a_lat).max()),
+        "max_friction_use": float(use[ok].max()) if ok.any() else 0.0,
+        "p99_friction_use": float(np.percentile(use[ok], 99)) if ok.any() else 0.0,
+        "min_wheel_load_fraction": float(load[ok].min()) if ok.any() else 1.0,
+        "max_reverse_speed_m_s": float(max(0.0, -v.min())),
+        "reverse_share": float(np.mean(v < 0)),
+    }
+
+
+def limits(vehicle) -> dict[str, float]:
+    """The envelope's limits, from the parameters by their definitions."""
+    h = vehicle.cg_height_m
+    s = vehicle.stability_safety_factor
+    return {
+        "pitch_up_deg": math.degrees(math.atan2(vehicle.rear_to_cg_m, h)) / s,
+        "pitch_down_deg": math.degrees(math.atan2(vehicle.wheelbase_m - vehicle.rear_to_cg_m,
+                                                  h)) / s,
+        "roll_deg": math.degrees(math.atan2(vehicle.track_width_m / 2, h)) / s,
+        "step_m": vehicle.max_step_m,
+        "lateral_accel_m_s2": min(vehicle.friction_coeff * vehicle.gravity_m_s2,
+                                  vehicle.gravity_m_s2 * vehicle.track_width_m / 2 / h / s),
+    }

@@ -1,0 +1,57 @@
+"""Every bundled scenario's Hybrid-A* path, checked against the envelope independently.
+
+The simulator refuses motions past the limits; here the re-simulated paths are resampled
+every 0.1 m and pitch, roll, wheel steps, lateral acceleration, friction demand and wheel
+loads are recomputed from the DTM by ``tests/envelope_check.py`` (scipy interpolation,
+numpy), then compared with the limits derived from the vehicle parameters.
+
+Tolerances: the simulator checks poses at its 0.25 m substeps and the DTM is bilinear, so
+between two substeps pitch and roll can exceed the last checked value by a little (0.5 deg
+here); the friction demand is a finite difference of the speed (5 %).
+"""
+
+from __future__ import annotations
+
+import pytest
+from envelope_check import envelope_report, limits
+
+import ompl_terrain as ot
+
+CASES = [("smoke", None), ("quarry-floor-to-rim", None), ("two-pits-passage", None),
+         ("hill-torque-sweep", "paper-torque")]
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[c[0] for c in CASES])
+def planned(request):
+    name, variant = request.param
+    scenario = ot.load_scenario(name)
+    case = scenario.case(variant)
+    result = scenario.plan("hybrid_astar", variant=variant, seed=1, time_limit_s=120.0)
+    return scenario.terrain(), case.vehicle, result
+
+
+def test_the_path_stays_inside_the_envelope(planned):
+    terrain, vehicle, result = planned
+    assert result.status == "exact", result.reason
+    got = envelope_report(terrain, vehicle, result)
+    lim = limits(vehicle)
+    assert got["max_pitch_up_deg"] <= lim["pitch_up_deg"] + 0.5
+    assert -got["max_pitch_down_deg"] <= lim["pitch_down_deg"] + 0.5
+    assert got["max_roll_deg"] <= lim["roll_deg"] + 0.5
+    assert got["max_step_m"] <= lim["step_m"] + 0.01
+    assert got["max_lateral_accel_m_s2"] <= lim["lateral_accel_m_s2"] * (1 + 1e-6)
+    assert got["p99_friction_use"] <= 1.0
+    assert got["max_friction_use"] <= 1.05
+    assert got["min_wheel_load_fraction"] > 0.0
+    assert got["max_reverse_speed_m_s"] <= vehicle.max_reverse_speed_m_s * (1 + 1e-9)
+
+
+def test_the_reported_margins_agree_with_the_independent_check(planned):
+    terrain, vehicle, result = planned
+    got = envelope_report(terrain, vehicle, result)
+    # The planner's report is at the re-simulated rows, the check at 0.1 m: close, not equal.
+    assert result.max_roll_deg == pytest.approx(got["max_roll_deg"], abs=1.0)
+    assert result.max_pitch_up_deg == pytest.approx(got["max_pitch_up_deg"], abs=1.0)
+    assert result.max_pitch_down_deg == pytest.approx(got["max_pitch_down_deg"], abs=1.0)
+    assert result.max_lateral_accel_m_s2 == pytest.approx(got["max_lateral_accel_m_s2"],
+                                                          rel=0.05, abs=0.05)
