@@ -110,11 +110,39 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> lis
     return written
 
 
+def _vehicle_overrides(items: list[str] | None) -> dict[str, Any]:
+    """``KEY=VALUE`` pairs of ``--vehicle``, each VALUE read as a TOML value (``0.4``,
+    ``false``, ``"paper"``; a bare word is a string)."""
+    import tomllib
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise OmplTerrainError(f"--vehicle expects KEY=VALUE, got {item!r}")
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        out[key.strip()] = value
+    return out
+
+
+def _apply_vehicle(scenario: Any, items: list[str] | None) -> None:
+    """Merge ``--vehicle`` overrides into the scenario's ``[vehicle]`` table (checked when the
+    cases are built: a bad key or value names itself)."""
+    overrides = _vehicle_overrides(items)
+    if overrides:
+        scenario.raw["vehicle"] = {**scenario.raw.get("vehicle", {}), **overrides}
+        scenario.cases()  # validate now, before any planning
+
+
 def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
     from ompl_terrain.compare import plan_case
     from ompl_terrain.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    _apply_vehicle(scenario, args.vehicle)
     case = scenario.case(args.variant)
     planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
     out = _out_dir(args.out, scenario.name, "plan")  # a bad --out fails before planning
@@ -135,6 +163,7 @@ def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
     from ompl_terrain.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    _apply_vehicle(scenario, args.vehicle)
     planners = [p.strip() for p in args.planners.split(",")] if args.planners else None
     if args.runs is not None and args.runs < 1:
         raise OmplTerrainError(f"--runs must be >= 1, got {args.runs}")
@@ -228,6 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, help="seconds (default: the scenario's)")
     p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     p.add_argument("--out", help="output folder (default: out/SCENARIO-plan)")
+    p.add_argument("--vehicle", action="append", metavar="KEY=VALUE",
+                   help="override a [vehicle] key, e.g. friction_coeff=0.4, "
+                        "tip_over_limit=false, profile=paper (repeatable)")
     p.set_defaults(func=cmd_plan)
 
     c = sub.add_parser("compare", parents=[common],
@@ -237,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--runs", type=int, help="seeded runs per planner")
     c.add_argument("--time-limit", type=float, help="seconds per run")
     c.add_argument("--out", help="output folder (default: out/SCENARIO-compare)")
+    c.add_argument("--vehicle", action="append", metavar="KEY=VALUE",
+                   help="override a [vehicle] key (repeatable; see plan --help)")
     c.set_defaults(func=cmd_compare)
 
     s = sub.add_parser("scenarios", parents=[common], help="list the bundled scenarios")

@@ -143,6 +143,12 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
     dz = np.diff(dense[:, 3])
     margin_rows = np.asarray(envelope_margins.envelope_along(elev, res, problem.params, dense))
     extremes = envelope_margins.summarise(margin_rows)
+    if m:
+        # Attitude between the rows too (every 0.1 m), so no peak hides between two steps.
+        (extremes["max_pitch_up_deg"], extremes["max_pitch_down_deg"],
+         extremes["max_roll_deg"], extremes["max_lateral_accel_m_s2"]) = (
+            float(v) for v in envelope_margins.attitude_extremes(elev, res, problem.params,
+                                                                   dense, 0.1))
     extremes["speed_limited_by"] = envelope_margins.limit_shares(margin_rows, dense[:, 0])
     return Resimulation(
         margins=margin_rows, envelope=extremes,

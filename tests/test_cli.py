@@ -469,3 +469,19 @@ def test_unreachable_goal_exit_1(tmp_path):
     assert s["result"]["status"] == "none" and s["result"]["success"] is False
     check_png(out / "path.png")
     assert not (out / "path.geojson").exists() and not (out / "path.csv").exists()
+
+
+def test_plan_vehicle_overrides_set_envelope_keys(tmp_path):
+    out = tmp_path / "paper"
+    proc = run(["plan", "smoke", "--planner", "hybrid_astar", "--out", str(out),
+                "--vehicle", "profile=paper", "--vehicle", "max_reverse_speed_m_s=3.5"])
+    assert proc.returncode == 0, proc.stderr
+    r = strict_json((out / "summary.json").read_text())["result"]
+    assert r["min_traction_margin"] is None  # the paper profile has no traction limit
+    bad = run(["plan", "smoke", "--out", str(tmp_path / "bad"), "--vehicle",
+               "friction_coeff=-0.5"])
+    assert bad.returncode == 2
+    assert "friction_coeff" in bad.stderr and "-0.5" in bad.stderr
+    assert "Traceback" not in bad.stderr
+    typo = run(["plan", "smoke", "--out", str(tmp_path / "typo"), "--vehicle", "tip_over=0"])
+    assert typo.returncode == 2 and "tip_over" in typo.stderr

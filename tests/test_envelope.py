@@ -229,7 +229,7 @@ def test_the_gradient_bound_shortcut_never_changes_a_primitive():
     from ompl_terrain.planners.envelope_grid import gradient_bound_grid
     from ompl_terrain.terrain.synthetic import two_pits
 
-    terrain = two_pits(size_m=120.0, seed=3)
+    terrain = two_pits(size_m=300.0, seed=3)
     vehicle = VehicleParams()
     bound = gradient_bound_grid(terrain, vehicle, 2.0)
     elev, obst, valid, res = terrain.grids()
@@ -237,7 +237,7 @@ def test_the_gradient_bound_shortcut_never_changes_a_primitive():
     rng = np.random.default_rng(7)
     skipped = 0
     for _ in range(4000):
-        x, y = rng.uniform(5.0, 115.0, size=2)
+        x, y = rng.uniform(5.0, 295.0, size=2)
         yaw = rng.uniform(-math.pi, math.pi)
         d = int(rng.choice([1, -1]))
         steer = float(rng.choice([-1.0, -0.5, 0.0, 0.5, 1.0])) * vehicle.max_steering_rad

@@ -49,9 +49,10 @@ def test_the_path_stays_inside_the_envelope(planned):
 def test_the_reported_margins_agree_with_the_independent_check(planned):
     terrain, vehicle, result = planned
     got = envelope_report(terrain, vehicle, result)
-    # The planner's report is at the re-simulated rows, the check at 0.1 m: close, not equal.
-    assert result.max_roll_deg == pytest.approx(got["max_roll_deg"], abs=1.0)
-    assert result.max_pitch_up_deg == pytest.approx(got["max_pitch_up_deg"], abs=1.0)
-    assert result.max_pitch_down_deg == pytest.approx(got["max_pitch_down_deg"], abs=1.0)
+    # Both sample every 0.1 m, the report along the re-simulated rows, the check along the
+    # resampled path (and the DTM through scipy): close, not equal.
+    assert result.max_roll_deg == pytest.approx(got["max_roll_deg"], abs=0.5)
+    assert result.max_pitch_up_deg == pytest.approx(got["max_pitch_up_deg"], abs=0.5)
+    assert result.max_pitch_down_deg == pytest.approx(got["max_pitch_down_deg"], abs=0.5)
     assert result.max_lateral_accel_m_s2 == pytest.approx(got["max_lateral_accel_m_s2"],
                                                           rel=0.05, abs=0.05)

@@ -538,9 +538,9 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
                    sin_half: float, yaw_end: float, check_cells: bool, grad_bound: float,
                    v_cap: float) -> tuple[int, float, float, float, float, float, bool]:
     """The paper mode under the envelope: the paper's one slope per primitive (eq. 9, from
-    the reference point's end elevations) for the speed, within traction; the wheel geometry
-    (tilt, steps) and the roll that loads the tyres sideways from the four wheels at every
-    substep.
+    the reference point's end elevations) for the speed, within traction, with the roll that
+    loads the tyres sideways from the four wheels at the primitive's middle and end; the
+    wheel geometry (tilt, steps) at every substep.
 
     ``grad_bound`` (m/m, inf when unknown) bounds the terrain gradient within reach of the
     primitive. The wheels are skipped where it proves their answers cannot matter: tilt and
@@ -554,15 +554,23 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     chord = sigma * sin_half / half if half != 0.0 else sigma
     dx0 = chord * (cos_yaw * cos_half - sin_yaw * sin_half)
     dy0 = chord * (sin_yaw * cos_half + cos_yaw * sin_half)
-    # Positions and cells first (the paper's model needs only the end point).
+    # Positions and cells first (the paper's model needs only the end point), and the pose
+    # at the middle (the roll is sampled there and at the end: one roll per half primitive,
+    # in the spirit of the paper's one slope per primitive; re-simulation checks each substep).
     xi, yi = x, y
     dx, dy = dx0, dy0
+    c_i, s_i = cos_yaw, sin_yaw
+    k_mid = (n_sub - 1) // 2
+    x_mid, y_mid, c_mid, s_mid = x, y, cos_yaw, sin_yaw
     pi, pj = _cell_index(res, nrows, ncols, xi, yi)
-    for _ in range(n_sub):
+    for k in range(n_sub):
         px, py = xi, yi
         xi += dx
         yi += dy
         dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        c_i, s_i = c_i * cos_step - s_i * sin_step, s_i * cos_step + c_i * sin_step
+        if k == k_mid:
+            x_mid, y_mid, c_mid, s_mid = xi, yi, c_i, s_i
         if check_cells:
             st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
                                          xi, yi)
@@ -599,31 +607,37 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         if st != OK:
             return st, xi, yi, yaw_end, 0.0, 0.0, False
         return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
-    # The wheels at every substep.
-    g_lat_lo = g_lat_hi = 0.0
-    cos_roll = 1.0
-    xw, yw = x, y
-    dx, dy = dx0, dy0
-    z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw, sin_yaw)
-    for _ in range(n_sub):
-        xw += dx
-        yw += dy
-        dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
-        cos_yaw, sin_yaw = (cos_yaw * cos_step - sin_yaw * sin_step,
-                            sin_yaw * cos_step + cos_yaw * sin_step)
-        zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw, sin_yaw)
-        tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
-        st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
-                                   zrl - z0rl, zrr - z0rr)
-        if st_g != OK:
-            return st_g, xw, yw, yaw_end, 0.0, 0.0, False
-        z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
-        sec_r = math.sqrt(1.0 + tan_roll * tan_roll)
-        g_lat = p[P_GRAVITY] * tan_roll / sec_r
-        g_lat_lo = min(g_lat_lo, g_lat)
-        g_lat_hi = max(g_lat_hi, g_lat)
-        cos_roll = min(cos_roll, 1.0 / sec_r)
+    if need_geometry:
+        # The wheels at every substep: tilt and steps.
+        xw, yw = x, y
+        dx, dy = dx0, dy0
+        z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw,
+                                                   sin_yaw)
+        for _ in range(n_sub):
+            xw += dx
+            yw += dy
+            dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+            cos_yaw, sin_yaw = (cos_yaw * cos_step - sin_yaw * sin_step,
+                                sin_yaw * cos_step + cos_yaw * sin_step)
+            zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw,
+                                                   sin_yaw)
+            tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+            st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
+                                       zrl - z0rl, zrr - z0rr)
+            if st_g != OK:
+                return st_g, xw, yw, yaw_end, 0.0, 0.0, False
+            z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
     if need_roll:
+        g_lat_lo = g_lat_hi = 0.0
+        cos_roll = 1.0
+        for xr, yr, cr, sr in ((x_mid, y_mid, c_mid, s_mid), (xi, yi, c_i, s_i)):
+            zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xr, yr, cr, sr)
+            _tp, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+            sec_r = math.sqrt(1.0 + tan_roll * tan_roll)
+            g_lat = p[P_GRAVITY] * tan_roll / sec_r
+            g_lat_lo = min(g_lat_lo, g_lat)
+            g_lat_hi = max(g_lat_hi, g_lat)
+            cos_roll = min(cos_roll, 1.0 / sec_r)
         st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
                                                  cos_roll, g_lat_lo, g_lat_hi)
     if st != OK:

@@ -106,6 +106,52 @@ def envelope_along(elevation_m: np.ndarray, res: float, p: np.ndarray, dense: np
     return out
 
 
+@njit(cache=True)
+def attitude_extremes(elevation_m: np.ndarray, res: float, p: np.ndarray, dense: np.ndarray,
+                      step_m: float) -> tuple[float, float, float, float]:
+    """``(max pitch up, min pitch down, max |roll|, max |v² κ|)`` (deg, deg, deg, m/s²) along
+    a re-simulated path sampled every ``step_m`` (m) between its rows (poses and speed
+    interpolated linearly), so that peaks between propagation steps are not missed."""
+    up = 0.0
+    down = 0.0
+    roll_max = 0.0
+    lat_max = 0.0
+    for i in range(dense.shape[0]):
+        x0, y0, yaw0, v0 = dense[i, 1], dense[i, 2], dense[i, 4], dense[i, 5]
+        n = 1
+        dyaw = 0.0
+        x1, y1, v1 = x0, y0, v0
+        if i + 1 < dense.shape[0]:
+            x1, y1, v1 = dense[i + 1, 1], dense[i + 1, 2], dense[i + 1, 5]
+            dyaw = dense[i + 1, 4] - yaw0
+            dyaw -= 2.0 * math.pi * math.floor((dyaw + math.pi) / (2.0 * math.pi))
+            n = max(1, int(math.ceil(math.hypot(x1 - x0, y1 - y0) / step_m)))
+        steer, u = (dense[i + 1, 6], dense[i + 1, 7]) if i + 1 < dense.shape[0] else \
+            (dense[i, 6], dense[i, 7])
+        kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steer)
+        for k in range(n):
+            f = k / n
+            x = x0 + f * (x1 - x0)
+            y = y0 + f * (y1 - y0)
+            yaw = yaw0 + f * dyaw
+            v = v0 + f * (v1 - v0)
+            if v > 0.0:
+                direction = 1.0
+            elif v < 0.0:
+                direction = -1.0
+            else:
+                direction = 1.0 if u >= 0.0 else -1.0
+            zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, x, y, math.cos(yaw),
+                                                   math.sin(yaw))
+            tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+            pitch = math.degrees(math.atan(tan_pitch * direction))
+            up = max(up, pitch)
+            down = min(down, pitch)
+            roll_max = max(roll_max, abs(math.degrees(math.atan(tan_roll))))
+            lat_max = max(lat_max, abs(v * v * kappa))
+    return up, down, roll_max, lat_max
+
+
 def summarise(margins: np.ndarray) -> dict[str, float | None]:
     """The path's extremes: signed pitch up and down (deg), |roll| (deg), |lateral
     acceleration| (m/s²), the smallest traction margin (1 − friction use; None with the
