@@ -5,7 +5,9 @@ It shares no code with the simulator: the DTM is interpolated with scipy's
 0.1 m of travel, the four wheel contacts are placed from the pose, and pitch, roll, wheel
 steps, lateral acceleration (from the steering angle by the bicycle model), the friction
 demand (longitudinal force from the speed's own rate of change) and the wheel loads are
-recomputed in numpy. Used by the tests and by ``tests/benchmarks/bench_envelope.py``.
+recomputed in numpy (the slope the centre of gravity climbs from the body's mean wheel
+height along the path, the normal force from it and the roll). Used by the tests and by
+``tests/benchmarks/bench_envelope.py``.
 """
 
 from __future__ import annotations
@@ -90,8 +92,13 @@ def envelope_report(terrain, vehicle, result, step_m: float = 0.1) -> dict[str, 
     ok = dt > 1e-9
     dvdt = np.where(ok, np.diff(speed) / np.where(ok, dt, 1.0), 0.0)
     mid = slice(0, len(speed) - 1)
-    cos_t = 1 / np.sqrt(1 + tan_pitch[mid] ** 2)
-    sin_t = tan_pitch[mid] * direction[mid] * cos_t
+    # The slope the centre of gravity climbs: the body's mean wheel height along the path
+    # (the plane's pitch leads it where the front wheels meet a bench edge first).
+    z_body = 0.25 * (wheels["fl"] + wheels["fr"] + wheels["rl"] + wheels["rr"])
+    ds = np.diff(r["s"])
+    tan_path = np.diff(z_body) / np.where(ds > 0, ds, 1.0)
+    cos_t = 1 / np.sqrt(1 + tan_path ** 2)
+    sin_t = tan_path * cos_t
     sec_r = np.sqrt(1 + tan_roll[mid] ** 2)
     f_z = g * cos_t / sec_r
     g_lat = g * tan_roll[mid] / sec_r
@@ -113,6 +120,8 @@ def envelope_report(terrain, vehicle, result, step_m: float = 0.1) -> dict[str, 
         "max_step_m": steps,
         "max_lateral_accel_m_s2": float(np.abs(a_lat).max()),
         "max_friction_use": float(use[ok].max()) if ok.any() else 0.0,
+        "max_friction_use_at_m": float(r["s"][:-1][ok][np.argmax(use[ok])]) if ok.any()
+        else 0.0,
         "p99_friction_use": float(np.percentile(use[ok], 99)) if ok.any() else 0.0,
         "min_wheel_load_fraction": float(load[ok].min()) if ok.any() else 1.0,
         "max_reverse_speed_m_s": float(max(0.0, -v.min())),

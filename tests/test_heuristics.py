@@ -24,7 +24,9 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.longitudinal import advance_distance, net_force_n
 from ompl_terrain.vehicle.params import VehicleParams
 
-V = VehicleParams()
+# The grids are checked against the paper's closed forms; the envelope's effect on the momentum
+# grid has its own test (test_momentum_guidance_respects_the_envelope).
+V = VehicleParams.paper()
 
 
 def random_terrain(seed: int, size: int = 40) -> TerrainMap:
@@ -328,3 +330,16 @@ def test_an_interrupted_grid_build_raises_and_caches_nothing():
     assert len(cache) == 0
     grid = cache.get("momentum", terrain, V, goal, 2.0)
     np.testing.assert_array_equal(grid, build_heuristic_grid("momentum", terrain, V, goal, 2.0))
+
+
+def test_momentum_guidance_respects_the_envelope():
+    # A 3 m run at 45 deg: the paper's model carries over it on momentum from 5 m/s (as the
+    # closed form says); under the envelope it is past the 37.5 deg tip-over pitch, a wall.
+    profile = np.zeros(60)
+    profile[30:] = np.minimum(np.arange(1, 31), 3) * math.tan(math.radians(45.0))
+    terrain = corridor(profile)
+    paper = momentum_heuristic(terrain, V, (59.5, 2.5))
+    assert np.isfinite(paper[2, 20, -1]) == np.isfinite(exact_time_s(profile, 20, SPEEDS[-1]))
+    enveloped = momentum_heuristic(terrain, VehicleParams(), (59.5, 2.5))
+    assert np.isinf(enveloped[2, :30]).all()
+    assert np.isfinite(enveloped[2, 33:]).all()  # on top, past the three 45 deg steps

@@ -203,6 +203,13 @@ class HybridAStar(ob.Planner):
             return outcome.segments, "exact"
         retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw), outcome,
                               self.replay_step_s)
+        if why is None and retimed and any(g.inserted for g in retimed):
+            ex, ey, eyaw, _ = retimed[-1].end_state
+            if not problem.is_goal(ex, ey, eyaw):
+                # The brakes re-timing added to honour an arc's speed cap moved the rest of
+                # the path: it no longer ends in the goal region.
+                why = (f"the brakes added for arc speed caps move the path's end "
+                       f"{problem.goal_distance_m(ex, ey):.2f} m from the goal centre")
         self._stats["retime_failure"] = why
         if why is not None:
             self._stats["reason"] = (f"the {config.dynamics}-model path fails when replayed "

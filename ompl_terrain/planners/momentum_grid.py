@@ -1,6 +1,7 @@
 """Momentum-aware guidance over (cell, speed): a backward search from the goal whose label
 per cell is a vector over speed nodes, each grid step driven at full torque with the
-longitudinal model's closed form (see :func:`_momentum_batch`). Not admissible."""
+longitudinal model's closed form (see :func:`_momentum_batch`), within the vehicle envelope
+when it is on (:func:`_envelope_step_vt2`). Not admissible."""
 
 from __future__ import annotations
 
@@ -21,8 +22,45 @@ from ompl_terrain.planners.grid_search import (
 )
 from ompl_terrain.planners.search_core import heap_pop, heap_push
 from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle.longitudinal import net_force_cs
-from ompl_terrain.vehicle.params import P_DRAG, P_MASS, VehicleParams
+from ompl_terrain.vehicle.params import (
+    P_DRAG,
+    P_ENVELOPE,
+    P_GRAVITY,
+    P_MASS,
+    P_ROLLING,
+    P_TAN_PITCH_DOWN,
+    P_TAN_PITCH_UP,
+    P_VMAX,
+    P_WHEEL_RADIUS,
+    VehicleParams,
+)
+
+
+@njit(cache=True, inline="always")
+def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float) -> float:
+    """A/b (m²/s²) of a grid step of horizontal ``run`` and rise ``dz`` (m) at full torque
+    under the vehicle envelope (the drive within traction), or NaN where the envelope forbids
+    it: past a static tip-over pitch, or downhill where the brakes cannot hold the forward
+    speed cap (a runaway). The cell-to-cell slope stands in for the body's pitch: guidance,
+    not a bound."""
+    tan_t = dz / run
+    if tan_t > p[P_TAN_PITCH_UP] or -tan_t > p[P_TAN_PITCH_DOWN]:
+        return math.nan
+    m = p[P_MASS]
+    g = p[P_GRAVITY]
+    cos_t = run / s
+    sin_t = dz / s
+    f_z = g * cos_t
+    free = env.free_long_force(p, f_z, 0.0)
+    force, _ = env.tyre_force(p, 1.0, free)
+    rolling = m * f_z * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+    gravity = m * g * sin_t
+    hold = rolling + gravity + p[P_DRAG] * p[P_VMAX] * p[P_VMAX]
+    if env.hold_status(p, f_z, 0.0, hold) != env.OK:
+        return math.nan
+    return (force - rolling - gravity) / p[P_DRAG]
 
 
 @njit(cache=True)
@@ -73,7 +111,12 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
             run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
             dz = zb - elevation_m[a, e_]
             s = math.sqrt(run * run + dz * dz)
-            vt2 = net_force_cs(p, 1.0, run / s, dz / s) / b
+            if p[P_ENVELOPE] != 0.0:
+                vt2 = _envelope_step_vt2(p, run, dz, s)
+                if vt2 != vt2:  # NaN: the envelope forbids the step
+                    continue
+            else:
+                vt2 = net_force_cs(p, 1.0, run / s, dz / s) / b
             e = math.exp(-2.0 * b * s / m)
             # Lowest entry speed that leaves the step fast enough to go on from (i, j).
             v_need = max(vmin[i, j], min_speed)
