@@ -56,3 +56,27 @@ def test_the_reported_margins_agree_with_the_independent_check(planned):
     assert result.max_pitch_down_deg == pytest.approx(got["max_pitch_down_deg"], abs=0.5)
     assert result.max_lateral_accel_m_s2 == pytest.approx(got["max_lateral_accel_m_s2"],
                                                           rel=0.05, abs=0.05)
+
+
+@pytest.mark.realdata
+def test_real_quarry_route_stays_inside_the_envelope(data_dir):
+    """ISPRS samp53 (real LiDAR quarry), pit floor to east rim: before the envelope the route
+    began by reversing at 5 m/s down a 32-41 deg bank."""
+    from ompl_terrain import TerrainProblem, VehicleParams, plan
+    from ompl_terrain.terrain.raster import load_geotiff
+
+    d = data_dir / "isprs"
+    terrain = load_geotiff(d / "isprs_samp53_dtm_1m.tif", d / "isprs_samp53_dsm_1m.tif")
+    vehicle = VehicleParams()
+    problem = TerrainProblem(terrain, vehicle, (90.0, 260.0, 0.0), (405.0, 290.0))
+    result = plan(problem, "hybrid_astar", time_limit_s=120.0, seed=1)
+    assert result.status == "exact", result.reason
+    got = envelope_report(terrain, vehicle, result)
+    lim = limits(vehicle)
+    assert -got["max_pitch_down_deg"] <= lim["pitch_down_deg"] + 0.5
+    assert got["max_pitch_up_deg"] <= lim["pitch_up_deg"] + 0.5
+    assert got["max_roll_deg"] <= lim["roll_deg"] + 0.5
+    assert got["p99_friction_use"] <= 1.0
+    assert got["min_wheel_load_fraction"] > 0.0
+    assert got["max_reverse_speed_m_s"] <= vehicle.max_reverse_speed_m_s * (1 + 1e-9)
+    assert got["reverse_share"] < 0.5

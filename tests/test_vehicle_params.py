@@ -125,6 +125,7 @@ def test_as_array_layout():
         params_mod.P_A_LAT_MAX: min(0.6 * 9.8, 9.8 * 0.6 / 0.5 / 1.5),
         params_mod.P_MAX_STEP: 0.2,
         params_mod.P_SAFETY: 1.5,
+        params_mod.P_WHEEL_REACH: math.hypot(1.1, 0.6),
     })
     assert sorted(expected) == list(range(params_mod.N_PARAMS))
     for index, value in expected.items():

@@ -51,10 +51,10 @@ from ompl_terrain.vehicle.params import (
     P_TAN_PITCH_UP,
     P_TAN_ROLL,
     P_TORQUE,
-    P_TRACK,
     P_VMAX,
     P_VREV_MAX,
     P_WHEEL_RADIUS,
+    P_WHEEL_REACH,
     P_WHEELBASE,
     P_WHEELS,
 )
@@ -341,6 +341,9 @@ def simulate_arc_stepped(
 
 
 # --- the envelope profile ----------------------------------------------------------------
+# (The envelope's larger pieces are called, not inlined: inlining them into every caller, the
+# search kernel twice, multiplied numba's compile time for a cold run, for a call overhead of
+# a few ns a substep.)
 # With any envelope limit on (p[P_ENVELOPE] != 0) every motion runs through _env_piece at each
 # substep: the body's wheels on the DTM give the slope, pitch and roll; the friction circle
 # bounds the tyre force; holding the speed cap, load transfer, tip-over and steps are checked.
@@ -349,16 +352,16 @@ def simulate_arc_stepped(
 
 
 @njit(cache=True, inline="always")
-def _entry_status(p: np.ndarray, direction: int, kappa: float, speed: float) -> int:
-    """LATERAL when the vehicle enters an arc faster than its side-force cap (it must brake
-    before the arc; see :func:`simulate_brake`), else OK."""
-    cap = env.arc_speed_cap(p, direction, kappa)
+def _entry_status(p: np.ndarray, direction: int, cap: float, speed: float) -> int:
+    """LATERAL when the vehicle enters an arc faster than its side-force cap ``cap`` (m/s,
+    :func:`ompl_terrain.vehicle.envelope.arc_speed_cap`; it must brake before the arc, see
+    :func:`simulate_brake`), else OK."""
     if speed > cap * (1.0 + 1e-9) + 1e-12 and cap < _speed_cap(p, direction):
         return LATERAL
     return OK
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: int,
                kappa: float, u_along: float, v0: float, v_cap: float, run_m: float,
                xe: float, ye: float, ce: float, se: float, z0fl: float, z0fr: float,
@@ -441,7 +444,7 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
              ) -> tuple[int, float, float, float, float, float, bool]:
     """:func:`simulate_arc_stepped` with the envelope (see there)."""
     v_cap = env.arc_speed_cap(p, direction, kappa)
-    st = _entry_status(p, direction, kappa, speed)
+    st = _entry_status(p, direction, v_cap, speed)
     if st != OK:
         return st, x, y, yaw_end, 0.0, 0.0, False
     if speed > v_cap:
@@ -487,7 +490,7 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
     return OK, xi, yi, wrap_angle(yaw_end), v, t_total, capped
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
                   cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
                   g_lat_hi: float) -> tuple[int, float, float, bool, float]:
@@ -582,11 +585,8 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     cos_t = arc_m / s
     sin_t = dh / s
     # Could the wheels change anything? Geometry: within its limits below the safe gradient.
-    reach = math.hypot(max(p[P_WHEELBASE] - p[P_REAR_TO_CG], p[P_REAR_TO_CG]),
-                       0.5 * p[P_TRACK])
-    safe = min(p[P_TAN_PITCH_UP], p[P_TAN_PITCH_DOWN], p[P_TAN_ROLL],
-               p[P_MAX_STEP] / (ds * (1.0 + abs(kappa) * reach)))
-    need_geometry = grad_bound > safe
+    need_geometry = grad_bound > min(p[P_TAN_PITCH_UP], p[P_TAN_PITCH_DOWN], p[P_TAN_ROLL]) \
+        or grad_bound * ds * (1.0 + abs(kappa) * p[P_WHEEL_REACH]) > p[P_MAX_STEP]
     need_roll = False
     if not env.traction_on(p):
         st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t, 1.0,
@@ -652,7 +652,7 @@ def _brake_distance_m(m: float, b: float, a_n: float, v0: float, v1: float) -> f
     return m / (2.0 * b) * math.log((b * v0 * v0 - a_n) / (b * v1 * v1 - a_n))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def simulate_brake_stepped(
     elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
     p: np.ndarray, x: float, y: float, yaw: float, c_yaw: float, s_yaw: float, speed: float,
@@ -993,12 +993,12 @@ def _env_propagate(
         else:
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
-        st = _entry_status(p, direction, kappa, speed)
+        v_cap = env.arc_speed_cap(p, direction, kappa)
+        st = _entry_status(p, direction, v_cap, speed)
         if st != OK:
             return st, x, y, wrap_angle(yaw), v
         x0, y0 = x, y
         u_along = torque_command * direction
-        v_cap = env.arc_speed_cap(p, direction, kappa)
         if speed > v_cap:
             speed = v_cap
         sigma = SUBSTEP_M * direction

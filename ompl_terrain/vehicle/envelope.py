@@ -96,7 +96,8 @@ def arc_speed_cap(p: np.ndarray, direction: int, kappa: float) -> float:
     return cap
 
 
-@njit(cache=True, inline="always")
+# Called, not inlined: four bilinear lookups inlined into every caller multiplied compile time.
+@njit(cache=True)
 def wheel_heights(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float, y: float,
                   cos_yaw: float, sin_yaw: float) -> tuple[float, float, float, float]:
     """DTM heights (m) under the four wheel contacts ``(front left, front right, rear left,

@@ -34,7 +34,8 @@ P_TAN_ROLL = 19
 P_A_LAT_MAX = 20  # lateral acceleration cap (m/s²; inf when the side-force limit is off)
 P_MAX_STEP = 21  # largest rise or drop of one wheel over one substep (m; inf when off)
 P_SAFETY = 22
-N_PARAMS = 23
+P_WHEEL_REACH = 23  # largest distance from the centre of gravity to a wheel contact (m)
+N_PARAMS = 24
 
 # Bits of P_ENVELOPE.
 ENV_TRACTION = 1
@@ -320,6 +321,8 @@ class VehicleParams:
         p[P_A_LAT_MAX] = self.max_lateral_accel_m_s2() if flags & ENV_SIDE_FORCE else math.inf
         p[P_MAX_STEP] = self.max_step_m if flags & ENV_STEP else math.inf
         p[P_SAFETY] = s
+        p[P_WHEEL_REACH] = math.hypot(max(self.wheelbase_m - self.rear_to_cg_m,
+                                          self.rear_to_cg_m), 0.5 * self.track_width_m)
         return p
 
     # --- the envelope's derived limits -------------------------------------------------
