@@ -362,6 +362,59 @@ def _entry_status(p: np.ndarray, direction: int, cap: float, speed: float) -> in
 
 
 @njit(cache=True)
+def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: float,
+                 v_cap: float, f_z: float, g_lat_lo: float, g_lat_hi: float, rolling: float,
+                 gravity: float) -> tuple[int, float, bool, float, float, bool, float, float,
+                                          float]:
+    """One closed-form piece of slope length ``s`` (m) from ``v0`` under torque command
+    ``u_along``, the tyre force within the friction circle: normal specific force ``f_z``,
+    side force that of the turn at the piece's highest speed plus the lateral gravity in
+    ``[g_lat_lo, g_lat_hi]`` that loads the tyres most. Holding the speed cap ``v_cap`` must
+    fit the brakes and the grip.
+
+    Returns ``(status, A, reached, v1, time_s, capped, tyre_force_n, f_y_max, free_min_n)``:
+    ``status`` LATERAL (sliding) or RUNAWAY (the cap cannot be held), else OK with the
+    motion (``reached`` False when it comes to rest first); ``f_y_max`` the largest lateral
+    specific force met (m/s²) and ``free_min_n`` the least grip left beside it (N).
+    """
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    turn = v0 * v0 * kappa
+    f_y_max = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
+    free = env.free_long_force(p, f_z, f_y_max)
+    if free < 0.0:
+        return LATERAL, 0.0, False, 0.0, 0.0, False, 0.0, f_y_max, free
+    force, _bound = env.tyre_force(p, u_along, free)
+    a_n = force - rolling - gravity
+    reached, v1, t, capped = advance_distance(m, b, a_n, v0, s, v_cap)
+    if reached and v1 > v0 and kappa != 0.0:
+        turn = v1 * v1 * kappa
+        f_y1 = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
+        if f_y1 > f_y_max:
+            f_y_max = f_y1
+            free = env.free_long_force(p, f_z, f_y1)
+            if free < 0.0:
+                return LATERAL, 0.0, False, 0.0, 0.0, False, 0.0, f_y_max, free
+            force1, bound1 = env.tyre_force(p, u_along, free)
+            if bound1 and abs(force1) < abs(force):
+                # At the (higher) end speed the turn takes more of the grip than the drive
+                # left it: drive the piece again on what is left then.
+                force = force1
+                a_n = force - rolling - gravity
+                reached, v1, t, capped = advance_distance(m, b, a_n, v0, s, v_cap)
+    if capped:
+        # Held at the cap: the tyres give exactly what balances the slope, rolling and drag.
+        turn = v_cap * v_cap * kappa
+        f_y_cap = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
+        f_y_max = max(f_y_max, f_y_cap)
+        st = env.hold_status(p, f_z, f_y_cap, rolling + gravity + b * v_cap * v_cap)
+        if st != OK:
+            return st, a_n, reached, v1, t, capped, force, f_y_max, free
+        free = min(free, env.free_long_force(p, f_z, f_y_cap))
+    return OK, a_n, reached, v1, t, capped, force, f_y_max, free
+
+
+@njit(cache=True)
 def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: int,
                kappa: float, u_along: float, v0: float, v_cap: float, run_m: float,
                xe: float, ye: float, ce: float, se: float, z0fl: float, z0fr: float,
@@ -390,45 +443,18 @@ def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: in
     cos_t = 1.0 / sec_t
     sin_t = tan_t / sec_t
     m = p[P_MASS]
-    b = p[P_DRAG]
     g = p[P_GRAVITY]
     f_z, g_lat = env.specific_forces(p, cos_t, tan_roll)
     # Rolling resistance on the true normal force (the paper's m g cos θ, times cos φ).
     rolling = m * f_z * p[P_ROLLING] / p[P_WHEEL_RADIUS]
     gravity = m * g * sin_t
-    f_y0 = v0 * v0 * kappa + g_lat
-    free = env.free_long_force(p, f_z, f_y0)
-    if free < 0.0:
-        return LATERAL, 0.0, False, 0.0, 0.0, False, sec_t, zfl, zfr, zrl, zrr
-    force, bound = env.tyre_force(p, u_along, free)
-    a_n = force - rolling - gravity
-    s = run_m * sec_t
-    reached, v1, t, capped = advance_distance(m, b, a_n, v0, s, v_cap)
-    f_y_hi = f_y0
-    if reached and v1 > v0 and kappa != 0.0:
-        f_y1 = v1 * v1 * kappa + g_lat
-        if abs(f_y1) > abs(f_y0):
-            f_y_hi = f_y1
-            free = env.free_long_force(p, f_z, f_y1)
-            if free < 0.0:
-                return LATERAL, 0.0, False, 0.0, 0.0, False, sec_t, zfl, zfr, zrl, zrr
-            force1, bound1 = env.tyre_force(p, u_along, free)
-            if bound1 and abs(force1) < abs(force):
-                # At the (higher) end speed the turn takes more of the grip than the drive
-                # left it: drive the substep again on what is left then.
-                force = force1
-                a_n = force - rolling - gravity
-                reached, v1, t, capped = advance_distance(m, b, a_n, v0, s, v_cap)
+    st, a_n, reached, v1, t, capped, force, f_y_hi, _free = _grip_motion(
+        p, u_along, v0, kappa, run_m * sec_t, v_cap, f_z, g_lat, g_lat, rolling, gravity)
+    if st != OK:
+        return st, a_n, reached, v1, t, capped, sec_t, zfl, zfr, zrl, zrr
     fx_worst = force - rolling
     if capped:
-        # Held at the cap: the tyres give exactly what balances the slope, rolling and drag.
-        hold = rolling + gravity + b * v_cap * v_cap
-        f_y_cap = v_cap * v_cap * kappa + g_lat
-        if abs(f_y_cap) > abs(f_y_hi):
-            f_y_hi = f_y_cap
-        st = env.hold_status(p, f_z, f_y_cap, hold)
-        if st != OK:
-            return st, a_n, reached, v1, t, capped, sec_t, zfl, zfr, zrl, zrr
+        hold = rolling + gravity + p[P_DRAG] * v_cap * v_cap
         if abs(hold - rolling) > abs(fx_worst):
             fx_worst = hold - rolling
     st = env.load_status(p, f_z, direction * fx_worst / m, f_y_hi)
@@ -494,42 +520,20 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
 def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
                   cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
                   g_lat_hi: float) -> tuple[int, float, float, bool, float]:
-    """The paper mode's one closed-form piece over slope length ``s`` within traction: the
-    normal force at roll cosine ``cos_roll``, the side force of the turn plus the lateral
-    gravity in ``[g_lat_lo, g_lat_hi]`` that loads the tyres most. Returns
-    ``(status, v1, time_s, capped, free_n)``, ``free_n`` the friction left at the highest
-    speed (for the caller's check that the roll could not matter)."""
+    """The paper mode's one closed-form piece over slope length ``s`` at full torque within
+    traction (:func:`_grip_motion`; the normal force at roll cosine ``cos_roll``, the paper's
+    rolling resistance m g cos θ ξ / r). Returns ``(status, v1, time_s, capped, free_n)``,
+    ``free_n`` the least grip left (for the caller's proof that the roll cannot matter)."""
     m = p[P_MASS]
-    b = p[P_DRAG]
     g = p[P_GRAVITY]
     rolling = m * g * cos_t * p[P_ROLLING] / p[P_WHEEL_RADIUS]
-    gravity = m * g * sin_t
-    f_z = g * cos_t * cos_roll
-    turn = speed * speed * kappa
-    free = env.free_long_force(p, f_z, max(abs(turn + g_lat_lo), abs(turn + g_lat_hi)))
-    if free < 0.0:
-        return LATERAL, 0.0, 0.0, False, free
-    force, bound = env.tyre_force(p, 1.0, free)
-    reached, v1, t, capped = advance_distance(m, b, force - rolling - gravity, speed, s, v_cap)
-    if reached and v1 > speed and kappa != 0.0:
-        turn = v1 * v1 * kappa
-        free = env.free_long_force(p, f_z, max(abs(turn + g_lat_lo), abs(turn + g_lat_hi)))
-        if free < 0.0:
-            return LATERAL, 0.0, 0.0, False, free
-        force1, bound1 = env.tyre_force(p, 1.0, free)
-        if bound1 and force1 < force:
-            force = force1
-            reached, v1, t, capped = advance_distance(m, b, force - rolling - gravity, speed,
-                                                      s, v_cap)
-    if not reached:
-        return STALL, 0.0, 0.0, False, free
-    if capped:
-        turn = v_cap * v_cap * kappa
-        f_y_cap = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
-        st = env.hold_status(p, f_z, f_y_cap, rolling + gravity + b * v_cap * v_cap)
-        if st != OK:
-            return st, 0.0, 0.0, False, free
-        free = min(free, env.free_long_force(p, f_z, f_y_cap))
+    st, _a, reached, v1, t, capped, _force, _fy, free = _grip_motion(
+        p, 1.0, speed, kappa, s, v_cap, g * cos_t * cos_roll, g_lat_lo, g_lat_hi, rolling,
+        m * g * sin_t)
+    if st == OK and not reached:
+        st = STALL
+    if st != OK:
+        return st, 0.0, 0.0, False, free
     return OK, v1, t, capped, free
 
 
