@@ -14,6 +14,7 @@ import math
 from ompl_terrain.planners.heuristics import build_heuristic_grid
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, retime
 from ompl_terrain.terrain.synthetic import flat
+from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.params import VehicleParams
 
 
@@ -34,4 +35,13 @@ def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
         if outcome.status == "exact" and config.retime:
             retime(terrain, vehicle, start, outcome, math.inf)
         outcomes.append(outcome.status)
+    # A straight plan on flat ground never brakes for an arc's speed cap: compile the braking
+    # the path's chain and its re-timing call, and the cap, here too.
+    elev, obst, valid, res = terrain.grids()
+    p = vehicle.as_array()
+    dynamics.simulate_brake(elev, obst, valid, res, p, 3.0, 8.0, 0.0, 3.0, 1, 0.0,
+                            config.substep_m, 1.0)
+    dynamics.arc_speed_cap_of(p, 1, vehicle.max_steering_rad)
+    dynamics.time_to_drive(elev, obst, valid, res, p, 3.0, 8.0, 0.0, 3.0, 0.0, -1.0, 0.0,
+                           math.inf, 0.1, 1.0)
     return outcomes
