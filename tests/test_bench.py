@@ -332,13 +332,14 @@ def test_interrupted_campaign_keeps_finished_runs_and_resumes(tmp_path: Path) ->
     """Ctrl-C mid-campaign: exit 130, the finished runs stay; --resume completes the rest."""
     scenario = slow_scenario(tmp_path)
     out = tmp_path / "out"
-    # Six runs of 2 s over two workers: after the first is recorded at least two rounds remain,
-    # so the interrupt lands mid-campaign however the first runs' compiles line up (with four
-    # runs of 1 s a cold CI run once finished them all before the signal arrived).
-    args = [str(scenario), "--planners", "rrt,est", "--runs", "3", "--time-limit", "2",
+    args = [str(scenario), "--planners", "rrt,est", "--runs", "2", "--time-limit", "1",
             "--workers", "2", "--out", str(out)]
+    # The child must take SIGINT as Ctrl-C even when the test run itself was started in the
+    # background by a non-interactive shell (it then inherits SIGINT ignored, and the campaign
+    # ran to the end with exit 0: seen here when .ci/run ran as a background job).
     proc = subprocess.Popen([sys.executable, "-m", "ompl_terrain.cli", "bench", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline and proc.poll() is None:
@@ -356,18 +357,18 @@ def test_interrupted_campaign_keeps_finished_runs_and_resumes(tmp_path: Path) ->
     assert proc.returncode == 130, stderr
     assert "--resume" in stderr.strip().splitlines()[-1]
     done = {r["run_id"] for r in rows(out)}
-    assert 1 <= len(done) < 6
+    assert 1 <= len(done) < 4
     resume = [a if a != "2" or args[i - 1] != "--workers" else "1"
               for i, a in enumerate(args)]  # the worker count is no part of the campaign
     rc, stdout, err = bench(*resume, "--resume")
     assert rc == 0, err
-    assert f"resuming: {len(done)} of 6 runs recorded" in stdout
+    assert f"resuming: {len(done)} of 4 runs recorded" in stdout
     final = rows(out)
-    assert len(final) == 6 and len({r["run_id"] for r in final}) == 6
+    assert len(final) == 4 and len({r["run_id"] for r in final}) == 4
     with ResultStore(out) as store:
-        assert store.counts() == (6, 6)
+        assert store.counts() == (4, 4)
     assert all(r["status"] == "none" for r in final)  # a 1 cm goal: time limit reached
-    assert all(1.9 <= r["compute_time_s"] <= 3.5 for r in final)
+    assert all(0.9 <= r["compute_time_s"] <= 2.5 for r in final)
 
 
 def test_python_api_matches_the_command(tmp_path: Path) -> None:
