@@ -861,6 +861,51 @@ def simulate_stop_stepped(
     return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
 
 
+@njit(cache=True, inline="always")
+def _substep_motion(obstacle: np.ndarray, valid: np.ndarray, res: float, m: float, b: float,
+                    a_n: float, speed: float, s_piece: float, cos_t: float, reached: bool,
+                    v1: float, tau: float, remaining: float, v_cap: float, x: float, y: float,
+                    yaw: float, kappa: float, direction: int, sigma: float
+                    ) -> tuple[bool, int, float, float, float, float, float, bool]:
+    """One substep of :func:`propagate` under net force ``a_n`` (N): comes to rest inside
+    it, ends it at rest, is cut by the time ``remaining`` (s), or covers it. ``reached, v1,
+    tau`` are :func:`advance_distance` over the whole substep. Returns ``(finished, status,
+    x, y, yaw, v, remaining, at_substep_end)``: ``finished`` when the motion ends here (time
+    up, or a bad pose: ``status``), ``at_substep_end`` when the pose is the substep's end."""
+    x0, y0 = x, y
+    at_end = False
+    if a_n < 0.0 and stopping_distance_m(m, b, a_n, speed) <= s_piece:
+        # Comes to rest inside this substep (braking, or a climb it cannot make).
+        s_stop = stopping_distance_m(m, b, a_n, speed)
+        t_stop = time_over_distance(m, b, a_n, speed, 0.0, s_stop)
+        if t_stop >= remaining:
+            v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+            x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+            st = segment_status(obstacle, valid, res, x0, y0, x, y)
+            return True, st, x, y, yaw, v1 * direction, remaining, False
+        x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
+        v = 0.0
+        remaining -= t_stop
+    elif not reached:
+        # Ends the substep at (numerically) zero speed: at rest at its end.
+        x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
+        v = 0.0
+        remaining -= time_over_distance(m, b, a_n, speed, 0.0, s_piece)
+        at_end = True
+    elif tau >= remaining:
+        v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+        x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+        st = segment_status(obstacle, valid, res, x0, y0, x, y)
+        return True, st, x, y, yaw, v1 * direction, remaining, False
+    else:
+        x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
+        v = v1 * direction
+        remaining -= tau
+        at_end = True
+    st = segment_status(obstacle, valid, res, x0, y0, x, y)
+    return st != OK, st, x, y, yaw, v, remaining, at_end
+
+
 @njit(cache=True)
 def propagate(
     elevation_m: np.ndarray,
@@ -909,7 +954,6 @@ def propagate(
         else:
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
-        x0, y0 = x, y
         u_along = torque_command * direction
         v_cap = _speed_cap(p, direction)
         sigma = SUBSTEP_M * direction
@@ -922,36 +966,11 @@ def propagate(
         s_piece = SUBSTEP_M * sec_t
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
-        if a_n < 0.0 and stopping_distance_m(m, b, a_n, speed) <= s_piece:
-            # Comes to rest inside this substep (braking, or a climb it cannot make).
-            s_stop = stopping_distance_m(m, b, a_n, speed)
-            t_stop = time_over_distance(m, b, a_n, speed, 0.0, s_stop)
-            if t_stop >= remaining:
-                v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
-                x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-                st = segment_status(obstacle, valid, res, x0, y0, x, y)
-                return st, x, y, wrap_angle(yaw), v1 * direction
-            x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
-            v = 0.0
-            remaining -= t_stop
-        else:
-            reached, v1, tau, _ = advance_distance(m, b, a_n, speed, s_piece, v_cap)
-            if not reached:
-                # Ends the substep at (numerically) zero speed: at rest at its end.
-                x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
-                v = 0.0
-                remaining -= time_over_distance(m, b, a_n, speed, 0.0, s_piece)
-            elif tau >= remaining:
-                v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
-                x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-                st = segment_status(obstacle, valid, res, x0, y0, x, y)
-                return st, x, y, wrap_angle(yaw), v1 * direction
-            else:
-                x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
-                v = v1 * direction
-                remaining -= tau
-        st = segment_status(obstacle, valid, res, x0, y0, x, y)
-        if st != OK:
+        reached, v1, tau, _ = advance_distance(m, b, a_n, speed, s_piece, v_cap)
+        finished, st, x, y, yaw, v, remaining, _end = _substep_motion(
+            obstacle, valid, res, m, b, a_n, speed, s_piece, cos_t, reached, v1, tau,
+            remaining, v_cap, x, y, yaw, kappa, direction, sigma)
+        if finished:
             return st, x, y, wrap_angle(yaw), v
     return OK, x, y, wrap_angle(yaw), v
 
@@ -1027,37 +1046,16 @@ def _env_propagate(
         s_piece = SUBSTEP_M * sec_t
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
-        if a_n < 0.0 and stopping_distance_m(m, b, a_n, speed) <= s_piece:
-            s_stop = stopping_distance_m(m, b, a_n, speed)
-            t_stop = time_over_distance(m, b, a_n, speed, 0.0, s_stop)
-            if t_stop >= remaining:
-                v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
-                x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-                st = segment_status(obstacle, valid, res, x0, y0, x, y)
-                return st, x, y, wrap_angle(yaw), v1 * direction
-            x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
-            z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y, math.cos(yaw),
-                                                       math.sin(yaw))
-            v = 0.0
-            remaining -= t_stop
-        elif not reached:
-            x, y, yaw = xe, ye, yawe
-            z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
-            v = 0.0
-            remaining -= time_over_distance(m, b, a_n, speed, 0.0, s_piece)
-        elif tau >= remaining:
-            v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
-            x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-            st = segment_status(obstacle, valid, res, x0, y0, x, y)
-            return st, x, y, wrap_angle(yaw), v1 * direction
-        else:
-            x, y, yaw = xe, ye, yawe
-            z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
-            v = v1 * direction
-            remaining -= tau
-        st = segment_status(obstacle, valid, res, x0, y0, x, y)
-        if st != OK:
+        finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
+            obstacle, valid, res, m, b, a_n, speed, s_piece, cos_t, reached, v1, tau,
+            remaining, v_cap, x, y, yaw, kappa, direction, sigma)
+        if finished:
             return st, x, y, wrap_angle(yaw), v
+        if at_end:
+            z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+        else:  # at rest inside the substep: the wheels where it stands
+            z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y,
+                                                       math.cos(yaw), math.sin(yaw))
     return OK, x, y, wrap_angle(yaw), v
 
 
