@@ -28,7 +28,7 @@ import ompl.util as ou
 
 from ompl_terrain.terrain import queries
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle import dynamics, footprint
 from ompl_terrain.vehicle.kinematics import wrap_angle
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -120,16 +120,18 @@ class TerrainPropagator:
     Calls :func:`ompl_terrain.vehicle.dynamics.propagate` (the compiled kernel shared with the
     search and re-simulation) with ``dt_max = duration`` so one OMPL propagation step is one
     kernel step, exactly what :func:`~ompl_terrain.vehicle.dynamics.simulate_controls` redoes
-    when re-simulating a path. On an obstacle, invalid cell or the map edge the result is left
-    at the offending pose, so OMPL's per-step validity check rejects it. A stall under a drive
-    command, or a limit of the vehicle envelope (runaway, side force, tip-over, step), writes
-    NaN into the state, which the validity checker rejects too: re-simulation counts each as
-    a failure.
+    when re-simulating a path. On an obstacle, invalid cell or the map edge met by the
+    reference point the result is left at the offending pose, so OMPL's per-step validity
+    check rejects it. A stall under a drive command, a limit of the vehicle envelope (runaway,
+    side force, tip-over, step), or a body that sweeps a blocked cell on its way (which the
+    pose at the end may not show), writes NaN into the state, which the validity checker
+    rejects too: re-simulation counts each as a failure.
     """
 
     def __init__(self, terrain: TerrainMap, params: np.ndarray) -> None:
         self._elev, self._obst, self._valid, self._res = terrain.grids()
         self._p = params
+        self._body = footprint.has_footprint(params)
         self.calls = 0
 
     def warm_up(self, x: float, y: float, yaw: float) -> None:
@@ -153,7 +155,7 @@ class TerrainPropagator:
         st, x1, y1, yaw1, v1 = dynamics.propagate(
             self._elev, self._obst, self._valid, self._res, self._p,
             float(x), float(y), float(yaw), float(v), steer, u, duration)
-        if dynamics.motion_failed(st, u, float(v)) and st not in _FAILS_AT_POSE:
+        if dynamics.motion_failed(st, u, float(v)) and (self._body or st not in _FAILS_AT_POSE):
             # A stall, or an envelope failure (runaway, side force, tip-over, step), leaves a
             # pose that looks fine to the validity checker: mark the state invalid.
             x1 = math.nan
@@ -165,22 +167,31 @@ class TerrainPropagator:
 
 
 class TerrainValidityChecker:
-    """OMPL ``StateValidityCheckerFn``: inside the map, valid cell, no obstacle, slope limit.
+    """OMPL ``StateValidityCheckerFn``: inside the map, valid cell, no obstacle, slope limit,
+    and with a footprint in ``params`` the body at the state's heading clear of all three
+    (:func:`ompl_terrain.vehicle.footprint.pose_status`).
 
     ``max_slope_rad`` (None = no limit) bounds the steepest terrain slope at the pose. Returns
     a Python ``bool`` (a ``numpy.bool_`` would make the 2.0.1 wheel raise ``std::bad_cast``).
     """
 
-    def __init__(self, terrain: TerrainMap, max_slope_rad: float | None = None) -> None:
+    def __init__(self, terrain: TerrainMap, max_slope_rad: float | None = None,
+                 params: np.ndarray | None = None) -> None:
         self._elev, self._obst, self._valid, self._res = terrain.grids()
         self.max_slope_rad = max_slope_rad
+        self._p = params
+        self._body = params is not None and footprint.has_footprint(params)
         self.calls = 0
 
-    def check(self, x: float, y: float) -> bool:
-        """Validity of a position (the checker ignores heading and speed)."""
+    def check(self, x: float, y: float, yaw: float | None = None) -> bool:
+        """Validity of a position, and of the body there at heading ``yaw`` (rad) when given
+        (speed is not checked)."""
         if not (math.isfinite(x) and math.isfinite(y)):
             return False
         if not queries.is_free(self._obst, self._valid, self._res, x, y):
+            return False
+        if yaw is not None and self._body and footprint.pose_status(
+                self._obst, self._valid, self._res, self._p, x, y, yaw) != footprint.OK:
             return False
         if self.max_slope_rad is not None and \
                 queries.max_slope_rad(self._elev, self._res, x, y) > self.max_slope_rad:
@@ -191,11 +202,14 @@ class TerrainValidityChecker:
         """Compile the kernels :meth:`check` calls (see :meth:`TerrainPropagator.warm_up`)."""
         queries.is_free(self._obst, self._valid, self._res, float(x), float(y))
         queries.max_slope_rad(self._elev, self._res, float(x), float(y))
+        if self._body:
+            footprint.pose_status(self._obst, self._valid, self._res, self._p, float(x),
+                                  float(y), 0.0)
 
     def __call__(self, state) -> bool:
         self.calls += 1
         s0 = state[0]
-        return bool(self.check(float(s0.getX()), float(s0.getY())) and
+        return bool(self.check(float(s0.getX()), float(s0.getY()), float(s0.getYaw())) and
                     math.isfinite(state[1][0]))
 
 

@@ -25,6 +25,7 @@ from ompl_terrain.ompl_space import (
     set_state,
 )
 from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.kinematics import wrap_angle
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -146,7 +147,7 @@ class TerrainProblem:
                                f"min_control_steps ({self.min_control_steps})")
         self.validity_checker = TerrainValidityChecker(
             terrain, None if self.max_pose_slope_deg is None
-            else math.radians(self.max_pose_slope_deg))
+            else math.radians(self.max_pose_slope_deg), self.params)
         self._check_start_goal()
         self._build_ompl()
 
@@ -168,6 +169,22 @@ class TerrainProblem:
         if t.is_obstacle(x, y):
             raise ProblemError(f"{label} ({x:.2f}, {y:.2f}) m is on an obstacle")
 
+    def _body_clear(self, label: str, x: float, y: float, yaw: float) -> None:
+        """The body at ``(x, y, yaw)`` must be clear (with a footprint)."""
+        elev, obst, valid, res = self.terrain.grids()
+        st = footprint.pose_status(obst, valid, res, self.params, x, y, yaw)
+        if st == footprint.OK:
+            return
+        what = {footprint.OFF_MAP: "reaches off the map", footprint.INVALID_CELL:
+                "covers an invalid (nodata) cell", footprint.OBSTACLE: "overlaps an obstacle"}
+        v = self.vehicle
+        size = "polygon" if v.footprint_polygon_m else \
+            f"{v.body_length_m:g} x {v.body_width_m:g} m"
+        raise ProblemError(
+            f"{label} ({x:.2f}, {y:.2f}) m, heading {math.degrees(yaw):.1f} deg: the vehicle's "
+            f"body ({size}) {what[st]}; move it, turn it, or set vehicle.footprint_check = "
+            f"false to check the reference point alone")
+
     def _check_start_goal(self) -> None:
         sx, sy, syaw, sv = self.start
         v = self.vehicle
@@ -176,6 +193,9 @@ class TerrainProblem:
                                f"{v.max_speed_m_s}] m/s")
         self._where("start", sx, sy)
         self._where("goal", self.goal[0], self.goal[1])
+        self._body_clear("start", sx, sy, syaw)
+        if self.goal[2] is not None and self.goal_heading_tolerance_rad is not None:
+            self._body_clear("goal", *self.goal)
         slope = math.degrees(self.terrain.max_slope_rad(sx, sy))
         limit = self.start_slope_limit_deg
         if slope > limit:

@@ -15,7 +15,9 @@ import pytest
 from ompl_terrain import TerrainProblem, VehicleParams, plan
 from ompl_terrain.terrain.map import TerrainMap
 
-WALL_X = (29.0, 33.5)  # the 60 deg face spans x = 30 .. 32.3 m
+# The 60 deg face spans x = 30 .. 32.3 m (a reference point beside it, its wheels at the
+# face's foot, is not on it).
+WALL_X = (30.0, 32.4)
 RAMP_Y = 10.0  # the ramp runs along y < 10 m
 
 

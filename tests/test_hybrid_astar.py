@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import math
 
+import footprint_check
 import numpy as np
 import pytest
 
@@ -158,7 +159,9 @@ def test_resimulation_flags_a_motion_that_clips_an_obstacle_corner():
                          name="one-cell")
     c = math.cos(0.25 * math.pi)
     start = np.array([10.9 - 2.05 * c, 10.0 - 2.05 * c])  # enters the cell 2.05 m out
-    problem = TerrainProblem(terrain, None, (*start, 0.25 * math.pi), (18.0, 18.0))
+    # The reference point's own corner check (the body would meet the cell sooner).
+    problem = TerrainProblem(terrain, VehicleParams(footprint_check=False),
+                             (*start, 0.25 * math.pi), (18.0, 18.0))
     res = resimulate(problem, np.array([[0.0, 1.0]]), np.array([3.0]), replay_step_s=math.inf)
     end = res.boundary_states[-1, :2]
     line = start + np.linspace(0.0, 1.0, 20001)[:, None] * (end - start)
@@ -450,13 +453,18 @@ def test_path_states_are_2m_primitives(scene, dynamics):
     _check_primitives(_solved(scene, "terrain", dynamics))
 
 
-def test_three_point_turn_in_a_corridor_stops_and_reverses():
-    # A 4 m wide corridor (the vehicle turns on a 3.9 m circle), goal behind, facing back.
-    obst = np.ones((12, 40), dtype=bool)
-    obst[4:8, :] = False
+@pytest.mark.parametrize("width_m, vehicle", [
+    (4, VehicleParams(footprint_check=False)),  # the reference point turns on a 3.9 m circle
+    (5, VehicleParams()),  # the 2.2 m x 1.4 m body needs a metre more (none in 4 m: a test)
+], ids=["point-4m", "body-5m"])
+def test_three_point_turn_in_a_corridor_stops_and_reverses(width_m, vehicle):
+    # A corridor, goal behind, facing back.
+    obst = np.ones((14, 40), dtype=bool)
+    obst[2:2 + width_m, :] = False
     terrain = TerrainMap(np.zeros(obst.shape), obst, np.ones(obst.shape, bool), 1.0,
                          name="corridor")
-    problem = TerrainProblem(terrain, None, (20.0, 6.0, 0.0), (14.0, 6.0, math.pi),
+    yc = 2.0 + 0.5 * width_m
+    problem = TerrainProblem(terrain, vehicle, (20.0, yc, 0.0), (14.0, yc, math.pi),
                              goal_heading_tolerance_rad=0.35)
     r = _plan(problem, heuristic="terrain")
     _assert_exact(r)
@@ -465,6 +473,18 @@ def test_three_point_turn_in_a_corridor_stops_and_reverses():
     assert np.any(r.v < 0.0) and np.any(r.v > 0.0)
     assert abs(math.remainder(r.yaw[-1] - math.pi, 2 * math.pi)) <= 0.35 + 1e-6
     assert all(terrain.is_free(x, y) for x, y in zip(r.x, r.y, strict=True))
+    if vehicle.footprint_check:
+        assert footprint_check.cells_under_body(terrain, vehicle, r)["blocked_cells"] == 0
+
+
+def test_no_three_point_turn_for_the_body_in_4_m():
+    obst = np.ones((14, 40), dtype=bool)
+    obst[4:8, :] = False
+    terrain = TerrainMap(np.zeros(obst.shape), obst, np.ones(obst.shape, bool), 1.0,
+                         name="corridor")
+    problem = TerrainProblem(terrain, None, (20.0, 6.0, 0.0), (14.0, 6.0, math.pi),
+                             goal_heading_tolerance_rad=0.35)
+    assert _plan(problem, heuristic="terrain").status == "none"
 
 
 # --- parameters ---------------------------------------------------------------------------

@@ -33,8 +33,9 @@ def make_map(n: int = 60, res: float = 1.0, slope_deg: float = 0.0, name: str = 
 FLAT = make_map()
 
 
-def problem(terrain=FLAT, start=(5.0, 5.0, 0.0), goal=(50.0, 50.0), **kw) -> TerrainProblem:
-    return TerrainProblem(terrain, V, start, goal, **kw)
+def problem(terrain=FLAT, start=(5.0, 5.0, 0.0), goal=(50.0, 50.0), vehicle=None,
+            **kw) -> TerrainProblem:
+    return TerrainProblem(terrain, V if vehicle is None else vehicle, start, goal, **kw)
 
 
 # --- construction and OMPL wiring ------------------------------------------------------------
@@ -133,7 +134,8 @@ def test_warm_up_compiles_the_kernels_solve_calls():
 
 
 def test_obstacle_leaves_offending_pose_and_motion_stops_before_it():
-    p = problem()
+    # The reference point alone (the paper's check): the pose it stops at is the obstacle's.
+    p = problem(vehicle=VehicleParams(footprint_check=False))
     # Heading east at 4 m/s towards the obstacle block at x = 40..42 m, y = 10..20 m.
     start, result = _states(p, (36.0, 15.0, 0.0, 4.0), (0.0, 0.0, 0.0, 0.0))
     c = _control(p, 0.0, 1.0)
@@ -152,6 +154,25 @@ def test_obstacle_leaves_offending_pose_and_motion_stops_before_it():
     assert 0 < steps < 30
     x2, y2, _, _ = state_values(result2)
     assert 38.0 < x2 < 40.0 and p.validity_checker(result2) is True
+
+
+def test_the_body_stops_before_its_front_meets_the_obstacle():
+    p = problem()  # the default 2.2 m body: its front is 1.1 m ahead of the reference point
+    start, result = _states(p, (34.0, 15.0, 0.0, 4.0), (0.0, 0.0, 0.0, 0.0))
+    c = _control(p, 0.0, 1.0)
+    steps = p.space_information.propagateWhileValid(start, c, 30, result)
+    assert 0 < steps < 30
+    x, _, _, _ = state_values(result)
+    assert 38.0 - 1.1 < x < 40.0 - 1.1 and p.validity_checker(result) is True
+    # One more step sweeps the body into the block: the propagator marks the state invalid
+    # even where the reference point is still on free ground.
+    p.propagator(result, c, 0.1, start)
+    assert not p.validity_checker(start)
+    # The validity checker itself sees the body at the state's heading.
+    set_state(start, 39.0, 15.0, 0.0, 0.0)
+    assert not FLAT.is_obstacle(39.0, 15.0) and p.validity_checker(start) is False
+    set_state(start, 39.0, 25.0, 0.0, 0.0)  # beside the block (y 10..20): clear
+    assert p.validity_checker(start) is True
 
 
 def test_stall_under_drive_is_rejected():

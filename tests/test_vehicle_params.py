@@ -127,6 +127,15 @@ def test_as_array_layout():
         params_mod.P_SAFETY: 1.5,
         params_mod.P_WHEEL_REACH: math.hypot(1.1, 0.6),
     })
+    # The footprint: the default 2.2 m x 1.4 m body from 0.35 m behind the rear axle, in the
+    # frame of the centre of gravity 0.9 m ahead of it, counter-clockwise; unused slots 0.
+    corners = [(-1.25, -0.7), (0.95, -0.7), (0.95, 0.7), (-1.25, 0.7)]
+    expected.update({params_mod.P_FOOT_N: 4.0, params_mod.P_FOOT_R_IN: 0.7,
+                     params_mod.P_FOOT_R_OUT: math.hypot(1.25, 0.7)})
+    for k in range(params_mod.MAX_FOOTPRINT_VERTICES):
+        cx, cy = corners[k] if k < 4 else (0.0, 0.0)
+        expected[params_mod.P_FOOT_XY + 2 * k] = cx
+        expected[params_mod.P_FOOT_XY + 2 * k + 1] = cy
     assert sorted(expected) == list(range(params_mod.N_PARAMS))
     for index, value in expected.items():
         assert p[index] == pytest.approx(value), index
@@ -175,7 +184,10 @@ def test_invalid_values_name_the_field(field, value):
 
 def test_rear_to_cg_limit_uses_the_wheelbase():
     # l_r may equal l, and the limit moves with the wheelbase.
-    VehicleParams(wheelbase_m=3.0, rear_to_cg_m=3.0)
+    VehicleParams(wheelbase_m=3.0, rear_to_cg_m=3.0, body_length_m=3.7)
+    # ... and the body must then still contain the centre of gravity.
+    with pytest.raises(VehicleParamsError, match="body_length_m"):
+        VehicleParams(wheelbase_m=3.0, rear_to_cg_m=3.0)
     VehicleParams(rear_to_cg_m=0.0)
     with pytest.raises(VehicleParamsError, match="rear_to_cg_m"):
         VehicleParams(wheelbase_m=1.0, rear_to_cg_m=1.2)

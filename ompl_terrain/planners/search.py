@@ -98,6 +98,10 @@ class SearchConfig:
     into the goal region (:mod:`ompl_terrain.planners.analytic`); tried every
     ``analytic_every · d / 50 m`` expansions from nodes at d < 50 m from the goal (none
     from farther)."""
+    clearance_shortcut: bool = True
+    """Skip the cell and body checks that the map's clearance proves would pass (and fail
+    bodies it proves blocked). Off checks every substep in full: the same results, slower
+    (for tests and measurements)."""
 
     def __post_init__(self) -> None:
         self._check_types()
@@ -254,6 +258,8 @@ class HybridAStarSearch:
         self.primitives = core.primitive_table(self.params, self.steering_rad,
                                                self.config.primitive_length_m,
                                                self.config.substep_m)
+        self.hulls = core.hull_table(self.params, self.steering_rad,
+                                     self.config.primitive_length_m, self.config.substep_m)
         self.grad_bound = gradient_bound_grid(terrain, vehicle, self.config.primitive_length_m)
         self._scratch_f32 = np.empty(1, dtype=np.float32)
         self.arrays = _Arrays(initial_capacity, TableLayout.for_map(
@@ -311,7 +317,8 @@ class HybridAStarSearch:
         if self._outcome is not None:
             return self._outcome
         elev, obst, valid, res = self.terrain.grids()
-        clearance = self.terrain.clearance_m()
+        clearance = self.terrain.clearance_m() if self.config.clearance_shortcut \
+            else np.empty((0, 0))
         a, k = self.arrays, self.counters
         budget = min(self.config.batch_expansions, 256)
         next_shot = self.config.analytic_every
@@ -332,8 +339,8 @@ class HybridAStarSearch:
             t0 = time.perf_counter()
             code = core.search_batch(
                 elev, obst, valid, clearance, self.grad_bound, res, self.params, self.cfg,
-                self.primitives,
-                self.grid_h, a.nodes, a.heap, a.table.tile_dir, a.table.pool, a.layout, k,
+                self.primitives, self.hulls, self.grid_h, a.nodes, a.heap, a.table.tile_dir,
+                a.table.pool, a.layout, k,
                 self._scratch_f32, self._scratch_f32.view(np.uint32), budget)
             elapsed = time.perf_counter() - t0
             self.search_time_s += elapsed

@@ -30,6 +30,7 @@ from ompl_terrain.planners.state_table import (
 )
 from ompl_terrain.terrain.queries import elevation_at
 from ompl_terrain.vehicle import envelope as env
+from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle.dynamics import (
     CANNOT_STOP,
     INVALID_CELL,
@@ -272,6 +273,28 @@ def primitive_table(p: np.ndarray, steering_rad: np.ndarray, arc_m: float, subst
     return table
 
 
+H_ARC = 0  # hull_table's first index: a primitive's substep, or a braking substep
+H_BRAKE = 1
+
+
+@njit(cache=True)
+def hull_table(p: np.ndarray, steering_rad: np.ndarray, arc_m: float, substep_m: float
+               ) -> np.ndarray:
+    """``hulls[H_ARC | H_BRAKE, direction, steering]``: the body's sweep hull
+    (:func:`ompl_terrain.vehicle.footprint.sweep_hull`) over one substep of every primitive
+    and of every braking along a primitive's arc, so that the kernel allocates none."""
+    n_steer = steering_rad.shape[0]
+    n_sub = max(1, int(math.ceil(arc_m / substep_m - 1e-9)))
+    hulls = np.zeros((2, 2, n_steer, fp.HULL_ROWS, 2))
+    for si in range(n_steer):
+        kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad[si])
+        for di in range(2):
+            d = 1.0 if di == 0 else -1.0
+            hulls[H_ARC, di, si] = fp.sweep_hull(p, kappa, arc_m / n_sub * d)
+            hulls[H_BRAKE, di, si] = fp.sweep_hull(p, kappa, substep_m * d)
+    return hulls
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")
 def search_batch(
     elevation_m: np.ndarray,
@@ -283,6 +306,7 @@ def search_batch(
     p: np.ndarray,
     cfg: np.ndarray,
     prims: np.ndarray,
+    hulls: np.ndarray,
     grid_h: np.ndarray,
     nodes: np.ndarray,
     heap: np.ndarray,
@@ -303,7 +327,9 @@ def search_batch(
     ``grad_bound[i, j]`` bounds the terrain gradient within reach of a primitive from cell
     ``(i, j)`` (:func:`ompl_terrain.planners.envelope_grid.gradient_bound_grid`): the paper
     mode skips the envelope's wheels where it proves they cannot matter. ``prims`` is
-    :func:`primitive_table`; ``scratch_u32`` a
+    :func:`primitive_table`, ``hulls`` :func:`hull_table`. ``clearance`` is the map's
+    clearance grid (:meth:`TerrainMap.clearance_m`) for the shortcuts that skip cell and body
+    checks that cannot fail, or an empty array to check everything; ``scratch_u32`` a
     ``uint32`` view of the one-element ``float32`` array ``scratch_f32`` (for
     :func:`.open_set.pack`). Compiled without numba's reference counting
     (``_nrt=False``): the kernel allocates nothing, and the incref/decref pairs numba leaves
@@ -328,10 +354,16 @@ def search_batch(
     # or heading-bin edge may be judged by its neighbouring key (adding the open-node check
     # changed no expansion on the bundled quarry: 4,070,791 before and after).
     key_before_dynamics = vbin <= 0.0
-    # A primitive stays within its arc of its start, so from a cell whose clearance exceeds
-    # this no substep can meet a blocked cell and the per-substep checks are skipped (the
-    # results are the same, checked or not).
-    free_reach = arc + math.sqrt(2.0) * res
+    # A primitive stays within its arc of its start, and the body within its hull's radius
+    # of the reference point, so from a cell whose clearance exceeds this no substep can meet
+    # a blocked cell and the per-substep checks are skipped (the results are the same,
+    # checked or not).
+    body_reach = 0.0
+    for si in range(n_steer):
+        for di in range(2):
+            body_reach = max(body_reach, hulls[H_ARC, di, si, 0, 1])
+    free_reach = arc + body_reach + math.sqrt(2.0) * res
+    use_clearance = clearance.shape[0] > 0
     for _ in range(max_expansions):
         if counters[K_HEAP] == 0:
             return BATCH_EXHAUSTED
@@ -371,7 +403,7 @@ def search_batch(
                 elevation_m, obstacle, valid, res, p, x0, y0, yaw0, cos0, sin0, v0, d0,
                 prims[T_KAPPA, dis, s0], substep * d0, prims[T_STOP_HALF_C, dis, s0],
                 prims[T_STOP_HALF_S, dis, s0], prims[T_STOP_STEP_C, dis, s0],
-                prims[T_STOP_STEP_S, dis, s0])
+                prims[T_STOP_STEP_S, dis, s0], hulls[H_BRAKE, dis, s0], clearance)
         for di in range(n_dirs):
             d = 1 if di == 0 else -1
             reversing_dir = d != d0 and not is_start
@@ -389,7 +421,8 @@ def search_batch(
                 cos_a = cos0
                 sin_a = sin0
             sigma = arc / n_sub * d
-            check_cells = clearance[int(ya / res), int(xa / res)] <= free_reach
+            check_cells = not use_clearance or \
+                clearance[int(ya / res), int(xa / res)] <= free_reach
             bound_a = grad_bound[int(ya / res), int(xa / res)]
             # Children on arcs whose side-force cap is below the speed first brake to it along
             # the current arc (two caps at most: the steering set is symmetric).
@@ -422,7 +455,7 @@ def search_batch(
                             va, d, prims[T_KAPPA, dis0, s_par], substep * d,
                             prims[T_STOP_STEP_C, dis0, s_par], prims[T_STOP_STEP_S, dis0, s_par],
                             prims[T_STOP_HALF_C, dis0, s_par], prims[T_STOP_HALF_S, dis0, s_par],
-                            cap)
+                            cap, hulls[H_BRAKE, dis0, s_par], clearance)
                         if brake_v0 < 0.0:
                             brake_v0 = cap
                             bst0, xb0, yb0, yawb0, tb0 = bst, xc, yc, yawc, tc
@@ -438,7 +471,7 @@ def search_batch(
                     sin_c = math.sin(yawc)
                     # The arc starts where the braking ended: its shortcuts are judged there.
                     ic, jc = int(yc / res), int(xc / res)
-                    check_cells_c = clearance[ic, jc] <= free_reach
+                    check_cells_c = not use_clearance or clearance[ic, jc] <= free_reach
                     bound_c = grad_bound[ic, jc]
                 else:
                     check_cells_c = check_cells
@@ -466,7 +499,7 @@ def search_batch(
                     elevation_m, obstacle, valid, res, p, xc, yc, yawc, cos_c, sin_c, vc, d,
                     prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
                     prims[T_STEP_S, di, si], prims[T_HALF_C, di, si], prims[T_HALF_S, di, si],
-                    mode, check_cells_c, float(bound_c))
+                    mode, check_cells_c, hulls[H_ARC, di, si], clearance, float(bound_c))
                 if st != OK:
                     _count_prune(counters, st)
                     continue

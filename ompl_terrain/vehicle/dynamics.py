@@ -25,6 +25,7 @@ from numba import njit
 
 from ompl_terrain.terrain.queries import elevation_at, gradient_at
 from ompl_terrain.vehicle import envelope as env
+from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle.envelope import (  # noqa: F401 (re-exported)
     LATERAL,
     RUNAWAY,
@@ -200,7 +201,8 @@ def simulate_arc(
 
     ``direction`` is +1 forward or -1 reverse; ``speed >= 0`` (m/s) is along that direction.
     The pose is checked for obstacles, invalid cells and the map edge every ``substep_m``
-    (m, horizontal) in both modes. Returns
+    (m, horizontal) in both modes, and with a footprint the body's sweep over each substep
+    (:mod:`ompl_terrain.vehicle.footprint`). Returns
     ``(status, x, y, yaw, speed_end, time_s, speed_cap_used)``. ``grad_bound``: see
     :func:`simulate_arc_stepped`.
     """
@@ -213,7 +215,8 @@ def simulate_arc(
     return simulate_arc_stepped(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, n_sub, sigma, 1.0 - 2.0 * sin_half * sin_half,
-        2.0 * sin_half * cos_half, cos_half, sin_half, mode, True, grad_bound)
+        2.0 * sin_half * cos_half, cos_half, sin_half, mode, True,
+        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0)), grad_bound)
 
 
 @njit(cache=True, inline="always")
@@ -239,6 +242,8 @@ def simulate_arc_stepped(
     sin_half: float,
     mode: int,
     check_cells: bool,
+    hull: np.ndarray,
+    clearance: np.ndarray,
     grad_bound: float = math.inf,
 ) -> tuple[int, float, float, float, float, float, bool]:
     """:func:`simulate_arc` with the trigonometry precomputed (the search's hot path).
@@ -249,9 +254,13 @@ def simulate_arc_stepped(
     heading vector, exactly the circle of :func:`~ompl_terrain.vehicle.kinematics.advance_arc`.
     ``check_cells=False`` skips the per-substep cell checks: only for a caller that knows no
     blocked cell lies within reach (the search, from the map's clearance), where every check
-    would pass. ``grad_bound`` (m/m) bounds the terrain gradient within reach of the
-    primitive (the search's, from :meth:`TerrainMap.max_gradient_within`): the paper mode
-    skips the envelope's per-substep wheel evaluation where that proves it cannot matter.
+    would pass. ``hull`` is the body's sweep over one substep
+    (:func:`~ompl_terrain.vehicle.footprint.sweep_hull` of ``kappa, sigma``; an empty table
+    checks the reference point alone), ``clearance`` the map's clearance grid for the
+    shortcut of :func:`~ompl_terrain.vehicle.footprint.sweep_status` (or an empty array).
+    ``grad_bound`` (m/m) bounds the terrain gradient within reach of the primitive (the
+    search's, from :meth:`TerrainMap.max_gradient_within`): the paper mode skips the
+    envelope's per-substep wheel evaluation where that proves it cannot matter.
 
     With the envelope on, the speed cap is also the arc's side-force cap, and a start speed
     above it fails (``LATERAL``): the caller brakes first (:func:`simulate_brake`).
@@ -264,9 +273,10 @@ def simulate_arc_stepped(
     if p[P_ENVELOPE] != 0.0:
         return _env_arc(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw, speed,
                         direction, kappa, n_sub, sigma, cos_step, sin_step, cos_half, sin_half,
-                        yaw_end, mode, check_cells, grad_bound)
+                        yaw_end, mode, check_cells, hull, clearance, grad_bound)
     xi, yi = x, y
     nrows, ncols = obstacle.shape
+    body = check_cells and hull[0, 0] > 0.0
     if mode == MODE_PAPER:
         # Each substep moves by its chord, 2 sin(φ/2)/κ = σ sin(φ/2)/(φ/2) along the substep's
         # mean heading; the chord vector turns by φ = κσ from one substep to the next. (No
@@ -276,6 +286,7 @@ def simulate_arc_stepped(
         dx = chord * (cos_yaw * cos_half - sin_yaw * sin_half)
         dy = chord * (sin_yaw * cos_half + cos_yaw * sin_half)
         pi, pj = _cell_index(res, nrows, ncols, xi, yi)
+        c_i, s_i = cos_yaw, sin_yaw
         for _ in range(n_sub):
             px, py = xi, yi
             xi += dx
@@ -284,8 +295,13 @@ def simulate_arc_stepped(
             if check_cells:
                 st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px,
                                              py, xi, yi)
+                if st == OK and body:
+                    st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, px, py,
+                                         c_i, s_i)
                 if st != OK:
                     return st, xi, yi, yaw_end, 0.0, 0.0, False
+            if body:  # the heading at the next substep's start
+                c_i, s_i = c_i * cos_step - s_i * sin_step, s_i * cos_step + c_i * sin_step
         dh = elevation_at(elevation_m, res, xi, yi) - elevation_at(elevation_m, res, x, y)
         s = math.sqrt(dh * dh + arc_m * arc_m)
         # θ = atan(ΔH / p) (eq. 9), used through cos θ = p / s and sin θ = ΔH / s.
@@ -326,6 +342,7 @@ def simulate_arc_stepped(
         a_n = net_force_cs(p, 1.0, 1.0 / sec_t, tan_t / sec_t)
         reached, v, t, cap_here = advance_distance(m, b, a_n, v, ds * sec_t, v_cap)
         px, py = xi, yi
+        pc, ps = cos_yaw, sin_yaw
         xi, yi = xn, yn
         cos_yaw, sin_yaw = c1, s1
         if not reached:
@@ -333,6 +350,8 @@ def simulate_arc_stepped(
         if check_cells:
             st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
                                          xi, yi)
+            if st == OK and body:
+                st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, px, py, pc, ps)
             if st != OK:
                 return st, xi, yi, yaw_end, 0.0, 0.0, False
         t_total += t
@@ -466,7 +485,7 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
              p: np.ndarray, x: float, y: float, cos_yaw: float, sin_yaw: float, speed: float,
              direction: int, kappa: float, n_sub: int, sigma: float, cos_step: float,
              sin_step: float, cos_half: float, sin_half: float, yaw_end: float, mode: int,
-             check_cells: bool, grad_bound: float
+             check_cells: bool, hull: np.ndarray, clearance: np.ndarray, grad_bound: float
              ) -> tuple[int, float, float, float, float, float, bool]:
     """:func:`simulate_arc_stepped` with the envelope (see there)."""
     v_cap = env.arc_speed_cap(p, direction, kappa)
@@ -478,8 +497,10 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
     if mode == MODE_PAPER:
         return _env_arc_paper(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw,
                               speed, direction, kappa, n_sub, sigma, cos_step, sin_step,
-                              cos_half, sin_half, yaw_end, check_cells, grad_bound, v_cap)
+                              cos_half, sin_half, yaw_end, check_cells, hull, clearance,
+                              grad_bound, v_cap)
     nrows, ncols = obstacle.shape
+    body = check_cells and hull[0, 0] > 0.0
     ds = abs(sigma)
     xi, yi = x, y
     pi, pj = _cell_index(res, nrows, ncols, xi, yi)
@@ -494,6 +515,7 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
     capped = False
     for _ in range(n_sub):
         px, py = xi, yi
+        pc, ps = cos_yaw, sin_yaw
         xi += dx
         yi += dy
         dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
@@ -502,6 +524,8 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
         if check_cells:
             st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
                                          xi, yi)
+            if st == OK and body:
+                st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, px, py, pc, ps)
             if st != OK:
                 return st, xi, yi, yaw_end, 0.0, 0.0, False
         st, _a, reached, v, t, cap_here, _sec, z0fl, z0fr, z0rl, z0rr = _env_piece(
@@ -542,8 +566,9 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
                    res: float, p: np.ndarray, x: float, y: float, cos_yaw: float,
                    sin_yaw: float, speed: float, direction: int, kappa: float, n_sub: int,
                    sigma: float, cos_step: float, sin_step: float, cos_half: float,
-                   sin_half: float, yaw_end: float, check_cells: bool, grad_bound: float,
-                   v_cap: float) -> tuple[int, float, float, float, float, float, bool]:
+                   sin_half: float, yaw_end: float, check_cells: bool, hull: np.ndarray,
+                   clearance: np.ndarray, grad_bound: float, v_cap: float
+                   ) -> tuple[int, float, float, float, float, float, bool]:
     """The paper mode under the envelope: the paper's one slope per primitive (eq. 9, from
     the reference point's end elevations) for the speed, within traction, with the roll that
     loads the tyres sideways from the four wheels at the primitive's middle and end; the
@@ -570,8 +595,10 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     k_mid = (n_sub - 1) // 2
     x_mid, y_mid, c_mid, s_mid = x, y, cos_yaw, sin_yaw
     pi, pj = _cell_index(res, nrows, ncols, xi, yi)
+    body = check_cells and hull[0, 0] > 0.0
     for k in range(n_sub):
         px, py = xi, yi
+        pc, ps = c_i, s_i
         xi += dx
         yi += dy
         dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
@@ -581,6 +608,8 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         if check_cells:
             st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
                                          xi, yi)
+            if st == OK and body:
+                st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, px, py, pc, ps)
             if st != OK:
                 return st, xi, yi, yaw_end, 0.0, 0.0, False
     arc_m = ds * n_sub
@@ -661,11 +690,14 @@ def simulate_brake_stepped(
     elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
     p: np.ndarray, x: float, y: float, yaw: float, c_yaw: float, s_yaw: float, speed: float,
     direction: int, kappa: float, sigma: float, c_step: float, s_step: float, c_half: float,
-    s_half: float, target_speed: float
+    s_half: float, target_speed: float, hull: np.ndarray, clearance: np.ndarray
 ) -> tuple[int, float, float, float, float]:
     """Brake at full service brakes within traction along the current arc from ``speed`` to
     ``target_speed`` (m/s, 0 = a stop). Substeps of signed arc ``sigma``; returns
-    ``(status, x, y, yaw, time_s)``, ``CANNOT_STOP`` when the brakes cannot slow it."""
+    ``(status, x, y, yaw, time_s)``, ``CANNOT_STOP`` when the brakes cannot slow it.
+    ``hull`` and ``clearance`` as in :func:`simulate_arc_stepped`; the body's check of the
+    last substep, cut short by the stop, covers the whole substep (the search, which calls
+    this, cannot allocate a hull for the part)."""
     m = p[P_MASS]
     b = p[P_DRAG]
     ds = abs(sigma)
@@ -678,8 +710,13 @@ def simulate_brake_stepped(
     t_total = 0.0
     xi, yi = x, y
     travelled = 0.0
+    body = hull[0, 0] > 0.0
     for _ in range(100000):
         x0, y0 = xi, yi
+        if body:
+            st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, xi, yi, c_yaw, s_yaw)
+            if st != OK:
+                return st, xi, yi, yaw + kappa * travelled, 0.0
         xn, yn = xi + dx, yi + dy
         c1 = c_yaw * c_step - s_yaw * s_step
         s1 = s_yaw * c_step + c_yaw * s_step
@@ -742,7 +779,8 @@ def simulate_brake(
     return simulate_brake_stepped(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, sigma, math.cos(kappa * sigma), math.sin(kappa * sigma),
-        math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma), target_speed)
+        math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma), target_speed,
+        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0)))
 
 
 @njit(cache=True)
@@ -779,7 +817,8 @@ def simulate_stop(
     return simulate_stop_stepped(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, sigma, math.cos(0.5 * kappa * sigma), math.sin(0.5 * kappa * sigma),
-        math.cos(kappa * sigma), math.sin(kappa * sigma))
+        math.cos(kappa * sigma), math.sin(kappa * sigma), fp.sweep_hull(p, kappa, sigma),
+        np.empty((0, 0)))
 
 
 @njit(cache=True, inline="always")
@@ -802,17 +841,19 @@ def simulate_stop_stepped(
     s_half: float,
     c_step: float,
     s_step: float,
+    hull: np.ndarray,
+    clearance: np.ndarray,
 ) -> tuple[int, float, float, float, float]:
     """:func:`simulate_stop` with the trigonometry precomputed (the search's hot path):
     substeps of signed arc ``sigma`` (m) at curvature ``kappa`` (1/m), ``c_/s_half`` and
     ``c_/s_step`` the cosine and sine of ``kappa·sigma/2`` and ``kappa·sigma``, ``c_/s_yaw``
-    of the start heading."""
+    of the start heading; ``hull`` and ``clearance`` as in :func:`simulate_brake_stepped`."""
     if speed <= 0.0:
         return OK, x, y, yaw, 0.0
     if p[P_ENVELOPE] != 0.0:
         return simulate_brake_stepped(elevation_m, obstacle, valid, res, p, x, y, yaw, c_yaw,
                                       s_yaw, speed, direction, kappa, sigma, c_step, s_step,
-                                      c_half, s_half, 0.0)
+                                      c_half, s_half, 0.0, hull, clearance)
     m = p[P_MASS]
     b = p[P_DRAG]
     substep_m = abs(sigma)
@@ -820,8 +861,13 @@ def simulate_stop_stepped(
     t_total = 0.0
     xi, yi = x, y
     travelled = 0.0
+    body = hull[0, 0] > 0.0
     for _ in range(100000):
         x0, y0 = xi, yi
+        if body:
+            st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, xi, yi, c_yaw, s_yaw)
+            if st != OK:
+                return st, xi, yi, yaw + kappa * travelled, 0.0
         # Slope at the substep's midpoint along the travel direction.
         cm = c_yaw * c_half - s_yaw * s_half
         sm = s_yaw * c_half + c_yaw * s_half
@@ -907,6 +953,26 @@ def _substep_motion(obstacle: np.ndarray, valid: np.ndarray, res: float, m: floa
 
 
 @njit(cache=True)
+def _substep_body_status(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
+                         hull_whole: np.ndarray, at_end: bool, kappa: float, x0: float,
+                         y0: float, yaw0: float, x1: float, y1: float, yaw1: float) -> int:
+    """The body's sweep over a substep of :func:`propagate` from ``(x0, y0, yaw0)`` to
+    ``(x1, y1, yaw1)`` (unwrapped yaw): ``hull_whole`` when it covered the whole substep,
+    else the hull of the part it covered (a motion cut by time or a stop is judged on what
+    it drove, as the search, which drives whole substeps, never looked further)."""
+    if hull_whole[0, 0] == 0.0:
+        return OK
+    hull = hull_whole
+    if not at_end:
+        if kappa == 0.0:
+            moved = (x1 - x0) * math.cos(yaw0) + (y1 - y0) * math.sin(yaw0)
+        else:
+            moved = (yaw1 - yaw0) / kappa
+        hull = fp.sweep_hull(p, kappa, moved)
+    return fp.body_status(obstacle, valid, res, hull, x0, y0, math.cos(yaw0), math.sin(yaw0))
+
+
+@njit(cache=True)
 def propagate(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,
@@ -930,8 +996,10 @@ def propagate(
     integrated mode of :func:`simulate_arc` and :func:`simulate_stop` with that substep, so a
     primitive replayed for its simulated time ends where the search put it. From rest the
     vehicle moves only if the commanded drive beats gravity and rolling resistance; otherwise
-    it stays put and the status is ``STALL``. The pose is checked after every substep; on the
-    first bad one the motion stops there with that status. Returns ``(status, x, y, yaw, v)``.
+    it stays put and the status is ``STALL``. The pose is checked after every substep, and
+    with a footprint the body's sweep over it (over the part driven when the substep is cut
+    short); on the first bad one the motion stops there with that status. Returns
+    ``(status, x, y, yaw, v)``.
     """
     if p[P_ENVELOPE] != 0.0:
         return _env_propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v, steering_rad,
@@ -939,6 +1007,8 @@ def propagate(
     m = p[P_MASS]
     b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    hull_fwd = fp.sweep_hull(p, kappa, SUBSTEP_M)
+    hull_rev = fp.sweep_hull(p, kappa, -SUBSTEP_M)
     remaining = duration_s if math.isfinite(duration_s) else 0.0
     for _ in range(10000000):
         if remaining <= 1e-12:
@@ -967,9 +1037,15 @@ def propagate(
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
         reached, v1, tau, _ = advance_distance(m, b, a_n, speed, s_piece, v_cap)
-        finished, st, x, y, yaw, v, remaining, _end = _substep_motion(
+        x0, y0, yaw0 = x, y, yaw
+        finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
             obstacle, valid, res, m, b, a_n, speed, s_piece, cos_t, reached, v1, tau,
             remaining, v_cap, x, y, yaw, kappa, direction, sigma)
+        if st == OK:
+            st = _substep_body_status(obstacle, valid, res, p,
+                                      hull_fwd if direction > 0 else hull_rev, at_end, kappa,
+                                      x0, y0, yaw0, x, y, yaw)
+            finished = finished or st != OK
         if finished:
             return st, x, y, wrap_angle(yaw), v
     return OK, x, y, wrap_angle(yaw), v
@@ -997,6 +1073,8 @@ def _env_propagate(
     m = p[P_MASS]
     b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    hull_fwd = fp.sweep_hull(p, kappa, SUBSTEP_M)
+    hull_rev = fp.sweep_hull(p, kappa, -SUBSTEP_M)
     remaining = duration_s if math.isfinite(duration_s) else 0.0
     z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y, math.cos(yaw),
                                                math.sin(yaw))
@@ -1031,8 +1109,12 @@ def _env_propagate(
             # judging the whole 0.25 m ahead that the search, which drove whole substeps,
             # never looked at.
             v1, dist, _ = advance_time(m, b, a_prev, speed, remaining, v_cap)
+            yaw0 = yaw
             x, y, yaw = advance_arc(x, y, yaw, dist * cos_prev * direction, kappa)
             st = segment_status(obstacle, valid, res, x0, y0, x, y)
+            if st == OK:
+                st = _substep_body_status(obstacle, valid, res, p, hull_fwd, False, kappa, x0,
+                                          y0, yaw0, x, y, yaw)
             return st, x, y, wrap_angle(yaw), v1 * direction
         xe, ye, yawe = advance_arc(x, y, yaw, sigma, kappa)
         st, a_n, reached, v1, tau, _c, sec_t, zfl, zfr, zrl, zrr = _env_piece(
@@ -1046,9 +1128,15 @@ def _env_propagate(
         s_piece = SUBSTEP_M * sec_t
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
+        yaw0 = yaw
         finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
             obstacle, valid, res, m, b, a_n, speed, s_piece, cos_t, reached, v1, tau,
             remaining, v_cap, x, y, yaw, kappa, direction, sigma)
+        if st == OK:
+            st = _substep_body_status(obstacle, valid, res, p,
+                                      hull_fwd if direction > 0 else hull_rev, at_end, kappa,
+                                      x0, y0, yaw0, x, y, yaw)
+            finished = finished or st != OK
         if finished:
             return st, x, y, wrap_angle(yaw), v
         if at_end:

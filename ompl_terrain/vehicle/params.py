@@ -35,7 +35,14 @@ P_A_LAT_MAX = 20  # lateral acceleration cap (m/s²; inf when the side-force lim
 P_MAX_STEP = 21  # largest rise or drop of one wheel over one substep (m; inf when off)
 P_SAFETY = 22
 P_WHEEL_REACH = 23  # largest distance from the centre of gravity to a wheel contact (m)
-N_PARAMS = 24
+# The body's footprint (see ``ompl_terrain.vehicle.footprint``): a convex polygon in the frame
+# of the reference point (the centre of gravity), x forward, y left, counter-clockwise.
+P_FOOT_N = 24  # its number of vertices; 0 = the reference point alone is checked
+P_FOOT_R_IN = 25  # radius (m) of the largest circle about the reference point inside it
+P_FOOT_R_OUT = 26  # radius (m) of the smallest circle about the reference point around it
+P_FOOT_XY = 27  # x0, y0, x1, y1, ... (m), MAX_FOOTPRINT_VERTICES pairs
+MAX_FOOTPRINT_VERTICES = 12
+N_PARAMS = P_FOOT_XY + 2 * MAX_FOOTPRINT_VERTICES
 
 # Bits of P_ENVELOPE.
 ENV_TRACTION = 1
@@ -63,6 +70,19 @@ dry 0.68, wet 0.55); Gillespie, *Fundamentals of Vehicle Dynamics* (1992), ch. 1
 mud from the ranges of Wong Table 2.6 (sandy loam, clay) and of tractive-performance tests
 of small UGVs, e.g. Iagnemma & Dubowsky, *Mobile Robots in Rough Terrain* (2004). The
 default, 0.6, is dry dirt or gravel."""
+
+
+def _polygon_tuple(value: object) -> tuple:
+    """``footprint_polygon_m`` as a tuple of ``(x, y)`` float pairs, or a clear error."""
+    try:
+        pairs = tuple((float(x), float(y)) for x, y in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise VehicleParamsError(
+            f"vehicle.footprint_polygon_m must be a list of [x, y] pairs (m), got {value!r}"
+        ) from None
+    if not all(math.isfinite(c) for pair in pairs for c in pair):
+        raise VehicleParamsError(f"vehicle.footprint_polygon_m has a non-finite vertex: {pairs}")
+    return pairs
 
 
 @dataclass(frozen=True)
@@ -143,23 +163,47 @@ class VehicleParams:
     """The slope a substep integrates is its exact height change (end elevations of the body),
     not the midpoint gradient, so no bench or stall hides between samples."""
 
+    # --- the body's footprint: what must clear the obstacles (on, switchable) -------------
+    footprint_check: bool = True
+    """Check the whole body against obstacles, invalid cells and the map edge, swept between
+    substeps (:mod:`ompl_terrain.vehicle.footprint`); False checks the reference point (the
+    centre of gravity) alone, as the paper does."""
+    body_length_m: float = 2.2
+    """Body length (m), bumper to bumper: the paper's 1.5 m wheelbase with 0.35 m overhangs,
+    the proportions of a small utility UGV (Clearpath Warthog 1.52 x 1.38 m on a shorter
+    wheelbase; Polaris Ranger class side-by-sides, 0.4-0.5 m overhangs)."""
+    body_width_m: float = 1.4
+    """Body width (m): the 1.2 m track plus the tyres' width."""
+    body_rear_overhang_m: float = 0.35
+    """Rear axle to the rear of the body (m). The body rectangle spans
+    ``[-body_rear_overhang_m, body_length_m - body_rear_overhang_m]`` along the vehicle from
+    the rear axle, centred across it; the reference point is the centre of gravity,
+    ``rear_to_cg_m`` ahead of the rear axle."""
+    footprint_polygon_m: tuple = ()
+    """A convex polygon ``((x, y), ...)`` (m) that replaces the body rectangle: the vehicle
+    frame of the rear axle's centre (ROS base_link of a car), x forward, y left; 3 to
+    ``MAX_FOOTPRINT_VERTICES`` vertices, either orientation, containing the centre of
+    gravity. Empty: the rectangle above."""
+
     @classmethod
     def paper(cls, **changes: float) -> VehicleParams:
         """The source paper's model exactly: every envelope limit off and reverse as fast as
         forward (today's results bit for bit), with ``changes`` applied."""
         values: dict = {name: False for name, _ in _LIMIT_FLAGS}
+        values["footprint_check"] = False
         values["max_reverse_speed_m_s"] = 5.0
         values.update(changes)
         return cls(**values)
 
     @property
     def profile(self) -> str:
-        """``"paper"`` when every envelope limit is off, ``"envelope"`` when all are on,
-        else ``"custom"``."""
+        """``"paper"`` when every envelope limit and the footprint check are off,
+        ``"envelope"`` when all are on, else ``"custom"``."""
         flags = self.envelope_flags
-        if flags == 0:
+        if flags == 0 and not self.footprint_check:
             return "paper"
-        return "envelope" if flags == sum(bit for _, bit in _LIMIT_FLAGS) else "custom"
+        all_on = flags == sum(bit for _, bit in _LIMIT_FLAGS) and self.footprint_check
+        return "envelope" if all_on else "custom"
 
     @property
     def envelope_flags(self) -> int:
@@ -167,9 +211,12 @@ class VehicleParams:
         return sum(bit for name, bit in _LIMIT_FLAGS if getattr(self, name))
 
     def __post_init__(self) -> None:
-        flags = {name for name, _ in _LIMIT_FLAGS}
+        flags = {name for name, _ in _LIMIT_FLAGS} | {"footprint_check"}
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "footprint_polygon_m":
+                object.__setattr__(self, f.name, _polygon_tuple(value))
+                continue
             if f.name in flags:
                 if not isinstance(value, (bool, np.bool_)):
                     raise VehicleParamsError(
@@ -208,6 +255,16 @@ class VehicleParams:
         if int(self.n_driven_wheels) != self.n_driven_wheels or not 1 <= self.n_driven_wheels <= 4:
             raise VehicleParamsError(
                 f"vehicle.n_driven_wheels must be 1, 2, 3 or 4, got {self.n_driven_wheels}")
+        for name in ("body_length_m", "body_width_m"):
+            if getattr(self, name) <= 0:
+                raise VehicleParamsError(f"vehicle.{name} must be > 0, got {getattr(self, name)}")
+        if not 0 <= self.body_rear_overhang_m:
+            raise VehicleParamsError(
+                f"vehicle.body_rear_overhang_m must be >= 0, got {self.body_rear_overhang_m}")
+        # The polygon's own checks (convex, contains the centre of gravity) are geometry's.
+        from ompl_terrain.vehicle.footprint import body_polygon_m
+
+        body_polygon_m(self)
 
     # --- derived quantities ---------------------------------------------------------------
     @property
@@ -280,10 +337,12 @@ class VehicleParams:
         if profile is not None:
             if profile == "paper":
                 values.update({name: False for name, _ in _LIMIT_FLAGS})
+                values["footprint_check"] = False
                 values["max_reverse_speed_m_s"] = 5.0
             elif profile == "envelope":
                 defaults = VehicleParams()
                 values.update({name: True for name, _ in _LIMIT_FLAGS})
+                values["footprint_check"] = True
                 values["max_reverse_speed_m_s"] = defaults.max_reverse_speed_m_s
             else:
                 raise VehicleParamsError(
@@ -323,6 +382,15 @@ class VehicleParams:
         p[P_SAFETY] = s
         p[P_WHEEL_REACH] = math.hypot(max(self.wheelbase_m - self.rear_to_cg_m,
                                           self.rear_to_cg_m), 0.5 * self.track_width_m)
+        p[P_FOOT_N:] = 0.0
+        if self.footprint_check:
+            from ompl_terrain.vehicle.footprint import body_polygon_m, inscribed_radius_m
+
+            poly = body_polygon_m(self)
+            p[P_FOOT_N] = len(poly)
+            p[P_FOOT_R_IN] = inscribed_radius_m(poly)
+            p[P_FOOT_R_OUT] = float(np.max(np.hypot(poly[:, 0], poly[:, 1])))
+            p[P_FOOT_XY:P_FOOT_XY + 2 * len(poly)] = poly.ravel()
         return p
 
     # --- the envelope's derived limits -------------------------------------------------
