@@ -81,6 +81,8 @@ def _summary_lines(result: Any) -> list[str]:
         f"envelope       lateral {f(result.max_lateral_accel_m_s2, 'm/s2', 2)}, traction margin "
         f"{f(result.min_traction_margin, '', 2)}, wheel load "
         f"{f(result.min_wheel_load_fraction, '', 2)}",
+        f"clearance      {f(result.min_clearance_m, 'm', 2)} between the body and the nearest "
+        f"obstacle",
         f"compute time   {f(result.compute_time_s, 's', 3)} (limit {result.time_limit_s:g} s)",
         f"nodes          {result.expanded_nodes if result.expanded_nodes is not None else '-'} "
         f"expanded, {result.graph_vertices if result.graph_vertices is not None else '-'} "
@@ -105,7 +107,7 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> lis
     path_figure(terrain, [result], start=case.start, goal=case.goal[:2],
                 expanded_xy=result.stats.get("_expanded_xy"),
                 title=f"{scenario.name} [{case.variant}] — {result.planner}: {result.status}",
-                path=out / "path.png")
+                path=out / "path.png", vehicle=case.vehicle)
     written.append(out / "path.png")
     return written
 

@@ -11,6 +11,8 @@ from matplotlib.figure import Figure
 from ompl_terrain.result import PlanResult
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.plot import plot_paths, save_figure
+from ompl_terrain.vehicle.footprint import body_polygon_m
+from ompl_terrain.vehicle.params import VehicleParams
 
 
 def distance_along_m(result: PlanResult) -> np.ndarray:
@@ -19,14 +21,35 @@ def distance_along_m(result: PlanResult) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(d)])
 
 
+def body_outlines(vehicle: VehicleParams, result: PlanResult, spacing_m: float
+                  ) -> list[np.ndarray]:
+    """The body's outline (``(n, 2)``, local m) every ``spacing_m`` of travel along a
+    result's path, the last pose included."""
+    s = distance_along_m(result)
+    marks = np.arange(0.0, s[-1], spacing_m)
+    rows = np.unique(np.append(np.searchsorted(s, marks), len(s) - 1))
+    return [outline_at(vehicle, result.x[k], result.y[k], result.yaw[k]) for k in rows]
+
+
+def outline_at(vehicle: VehicleParams, x: float, y: float, yaw: float) -> np.ndarray:
+    """The body polygon (``(n, 2)``, local m) at a pose."""
+    poly = body_polygon_m(vehicle)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.column_stack([x + c * poly[:, 0] - s * poly[:, 1],
+                            y + s * poly[:, 0] + c * poly[:, 1]])
+
+
 def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
                 start: Sequence[float], goal: Sequence[float],
                 expanded_xy: np.ndarray | None = None, title: str | None = None,
                 colour_by_speed: bool = True, path: str | os.PathLike[str] | None = None,
-                labels: Sequence[str] | None = None) -> Figure:
+                labels: Sequence[str] | None = None,
+                vehicle: VehicleParams | None = None) -> Figure:
     """Hillshade, obstacles, start, goal and every result's path (coloured by speed when
     there is one path), plus the expanded nodes when given. ``labels`` (one per result)
-    replace the default legend entries ``"planner (status)"``."""
+    replace the default legend entries ``"planner (status)"``. With ``vehicle`` and one
+    path, the body's outline is drawn at regular intervals (about 30 along the path, at
+    least 2 m apart) and, filled, where it comes closest to an obstacle."""
     if labels is not None and len(labels) != len(results):
         raise ValueError(f"{len(labels)} labels for {len(results)} results")
     paths = []
@@ -34,8 +57,17 @@ def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
         if r.x is None:
             continue
         label = labels[k] if labels is not None else f"{r.planner} ({r.status})"
-        paths.append({"x": r.x, "y": r.y, "label": label,
-                      "speed": np.abs(r.v) if colour_by_speed and len(results) == 1 else None})
+        entry = {"x": r.x, "y": r.y, "label": label,
+                 "speed": np.abs(r.v) if colour_by_speed and len(results) == 1 else None}
+        if vehicle is not None and len(results) == 1 and len(r.x) > 1:
+            length = float(distance_along_m(r)[-1])
+            entry["outlines"] = body_outlines(vehicle, r, max(length / 30.0, 2.0))
+            clear = r.body_clearance_m
+            if clear is not None and len(clear) == len(r.x) and np.isfinite(clear).any():
+                k_min = int(np.argmin(clear))
+                entry["closest"] = outline_at(vehicle, r.x[k_min], r.y[k_min], r.yaw[k_min])
+                entry["closest_label"] = f"closest approach, {clear[k_min]:.2f} m"
+        paths.append(entry)
     return plot_paths(terrain, paths, start=start, goal=goal, expanded_xy=expanded_xy,
                       title=title, path=path)
 

@@ -337,6 +337,9 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
     for key, value in res.envelope.items():
         setattr(result, key, value)
     result.margins = res.margins
+    result.body_clearance_m = res.body_clearance_m
+    result.min_clearance_m = float(res.body_clearance_m.min()) if res.body_clearance_m.size \
+        else None
     result.goal_distance_m = res.end_goal_distance_m
     stats["max_heading_deviation_rad"] = res.max_heading_deviation_rad
     if not res.ok:

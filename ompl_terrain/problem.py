@@ -193,9 +193,8 @@ class TerrainProblem:
                                f"{v.max_speed_m_s}] m/s")
         self._where("start", sx, sy)
         self._where("goal", self.goal[0], self.goal[1])
+        # (The goal is a region: a body that does not fit at its centre may fit elsewhere.)
         self._body_clear("start", sx, sy, syaw)
-        if self.goal[2] is not None and self.goal_heading_tolerance_rad is not None:
-            self._body_clear("goal", *self.goal)
         slope = math.degrees(self.terrain.max_slope_rad(sx, sy))
         limit = self.start_slope_limit_deg
         if slope > limit:

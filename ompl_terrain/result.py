@@ -18,6 +18,7 @@ import numpy as np
 from ompl_terrain.terrain import queries
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle import margins as envelope_margins
+from ompl_terrain.vehicle.clearance import body_clearance_m
 
 if TYPE_CHECKING:
     from ompl_terrain.problem import TerrainProblem
@@ -67,6 +68,37 @@ class Resimulation:
     envelope: dict = field(default_factory=dict)
     """The path's extremes (:func:`ompl_terrain.vehicle.margins.summarise`) and the share of
     time each limit bounded the speed (``speed_limited_by``)."""
+    body_clearance_m: np.ndarray = field(default_factory=lambda: np.empty(0))
+    """Per dense row, the least distance (m) between the body and a blocked cell over the
+    motion since the row before (:func:`body_clearance_along`)."""
+
+
+CLEARANCE_STEP_M = 0.1
+"""Spacing (m of travel) of the poses at which the body's clearance is measured."""
+
+
+def body_clearance_along(problem: TerrainProblem, dense: np.ndarray) -> np.ndarray:
+    """Per row of ``dense`` (columns ``t, x, y, z, ψ, ...``), the least clearance (m) between
+    the vehicle's body and a blocked cell (:func:`ompl_terrain.vehicle.clearance.
+    body_clearance_m`) at poses every :data:`CLEARANCE_STEP_M` since the row before
+    (interpolated linearly between rows: within a centimetre of the arcs on 0.5 m rows)."""
+    m = dense.shape[0]
+    if m == 0:
+        return np.empty(0)
+    _, obst, valid, res = problem.terrain.grids()
+    x, y, yaw = dense[:, 1], dense[:, 2], np.unwrap(dense[:, 4])
+    step = np.hypot(np.diff(x), np.diff(y))
+    pieces = np.maximum(np.ceil(step / CLEARANCE_STEP_M).astype(np.int64), 1)
+    # Samples: every row, and evenly inside each interval (row k's own sample last).
+    starts = np.concatenate([[0], np.cumsum(pieces)])
+    fraction = np.concatenate([[0.0]] + [np.arange(1, n + 1) / n for n in pieces])
+    row = np.concatenate([[0]] + [np.full(n, k + 1) for k, n in enumerate(pieces)])
+    prev = np.maximum(row - 1, 0)
+    xs = x[prev] + fraction * (x[row] - x[prev])
+    ys = y[prev] + fraction * (y[row] - y[prev])
+    yaws = yaw[prev] + fraction * (yaw[row] - yaw[prev])
+    per_sample = body_clearance_m(obst, valid, res, problem.vehicle, xs, ys, yaws)
+    return np.minimum.reduceat(per_sample, starts)
 
 
 def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndarray,
@@ -150,8 +182,9 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
             float(v) for v in envelope_margins.attitude_extremes(elev, res, problem.params,
                                                                    dense, 0.1))
     extremes["speed_limited_by"] = envelope_margins.limit_shares(margin_rows, dense[:, 0])
+    clearance = body_clearance_along(problem, dense)
     return Resimulation(
-        margins=margin_rows, envelope=extremes,
+        margins=margin_rows, envelope=extremes, body_clearance_m=clearance,
         ok=bool(ok), reaches_goal=reaches_goal, reason=reason, status_code=int(st),
         failed_control_index=int(failed), boundary_states=boundary, dense=dense,
         travel_time_s=float(dense[-1, 0]) if m else 0.0,
@@ -210,6 +243,12 @@ class PlanResult:
     """Smallest 1 − tyre force / μN along the path (None with the traction limit off)."""
     min_wheel_load_fraction: float | None = None
     """Smallest wheel normal force as a fraction of an equal share (load transfer)."""
+    min_clearance_m: float | None = None
+    """Least distance (m) between the body and an obstacle or invalid cell along the path
+    (every 0.1 m; ``inf`` with none within 20 m); 0 means they overlap, which only a path
+    planned with ``footprint_check = false`` can do."""
+    body_clearance_m: np.ndarray | None = None
+    """Per path row, the least body clearance (m) since the row before."""
     speed_limited_by: dict | None = None
     """Share of the travel time during which each limit bounded the speed."""
     margins: np.ndarray | None = None
@@ -266,7 +305,8 @@ class PlanResult:
                      "path_length_2d_m", "path_length_3d_m", "max_slope_deg",
                      "max_pitch_up_deg", "max_pitch_down_deg", "max_roll_deg",
                      "max_lateral_accel_m_s2", "min_traction_margin",
-                     "min_wheel_load_fraction", "speed_limited_by", "goal_distance_m",
+                     "min_wheel_load_fraction", "min_clearance_m", "speed_limited_by",
+                     "goal_distance_m",
                      "graph_vertices", "graph_edges", "expanded_nodes"):
             out[name] = _jsonable(getattr(self, name))
         out["stats"] = _jsonable({k: v for k, v in self.stats.items()

@@ -485,3 +485,18 @@ def test_plan_vehicle_overrides_set_envelope_keys(tmp_path):
     assert "Traceback" not in bad.stderr
     typo = run(["plan", "smoke", "--out", str(tmp_path / "typo"), "--vehicle", "tip_over=0"])
     assert typo.returncode == 2 and "tip_over" in typo.stderr
+
+
+def test_plan_sets_the_body_from_the_command_line(tmp_path):
+    out = tmp_path / "wide"
+    proc = run(["plan", "smoke", "--planner", "hybrid_astar", "--out", str(out),
+                "--vehicle", "footprint_polygon_m=[[-0.4, -0.8], [1.9, -0.8], [1.9, 0.8], "
+                "[-0.4, 0.8]]"])
+    assert proc.returncode == 0, proc.stderr
+    r = strict_json((out / "summary.json").read_text())["result"]
+    assert r["min_clearance_m"] > 0.0
+    assert "clearance" in proc.stdout and "between the body" in proc.stdout
+    bad = run(["plan", "smoke", "--out", str(tmp_path / "bad"), "--vehicle",
+               "footprint_polygon_m=[[0, 0], [1, 0]]"])
+    assert bad.returncode == 2
+    assert "footprint_polygon_m" in bad.stderr and "Traceback" not in bad.stderr

@@ -1,4 +1,5 @@
-"""Every bundled scenario's Hybrid-A* path, checked against the envelope independently.
+"""Every bundled scenario's Hybrid-A* path, checked against the envelope and for obstacle
+cells under the body, independently.
 
 The simulator refuses motions past the limits; here the re-simulated paths are resampled
 every 0.1 m and pitch, roll, wheel steps, lateral acceleration, friction demand and wheel
@@ -12,8 +13,11 @@ here); the friction demand is a finite difference of the speed (5 %).
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from envelope_check import envelope_report, limits
+from footprint_check import cells_under_body
 
 import ompl_terrain as ot
 
@@ -56,6 +60,44 @@ def test_the_reported_margins_agree_with_the_independent_check(planned):
     assert result.max_pitch_down_deg == pytest.approx(got["max_pitch_down_deg"], abs=0.5)
     assert result.max_lateral_accel_m_s2 == pytest.approx(got["max_lateral_accel_m_s2"],
                                                           rel=0.05, abs=0.05)
+
+
+def test_no_obstacle_cell_under_the_body(planned):
+    """The body rasterised (rasterio, all cells touched) every 5 cm along the re-simulated
+    path covers no obstacle or invalid cell and stays on the map; the reported clearance is
+    then positive."""
+    terrain, vehicle, result = planned
+    check = cells_under_body(terrain, vehicle, result)
+    assert check["poses"] > 100
+    assert check["blocked_cells"] == 0 and check["off_map"] == 0, check["first"]
+    assert result.min_clearance_m > 0.0
+
+
+@pytest.mark.realdata
+def test_real_forest_route_keeps_the_body_off_the_trees(data_dir):
+    """The Tahoe forest plot (0.5 m, 59 % tree crowns): the route planned for the reference
+    point puts the 2.2 m x 1.4 m body over crown cells; the one planned for the body does
+    not, by the independent check, and its clearance is what the check implies."""
+    from ompl_terrain import TerrainProblem, VehicleParams, plan
+    from ompl_terrain.terrain.raster import load_geotiff
+
+    d = data_dir / "tahoe_pair"
+    terrain = load_geotiff(d / "tahoe_bareearth_utm10_0.5m.tif",
+                           d / "tahoe_highesthit_utm10_0.5m.tif")
+    start, goal = (10.75, 10.25), (35.01, 15.85)
+    yaw = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    body = VehicleParams()
+    found = {}
+    for label, vehicle in (("point", body.replace(footprint_check=False)), ("body", body)):
+        problem = TerrainProblem(terrain, vehicle, (*start, yaw), goal)
+        result = plan(problem, "hybrid_astar", time_limit_s=120.0, seed=0)
+        assert result.status == "exact", (label, result.reason)
+        found[label] = (result, cells_under_body(terrain, body, result))
+    point, point_check = found["point"]
+    assert point_check["blocked_cells"] > 0 and point.min_clearance_m == 0.0
+    result, check = found["body"]
+    assert check["blocked_cells"] == 0 and check["off_map"] == 0, check["first"]
+    assert result.min_clearance_m > 0.0
 
 
 @pytest.mark.realdata

@@ -297,3 +297,181 @@ def test_footprint_keys_are_validated_and_switchable():
     poly = fp.body_polygon_m(cw)
     assert Polygon(poly).exterior.is_ccw
     assert fp.inscribed_radius_m(poly) == pytest.approx(0.6)
+
+
+# --- outputs: the clearance and the figure ------------------------------------------------
+def _wall_map(res: float = 0.5) -> TerrainMap:
+    """60 m x 30 m, flat, obstacle cells for y >= 15 m."""
+    rows, cols = int(30 / res), int(60 / res)
+    obstacle = np.zeros((rows, cols), bool)
+    obstacle[int(15 / res):, :] = True
+    return TerrainMap(np.zeros((rows, cols)), obstacle, np.ones((rows, cols), bool), res,
+                      name="wall")
+
+
+def test_body_clearance_is_the_analytic_distance_to_a_wall():
+    from ompl_terrain.problem import TerrainProblem
+    from ompl_terrain.result import resimulate
+
+    terrain = _wall_map()
+    vehicle = VehicleParams()
+    problem = TerrainProblem(terrain, vehicle, (5.0, 12.0, 0.0), (50.0, 12.0))
+    res = resimulate(problem, np.array([[0.0, 1.0]]), np.array([4.0]), replay_step_s=math.inf)
+    assert res.ok
+    # Straight east at y = 12 m: the body's left side at 12.7 m, the wall at 15 m.
+    assert np.allclose(res.body_clearance_m, 15.0 - 12.7, atol=1e-9)
+    # Turned 30 deg: the front left corner is the highest point.
+    yaw = math.radians(30.0)
+    top = 1.1 * math.sin(yaw) + 0.7 * math.cos(yaw)
+    from ompl_terrain.vehicle.clearance import body_clearance_m
+
+    _, obst, valid, r = terrain.grids()
+    got = body_clearance_m(obst, valid, r, vehicle, np.array([20.0]), np.array([12.0]),
+                           np.array([yaw]))
+    assert got[0] == pytest.approx(15.0 - 12.0 - top, abs=1e-9)
+    # Overlapping: 0; nothing within reach: inf.
+    assert body_clearance_m(obst, valid, r, vehicle, np.array([20.0]), np.array([14.5]),
+                            np.array([0.0]))[0] == 0.0
+    assert body_clearance_m(obst, valid, r, vehicle, np.array([20.0]), np.array([12.0]),
+                            np.array([0.0]), reach_m=1.0)[0] == math.inf
+
+
+def _brute_force_clearance(terrain, vehicle, x, y, yaw) -> float:
+    """Least distance between the body and every blocked cell square, in plain numpy: the
+    smallest vertex-to-edge distance either way (two disjoint convex polygons)."""
+    import footprint_check
+
+    corners = footprint_check.body_outline(vehicle, x, y, yaw)
+    res = terrain.resolution_m
+    ii, jj = np.nonzero(terrain.obstacle | ~terrain.valid)
+    sq = np.stack([np.column_stack([jj, ii]), np.column_stack([jj + 1, ii]),
+                   np.column_stack([jj + 1, ii + 1]), np.column_stack([jj, ii + 1])],
+                  axis=1) * res  # (k, 4, 2)
+
+    def point_to_edges(pts, a, b):  # pts (..., 2), edges a -> b (..., 2): distances
+        ab = b - a
+        t = np.clip(np.sum((pts - a) * ab, -1) / np.sum(ab * ab, -1), 0.0, 1.0)
+        return np.linalg.norm(pts - (a + t[..., None] * ab), axis=-1)
+
+    best = math.inf
+    poly_a, poly_b = corners, np.roll(corners, -1, axis=0)
+    for k in range(4):  # square corners against the body's edges
+        p = sq[:, k][:, None, :]
+        best = min(best, float(point_to_edges(p, poly_a[None], poly_b[None]).min()))
+    sq_b = np.roll(sq, -1, axis=1)
+    for c in corners:  # body corners against the squares' edges
+        best = min(best, float(point_to_edges(c[None, None, :], sq, sq_b).min()))
+    return best
+
+
+def test_reported_clearance_matches_a_brute_force_distance():
+    import ompl_terrain as ot
+    from ompl_terrain.vehicle.clearance import body_clearance_m
+
+    scenario = ot.load_scenario("smoke")
+    result = scenario.plan("hybrid_astar", seed=1, time_limit_s=60.0)
+    assert result.status == "exact"
+    terrain = scenario.terrain()
+    vehicle = scenario.case().vehicle
+    _, obst, valid, res = terrain.grids()
+    rows = np.linspace(0, len(result.x) - 1, 25).astype(int)
+    got = body_clearance_m(obst, valid, res, vehicle, result.x[rows], result.y[rows],
+                           result.yaw[rows])
+    for k, value in zip(rows, got, strict=True):
+        assert value == pytest.approx(
+            _brute_force_clearance(terrain, vehicle, result.x[k], result.y[k], result.yaw[k]),
+            abs=1e-9)
+    # The path's minimum is over every 0.1 m, so at most the rows' own minimum.
+    assert 0.0 < result.min_clearance_m <= got.min() + 1e-12
+    assert result.to_dict()["min_clearance_m"] == result.min_clearance_m
+
+
+def test_path_figure_draws_the_body_and_its_closest_approach():
+    from matplotlib.collections import PolyCollection
+
+    import ompl_terrain as ot
+    from ompl_terrain.figures import path_figure
+
+    scenario = ot.load_scenario("smoke")
+    case = scenario.case()
+    result = scenario.plan("hybrid_astar", seed=1, time_limit_s=60.0)
+    fig = path_figure(scenario.terrain(), [result], start=case.start, goal=case.goal[:2],
+                      vehicle=case.vehicle)
+    polys = [c for c in fig.axes[0].collections if isinstance(c, PolyCollection)]
+    labels = [c.get_label() for c in polys]
+    assert "vehicle body" in labels
+    assert any(lab.startswith("closest approach") for lab in labels)
+    body = polys[labels.index("vehicle body")]
+    assert len(body.get_paths()) >= 10
+
+
+def test_scenario_vehicle_table_sets_the_footprint(tmp_path):
+    from ompl_terrain.errors import ScenarioError
+    from ompl_terrain.scenario import load_scenario
+
+    text = """
+name = "body"
+[terrain]
+synthetic = "smoke"
+[vehicle]
+body_width_m = 1.6
+footprint_polygon_m = [[-0.4, -0.8], [1.9, -0.8], [2.2, 0.0], [1.9, 0.8], [-0.4, 0.8]]
+[start]
+x = 8.0
+y = 30.0
+[goal]
+x = 52.0
+y = 30.0
+"""
+    path = tmp_path / "body.toml"
+    path.write_text(text)
+    vehicle = load_scenario(path).case().vehicle
+    assert len(vehicle.footprint_polygon_m) == 5 and vehicle.body_width_m == 1.6
+    path.write_text(text.replace("[2.2, 0.0]", "[0.5, 0.0]"))
+    with pytest.raises(ScenarioError, match="footprint_polygon_m.*convex"):
+        load_scenario(path)
+
+
+def test_every_motion_the_baselines_can_keep_is_body_clear():
+    """RRT, KPIECE1 and EST keep a propagation step only when the validity checker accepts
+    its end state: for random steps near obstacles, every accepted one has, by the
+    independent rasterised check at 5 cm steps, no obstacle cell under the body."""
+    from types import SimpleNamespace
+
+    import footprint_check
+
+    import ompl_terrain as ot
+    from ompl_terrain.ompl_space import set_state, state_values
+    from ompl_terrain.problem import TerrainProblem
+
+    scenario = ot.load_scenario("smoke")
+    terrain = scenario.terrain()
+    vehicle = VehicleParams()
+    case = scenario.case()
+    problem = TerrainProblem(terrain, vehicle, case.start, case.goal[:2])
+    space = problem.state_space
+    start, result = space.allocState(), space.allocState()
+    control = problem.control_space.allocControl()
+    rng = np.random.default_rng(7)
+    kept = refused = 0
+    clearance = terrain.clearance_m()
+    while kept < 40 or refused < 40:
+        x, y = rng.uniform(5.0, 55.0, 2)
+        yaw = rng.uniform(-math.pi, math.pi)
+        if not 1.0 < clearance[int(y), int(x)] < 4.0 or \
+                fp.pose_status(*terrain.grids()[1:], problem.params, x, y, yaw) != fp.OK:
+            continue
+        v = float(rng.uniform(-1.5, 4.0))
+        steer, u = float(rng.uniform(-0.7, 0.7)), float(rng.choice([-1.0, 1.0]))
+        set_state(start, x, y, yaw, v)
+        control[0], control[1] = steer, u
+        problem.propagator(start, control, 1.0, result)
+        if not problem.validity_checker(result):
+            refused += 1
+            continue
+        kept += 1
+        path = SimpleNamespace(x=[x], y=[y], yaw=[yaw], v=[v], controls=np.array([[steer, u]]),
+                               durations=np.array([1.0]))
+        check = footprint_check.cells_under_body(terrain, vehicle, path)
+        assert check["blocked_cells"] == 0 and check["off_map"] == 0, (x, y, yaw, v, steer, u)
+        assert state_values(result)[0] == state_values(result)[0]  # not NaN

@@ -41,6 +41,7 @@ Per-run properties (OMPL's standard names first; "—" where OMPL has no such pr
 ``max_lateral_accel REAL``         largest |v² κ| (m/s²)
 ``min_traction_margin REAL``       smallest 1 - tyre force / μN (traction limit on)
 ``min_wheel_load REAL``            smallest wheel normal force / equal share (load transfer)
+``min_clearance REAL``             least distance body - obstacle or invalid cell (m)
 ``goal_distance REAL``             distance of the re-simulated end from the goal centre (m)
 ``resim_valid BOOLEAN``            the path re-simulated without collision, stall or slope breach
 ``resim_max_deviation REAL``       largest planner-vs-re-simulation position difference (m)
@@ -101,6 +102,7 @@ _PROPERTIES: tuple[tuple[str, Any, str], ...] = (
     ("max_lateral_accel REAL", "max_lateral_accel_m_s2", "real"),
     ("min_traction_margin REAL", "min_traction_margin", "real"),
     ("min_wheel_load REAL", "min_wheel_load_fraction", "real"),
+    ("min_clearance REAL", "min_clearance_m", "real"),
     ("goal_distance REAL", "goal_distance_m", "real"),
     ("resim_valid BOOLEAN", "valid", "bool"),
     ("resim_max_deviation REAL", "max_deviation_m", "real"),

@@ -27,7 +27,7 @@ from typing import Any
 from ompl_terrain.bench.campaign import BenchError, CampaignPlan, RunSpec, diff_definitions
 
 RESULTS_FILE = "results.db"
-SCHEMA_VERSION = "2"  # 2: envelope margins replace max_slope_deg
+SCHEMA_VERSION = "3"  # 2: envelope margins replace max_slope_deg; 3: min_clearance_m
 
 #: Columns of the ``runs`` table besides the JSON record (name, SQLite type).
 RUN_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -39,6 +39,7 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
     ("path_length_2d_m", "REAL"), ("path_length_3d_m", "REAL"), ("max_pitch_up_deg", "REAL"),
     ("max_pitch_down_deg", "REAL"), ("max_roll_deg", "REAL"), ("max_lateral_accel_m_s2", "REAL"),
     ("min_traction_margin", "REAL"), ("min_wheel_load_fraction", "REAL"),
+    ("min_clearance_m", "REAL"),
     ("goal_distance_m", "REAL"), ("max_deviation_m", "REAL"), ("graph_vertices", "INTEGER"),
     ("graph_edges", "INTEGER"), ("expanded_nodes", "INTEGER"), ("peak_memory_mb", "REAL"),
     ("wall_time_s", "REAL"), ("attempts", "INTEGER"), ("worker", "TEXT"),

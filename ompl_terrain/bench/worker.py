@@ -331,7 +331,7 @@ def _measures(result: Any, problem: Any) -> dict[str, Any]:
         "path_length_2d_m": d["path_length_2d_m"], "path_length_3d_m": d["path_length_3d_m"],
         **{key: d[key] for key in ("max_pitch_up_deg", "max_pitch_down_deg", "max_roll_deg",
                                    "max_lateral_accel_m_s2", "min_traction_margin",
-                                   "min_wheel_load_fraction")},
+                                   "min_wheel_load_fraction", "min_clearance_m")},
         "goal_distance_m": d["goal_distance_m"],
         "max_deviation_m": d["max_deviation_m"], "graph_vertices": d["graph_vertices"],
         "graph_edges": d["graph_edges"], "expanded_nodes": d["expanded_nodes"],

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import LineCollection
+from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.colors import LightSource, ListedColormap, Normalize
 from matplotlib.figure import Figure
 
@@ -101,7 +101,10 @@ def plot_paths(terrain: TerrainMap, paths: Sequence[dict[str, Any]] = (),
 
     Each entry of ``paths`` is a dict with ``x``, ``y`` (arrays, local m), optional
     ``label`` and optional ``speed`` (array, m/s, same length): paths with a speed are
-    coloured by it (one shared colourbar), others drawn as plain lines. ``start`` is
+    coloured by it (one shared colourbar), others drawn as plain lines; optional
+    ``outlines`` (a list of ``(n, 2)`` polygons, local m) draws the vehicle's body along it
+    and ``closest`` (one polygon, with ``closest_label``) the body where it comes closest to
+    an obstacle. ``start`` is
     ``(x, y)`` or ``(x, y, psi)`` (an arrow shows the heading), ``goal`` ``(x, y)``;
     ``expanded_xy`` (N x 2) is drawn as small dots. ``path`` writes a PNG (via
     :func:`save_figure`).
@@ -142,6 +145,15 @@ def plot_paths(terrain: TerrainMap, paths: Sequence[dict[str, Any]] = (),
             lc_last = lc
         else:
             ax.plot(x, y, "-", lw=2.0, label=label)
+        if p.get("outlines"):
+            ax.add_collection(PolyCollection(p["outlines"], facecolors="none",
+                                             edgecolors="k", linewidths=0.6, alpha=0.7,
+                                             label="vehicle body", zorder=4))
+        if p.get("closest") is not None:
+            ax.add_collection(PolyCollection([p["closest"]], facecolors=(1.0, 0.85, 0.0, 0.5),
+                                             edgecolors="darkorange", linewidths=1.2,
+                                             label=p.get("closest_label", "closest approach"),
+                                             zorder=5))
     if lc_last is not None:
         fig.colorbar(lc_last, ax=ax, label="speed (m/s)", shrink=0.8)
     if start is not None:
