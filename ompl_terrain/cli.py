@@ -242,6 +242,19 @@ def cmd_terrain(args: argparse.Namespace, con: _Console) -> int:
     return EXIT_OK
 
 
+def cmd_compile(args: argparse.Namespace, con: _Console) -> int:
+    import time
+
+    from ompl_terrain.precompile import compile_all
+
+    t0 = time.process_time()
+    con.note("compiling the kernels into numba's cache (once per install; minutes) ...")
+    steps = compile_all(report=con.note)
+    con.out(f"compiled {len(steps)} planning runs' kernels in {time.process_time() - t0:.1f} s "
+            f"CPU; later runs load them from the cache")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ompl-terrain",
@@ -292,6 +305,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--inflation", type=float, default=0.0,
                    help="grow obstacles by this radius (m, default 0)")
     t.set_defaults(func=cmd_terrain)
+
+    k = sub.add_parser("compile", parents=[common],
+                       help="compile every planning kernel into numba's cache (the install "
+                            "commands run it: the first plan then starts warm)")
+    k.set_defaults(func=cmd_compile)
 
     from ompl_terrain.bench.cli import add_bench_commands
 
