@@ -20,6 +20,37 @@ from ompl_terrain.errors import OmplTerrainError
 EXIT_OK = 0
 EXIT_NO_PATH = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+class _Interrupt:
+    """While active, the first Ctrl-C (SIGINT) asks the planner to stop and return what it
+    has (its best path so far, in Hybrid-A*'s anytime mode); a second one aborts at once."""
+
+    def __init__(self) -> None:
+        self.fired = False
+        self._previous: Any = None
+
+    def requested(self) -> bool:
+        return self.fired
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.fired:
+            raise KeyboardInterrupt
+        self.fired = True
+        print("\nompl-terrain: interrupted: stopping the planner, keeping its best path "
+              "(Ctrl-C again aborts)", file=sys.stderr)
+
+    def __enter__(self) -> _Interrupt:
+        import signal
+
+        self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import signal
+
+        signal.signal(signal.SIGINT, self._previous)
 
 
 class _Console:
@@ -81,8 +112,9 @@ def _summary_lines(result: Any) -> list[str]:
         f"envelope       lateral {f(result.max_lateral_accel_m_s2, 'm/s2', 2)}, traction margin "
         f"{f(result.min_traction_margin, '', 2)}, wheel load "
         f"{f(result.min_wheel_load_fraction, '', 2)}",
-        f"clearance      {f(result.min_clearance_m, 'm', 2)} between the body and the nearest "
-        f"obstacle",
+        "clearance      " + (
+            "no obstacle within 20 m of the body" if result.min_clearance_m == math.inf else
+            f"{f(result.min_clearance_m, 'm', 2)} between the body and the nearest obstacle"),
         f"compute time   {f(result.compute_time_s, 's', 3)} (limit {result.time_limit_s:g} s)",
         f"nodes          {result.expanded_nodes if result.expanded_nodes is not None else '-'} "
         f"expanded, {result.graph_vertices if result.graph_vertices is not None else '-'} "
@@ -148,13 +180,17 @@ def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
     case = scenario.case(args.variant)
     planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
     out = _out_dir(args.out, scenario.name, "plan")  # a bad --out fails before planning
-    con.note(f"planning {scenario.name} with {planner} ...")
-    result = plan_case(scenario, case, planner, seed=args.seed, time_limit_s=args.time_limit)
+    con.note(f"planning {scenario.name} with {planner} ... (Ctrl-C: stop, keep the best path)")
+    with _Interrupt() as interrupt:
+        result = plan_case(scenario, case, planner, seed=args.seed,
+                           time_limit_s=args.time_limit, should_stop=interrupt.requested)
     written = _write_plan_outputs(out, scenario, case, result)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in _summary_lines(result):
         con.out(line)
     con.out(f"wrote          {', '.join(str(p) for p in written)}")
+    if interrupt.fired:
+        return EXIT_INTERRUPTED
     return EXIT_OK if result.success else EXIT_NO_PATH
 
 
@@ -335,7 +371,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("ompl-terrain: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

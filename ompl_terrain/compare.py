@@ -99,9 +99,11 @@ def _fmt(value: float | None, width: int, digits: int) -> str:
 
 
 def plan_case(scenario: Scenario, case: Case, planner: str, *, seed: int | None = None,
-              time_limit_s: float | None = None) -> PlanResult:
+              time_limit_s: float | None = None,
+              should_stop: Callable[[], bool] | None = None) -> PlanResult:
     """Plan one case of a scenario with one of its planners (or any registered planner:
-    its ``[planners.NAME]`` table and the scenario's time limit still apply)."""
+    its ``[planners.NAME]`` table and the scenario's time limit still apply);
+    ``should_stop`` as in :func:`ompl_terrain.planning.plan`."""
     spec = next((p for p in case.planners if p.name == planner), None)
     if spec is None:
         spec = scenario.case(case.variant, planners=[planner]).planners[0]
@@ -109,7 +111,8 @@ def plan_case(scenario: Scenario, case: Case, planner: str, *, seed: int | None 
     problem = scenario.problem(case)
     scenario.check_planner_params(case, problem)
     return plan(problem, planner, time_limit_s=limit,
-                seed=scenario.seed if seed is None else seed, planner_params=spec.params)
+                seed=scenario.seed if seed is None else seed, planner_params=spec.params,
+                should_stop=should_stop)
 
 
 def compare(scenario: Scenario, *, planners: list[str] | None = None, runs: int | None = None,

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import random
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -245,7 +245,8 @@ def _search_statistics(planner: ob.Planner) -> dict[str, Any]:
 
 def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float = 10.0,
          seed: int | None = None, planner_params: Mapping[str, Any] | None = None,
-         allow_approximate: bool = False) -> PlanResult:
+         allow_approximate: bool = False,
+         should_stop: Callable[[], bool] | None = None) -> PlanResult:
     """Run registered planner ``planner`` on ``problem`` for at most ``time_limit_s`` seconds.
 
     ``seed`` (an int in ``[0, 2**32 - 2]``; None draws one, reported in ``result.seed``)
@@ -254,6 +255,11 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
     solution (the planner's closest approach) is reported as ``status="none"`` unless
     ``allow_approximate`` is True. Bad input raises :class:`ProblemError` before any OMPL
     call; planning that finds nothing returns ``status="none"`` with the reason.
+
+    ``should_stop`` (polled by the planner's termination condition with the time limit)
+    ends planning early when it returns True, as the time limit does: a planner with an
+    incumbent (Hybrid-A*'s ``anytime`` mode) returns its best path so far, which is then
+    re-simulated and reported as usual, with ``stats["interrupted"] = True``.
     """
     if not isinstance(problem, TerrainProblem):
         raise ProblemError(f"problem must be a TerrainProblem, got {type(problem).__name__}")
@@ -279,7 +285,19 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
     problem.propagator.calls = 0
     problem.validity_checker.calls = 0
     t0 = time.perf_counter()
-    status = ss.solve(limit)
+    interrupted = [False]
+    if should_stop is None:
+        status = ss.solve(limit)
+    else:
+        def stop() -> bool:
+            interrupted[0] = interrupted[0] or bool(should_stop())
+            return interrupted[0]
+
+        user = ob.PlannerTerminationCondition(stop)
+        timed = ob.timedPlannerTerminationCondition(limit)
+        ptc = ob.plannerOrTerminationCondition(user, timed)
+        status = ss.solve(ptc)
+        del ptc, timed, user  # (nanobind reports live ones at exit as leaks)
     compute_s = time.perf_counter() - t0
 
     code = _status_code(status)
@@ -296,6 +314,7 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
         "validity_checks": problem.validity_checker.calls,
         "planner_params": applied,
         "problem": problem.describe(),
+        "interrupted": interrupted[0],
     }
     stats.update({k: v for k, v in search_stats.items() if k not in stats})
     result = PlanResult(
@@ -381,6 +400,8 @@ def _no_path_reason(code, limit: float, compute_s: float, stats: dict, search_st
         base = "the planner does not support this goal type"
     elif code == PS.CRASH:
         base = "the planner crashed"
+    elif stats.get("interrupted"):
+        base = f"interrupted after {compute_s:.1f} s, before reaching the goal"
     elif code in (PS.TIMEOUT, PS.APPROXIMATE_SOLUTION) or compute_s >= 0.99 * limit:
         base = f"time limit reached ({limit:g} s) without reaching the goal"
     else:

@@ -77,6 +77,9 @@ class HybridAStar(ob.Planner):
         self._heuristics = HeuristicCache()
         self._stats: dict[str, Any] = {}
         self._search: HybridAStarSearch | None = None
+        self.solutions: list[dict[str, Any]] = []
+        """The anytime mode's paths so far, as they are found during ``solve``: each
+        ``{"elapsed_s", "travel_time_s", "heuristic", "weight"}``, travel times decreasing."""
 
     def set_params(self, **params: Any) -> None:
         """Change parameters by name (validated; unknown names list the allowed ones)."""
@@ -103,6 +106,7 @@ class HybridAStar(ob.Planner):
                                f"be 0, got {sv} m/s")
         t0 = time.perf_counter()
         self._search = None
+        self.solutions = []
         self._stats = {"heuristic": self.config.heuristic,
                        "weight": self.config.weight,
                        "suboptimality_bound": self.config.weight
@@ -152,8 +156,10 @@ class HybridAStar(ob.Planner):
         problem = self._problem
         best = segments
         best_time = sum(g.duration_s for g in segments)
-        solutions = [{"elapsed_s": time.perf_counter() - t_start, "travel_time_s": best_time,
-                      "heuristic": self.config.heuristic, "weight": self.config.weight}]
+        solutions = self.solutions
+        solutions.append({"elapsed_s": time.perf_counter() - t_start,
+                          "travel_time_s": best_time, "heuristic": self.config.heuristic,
+                          "weight": self.config.weight})
         try:
             grid = self._heuristics.get("admissible", problem.terrain, problem.vehicle,
                                         problem.goal[:2], problem.goal_tolerance_m,
@@ -161,12 +167,18 @@ class HybridAStar(ob.Planner):
         except HeuristicInterrupted:
             grid = None  # no time left to improve: the first path stands
         first_stats = dict(self._stats)
+        completed = []  # weights whose search ran to its end (not cut by the PTC)
+        proven = []  # ... and found a drivable path: the optimum is within that factor
         for weight in self.config.anytime_weights:
             if grid is None or ptc():
                 break
             config = dataclasses.replace(self.config, heuristic="admissible", weight=weight,
                                          anytime=False)
-            found, _ = self._search_once(config, grid, ptc)
+            found, status = self._search_once(config, grid, ptc)
+            if status != "timeout":
+                completed.append(weight)
+            if status == "exact":
+                proven.append(weight)
             if found is None:
                 continue
             t = sum(g.duration_s for g in found)
@@ -175,10 +187,14 @@ class HybridAStar(ob.Planner):
                 solutions.append({"elapsed_s": time.perf_counter() - t_start,
                                   "travel_time_s": t, "heuristic": "admissible",
                                   "weight": weight})
-        self._stats = {**first_stats, "solutions": solutions,
+        # The bound proven: the smallest weight whose admissible search ran to its end (its
+        # path, or none better than the incumbent, is within that factor of the optimum).
+        bound = min(proven) if proven else (
+            self.config.weight if self.config.heuristic in ADMISSIBLE_HEURISTICS else None)
+        self._stats = {**first_stats, "solutions": list(solutions),
                        "anytime_final_weight": solutions[-1]["weight"],
-                       "suboptimality_bound": solutions[-1]["weight"]
-                       if solutions[-1]["heuristic"] in ADMISSIBLE_HEURISTICS else None}
+                       "anytime_complete": len(completed) == len(self.config.anytime_weights),
+                       "improving": False, "suboptimality_bound": bound}
         return best
 
     def _search_once(self, config: SearchConfig, grid: Any,

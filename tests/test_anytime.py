@@ -1,0 +1,94 @@
+"""Hybrid-A*'s anytime mode: improvements only ever lower the travel time, the path returned
+is the best found, and a termination condition or Ctrl-C that fires mid-search returns the
+incumbent (the best path so far) instead of nothing."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import ompl.base as ob
+import pytest
+
+import ompl_terrain as ot
+from ompl_terrain.planners.hybrid_astar import HybridAStar
+
+
+@pytest.fixture(scope="module")
+def smoke_problem():
+    scenario = ot.load_scenario("smoke")
+    return scenario.problem(scenario.case())
+
+
+def test_improvements_never_raise_the_cost_and_the_best_is_returned(smoke_problem):
+    result = ot.plan(smoke_problem, "hybrid_astar", time_limit_s=120.0, seed=1,
+                     planner_params={"anytime": True})
+    assert result.status == "exact", result.reason
+    solutions = result.stats["solutions"]
+    times = [s["travel_time_s"] for s in solutions]
+    assert all(b < a for a, b in zip(times, times[1:], strict=False))
+    assert result.travel_time_s == pytest.approx(min(times), abs=1e-9)
+    # All four weights ran to their end on this small map: the bound is the last one.
+    assert result.stats["anytime_complete"] is True and result.stats["improving"] is False
+    assert result.stats["suboptimality_bound"] == 1.0
+
+
+def test_a_termination_condition_mid_search_returns_the_incumbent(smoke_problem):
+    problem = smoke_problem
+    ss = problem.simple_setup
+    ss.clear()
+    planner = HybridAStar(problem.space_information, problem, anytime=True)
+    ss.setPlanner(planner)
+    ss.setup()
+    # Fires as soon as the first path is recorded: inside the improvement phase.
+    ptc = ob.PlannerTerminationCondition(lambda: len(planner.solutions) >= 1)
+    status = ss.solve(ptc)
+    del ptc
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    assert ss.haveExactSolutionPath()
+    stats = planner.search_statistics()
+    assert len(stats["solutions"]) == 1
+    assert stats["anytime_complete"] is False and stats["improving"] is False
+    assert stats["suboptimality_bound"] is None  # the first path's guidance proves no bound
+    durations = [float(d) for d in ss.getSolutionPath().getControlDurations()]
+    assert sum(durations) == pytest.approx(stats["solutions"][0]["travel_time_s"], abs=1e-9)
+
+
+SCENARIO = """
+name = "anytime-quarry"
+[terrain]
+synthetic = "quarry"
+[start]
+x = 150.0
+y = 150.0
+[goal]
+x = 270.0
+y = 240.0
+[planners.hybrid_astar]
+anytime = true
+time_limit_s = 600.0
+"""
+
+
+def test_ctrl_c_writes_the_best_path_so_far_and_exits_130(tmp_path):
+    path = tmp_path / "anytime.toml"
+    path.write_text(SCENARIO)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "ompl_terrain.cli", "plan", str(path),
+                             "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(12.0)  # past the first path (about 1 s warm), inside the improvements
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (stdout, stderr)
+    assert "Traceback" not in stderr
+    summary = json.loads((out / "summary.json").read_text())["result"]
+    assert summary["stats"]["interrupted"] is True
+    if summary["status"] == "exact":  # (a machine too busy to find one in 12 s writes none)
+        assert (out / "path.csv").exists() and (out / "path.geojson").exists()
+        assert summary["stats"]["improving"] is False
+        assert summary["stats"]["anytime_complete"] is False
