@@ -406,6 +406,9 @@ def _no_path_reason(code, limit: float, compute_s: float, stats: dict, search_st
         base = f"time limit reached ({limit:g} s) without reaching the goal"
     else:
         base = f"no solution (planner status: {stats.get('ompl_planner', '')} {code})"
+    closest = search_stats.get("closest_approach_m")
+    if not have_approx and closest is not None and math.isfinite(closest):
+        base += f"; the search came within {closest:.1f} m of the goal centre"
     if have_approx and "approximate_goal_distance_m" in stats:
         base += (f"; closest approach {stats['approximate_goal_distance_m']:.2f} m from the "
                  f"goal centre (approximate solution discarded)")

@@ -92,3 +92,25 @@ def test_ctrl_c_writes_the_best_path_so_far_and_exits_130(tmp_path):
         assert (out / "path.csv").exists() and (out / "path.geojson").exists()
         assert summary["stats"]["improving"] is False
         assert summary["stats"]["anytime_complete"] is False
+
+
+def test_a_search_that_finds_nothing_says_how_close_it_came():
+    import numpy as np
+
+    from ompl_terrain.problem import TerrainProblem
+    from ompl_terrain.terrain.map import TerrainMap
+
+    # The goal at (30, 10) sits inside a ring of obstacle cells 4 m out (x, y in 26..34).
+    obstacle = np.zeros((20, 40), bool)
+    obstacle[6:15, 26] = obstacle[6:15, 34] = True
+    obstacle[6, 26:35] = obstacle[14, 26:35] = True
+    terrain = TerrainMap(np.zeros((20, 40)), obstacle, np.ones((20, 40), bool), 1.0,
+                         name="ring")
+    problem = TerrainProblem(terrain, None, (5.0, 10.0, 0.0), (30.5, 10.5))
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=60.0, seed=0)
+    assert result.status == "none" and "exhausted" in result.reason
+    closest = result.stats["closest_approach_m"]
+    # Outside the ring (its outer edges 4.5 m from the goal), the body's half width (0.7 m)
+    # at least beyond it.
+    assert 4.5 + 0.7 - 1e-9 <= closest < 8.0
+    assert f"came within {closest:.1f} m" in result.reason

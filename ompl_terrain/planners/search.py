@@ -486,7 +486,18 @@ class HybridAStarSearch:
             "search_memory_bytes": self.arrays.nbytes,
             "analytic_shots": self.shots,
             "analytic_hits": self.shot_hits,
+            "closest_approach_m": self.closest_approach_m(),
         }
+
+    def closest_approach_m(self) -> float:
+        """2-D distance (m) from the goal centre of the closest node the search reached (how
+        close a search that found nothing came)."""
+        n = int(self.counters[core.K_NODES])
+        if n == 0:
+            return math.nan
+        nodes = self.arrays.nodes[:n]
+        gx, gy = self.goal_xy
+        return float(np.sqrt(np.min((nodes["x"] - gx) ** 2 + (nodes["y"] - gy) ** 2)))
 
 
 def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, float, float],
