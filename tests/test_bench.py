@@ -411,3 +411,26 @@ def test_memory_limit_is_enforced_per_run(monkeypatch: pytest.MonkeyPatch) -> No
     record = run_task(spec.to_task())
     assert record["status"] == "error" and record["memory_limit_enforced"]
     assert record["reason"].startswith("memory limit of 50 MB exceeded")
+
+
+def test_anytime_progress_reaches_planner_arena(tmp_path: Path) -> None:
+    """Hybrid-A*'s anytime improvements become OMPL's progress block in the log and rows of
+    the Planner Arena ``progress`` table: best cost over time, never rising."""
+    text = (bundled_dir() / "smoke.toml").read_text()
+    text = text.replace('name = "smoke"', 'name = "anytime-smoke"')
+    path = tmp_path / "anytime-smoke.toml"
+    path.write_text(text + "\n[planners.hybrid_astar]\nanytime = true\n")
+    out = tmp_path / "campaign"
+    rc, _, err = bench(str(path), "--planners", "hybrid_astar", "--runs", "1",
+                       "--time-limit", "60", "--workers", "1", "--out", str(out))
+    assert rc == 0, err
+    log = (out / "ompl" / "anytime-smoke.log").read_text()
+    assert "2 progress properties for each run\nbest cost REAL\ntime REAL\n1 runs\n" in log
+    conn = sqlite3.connect(out / "planner_arena.db")
+    try:
+        points = conn.execute("SELECT time, best_cost FROM progress ORDER BY time").fetchall()
+    finally:
+        conn.close()
+    assert len(points) >= 2
+    costs = [c for _, c in points]
+    assert all(b < a for a, b in zip(costs, costs[1:], strict=False))

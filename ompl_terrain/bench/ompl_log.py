@@ -52,6 +52,11 @@ Per-run properties (OMPL's standard names first; "—" where OMPL has no such pr
 ``wall_time REAL``                 wall-clock time of the whole run in the worker (s)
 ``attempts INTEGER``               attempts it took (2 when its first worker died)
 =================================  ======================================================
+
+A planner whose runs recorded their improvements (Hybrid-A*'s anytime mode: its
+``solutions``) also gets OMPL's progress block, ``best cost REAL`` (travel time, s) against
+``time REAL`` (s since ``solve`` began), which ``readBenchmarkLog`` loads into the Planner
+Arena ``progress`` table.
 """
 
 from __future__ import annotations
@@ -248,6 +253,15 @@ def experiment_log(meta: dict[str, str], specs: list, records: list[dict[str, An
         w(f"{len(rows)} runs\n")
         for row in rows:
             w("".join(f"{row.get(prop, '')}; " for prop in props) + "\n")
+        progress = [(r.get("stats") or {}).get("solutions") for r in runs]
+        if any(progress):
+            # OMPL's progress block (Benchmark.cpp): property names sorted, then per run
+            # "v1,v2,;" per time point; here the anytime mode's best cost over time.
+            w("2 progress properties for each run\nbest cost REAL\ntime REAL\n")
+            w(f"{len(runs)} runs\n")
+            for points in progress:
+                w("".join(f"{_fmt(pt['travel_time_s'], 'real')},{_fmt(pt['elapsed_s'], 'real')},;"
+                          for pt in points or []) + "\n")
         w(".\n")
     return out.getvalue()
 

@@ -123,7 +123,6 @@ class HybridAStar(ob.Planner):
         self._stats.update({"heuristic_time_s": time.perf_counter() - t0,
                             "heuristic_cache_hits": self._heuristics.hits})
         config = self.config
-        t_start = time.perf_counter()
         segments, status = self._search_once(config, grid, ptc)
         if segments is None and status == "retime failed" and config.dynamics == "paper" \
                 and config.fallback_integrated and not ptc():
@@ -136,7 +135,7 @@ class HybridAStar(ob.Planner):
             self._stats["paper_attempt"] = {k: v for k, v in first.items()
                                             if not k.startswith("_")}
         if segments is not None and config.anytime:
-            segments = self._improve(segments, t_start, ptc)
+            segments = self._improve(segments, t0, ptc)
         if segments is not None:
             self.getProblemDefinition().addSolutionPath(
                 self._path_control(segments), False, 0.0, self.getName())
@@ -152,7 +151,8 @@ class HybridAStar(ob.Planner):
     def _improve(self, segments: list[Segment], t_start: float,
                  ptc: ob.PlannerTerminationCondition) -> list[Segment]:
         """Anytime mode: re-search with the admissible heuristic and decreasing weights while
-        time remains; keep the fastest path (ARA*-style restarts, no tree reuse)."""
+        time remains; keep the fastest path (ARA*-style restarts, no tree reuse). Each
+        solution's ``elapsed_s`` counts from ``t_start``, the start of ``solve``."""
         problem = self._problem
         best = segments
         best_time = sum(g.duration_s for g in segments)
