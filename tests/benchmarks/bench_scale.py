@@ -1,0 +1,147 @@
+#!/usr/bin/env python
+"""Planning on real maps at real sizes: time to the first path, travel time, expansions and
+peak memory, from 250 m crops of ``slovenia_hill`` up to tiled 2 km and 5 km maps.
+
+Run: ``OMPL_TERRAIN_DATA=../shared/data python tests/benchmarks/bench_scale.py
+[--cases growth,slovenia,2km,5km] [--settings momentum:1,momentum:1.1,terrain:1]
+[--limit 120]``. Every (case, setting) runs in its own process (its peak memory is that
+process's maximum resident set, ``resource.getrusage``), after a warm-up plan in that process
+(so CPU times exclude numba's loading), and prints one Markdown row: CPU seconds of ``plan``
+(the guidance grid included), expansions, re-simulated travel time, peak RSS.
+
+Maps:
+
+* ``growth``: crops of ``slovenia_hill`` (1 m, DTM only) of 250, 500 and 1000 m, start and
+  goal on the flattest free cells near opposite corners;
+* ``slovenia``: the whole 1 km map corner to corner, and the issue's 210 m climb across the
+  hillside at a drive torque of 50 N·m;
+* ``2km`` / ``5km``: ``slovenia_hill`` tiled 2 x 2 / 5 x 5 by mirroring (continuous heights,
+  the slope turns at the seams), corner to corner.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_search_kernel import cpu_model  # noqa: E402
+
+
+def _tiled(z: np.ndarray, n: int) -> np.ndarray:
+    """``z`` mirrored into an ``n x n`` tiling (every seam continuous)."""
+    row = [z if k % 2 == 0 else z[:, ::-1] for k in range(n)]
+    band = np.hstack(row)
+    return np.vstack([band if k % 2 == 0 else band[::-1, :] for k in range(n)])
+
+
+def _flattest_near(terrain, fx: float, fy: float, window_m: float = 60.0) -> tuple[float, float]:
+    """Local (x, y) of the flattest cell within ``window_m`` of ``(fx, fy)`` (fractions)."""
+    slope = terrain.slope_grid_deg()
+    res = terrain.resolution_m
+    cx, cy = fx * terrain.width_m, fy * terrain.height_m
+    w = int(window_m / res)
+    i0 = int(np.clip(cy / res - w / 2, 1, slope.shape[0] - w - 1))
+    j0 = int(np.clip(cx / res - w / 2, 1, slope.shape[1] - w - 1))
+    sub = slope[i0:i0 + w, j0:j0 + w]
+    i, j = np.unravel_index(int(np.argmin(sub)), sub.shape)
+    return (j0 + j + 0.5) * res, (i0 + i + 0.5) * res
+
+
+def _case(name: str, data: Path):
+    """``(terrain, vehicle, start, goal)`` of a named case."""
+    from ompl_terrain.terrain.map import TerrainMap
+    from ompl_terrain.terrain.raster import load_geotiff
+    from ompl_terrain.vehicle.params import VehicleParams
+
+    hill = load_geotiff(data / "slovenia_hill" / "TM1_564_146.tif")
+    vehicle = VehicleParams()
+    if name.startswith("crop"):
+        size = int(name[4:])
+        z = hill.elevation_m[:size, :size]
+    elif name in ("slovenia", "climb50"):
+        z = hill.elevation_m
+    elif name in ("tiled2", "tiled5"):
+        z = _tiled(hill.elevation_m, int(name[5:]))
+    else:
+        raise SystemExit(f"unknown case {name}")
+    terrain = TerrainMap(np.ascontiguousarray(z), np.zeros(z.shape, bool), np.ones(z.shape, bool),
+                         1.0, name=name)
+    if name == "climb50":
+        # Across the wooded hillside: 210 m up the slope at 50 N·m (the issue's case).
+        vehicle = vehicle.replace(drive_torque_nm=50.0)
+        start, goal = _flattest_near(terrain, 0.30, 0.20), _flattest_near(terrain, 0.45, 0.38)
+    else:
+        start, goal = _flattest_near(terrain, 0.04, 0.05), _flattest_near(terrain, 0.96, 0.97)
+    yaw = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    return terrain, vehicle, (*start, yaw), goal
+
+
+def _run_one(case: str, setting: str, limit: float, data: Path) -> dict:
+    from ompl_terrain.planning import plan
+    from ompl_terrain.problem import TerrainProblem
+    from ompl_terrain.scenario import load_scenario
+
+    warm = load_scenario("smoke")
+    warm.plan("hybrid_astar", seed=0, time_limit_s=30.0)
+    terrain, vehicle, start, goal = _case(case, data)
+    heuristic, weight = setting.split(":")
+    problem = TerrainProblem(terrain, vehicle, start, goal)
+    t0 = time.process_time()
+    result = plan(problem, "hybrid_astar", time_limit_s=limit, seed=0,
+                  planner_params={"heuristic": heuristic, "weight": float(weight)})
+    cpu = time.process_time() - t0
+    return {"case": case, "setting": setting, "status": result.status, "cpu_s": cpu,
+            "expanded": result.expanded_nodes, "travel_s": result.travel_time_s,
+            "route_m": math.dist(start[:2], goal), "cells": terrain.shape[0] * terrain.shape[1],
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+CASES = {"growth": ["crop250", "crop500", "crop1000"], "slovenia": ["slovenia", "climb50"],
+         "2km": ["tiled2"], "5km": ["tiled5"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cases", default="growth,slovenia,2km")
+    parser.add_argument("--settings", default="momentum:1,momentum:1.1,terrain:1")
+    parser.add_argument("--limit", type=float, default=120.0)
+    parser.add_argument("--one", nargs=2, metavar=("CASE", "SETTING"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    data = Path(os.environ.get("OMPL_TERRAIN_DATA", ""))
+    if not (data / "slovenia_hill").is_dir():
+        raise SystemExit("set OMPL_TERRAIN_DATA to the shared data folder (slovenia_hill)")
+    if args.one:
+        print(json.dumps(_run_one(args.one[0], args.one[1], args.limit, data)))
+        return
+    print(f"cpu: {cpu_model()}; limit {args.limit:g} s per plan", flush=True)
+    print("| case | cells | route (m) | setting | status | CPU (s) | expanded | travel (s) "
+          "| peak RSS (MB) |\n|---|---|---|---|---|---|---|---|---|", flush=True)
+    for group in args.cases.split(","):
+        for case in CASES[group]:
+            for setting in args.settings.split(","):
+                proc = subprocess.run([sys.executable, __file__, "--one", case, setting,
+                                       "--limit", str(args.limit)], capture_output=True,
+                                      text=True, timeout=args.limit * 3 + 600)
+                if proc.returncode != 0:
+                    print(f"| {case} | | | {setting} | error: "
+                          f"{proc.stderr.strip().splitlines()[-1:]} | | | | |", flush=True)
+                    continue
+                r = json.loads(proc.stdout.strip().splitlines()[-1])
+                travel = f"{r['travel_s']:.1f}" if r["travel_s"] else "-"
+                print(f"| {case} | {r['cells']:,} | {r['route_m']:.0f} | {setting} | "
+                      f"{r['status']} | {r['cpu_s']:.1f} | {r['expanded'] or 0:,} | {travel} | "
+                      f"{r['peak_rss_mb']:.0f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
