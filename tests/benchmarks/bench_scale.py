@@ -45,13 +45,15 @@ def _tiled(z: np.ndarray, n: int) -> np.ndarray:
 
 
 def _flattest_near(terrain, fx: float, fy: float, window_m: float = 60.0) -> tuple[float, float]:
-    """Local (x, y) of the flattest cell within ``window_m`` of ``(fx, fy)`` (fractions)."""
+    """Local (x, y) of the flattest cell within ``window_m`` of ``(fx, fy)`` (fractions), at
+    least 10 m inside the map (the body must fit on it at any heading)."""
     slope = terrain.slope_grid_deg()
     res = terrain.resolution_m
     cx, cy = fx * terrain.width_m, fy * terrain.height_m
     w = int(window_m / res)
-    i0 = int(np.clip(cy / res - w / 2, 1, slope.shape[0] - w - 1))
-    j0 = int(np.clip(cx / res - w / 2, 1, slope.shape[1] - w - 1))
+    m = int(10.0 / res)
+    i0 = int(np.clip(cy / res - w / 2, m, slope.shape[0] - w - m))
+    j0 = int(np.clip(cx / res - w / 2, m, slope.shape[1] - w - m))
     sub = slope[i0:i0 + w, j0:j0 + w]
     i, j = np.unravel_index(int(np.argmin(sub)), sub.shape)
     return (j0 + j + 0.5) * res, (i0 + i + 0.5) * res
