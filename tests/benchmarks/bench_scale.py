@@ -83,7 +83,9 @@ def _case(name: str, data: Path):
         vehicle = vehicle.replace(drive_torque_nm=50.0)
         start, goal = _flattest_near(terrain, 0.30, 0.20), _flattest_near(terrain, 0.45, 0.38)
     else:
-        start, goal = _flattest_near(terrain, 0.04, 0.05), _flattest_near(terrain, 0.96, 0.97)
+        window = 200.0 if name == "tiled5" else 60.0  # (a 60 m window there is all hillside)
+        start = _flattest_near(terrain, 0.04, 0.05, window)
+        goal = _flattest_near(terrain, 0.96, 0.97, window)
     yaw = math.atan2(goal[1] - start[1], goal[0] - start[0])
     return terrain, vehicle, (*start, yaw), goal
 
