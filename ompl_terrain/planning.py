@@ -75,12 +75,18 @@ def _check_seed(seed: Any) -> int | None:
     return int(seed)
 
 
+MAX_TIME_LIMIT_S = 1.0e8
+"""Longest time limit (s, about three years): OMPL's timed termination condition keeps the
+deadline in nanoseconds, and from about 9e9 s on it overflows into one already past."""
+
+
 def _check_time_limit(time_limit_s: Any) -> float:
     if isinstance(time_limit_s, bool) or not isinstance(time_limit_s, (int, float, np.number)):
         raise ProblemError(f"time_limit_s must be a number of seconds, got {time_limit_s!r}")
     t = float(time_limit_s)
-    if not math.isfinite(t) or t <= 0.0:
-        raise ProblemError(f"time_limit_s must be > 0 and finite, got {time_limit_s!r}")
+    if not math.isfinite(t) or not 0.0 < t <= MAX_TIME_LIMIT_S:
+        raise ProblemError(f"time_limit_s must be in (0, {MAX_TIME_LIMIT_S:g}] s, "
+                           f"got {time_limit_s!r}")
     return t
 
 

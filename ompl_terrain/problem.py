@@ -26,7 +26,6 @@ from ompl_terrain.ompl_space import (
 )
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import footprint
-from ompl_terrain.vehicle.kinematics import wrap_angle
 from ompl_terrain.vehicle.params import VehicleParams
 
 #: Default control durations, in propagation steps (0.1 s each on a 1 m map): 0.2 s to 3 s.
@@ -75,6 +74,13 @@ def _steps(label: str, value) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ProblemError(f"{label} must be an integer >= 1, got {value!r}")
     return int(value)
+
+
+def _heading(yaw_rad: float) -> float:
+    """A heading in [-π, π), exact for any finite angle (``math.remainder`` is exact;
+    subtracting a multiple of 2π computed in floating point is not for a huge angle)."""
+    r = math.remainder(float(yaw_rad), 2.0 * math.pi)
+    return r - 2.0 * math.pi if r >= math.pi else r
 
 
 class TerrainProblem:
@@ -126,8 +132,8 @@ class TerrainProblem:
         self.vehicle = vehicle
         self.params = vehicle.as_array()
         # Headings in [-π, π): OMPL's SO(2) bounds reject +π (math.remainder gives +π).
-        self.start = (sx, sy, float(wrap_angle(syaw)), sv[0] if sv else 0.0)
-        self.goal = (gx, gy, float(wrap_angle(gyaw[0])) if gyaw else None)
+        self.start = (sx, sy, _heading(syaw), sv[0] if sv else 0.0)
+        self.goal = (gx, gy, _heading(gyaw[0]) if gyaw else None)
         self.goal_tolerance_m = _positive("goal_tolerance_m", goal_tolerance_m)
         self.goal_heading_tolerance_rad = None if goal_heading_tolerance_rad is None else \
             _positive("goal_heading_tolerance_rad", goal_heading_tolerance_rad, upper=math.pi)

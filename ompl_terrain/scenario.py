@@ -368,6 +368,7 @@ def _check_variants(raw: dict[str, Any], source: Path) -> None:
     goal_validator = jsonschema.Draft202012Validator(goal_schema)
     if "yaw_tolerance_deg" in raw["goal"] and "yaw_deg" not in raw["goal"]:
         raise ScenarioError(f"{source}: goal.yaw_tolerance_deg needs goal.yaw_deg")
+    _check_goal_heading(source, "goal", raw["goal"])
     for v in raw.get("variants", []):
         where = f"variants[{v['name']}]"
         errors = sorted(goal_validator.iter_errors(v.get("goal", {})),
@@ -377,10 +378,20 @@ def _check_variants(raw: dict[str, Any], source: Path) -> None:
         goal = {**raw["goal"], **v.get("goal", {})}
         if "yaw_tolerance_deg" in goal and "yaw_deg" not in goal:
             raise ScenarioError(f"{source}: {where}.goal.yaw_tolerance_deg needs goal.yaw_deg")
+        _check_goal_heading(source, f"{where}.goal", goal)
         try:
             VehicleParams().replace(**{**raw.get("vehicle", {}), **v.get("vehicle", {})})
         except OmplTerrainError as exc:
             raise ScenarioError(f"{source}: {where}.vehicle: {exc}") from exc
+
+
+def _check_goal_heading(source: Any, where: str, goal: dict) -> None:
+    """A goal heading alone used to be ignored (any heading was accepted): ask for the
+    tolerance that makes it a constraint."""
+    if "yaw_deg" in goal and "yaw_tolerance_deg" not in goal:
+        raise ScenarioError(
+            f"{source}: {where}.yaw_deg needs goal.yaw_tolerance_deg (deg, in (0, 180]): "
+            f"without it the heading would not constrain the goal")
 
 
 def _format_schema_error(source: Path, err: jsonschema.ValidationError,

@@ -242,8 +242,9 @@ class Campaign:
         if self.runs is not None and (isinstance(self.runs, bool) or self.runs < 1):
             raise BenchError(f"runs must be >= 1, got {self.runs}")
         if self.time_limit_s is not None and not (math.isfinite(self.time_limit_s)
-                                                  and self.time_limit_s > 0):
-            raise BenchError(f"time limit must be > 0 s, got {self.time_limit_s}")
+                                                  and 0 < self.time_limit_s <= 1.0e8):
+            raise BenchError(f"time limit must be in (0, 1e8] s (OMPL's clock overflows "
+                             f"beyond), got {self.time_limit_s}")
         mem = self.memory_limit_mb
         if mem is not None and not (mem >= 0 and math.isfinite(mem)):
             raise BenchError(f"memory limit must be >= 0 MB (0: none), got {mem}")

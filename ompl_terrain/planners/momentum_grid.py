@@ -120,7 +120,15 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
             e = math.exp(-2.0 * b * s / m)
             # Lowest entry speed that leaves the step fast enough to go on from (i, j).
             v_need = max(vmin[i, j], min_speed)
-            v0_need = math.sqrt(max((v_need * v_need - vt2 * (1.0 - e)) / e, 0.0))
+            if e < 1e-300:
+                # A slope kilometres long in one step (a spike or an undeclared fill value in
+                # the DTM): e underflows, and the end speed is the terminal one whatever the
+                # entry speed.
+                if vt2 < v_need * v_need:
+                    continue
+                v0_need = 0.0
+            else:
+                v0_need = math.sqrt(max((v_need * v_need - vt2 * (1.0 - e)) / e, 0.0))
             if v0_need > vmax:
                 continue
             if v0_need < vmin[a, e_]:

@@ -107,8 +107,9 @@ class SearchConfig:
         self._check_types()
         checks = [
             ("primitive_length_m", self.primitive_length_m > 0, "> 0"),
-            ("n_steering", self.n_steering >= 1 and int(self.n_steering) == self.n_steering,
-             "an integer >= 1"),
+            # (the node record keeps the steering index in an int8)
+            ("n_steering", 1 <= self.n_steering <= 127
+             and int(self.n_steering) == self.n_steering, "an integer in [1, 127]"),
             ("heading_bins", 4 <= self.heading_bins <= 3600
              and int(self.heading_bins) == self.heading_bins, "an integer in [4, 3600]"),
             ("velocity_bin_m_s", self.velocity_bin_m_s >= 0, ">= 0"),

@@ -1,0 +1,67 @@
+"""Regression tests for inputs that used to crash or go silently wrong (issue 17's list)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ompl_terrain as ot
+from ompl_terrain.errors import ProblemError, ScenarioError
+from ompl_terrain.planners.search import SearchConfig
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.params import VehicleParams
+
+
+@pytest.mark.parametrize("outlier", [1.0e6, -9999.0, -3.4e38], ids=["spike", "fill", "f32min"])
+@pytest.mark.parametrize("profile", ["paper", "envelope"])
+def test_the_momentum_guidance_survives_dtm_outliers(outlier, profile):
+    """An undeclared fill value or a single spike made exp(-2bs/m) underflow to 0 and the
+    default heuristic raise ZeroDivisionError. Now the cell is simply not driven over."""
+    z = np.zeros((40, 60))
+    z[18:23, 28:33] = outlier  # a block in the middle; the route goes round it
+    terrain = TerrainMap(z, np.zeros(z.shape, bool), np.ones(z.shape, bool), 1.0, name="spike")
+    vehicle = VehicleParams().replace(profile=profile)
+    problem = TerrainProblem(terrain, vehicle, (8.0, 20.0, 0.0), (52.0, 20.0))
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=60.0, seed=0)
+    assert result.status == "exact", result.reason
+    assert not ((np.abs(result.x - 30.5) < 3.0) & (np.abs(result.y - 20.5) < 3.0)).any()
+
+
+def test_n_steering_beyond_the_node_field_is_refused():
+    """The node record stores the steering index in an int8: 129-255 gave invalid paths and
+    256 an OverflowError traceback."""
+    SearchConfig(n_steering=127)
+    for n in (128, 255, 256, 1000):
+        with pytest.raises(ProblemError, match=r"n_steering.*\[1, 127\]"):
+            SearchConfig(n_steering=n)
+
+
+@pytest.mark.parametrize("limit", [1e10, 1e300])
+def test_a_time_limit_past_what_the_clock_holds_is_refused(limit):
+    scenario = ot.load_scenario("smoke")
+    problem = scenario.problem(scenario.case())
+    with pytest.raises(ProblemError, match="time_limit_s"):
+        ot.plan(problem, "hybrid_astar", time_limit_s=limit)
+
+
+@pytest.mark.parametrize("yaw", [1e300, -7.5e15, 1e17 + 0.5])
+def test_a_huge_start_heading_is_wrapped_exactly(yaw):
+    scenario = ot.load_scenario("smoke")
+    terrain = scenario.terrain()
+    problem = TerrainProblem(terrain, VehicleParams(), (8.0, 30.0, yaw), (52.0, 30.0))
+    got = problem.start[2]
+    r = math.remainder(yaw, 2 * math.pi)
+    assert -math.pi <= got < math.pi
+    assert got == (r - 2 * math.pi if r >= math.pi else r)
+
+
+def test_a_goal_heading_without_a_tolerance_is_an_error_in_scenarios(tmp_path):
+    """``goal.yaw_deg`` alone was ignored (the path ended at any heading, exit 0, "exact")."""
+    text = (ot.scenario.bundled_dir() / "smoke.toml").read_text()
+    path = tmp_path / "yaw.toml"
+    path.write_text(text.replace("tolerance_m = 2.0", "tolerance_m = 2.0\nyaw_deg = 180.0"))
+    with pytest.raises(ScenarioError, match="goal.yaw_deg needs goal.yaw_tolerance_deg"):
+        ot.load_scenario(path)
