@@ -202,7 +202,11 @@ def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
 
     scenario = load_scenario(args.scenario)
     _apply_vehicle(scenario, args.vehicle)
-    planners = [p.strip() for p in args.planners.split(",")] if args.planners else None
+    planners = None
+    if args.planners is not None:
+        planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+        if not planners:
+            raise OmplTerrainError(f"--planners names no planner: {args.planners!r}")
     if args.runs is not None and args.runs < 1:
         raise OmplTerrainError(f"--runs must be >= 1, got {args.runs}")
     out = _out_dir(args.out, scenario.name, "compare")

@@ -7,6 +7,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ompl_terrain.errors import ScenarioError
 from ompl_terrain.planning import plan
 from ompl_terrain.result import PlanResult
 from ompl_terrain.scenario import Case, Scenario
@@ -107,7 +108,7 @@ def plan_case(scenario: Scenario, case: Case, planner: str, *, seed: int | None 
     spec = next((p for p in case.planners if p.name == planner), None)
     if spec is None:
         spec = scenario.case(case.variant, planners=[planner]).planners[0]
-    limit = time_limit_s or spec.time_limit_s
+    limit = spec.time_limit_s if time_limit_s is None else time_limit_s  # (0 is an error)
     problem = scenario.problem(case)
     scenario.check_planner_params(case, problem)
     return plan(problem, planner, time_limit_s=limit,
@@ -123,8 +124,17 @@ def compare(scenario: Scenario, *, planners: list[str] | None = None, runs: int 
     Run ``k`` uses seed ``scenario.seed + k``. ``progress(done, total, label)`` is called
     after each run.
     """
+    if planners is not None and len(planners) == 0:
+        raise ScenarioError("compare: planners=[] names no planner (None runs the scenario's)")
+    if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):
+        raise ScenarioError(f"compare: runs must be an integer >= 1, got {runs!r}")
     cases = scenario.cases(planners, time_limit_s)
-    if variants:
+    if variants is not None:
+        known = [c.variant for c in cases]
+        unknown = [v for v in variants if v not in known]
+        if unknown or not variants:
+            raise ScenarioError(f"compare: unknown variant(s) {unknown or variants}; the "
+                                f"scenario has {known}")
         cases = [c for c in cases if c.variant in variants]
     n_runs = runs or scenario.runs
     comparison = Comparison(scenario, cases)

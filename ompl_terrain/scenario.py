@@ -413,6 +413,9 @@ def _format_schema_error(source: Path, err: jsonschema.ValidationError,
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Read and validate a scenario file (a path, or the name of a bundled scenario)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise ScenarioError(f"load_scenario expects a path or a bundled scenario's name, "
+                            f"got {type(path).__name__} {path!r}")
     p = Path(path)
     if not p.exists() and not p.suffix:
         bundled = bundled_dir() / f"{p.name}.toml"

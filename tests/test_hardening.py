@@ -65,3 +65,28 @@ def test_a_goal_heading_without_a_tolerance_is_an_error_in_scenarios(tmp_path):
     path.write_text(text.replace("tolerance_m = 2.0", "tolerance_m = 2.0\nyaw_deg = 180.0"))
     with pytest.raises(ScenarioError, match="goal.yaw_deg needs goal.yaw_tolerance_deg"):
         ot.load_scenario(path)
+
+
+def test_a_speed_past_any_ground_vehicle_is_refused():
+    """``max_speed_m_s = 1e6`` with a 5 s limit was still re-simulating after 11 minutes."""
+    from ompl_terrain.errors import VehicleParamsError
+
+    VehicleParams(max_speed_m_s=60.0)
+    for key in ("max_speed_m_s", "max_reverse_speed_m_s"):
+        with pytest.raises(VehicleParamsError, match=rf"{key} must be in \(0, 60\] m/s"):
+            VehicleParams(**{key: 1e6})
+
+
+def test_api_inconsistencies_give_clear_errors():
+    scenario = ot.load_scenario("smoke")
+    with pytest.raises(ProblemError, match="time_limit_s"):
+        scenario.plan("hybrid_astar", time_limit_s=0)  # was: the scenario's limit, silently
+    with pytest.raises(ScenarioError, match="runs must be an integer >= 1"):
+        scenario.compare(runs=-1)
+    with pytest.raises(ScenarioError, match="unknown variant"):
+        scenario.compare(variants=["nope"])
+    with pytest.raises(ScenarioError, match="names no planner"):
+        scenario.compare(planners=[])
+    with pytest.raises(ScenarioError, match="expects a path"):
+        ot.load_scenario(5)
+    VehicleParams(mass_kg=np.float32(500.0))  # numpy scalars are numbers

@@ -42,6 +42,8 @@ P_FOOT_R_IN = 25  # radius (m) of the largest circle about the reference point i
 P_FOOT_R_OUT = 26  # radius (m) of the smallest circle about the reference point around it
 P_FOOT_XY = 27  # x0, y0, x1, y1, ... (m), MAX_FOOTPRINT_VERTICES pairs
 MAX_FOOTPRINT_VERTICES = 12
+MAX_SPEED_M_S = 60.0
+"""Upper bound (m/s, 216 km/h) on the speed caps a VehicleParams accepts."""
 N_PARAMS = P_FOOT_XY + 2 * MAX_FOOTPRINT_VERTICES
 
 # Bits of P_ENVELOPE.
@@ -233,6 +235,12 @@ class VehicleParams:
         if self.stability_safety_factor < 1:
             raise VehicleParamsError(
                 f"vehicle.stability_safety_factor must be >= 1, got {self.stability_safety_factor}")
+        for name in ("max_speed_m_s", "max_reverse_speed_m_s"):
+            # Beyond any ground vehicle off road; a typo like 1e6 made re-simulation step
+            # millions of substeps per control (a hang with unbounded memory).
+            if not getattr(self, name) <= MAX_SPEED_M_S:
+                raise VehicleParamsError(f"vehicle.{name} must be in (0, {MAX_SPEED_M_S:g}] m/s, "
+                                         f"got {getattr(self, name)}")
         positive = ("mass_kg", "wheelbase_m", "wheel_radius_m", "gravity_m_s2",
                     "max_speed_m_s", "max_reverse_speed_m_s", "braking_decel_m_s2")
         for name in positive:
