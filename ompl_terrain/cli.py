@@ -91,9 +91,22 @@ class _Console:
 
 
 def _out_dir(arg: str | None, scenario_name: str, command: str) -> Path:
+    """The output folder, created, and checked writable before any planning."""
+    import tempfile
+
     out = Path(arg) if arg else Path("out") / f"{scenario_name}-{command}"
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise OmplTerrainError(f"output folder {out} is not writable: {exc.strerror}") from exc
     return out
+
+
+PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.csv", "profile.png", "path.png")
+"""The files ``plan`` writes: each run replaces the whole set (a run without a path leaves
+no path files of an earlier run behind)."""
 
 
 def _summary_lines(result: Any) -> list[str]:
@@ -124,6 +137,26 @@ def _summary_lines(result: Any) -> list[str]:
 
 
 def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
+    """Write the run's outputs into a fresh folder beside ``out``, then replace ``out``'s
+    previous set with them, so the folder never mixes two runs and a run killed while
+    writing leaves the previous set whole."""
+    import shutil
+    import tempfile
+
+    staging = Path(tempfile.mkdtemp(prefix=".plan-", dir=out))
+    try:
+        names = [p.name for p in _write_plan_files(staging, scenario, case, result)]
+        for name in PLAN_OUTPUTS:
+            if name not in names:
+                (out / name).unlink(missing_ok=True)
+        for name in names:
+            (staging / name).replace(out / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return [out / name for name in names]
+
+
+def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
     from ompl_terrain.export import write_csv, write_geojson, write_json
     from ompl_terrain.figures import path_figure, profile_figure
 

@@ -11,6 +11,7 @@ import struct
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from test_scenario import BAD_CASES, GOOD, X0, Y0, ground, write, write_tif
 
 from ompl_terrain import cli
 from ompl_terrain.export import CSV_COLUMNS
-from ompl_terrain.scenario import load_scenario
+from ompl_terrain.scenario import bundled_dir, load_scenario
 from ompl_terrain.terrain.raster import load_geotiff
 
 PLAN_FILES = ("path.geojson", "path.csv", "summary.json", "path.png", "profile.png")
@@ -500,3 +501,37 @@ def test_plan_sets_the_body_from_the_command_line(tmp_path):
                "footprint_polygon_m=[[0, 0], [1, 0]]"])
     assert bad.returncode == 2
     assert "footprint_polygon_m" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_plan_replaces_the_whole_output_set(tmp_path):
+    """A run without a path used to leave the previous run's path files beside its new
+    summary.json; a read-only folder used to fail only after planning."""
+    out = tmp_path / "out"
+    assert run(["plan", "smoke", "--planner", "hybrid_astar", "--out", str(out)]).returncode == 0
+    assert (out / "path.csv").exists() and (out / "path.geojson").exists()
+    # The same folder, a run that finds no path (a goal off the reachable ground).
+    text = (bundled_dir() / "smoke.toml").read_text().replace("tolerance_m = 2.0",
+                                                              "tolerance_m = 0.001")
+    scenario = tmp_path / "tiny-goal.toml"
+    scenario.write_text(text)
+    proc = run(["plan", str(scenario), "--planner", "rrt", "--time-limit", "0.5",
+                "--out", str(out)])
+    assert proc.returncode == 1, proc.stderr
+    assert not (out / "path.csv").exists() and not (out / "path.geojson").exists()
+    assert strict_json((out / "summary.json").read_text())["result"]["planner"] == "rrt"
+    assert sorted(p.name for p in out.iterdir()) == ["path.png", "summary.json"]
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_plan_into_a_read_only_folder_fails_before_planning(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        t0 = time.perf_counter()
+        proc = run(["plan", "smoke", "--out", str(locked)])
+        assert proc.returncode == 2 and "not writable" in proc.stderr
+        assert "Traceback" not in proc.stderr and "planning" not in proc.stdout
+    finally:
+        locked.chmod(0o700)
+    assert time.perf_counter() - t0 < 60.0
