@@ -21,5 +21,10 @@ class ProblemError(OmplTerrainError, ValueError):
     """A planning problem is ill-posed (start/goal off the map, unknown planner, ...)."""
 
 
+class TerrainWarning(UserWarning):
+    """A terrain source loads, but something in it is probably not what the user meant (a DSM
+    that adds no obstacles, that covers little of the DTM, a map without a CRS)."""
+
+
 class ScenarioError(OmplTerrainError):
     """A scenario file is malformed: unknown key, wrong type, missing key, value out of range."""

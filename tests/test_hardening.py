@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -90,3 +91,26 @@ def test_api_inconsistencies_give_clear_errors():
     with pytest.raises(ScenarioError, match="expects a path"):
         ot.load_scenario(5)
     VehicleParams(mass_kg=np.float32(500.0))  # numpy scalars are numbers
+
+
+def test_a_dsm_that_adds_no_obstacles_warns(tmp_path):
+    """A DSM of nodata, or one identical to the DTM, gave a map with 0 obstacle cells and
+    no word about it."""
+    from test_scenario import ground, write_tif
+
+    from ompl_terrain.errors import TerrainWarning
+    from ompl_terrain.terrain.raster import load_geotiff
+
+    z = ground()
+    dtm = write_tif(tmp_path / "dtm.tif", z)
+    empty = write_tif(tmp_path / "empty.tif", np.full(z.shape, -9999.0))
+    with pytest.warns(TerrainWarning, match=r"empty.tif: the DSM has values on only 0 %"):
+        assert load_geotiff(dtm, empty).obstacle.sum() == 0
+    same = write_tif(tmp_path / "same.tif", z)
+    with pytest.warns(TerrainWarning, match="adds no obstacle cell"):
+        load_geotiff(dtm, same)
+    trees = z.copy()
+    trees[10:14, 10:14] += 8.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TerrainWarning)  # a DSM that does its job is quiet
+        assert load_geotiff(dtm, write_tif(tmp_path / "trees.tif", trees)).obstacle.sum() == 16

@@ -30,7 +30,7 @@ from rasterio.errors import CRSError, RasterioError
 from rasterio.vrt import WarpedVRT
 from rasterio.windows import Window
 
-from ompl_terrain.errors import TerrainError
+from ompl_terrain.errors import TerrainError, TerrainWarning
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
 
@@ -181,6 +181,23 @@ def _read_dsm(dtm: Any, dsm: Any, window: Window, resample: bool, dtm_path: Path
     return z
 
 
+MIN_DSM_COVERAGE = 0.5
+"""A DSM with valid values on less than this share of the DTM's valid cells is warned about
+(:class:`~ompl_terrain.errors.TerrainWarning`): where it has none, no obstacle can be."""
+
+
+def _warn_thin_dsm(dsm_path: Path, dtm_path: Path, covered: float, n_obstacles: int) -> None:
+    """Warn when a DSM leaves the map without obstacles, or covers little of the DTM (a DSM
+    of nodata, or in a CRS that does not overlap): obstacles would vanish silently."""
+    if covered < MIN_DSM_COVERAGE:
+        warnings.warn(f"{dsm_path}: the DSM has values on only {100 * covered:.0f} % of "
+                      f"{dtm_path.name}'s cells (nodata, or another area): there, no "
+                      f"obstacle can be detected", TerrainWarning, stacklevel=3)
+    if n_obstacles == 0:
+        warnings.warn(f"{dsm_path}: the DSM adds no obstacle cell to {dtm_path.name} "
+                      f"(DSM - DTM never exceeds the tolerance)", TerrainWarning, stacklevel=3)
+
+
 def load_geotiff(
     dtm_path: str | os.PathLike[str],
     dsm_path: str | os.PathLike[str] | None = None,
@@ -226,10 +243,12 @@ def load_geotiff(
             dsm_path = Path(dsm_path)
             with _open(dsm_path, "DSM") as dsm:
                 surface = _read_dsm(dtm, dsm, padded, resample_dsm, dtm_path, dsm_path)
+            covered = float(np.mean(np.isfinite(surface[valid])))
             surface = np.where(np.isfinite(surface), surface, z)
             obstacle = classify_obstacles(
                 z, surface, valid, res, tolerance_m=obstacle_tolerance_m,
                 min_area_m2=min_obstacle_area_m2, inflation_radius_m=inflation_radius_m)
+            _warn_thin_dsm(dsm_path, dtm_path, covered, int(obstacle.sum()))
         if obstacle is None:
             obstacle = np.zeros_like(valid)
         wt = _window_transform(dtm, padded)
