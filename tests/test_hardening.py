@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 import warnings
 
 import numpy as np
@@ -114,3 +115,35 @@ def test_a_dsm_that_adds_no_obstacles_warns(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error", TerrainWarning)  # a DSM that does its job is quiet
         assert load_geotiff(dtm, write_tif(tmp_path / "trees.tif", trees)).obstacle.sum() == 16
+
+
+def test_a_map_beyond_the_cell_budget_is_refused_before_allocating(tmp_path, monkeypatch):
+    """A 442 kB GeoTIFF declaring 60,000 x 60,000 cells reached 12 GB in a minute; points
+    gridded at 1 cm did the same."""
+    import rasterio
+    from affine import Affine
+    from rasterio.crs import CRS
+
+    from ompl_terrain.errors import TerrainError
+    from ompl_terrain.terrain.budget import default_cell_budget
+    from ompl_terrain.terrain.loaders import load_terrain
+
+    big = tmp_path / "big.tif"
+    with rasterio.open(big, "w", driver="GTiff", width=60000, height=60000, count=1,
+                       dtype="float32", crs=CRS.from_epsg(32633), tiled=True,
+                       compress="deflate", transform=Affine(1.0, 0, 0, 0, -1.0, 60000.0),
+                       sparse_ok=True, nodata=-9999.0):
+        pass  # nothing written: sparse tiles, a tiny file
+    assert big.stat().st_size < 5_000_000
+    assert default_cell_budget() < 60000 * 60000  # 24 GB machines: about 75 M cells
+    t0 = time.process_time()
+    with pytest.raises(TerrainError, match=r"big.tif: the map would have 60,000 x 60,000"):
+        load_terrain(big)
+    assert time.process_time() - t0 < 5.0
+    # The budget is the user's to set.
+    monkeypatch.setenv("OMPL_TERRAIN_MAX_CELLS", "1000")
+    pts = tmp_path / "pts.xyz"
+    pts.write_text("".join(f"{x} {y} 100.0\n" for x in range(10) for y in range(10)))
+    with pytest.raises(TerrainError, match=r"pts.xyz: the map would have .* budget of 1,000"):
+        load_terrain(pts, resolution_m=0.1)
+    assert load_terrain(pts, resolution_m=1.0).shape == (9, 9)

@@ -29,6 +29,7 @@ from scipy.interpolate import LinearNDInterpolator
 from scipy.spatial import Delaunay, QhullError
 
 from ompl_terrain.errors import TerrainError
+from ompl_terrain.terrain.budget import check_cells
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
 from ompl_terrain.terrain.raster import check_crs
@@ -230,6 +231,7 @@ def load_points(
     inflation_radius_m: float = 0.0,
     crs: Any = None,
     align: Align = "extent",
+    max_cells: int | None = None,
 ) -> TerrainMap:
     """Grid a point file (``.xyz/.txt/.csv`` or ``.las/.laz``) into a :class:`TerrainMap`.
 
@@ -237,7 +239,8 @@ def load_points(
     classify obstacles from it (see :mod:`ompl_terrain.terrain.obstacles`); otherwise the
     map has no obstacles. ``crs`` overrides the file's CRS (LAS header); text files have
     none, so a warning says metres are assumed unless ``crs`` is given. ``align``: see the
-    module docstring.
+    module docstring. ``max_cells`` bounds the grid's cells, checked before it is allocated
+    (default :func:`ompl_terrain.terrain.budget.default_cell_budget`).
     """
     path = Path(path)
     res = float(resolution_m)
@@ -265,6 +268,7 @@ def load_points(
         ground = np.ones(len(xyz), dtype=bool)
     x, y, z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
     origin, shape = grid_geometry(x, y, res, align)
+    check_cells(path, shape[0], shape[1], max_cells)
     try:
         dtm, valid = grid_tin(x[ground], y[ground], z[ground], res, origin, shape)
     except TerrainError as exc:

@@ -31,6 +31,7 @@ from rasterio.vrt import WarpedVRT
 from rasterio.windows import Window
 
 from ompl_terrain.errors import TerrainError, TerrainWarning
+from ompl_terrain.terrain.budget import check_cells
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
 
@@ -207,6 +208,7 @@ def load_geotiff(
     inflation_radius_m: float = 0.0,
     resample_dsm: bool = False,
     window: Bounds | None = None,
+    max_cells: int | None = None,
 ) -> TerrainMap:
     """Load a DTM GeoTIFF (and optional DSM) as a :class:`TerrainMap`.
 
@@ -219,6 +221,9 @@ def load_geotiff(
     ``window = (xmin, ymin, xmax, ymax)`` (m, map CRS) reads only the pixels it touches.
     The read is padded by the inflation radius so inflation matches a full read exactly;
     components cut by the window edge may still fall below ``min_obstacle_area_m2``.
+
+    ``max_cells`` bounds the cells read, checked before any is allocated (default
+    :func:`ompl_terrain.terrain.budget.default_cell_budget`: half the available memory).
     """
     dtm_path = Path(dtm_path)
     with _open(dtm_path, "DTM") as dtm:
@@ -230,6 +235,7 @@ def load_geotiff(
         radius = float(inflation_radius_m)
         pad = 0 if cached or not math.isfinite(radius) else math.ceil(max(radius, 0.0) / res)
         padded, inner = _pixel_window(dtm, window, pad, dtm_path)
+        check_cells(dtm_path, int(padded.height), int(padded.width), max_cells)
         z, valid = _read(dtm, padded)
         if not valid.any():
             where = "in the window" if window is not None else "(nodata everywhere)"
