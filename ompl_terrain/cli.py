@@ -20,6 +20,7 @@ from ompl_terrain.errors import OmplTerrainError
 EXIT_OK = 0
 EXIT_NO_PATH = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
 
 
@@ -331,7 +332,9 @@ def cmd_compile(args: argparse.Namespace, con: _Console) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ompl-terrain",
-        description="Near time-optimal planning for a 4WD vehicle over terrain, with OMPL.")
+        description="Near time-optimal planning for a 4WD vehicle over terrain, with OMPL.",
+        epilog="Exit codes: 0 success, 1 no path found, 2 bad input, 3 internal error (please "
+               "report it), 130 interrupted.")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     common.add_argument("-v", "--verbose", action="store_true",
@@ -409,6 +412,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ompl-terrain: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug, not bad input: say so, and keep exit 1 for "no path"
+        if con.verbose:
+            traceback.print_exc()
+        print(f"ompl-terrain: internal error: {type(exc).__name__}: {exc} (please report it, "
+              f"with the command; --verbose shows the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

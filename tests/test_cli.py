@@ -535,3 +535,18 @@ def test_plan_into_a_read_only_folder_fails_before_planning(tmp_path):
     finally:
         locked.chmod(0o700)
     assert time.perf_counter() - t0 < 60.0
+
+
+def test_an_internal_error_exits_3_not_the_no_path_code(monkeypatch, capsys, tmp_path):
+    """Every uncaught exception used to exit 1, which means "no path"."""
+    import ompl_terrain.compare
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(ompl_terrain.compare, "plan_case", broken)
+    assert cli.main(["plan", "smoke", "--out", str(tmp_path / "out")]) == 3
+    err = capsys.readouterr().err
+    assert "internal error: RuntimeError: boom" in err and "please report" in err
+    assert "Traceback" not in err
+    assert "3 internal error" in cli.build_parser().format_help()

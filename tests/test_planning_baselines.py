@@ -91,7 +91,10 @@ def _check_solution(problem: TerrainProblem, r: PlanResult) -> None:
 @pytest.mark.parametrize("field", ["open", "wall"])
 def test_baseline_reaches_the_goal(field, planner):
     problem = PROBLEMS[field]
-    r = plan(problem, planner, time_limit_s=30.0, seed=1)
+    # RRT, KPIECE1 and EST return at their first exact solution, and with a fixed seed they
+    # find the same one after the same iterations: the limit is only a safety net. (With
+    # 30 s, EST failed on a busy machine that gave it less CPU than it needs.)
+    r = plan(problem, planner, time_limit_s=600.0, seed=1)
     assert r.planner == planner and r.seed == 1
     _check_solution(problem, r)
     if field == "wall":  # it went through the gap
