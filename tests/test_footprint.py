@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import footprint_check
 import numpy as np
 import pytest
 import shapely
@@ -24,18 +25,8 @@ from ompl_terrain.vehicle.params import VehicleParams
 
 
 def _world_polygon(vehicle: VehicleParams, x: float, y: float, yaw: float) -> Polygon:
-    """The body at a pose, from the parameters alone (rear-axle frame, shifted to the CG)."""
-    if vehicle.footprint_polygon_m:
-        pts = np.array(vehicle.footprint_polygon_m, dtype=float)
-    else:
-        x0 = -vehicle.body_rear_overhang_m
-        x1 = x0 + vehicle.body_length_m
-        w = vehicle.body_width_m / 2
-        pts = np.array([[x0, -w], [x1, -w], [x1, w], [x0, w]])
-    pts[:, 0] -= vehicle.rear_to_cg_m
-    c, s = math.cos(yaw), math.sin(yaw)
-    return Polygon(np.column_stack([x + c * pts[:, 0] - s * pts[:, 1],
-                                    y + s * pts[:, 0] + c * pts[:, 1]]))
+    """The body at a pose, from the parameters alone (the independent checker's outline)."""
+    return Polygon(footprint_check.body_outline(vehicle, x, y, yaw))
 
 
 def _flat(shape: tuple[int, int], res: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -339,7 +330,6 @@ def test_body_clearance_is_the_analytic_distance_to_a_wall():
 def _brute_force_clearance(terrain, vehicle, x, y, yaw) -> float:
     """Least distance between the body and every blocked cell square, in plain numpy: the
     smallest vertex-to-edge distance either way (two disjoint convex polygons)."""
-    import footprint_check
 
     corners = footprint_check.body_outline(vehicle, x, y, yaw)
     res = terrain.resolution_m
@@ -437,8 +427,6 @@ def test_every_motion_the_baselines_can_keep_is_body_clear():
     its end state: for random steps near obstacles, every accepted one has, by the
     independent rasterised check at 5 cm steps, no obstacle cell under the body."""
     from types import SimpleNamespace
-
-    import footprint_check
 
     import ompl_terrain as ot
     from ompl_terrain.ompl_space import set_state, state_values

@@ -907,51 +907,6 @@ def simulate_stop_stepped(
     return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
 
 
-@njit(cache=True, inline="always")
-def _substep_motion(obstacle: np.ndarray, valid: np.ndarray, res: float, m: float, b: float,
-                    a_n: float, speed: float, s_piece: float, cos_t: float, reached: bool,
-                    v1: float, tau: float, remaining: float, v_cap: float, x: float, y: float,
-                    yaw: float, kappa: float, direction: int, sigma: float
-                    ) -> tuple[bool, int, float, float, float, float, float, bool]:
-    """One substep of :func:`propagate` under net force ``a_n`` (N): comes to rest inside
-    it, ends it at rest, is cut by the time ``remaining`` (s), or covers it. ``reached, v1,
-    tau`` are :func:`advance_distance` over the whole substep. Returns ``(finished, status,
-    x, y, yaw, v, remaining, at_substep_end)``: ``finished`` when the motion ends here (time
-    up, or a bad pose: ``status``), ``at_substep_end`` when the pose is the substep's end."""
-    x0, y0 = x, y
-    at_end = False
-    if a_n < 0.0 and stopping_distance_m(m, b, a_n, speed) <= s_piece:
-        # Comes to rest inside this substep (braking, or a climb it cannot make).
-        s_stop = stopping_distance_m(m, b, a_n, speed)
-        t_stop = time_over_distance(m, b, a_n, speed, 0.0, s_stop)
-        if t_stop >= remaining:
-            v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
-            x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-            st = segment_status(obstacle, valid, res, x0, y0, x, y)
-            return True, st, x, y, yaw, v1 * direction, remaining, False
-        x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
-        v = 0.0
-        remaining -= t_stop
-    elif not reached:
-        # Ends the substep at (numerically) zero speed: at rest at its end.
-        x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
-        v = 0.0
-        remaining -= time_over_distance(m, b, a_n, speed, 0.0, s_piece)
-        at_end = True
-    elif tau >= remaining:
-        v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
-        x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
-        st = segment_status(obstacle, valid, res, x0, y0, x, y)
-        return True, st, x, y, yaw, v1 * direction, remaining, False
-    else:
-        x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
-        v = v1 * direction
-        remaining -= tau
-        at_end = True
-    st = segment_status(obstacle, valid, res, x0, y0, x, y)
-    return st != OK, st, x, y, yaw, v, remaining, at_end
-
-
 @njit(cache=True)
 def _substep_body_status(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
                          hull_whole: np.ndarray, at_end: bool, kappa: float, x0: float,
@@ -970,6 +925,60 @@ def _substep_body_status(obstacle: np.ndarray, valid: np.ndarray, res: float, p:
             moved = (yaw1 - yaw0) / kappa
         hull = fp.sweep_hull(p, kappa, moved)
     return fp.body_status(obstacle, valid, res, hull, x0, y0, math.cos(yaw0), math.sin(yaw0))
+
+
+@njit(cache=True, inline="always")
+def _substep_motion(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
+                    hull: np.ndarray, m: float, b: float, a_n: float, speed: float,
+                    s_piece: float, cos_t: float, reached: bool, v1: float, tau: float,
+                    remaining: float, v_cap: float, x: float, y: float, yaw: float,
+                    kappa: float, direction: int, sigma: float
+                    ) -> tuple[bool, int, float, float, float, float, float, bool]:
+    """One substep of :func:`propagate` under net force ``a_n`` (N): comes to rest inside
+    it, ends it at rest, is cut by the time ``remaining`` (s), or covers it. ``reached, v1,
+    tau`` are :func:`advance_distance` over the whole substep. The motion is checked: the
+    cells the reference point crosses, and the body's sweep over what it drove
+    (:func:`_substep_body_status`; ``hull`` that of the whole substep). Returns
+    ``(finished, status, x, y, yaw, v, remaining, at_substep_end)``: ``finished`` when the
+    motion ends here (time up, or a bad pose: ``status``), ``at_substep_end`` when the pose
+    is the substep's end."""
+    x0, y0, yaw0 = x, y, yaw
+    at_end = False
+    finished = False
+    if a_n < 0.0 and stopping_distance_m(m, b, a_n, speed) <= s_piece:
+        # Comes to rest inside this substep (braking, or a climb it cannot make).
+        s_stop = stopping_distance_m(m, b, a_n, speed)
+        t_stop = time_over_distance(m, b, a_n, speed, 0.0, s_stop)
+        if t_stop >= remaining:
+            v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+            x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+            v = v1 * direction
+            finished = True
+        else:
+            x, y, yaw = advance_arc(x, y, yaw, s_stop * cos_t * direction, kappa)
+            v = 0.0
+            remaining -= t_stop
+    elif not reached:
+        # Ends the substep at (numerically) zero speed: at rest at its end.
+        x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
+        v = 0.0
+        remaining -= time_over_distance(m, b, a_n, speed, 0.0, s_piece)
+        at_end = True
+    elif tau >= remaining:
+        v1, dist, _ = advance_time(m, b, a_n, speed, remaining, v_cap)
+        x, y, yaw = advance_arc(x, y, yaw, dist * cos_t * direction, kappa)
+        v = v1 * direction
+        finished = True
+    else:
+        x, y, yaw = advance_arc(x, y, yaw, sigma, kappa)
+        v = v1 * direction
+        remaining -= tau
+        at_end = True
+    st = segment_status(obstacle, valid, res, x0, y0, x, y)
+    if st == OK:
+        st = _substep_body_status(obstacle, valid, res, p, hull, at_end, kappa, x0, y0, yaw0,
+                                  x, y, yaw)
+    return finished or st != OK, st, x, y, yaw, v, remaining, at_end
 
 
 @njit(cache=True)
@@ -1037,15 +1046,10 @@ def propagate(
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
         reached, v1, tau, _ = advance_distance(m, b, a_n, speed, s_piece, v_cap)
-        x0, y0, yaw0 = x, y, yaw
-        finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
-            obstacle, valid, res, m, b, a_n, speed, s_piece, cos_t, reached, v1, tau,
-            remaining, v_cap, x, y, yaw, kappa, direction, sigma)
-        if st == OK:
-            st = _substep_body_status(obstacle, valid, res, p,
-                                      hull_fwd if direction > 0 else hull_rev, at_end, kappa,
-                                      x0, y0, yaw0, x, y, yaw)
-            finished = finished or st != OK
+        finished, st, x, y, yaw, v, remaining, _end = _substep_motion(
+            obstacle, valid, res, p, hull_fwd if direction > 0 else hull_rev, m, b, a_n,
+            speed, s_piece, cos_t, reached, v1, tau, remaining, v_cap, x, y, yaw, kappa,
+            direction, sigma)
         if finished:
             return st, x, y, wrap_angle(yaw), v
     return OK, x, y, wrap_angle(yaw), v
@@ -1128,15 +1132,10 @@ def _env_propagate(
         s_piece = SUBSTEP_M * sec_t
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
-        yaw0 = yaw
         finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
-            obstacle, valid, res, m, b, a_n, speed, s_piece, cos_t, reached, v1, tau,
-            remaining, v_cap, x, y, yaw, kappa, direction, sigma)
-        if st == OK:
-            st = _substep_body_status(obstacle, valid, res, p,
-                                      hull_fwd if direction > 0 else hull_rev, at_end, kappa,
-                                      x0, y0, yaw0, x, y, yaw)
-            finished = finished or st != OK
+            obstacle, valid, res, p, hull_fwd if direction > 0 else hull_rev, m, b, a_n,
+            speed, s_piece, cos_t, reached, v1, tau, remaining, v_cap, x, y, yaw, kappa,
+            direction, sigma)
         if finished:
             return st, x, y, wrap_angle(yaw), v
         if at_end:
