@@ -1016,8 +1016,10 @@ def propagate(
     m = p[P_MASS]
     b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
-    hull_fwd = fp.sweep_hull(p, kappa, SUBSTEP_M)
-    hull_rev = fp.sweep_hull(p, kappa, -SUBSTEP_M)
+    # The body's sweep hull of a whole substep, built for the first direction driven and
+    # rebuilt only if the direction changes (rare inside one control).
+    hull = np.zeros((fp.HULL_ROWS, 2))
+    hull_direction = 0
     remaining = duration_s if math.isfinite(duration_s) else 0.0
     for _ in range(10000000):
         if remaining <= 1e-12:
@@ -1033,6 +1035,9 @@ def propagate(
         else:
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
+        if direction != hull_direction:
+            hull = fp.sweep_hull(p, kappa, SUBSTEP_M * direction)
+            hull_direction = direction
         u_along = torque_command * direction
         v_cap = _speed_cap(p, direction)
         sigma = SUBSTEP_M * direction
@@ -1047,7 +1052,7 @@ def propagate(
             return STALL, x, y, wrap_angle(yaw), 0.0
         reached, v1, tau, _ = advance_distance(m, b, a_n, speed, s_piece, v_cap)
         finished, st, x, y, yaw, v, remaining, _end = _substep_motion(
-            obstacle, valid, res, p, hull_fwd if direction > 0 else hull_rev, m, b, a_n,
+            obstacle, valid, res, p, hull, m, b, a_n,
             speed, s_piece, cos_t, reached, v1, tau, remaining, v_cap, x, y, yaw, kappa,
             direction, sigma)
         if finished:
@@ -1077,8 +1082,10 @@ def _env_propagate(
     m = p[P_MASS]
     b = p[P_DRAG]
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
-    hull_fwd = fp.sweep_hull(p, kappa, SUBSTEP_M)
-    hull_rev = fp.sweep_hull(p, kappa, -SUBSTEP_M)
+    # The body's sweep hull of a whole substep, built for the first direction driven and
+    # rebuilt only if the direction changes (rare inside one control).
+    hull = np.zeros((fp.HULL_ROWS, 2))
+    hull_direction = 0
     remaining = duration_s if math.isfinite(duration_s) else 0.0
     z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y, math.cos(yaw),
                                                math.sin(yaw))
@@ -1098,6 +1105,9 @@ def _env_propagate(
         else:
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
+        if direction != hull_direction:
+            hull = fp.sweep_hull(p, kappa, SUBSTEP_M * direction)
+            hull_direction = direction
         v_cap = env.arc_speed_cap(p, direction, kappa)
         st = _entry_status(p, direction, v_cap, speed)
         if st != OK:
@@ -1117,7 +1127,7 @@ def _env_propagate(
             x, y, yaw = advance_arc(x, y, yaw, dist * cos_prev * direction, kappa)
             st = segment_status(obstacle, valid, res, x0, y0, x, y)
             if st == OK:
-                st = _substep_body_status(obstacle, valid, res, p, hull_fwd, False, kappa, x0,
+                st = _substep_body_status(obstacle, valid, res, p, hull, False, kappa, x0,
                                           y0, yaw0, x, y, yaw)
             return st, x, y, wrap_angle(yaw), v1 * direction
         xe, ye, yawe = advance_arc(x, y, yaw, sigma, kappa)
@@ -1133,7 +1143,7 @@ def _env_propagate(
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
         finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
-            obstacle, valid, res, p, hull_fwd if direction > 0 else hull_rev, m, b, a_n,
+            obstacle, valid, res, p, hull, m, b, a_n,
             speed, s_piece, cos_t, reached, v1, tau, remaining, v_cap, x, y, yaw, kappa,
             direction, sigma)
         if finished:
