@@ -25,7 +25,8 @@ def smoke_problem():
 
 def test_improvements_never_raise_the_cost_and_the_best_is_returned(smoke_problem):
     result = ot.plan(smoke_problem, "hybrid_astar", time_limit_s=120.0, seed=1,
-                     planner_params={"anytime": True})
+                     planner_params={"anytime_heuristic": "admissible",
+                                     "anytime_weights": [2.0, 1.5, 1.2, 1.0]})
     assert result.status == "exact", result.reason
     solutions = result.stats["solutions"]
     times = [s["travel_time_s"] for s in solutions]
@@ -34,6 +35,43 @@ def test_improvements_never_raise_the_cost_and_the_best_is_returned(smoke_proble
     # All four weights ran to their end on this small map: the bound is the last one.
     assert result.stats["anytime_complete"] is True and result.stats["improving"] is False
     assert result.stats["suboptimality_bound"] == 1.0
+
+
+def test_by_default_a_first_path_is_improved_with_the_momentum_guidance(smoke_problem):
+    result = ot.plan(smoke_problem, "hybrid_astar", time_limit_s=120.0, seed=1)
+    assert result.status == "exact", result.reason
+    solutions = result.stats["solutions"]
+    assert solutions[0]["heuristic"] == "terrain"
+    assert all(s["heuristic"] == "momentum" for s in solutions[1:])
+    times = [s["travel_time_s"] for s in solutions]
+    assert all(b < a for a, b in zip(times, times[1:], strict=False))
+    assert result.travel_time_s == pytest.approx(min(times), abs=1e-9)
+    assert all(a["cpu_s"] <= b["cpu_s"] for a, b in zip(solutions, solutions[1:], strict=False))
+    # No search with a guidance grid proves a bound; both ran to their end.
+    assert result.stats["anytime_complete"] is True
+    assert result.stats["suboptimality_bound"] is None
+    # The path returned is as good as the momentum search alone finds (or better).
+    alone = ot.plan(smoke_problem, "hybrid_astar", time_limit_s=120.0, seed=1,
+                    planner_params={"heuristic": "momentum", "anytime": False})
+    assert result.travel_time_s <= alone.travel_time_s + 1e-9
+
+
+def test_an_improvement_that_outgrows_its_memory_cap_leaves_the_first_path():
+    scenario = ot.load_scenario("quarry-floor-to-rim")
+    problem = scenario.problem(scenario.case())
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
+                     planner_params={"heuristic": "terrain", "anytime_memory_mb": 9.0})
+    assert result.status == "exact", result.reason
+    assert result.stats["anytime_memory_capped"] == [1.0]
+    assert result.stats["anytime_complete"] is False
+    assert len(result.stats["solutions"]) == 1
+    assert result.travel_time_s == pytest.approx(
+        result.stats["solutions"][0]["travel_time_s"], abs=1e-9)
+    # (the momentum search needs 22 MB, its grid 7.9 MB) A grid larger than the cap is not
+    # even built.
+    skipped = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
+                      planner_params={"heuristic": "terrain", "anytime_memory_mb": 0.5})
+    assert "more than anytime_memory_mb" in skipped.stats["anytime_stopped"]
 
 
 def test_a_termination_condition_mid_search_returns_the_incumbent(smoke_problem):
@@ -68,7 +106,10 @@ y = 150.0
 x = 270.0
 y = 240.0
 [planners.hybrid_astar]
-anytime = true
+# Improvements with the admissible grid: minutes of search on this map, so the interrupt
+# lands among them.
+anytime_heuristic = "admissible"
+anytime_weights = [2.0, 1.5, 1.2, 1.0]
 time_limit_s = 600.0
 """
 

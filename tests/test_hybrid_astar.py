@@ -560,6 +560,9 @@ def test_setup_warm_up_runs_the_configured_search(options):
     from ompl_terrain.planners.warmup import warm_up
     from ompl_terrain.vehicle.params import VehicleParams
 
-    outcomes = warm_up(SearchConfig(**options), VehicleParams())
+    config = SearchConfig(**options)
+    outcomes = warm_up(config, VehicleParams())
     assert outcomes and all(o == "exact" for o in outcomes)
-    assert len(outcomes) == (2 if options.get("anytime") else 1)
+    # One query per heuristic the solve can use: the first search's and the improvements'.
+    assert len(outcomes) == len({config.heuristic}
+                                | ({config.anytime_heuristic} if config.anytime else set()))

@@ -62,15 +62,17 @@ def start_heap(n_cells: int, goal_index: int) -> tuple[np.ndarray, np.ndarray]:
     return hf, hi
 
 
-def passable_and_goal(terrain: TerrainMap, goal_xy: tuple[float, float]
-                      ) -> tuple[np.ndarray, int, int]:
+def passable_and_goal(terrain: TerrainMap, goal_xy: tuple[float, float],
+                      region: np.ndarray | None = None) -> tuple[np.ndarray, int, int]:
     """``(passable, goal row, goal col)``: the cells a grid search may enter (valid and free
-    of obstacles, and the goal's cell whatever it holds) and the goal's cell, clamped to the
-    map."""
+    of obstacles, inside ``region`` when one is given, and the goal's cell whatever it holds)
+    and the goal's cell, clamped to the map."""
     i, j = terrain.cell_of_local(*goal_xy)
     rows, cols = terrain.shape
     gi, gj = min(max(i, 0), rows - 1), min(max(j, 0), cols - 1)
     passable = terrain.valid & ~terrain.obstacle
+    if region is not None:
+        passable &= region
     passable[gi, gj] = True
     return passable, gi, gj
 

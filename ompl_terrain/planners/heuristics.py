@@ -35,6 +35,7 @@ stops within milliseconds when the planner's time is up.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Callable
 
@@ -91,7 +92,7 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
 
 
 @njit(cache=True)
-def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
+def dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
                     vmax: float, p_drive: float, p_mg: float, p_roll: float, p_drag: float,
                     max_climb_tan: float, p_mass: float, di: np.ndarray, dj: np.ndarray,
                     cost: np.ndarray, done: np.ndarray, hf: np.ndarray, hi: np.ndarray,
@@ -128,8 +129,9 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
 
 
 def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, float],
-         model: int, should_stop: Callable[[], bool] | None = None) -> np.ndarray:
-    passable, gi, gj = passable_and_goal(terrain, goal_xy)
+         model: int, should_stop: Callable[[], bool] | None = None,
+         region: np.ndarray | None = None) -> np.ndarray:
+    passable, gi, gj = passable_and_goal(terrain, goal_xy, region)
     mg = vehicle.mass_kg * vehicle.gravity_m_s2
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
     rows, cols = terrain.shape
@@ -141,35 +143,42 @@ def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, floa
             vehicle.drive_force_n, mg, vehicle.rolling_resistance_m / vehicle.wheel_radius_m,
             vehicle.drag_kg_per_m, math.tan(vehicle.max_climbable_slope_rad()), vehicle.mass_kg,
             DI, DJ, cost, done, hf, hi)
-    drain(lambda size: _dijkstra_batch(*args, size, POPS_PER_BATCH), 1, should_stop)
+    drain(lambda size: dijkstra_batch(*args, size, POPS_PER_BATCH), 1, should_stop)
     return cost
 
 
 def obstacle_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
                        goal_xy: tuple[float, float], goal_tolerance_m: float,
-                       should_stop: Callable[[], bool] | None = None) -> np.ndarray:
-    """Admissible time lower bound (s) per cell: obstacle-aware distance / v_max (see above)."""
+                       should_stop: Callable[[], bool] | None = None,
+                       region: np.ndarray | None = None) -> np.ndarray:
+    """Admissible time lower bound (s) per cell: obstacle-aware distance / v_max (see above).
+    ``region`` (a mask of cells, None for all) limits the search to those cells: the bound
+    then holds for paths inside the region only."""
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    t = _run(terrain, vehicle, goal_xy, EDGE_DISTANCE, should_stop)
+    t = _run(terrain, vehicle, goal_xy, EDGE_DISTANCE, should_stop, region)
     slack_s = (goal_tolerance_m + 2.0 * terrain.resolution_m) / vmax
     return np.where(np.isfinite(t), np.maximum(t / _OCTILE_EXCESS - slack_s, 0.0), np.inf)
 
 
 def admissible_terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
                                  goal_xy: tuple[float, float], goal_tolerance_m: float,
-                                 should_stop: Callable[[], bool] | None = None) -> np.ndarray:
-    """Admissible time lower bound (s) per cell, with unclimbable steps as walls (see above)."""
+                                 should_stop: Callable[[], bool] | None = None,
+                                 region: np.ndarray | None = None) -> np.ndarray:
+    """Admissible time lower bound (s) per cell, with unclimbable steps as walls (see above);
+    ``region`` as in :func:`obstacle_heuristic`."""
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    t = _run(terrain, vehicle, goal_xy, EDGE_ADMISSIBLE, should_stop)
+    t = _run(terrain, vehicle, goal_xy, EDGE_ADMISSIBLE, should_stop, region)
     slack_s = (goal_tolerance_m + 2.0 * terrain.resolution_m) / vmax
     return np.where(np.isfinite(t), np.maximum(t / _OCTILE_EXCESS - slack_s, 0.0), np.inf)
 
 
 def terrain_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
                       goal_xy: tuple[float, float],
-                      should_stop: Callable[[], bool] | None = None) -> np.ndarray:
-    """Guidance estimate (s) per cell at steady-state speed on each slope (not admissible)."""
-    return _run(terrain, vehicle, goal_xy, EDGE_STEADY_SPEED, should_stop)
+                      should_stop: Callable[[], bool] | None = None,
+                      region: np.ndarray | None = None) -> np.ndarray:
+    """Guidance estimate (s) per cell at steady-state speed on each slope (not admissible);
+    ``region`` as in :func:`obstacle_heuristic`."""
+    return _run(terrain, vehicle, goal_xy, EDGE_STEADY_SPEED, should_stop, region)
 
 
 HEURISTICS = ("eq16", "obstacle", "admissible", "terrain", "momentum")
@@ -181,14 +190,20 @@ ADMISSIBLE_HEURISTICS = ("eq16", "obstacle", "admissible")
 
 # Grid value for cells the terrain guidance deems unreachable at steady state: large but
 # finite, so the search still reaches them by momentum when nothing else works.
-_UNREACHABLE_GUIDANCE_S = 1.0e6
+UNREACHABLE_GUIDANCE_S = 1.0e6
 
 
 def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
                          goal_xy: tuple[float, float], goal_tolerance_m: float,
                          guidance_scale: float = 1.0,
-                         should_stop: Callable[[], bool] | None = None) -> np.ndarray | None:
+                         should_stop: Callable[[], bool] | None = None,
+                         region: np.ndarray | None = None) -> np.ndarray | None:
     """The grid for heuristic ``kind`` (None for ``eq16``), in seconds per cell.
+
+    ``region`` (a boolean mask over the map's cells; None: the whole map) is the corridor the
+    search may use (:mod:`ompl_terrain.planners.corridor`): the grid search stays inside it,
+    and every cell outside it gets an infinite value, which the search prunes. With a region,
+    ``eq16`` gets a grid too (zeros inside), so that the region binds it as well.
 
     ``guidance_scale`` multiplies a guidance grid (``terrain`` or ``momentum``): below 1 the
     search trusts it less and explores around its corridor (shortcuts the grid walls off).
@@ -196,22 +211,30 @@ def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
     with :class:`~ompl_terrain.planners.grid_search.HeuristicInterrupted`.
     """
     if kind == "eq16":
-        return None
-    if kind == "obstacle":
-        return obstacle_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m, should_stop)
-    if kind == "admissible":
-        return admissible_terrain_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m,
-                                            should_stop)
-    if kind in ("terrain", "momentum"):
-        grid = terrain_heuristic(terrain, vehicle, goal_xy, should_stop) if kind == "terrain" \
-            else momentum_heuristic(terrain, vehicle, goal_xy, should_stop=should_stop)
+        if region is None:
+            return None
+        grid = np.zeros(terrain.shape)
+    elif kind == "obstacle":
+        grid = obstacle_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m, should_stop,
+                                  region)
+    elif kind == "admissible":
+        grid = admissible_terrain_heuristic(terrain, vehicle, goal_xy, goal_tolerance_m,
+                                            should_stop, region)
+    elif kind in ("terrain", "momentum"):
+        grid = terrain_heuristic(terrain, vehicle, goal_xy, should_stop, region) \
+            if kind == "terrain" else momentum_heuristic(terrain, vehicle, goal_xy,
+                                                         should_stop=should_stop,
+                                                         region=region)
         # In place: on a 2 km map the momentum grid is 350 MB, and np.where's temporaries
         # (the product, the result) took peak memory past the 1.5 GB target.
         if guidance_scale != 1.0:
             grid *= guidance_scale
-        grid[np.isinf(grid)] = _UNREACHABLE_GUIDANCE_S
-        return grid
-    raise ValueError(f"unknown heuristic {kind!r}; allowed: {', '.join(HEURISTICS)}")
+        grid[np.isinf(grid)] = UNREACHABLE_GUIDANCE_S
+    else:
+        raise ValueError(f"unknown heuristic {kind!r}; allowed: {', '.join(HEURISTICS)}")
+    if region is not None:
+        grid[~region] = np.inf
+    return grid
 
 
 class HeuristicCache:
@@ -232,13 +255,15 @@ class HeuristicCache:
 
     def get(self, kind: str, terrain: TerrainMap, vehicle: VehicleParams,
             goal_xy: tuple[float, float], goal_tolerance_m: float,
-            guidance_scale: float = 1.0, should_stop: Callable[[], bool] | None = None
-            ) -> np.ndarray | None:
+            guidance_scale: float = 1.0, should_stop: Callable[[], bool] | None = None,
+            region: np.ndarray | None = None) -> np.ndarray | None:
         """The cached grid, or a new one (:func:`build_heuristic_grid`; an interrupted build
         raises :class:`~ompl_terrain.planners.grid_search.HeuristicInterrupted` and caches
         nothing)."""
+        region_key = None if region is None else hashlib.blake2b(
+            np.packbits(region).tobytes(), digest_size=16).hexdigest()
         key = (kind, terrain.fingerprint(), vehicle, round(goal_xy[0], 9),
-               round(goal_xy[1], 9), float(goal_tolerance_m), float(guidance_scale))
+               round(goal_xy[1], 9), float(goal_tolerance_m), float(guidance_scale), region_key)
         if key in self._grids:
             self.hits += 1
             return self._grids[key]
@@ -246,7 +271,7 @@ class HeuristicCache:
         while len(self._grids) >= self.max_entries:
             self._grids.pop(next(iter(self._grids)))
         grid = build_heuristic_grid(kind, terrain, vehicle, goal_xy, goal_tolerance_m,
-                                    guidance_scale, should_stop)
+                                    guidance_scale, should_stop, region)
         while self._grids and self.nbytes + _nbytes(grid) > self.max_bytes:
             self._grids.pop(next(iter(self._grids)))
         self._grids[key] = grid

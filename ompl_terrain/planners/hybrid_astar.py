@@ -22,8 +22,14 @@ import ompl.control as oc
 
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
+from ompl_terrain.planners.corridor import corridors
 from ompl_terrain.planners.grid_search import HeuristicInterrupted
-from ompl_terrain.planners.heuristics import ADMISSIBLE_HEURISTICS, HeuristicCache
+from ompl_terrain.planners.heuristics import (
+    ADMISSIBLE_HEURISTICS,
+    UNREACHABLE_GUIDANCE_S,
+    HeuristicCache,
+)
+from ompl_terrain.planners.momentum_grid import MOMENTUM_SPEED_NODES
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
 from ompl_terrain.planners.warmup import warm_up
 
@@ -79,7 +85,10 @@ class HybridAStar(ob.Planner):
         self._search: HybridAStarSearch | None = None
         self.solutions: list[dict[str, Any]] = []
         """The anytime mode's paths so far, as they are found during ``solve``: each
-        ``{"elapsed_s", "travel_time_s", "heuristic", "weight"}``, travel times decreasing."""
+        ``{"elapsed_s", "cpu_s", "travel_time_s", "heuristic", "weight"}`` (wall and process
+        CPU seconds since ``solve`` began), travel times decreasing."""
+        self._cpu0 = 0.0
+        self._region: Any = None  # the corridor the first path was found in (None: all)
 
     def set_params(self, **params: Any) -> None:
         """Change parameters by name (validated; unknown names list the allowed ones)."""
@@ -105,35 +114,48 @@ class HybridAStar(ob.Planner):
             raise ProblemError("hybrid_astar starts from rest: the problem's start speed must "
                                f"be 0, got {sv} m/s")
         t0 = time.perf_counter()
+        self._cpu0 = time.process_time()
         self._search = None
         self.solutions = []
         self._stats = {"heuristic": self.config.heuristic,
                        "weight": self.config.weight,
                        "suboptimality_bound": self.config.weight
                        if self.config.heuristic in ADMISSIBLE_HEURISTICS else None}
-        try:
-            grid = self._heuristics.get(self.config.heuristic, problem.terrain,
-                                        problem.vehicle, problem.goal[:2],
-                                        problem.goal_tolerance_m, self.config.guidance_scale,
-                                        should_stop=lambda: bool(ptc()))
-        except HeuristicInterrupted as exc:
-            self._stats.update({"heuristic_time_s": time.perf_counter() - t0,
-                                "search_outcome": "timeout", "reason": str(exc)})
-            return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
-        self._stats.update({"heuristic_time_s": time.perf_counter() - t0,
-                            "heuristic_cache_hits": self._heuristics.hits})
         config = self.config
-        segments, status = self._search_once(config, grid, ptc)
-        if segments is None and status == "retime failed" and config.dynamics == "paper" \
-                and config.fallback_integrated and not ptc():
-            # The paper's one-slope model found a path the real terrain does not allow (near
-            # a stall): search again with the integrated model, which replays exactly.
-            self._stats["fallback"] = "integrated"
-            first = dict(self._stats)
-            segments, status = self._search_once(
-                dataclasses.replace(config, dynamics="integrated"), grid, ptc)
-            self._stats["paper_attempt"] = {k: v for k, v in first.items()
-                                            if not k.startswith("_")}
+        segments, status, grid_s, corridor_s, widened = None, "exhausted", 0.0, 0.0, 0
+        regions = corridors(problem.terrain, problem.vehicle, (sx, sy), problem.goal[:2],
+                            config.corridor_half_width_m, config.corridor_cell_m,
+                            config.corridor_min_map_cells)
+        while True:
+            t = time.perf_counter()
+            half_width_m, region = next(regions)
+            corridor_s += time.perf_counter() - t
+            t = time.perf_counter()
+            try:
+                grid = self._heuristics.get(config.heuristic, problem.terrain,
+                                            problem.vehicle, problem.goal[:2],
+                                            problem.goal_tolerance_m, config.guidance_scale,
+                                            should_stop=lambda: bool(ptc()), region=region)
+            except HeuristicInterrupted as exc:
+                self._stats.update({"heuristic_time_s": grid_s + time.perf_counter() - t,
+                                    "corridor_time_s": corridor_s,
+                                    "search_outcome": "timeout", "reason": str(exc)})
+                return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+            grid_s += time.perf_counter() - t
+            self._stats.update({
+                "heuristic_time_s": grid_s, "corridor_time_s": corridor_s,
+                "heuristic_cache_hits": self._heuristics.hits,
+                "corridor_half_width_m": half_width_m, "corridor_widened": widened,
+                "corridor_cell_share": 1.0 if region is None else float(region.mean())})
+            if region is not None and not _reaches(grid, problem.terrain, sx, sy):
+                widened += 1  # the corridor's grid does not connect the start to the goal
+                continue
+            segments, status = self._first_path(config, grid, ptc)
+            if status == "exhausted" and region is not None and not ptc():
+                widened += 1  # no path inside this corridor: a wider one
+                continue
+            break
+        self._region = region
         if segments is not None and config.anytime:
             segments = self._improve(segments, t0, ptc)
         if segments is not None:
@@ -148,34 +170,79 @@ class HybridAStar(ob.Planner):
                                     else ob.PlannerStatus.INFEASIBLE)
         return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
 
+    def _first_path(self, config: SearchConfig, grid: Any,
+                    ptc: ob.PlannerTerminationCondition) -> tuple[list[Segment] | None, str]:
+        """The first search, and its fallback to the integrated model when the paper
+        model's path does not replay over the real terrain (near a stall)."""
+        segments, status = self._search_once(config, grid, ptc)
+        if segments is None and status == "retime failed" and config.dynamics == "paper" \
+                and config.fallback_integrated and not ptc():
+            self._stats["fallback"] = "integrated"
+            first = dict(self._stats)
+            segments, status = self._search_once(
+                dataclasses.replace(config, dynamics="integrated"), grid, ptc)
+            self._stats["paper_attempt"] = {k: v for k, v in first.items()
+                                            if not k.startswith("_")}
+        return segments, status
+
     def _improve(self, segments: list[Segment], t_start: float,
                  ptc: ob.PlannerTerminationCondition) -> list[Segment]:
-        """Anytime mode: re-search with the admissible heuristic and decreasing weights while
-        time remains; keep the fastest path (ARA*-style restarts, no tree reuse). Each
-        solution's ``elapsed_s`` counts from ``t_start``, the start of ``solve``."""
+        """Anytime mode: re-search with ``anytime_heuristic`` at each of ``anytime_weights``
+        while time remains, each search capped at ``anytime_memory_mb``; keep the fastest path
+        (ARA*-style restarts, no tree reuse). Each solution's ``elapsed_s`` counts from
+        ``t_start``, the start of ``solve``."""
         problem = self._problem
+        config = self.config
         best = segments
         best_time = sum(g.duration_s for g in segments)
         solutions = self.solutions
         solutions.append({"elapsed_s": time.perf_counter() - t_start,
-                          "travel_time_s": best_time, "heuristic": self.config.heuristic,
-                          "weight": self.config.weight})
-        try:
-            grid = self._heuristics.get("admissible", problem.terrain, problem.vehicle,
-                                        problem.goal[:2], problem.goal_tolerance_m,
-                                        should_stop=lambda: bool(ptc()))
-        except HeuristicInterrupted:
-            grid = None  # no time left to improve: the first path stands
+                          "cpu_s": time.process_time() - self._cpu0,
+                          "travel_time_s": best_time, "heuristic": config.heuristic,
+                          "weight": config.weight})
         first_stats = dict(self._stats)
-        completed = []  # weights whose search ran to its end (not cut by the PTC)
+        # The dynamics that produced a drivable path (the paper model's fallback, if it was
+        # needed, is needed again on the same terrain).
+        dynamics = first_stats.get("dynamics", config.dynamics)
+        rows, cols = problem.terrain.shape
+        speed_nodes = MOMENTUM_SPEED_NODES if config.anytime_heuristic == "momentum" else 1
+        grid_mb = rows * cols * speed_nodes * 8 / 1e6
+        try:
+            if grid_mb > config.anytime_memory_mb:
+                # (the momentum grid of a 5 km map is 2.2 GB: more than the improvement is
+                # allowed, so the first path stands)
+                raise HeuristicInterrupted(
+                    f"the {config.anytime_heuristic} grid would take {grid_mb:.0f} MB, more "
+                    f"than anytime_memory_mb = {config.anytime_memory_mb:g}")
+            grid = self._heuristics.get(config.anytime_heuristic, problem.terrain,
+                                        problem.vehicle, problem.goal[:2],
+                                        problem.goal_tolerance_m, config.guidance_scale,
+                                        should_stop=lambda: bool(ptc()), region=self._region)
+        except HeuristicInterrupted as exc:
+            grid = None  # no time or memory left to improve: the first path stands
+            first_stats["anytime_stopped"] = str(exc)
+        completed = []  # weights whose search ran to its end (not cut by the PTC or memory)
         proven = []  # ... and found a drivable path: the optimum is within that factor
-        for weight in self.config.anytime_weights:
+        capped = []  # weights whose search reached the memory cap
+        expanded_total = int(first_stats.get("expanded_nodes", 0) or 0)
+        for weight in config.anytime_weights:
+            if (config.anytime_heuristic, weight) == (config.heuristic, config.weight):
+                # The first search again: its answer is already the incumbent.
+                completed.append(weight)
+                if config.heuristic in ADMISSIBLE_HEURISTICS:
+                    proven.append(weight)
+                continue
             if grid is None or ptc():
                 break
-            config = dataclasses.replace(self.config, heuristic="admissible", weight=weight,
-                                         anytime=False)
-            found, status = self._search_once(config, grid, ptc)
-            if status != "timeout":
+            stage = dataclasses.replace(config, heuristic=config.anytime_heuristic,
+                                        weight=weight, anytime=False, dynamics=dynamics,
+                                        fallback_integrated=False)
+            found, status = self._search_once(stage, grid, ptc,
+                                              memory_limit_mb=config.anytime_memory_mb)
+            expanded_total += int(self._stats.get("expanded_nodes", 0) or 0)
+            if status == "memory":
+                capped.append(weight)
+            elif status != "timeout":
                 completed.append(weight)
             if status == "exact":
                 proven.append(weight)
@@ -185,20 +252,27 @@ class HybridAStar(ob.Planner):
             if t < best_time:
                 best, best_time = found, t
                 solutions.append({"elapsed_s": time.perf_counter() - t_start,
-                                  "travel_time_s": t, "heuristic": "admissible",
+                                  "cpu_s": time.process_time() - self._cpu0,
+                                  "travel_time_s": t, "heuristic": config.anytime_heuristic,
                                   "weight": weight})
         # The bound proven: the smallest weight whose admissible search ran to its end (its
         # path, or none better than the incumbent, is within that factor of the optimum).
-        bound = min(proven) if proven else (
-            self.config.weight if self.config.heuristic in ADMISSIBLE_HEURISTICS else None)
+        if config.anytime_heuristic in ADMISSIBLE_HEURISTICS and proven:
+            bound = min(proven)
+        else:
+            bound = config.weight if config.heuristic in ADMISSIBLE_HEURISTICS else None
         self._stats = {**first_stats, "solutions": list(solutions),
                        "anytime_final_weight": solutions[-1]["weight"],
-                       "anytime_complete": len(completed) == len(self.config.anytime_weights),
+                       "anytime_final_heuristic": solutions[-1]["heuristic"],
+                       "anytime_complete": len(completed) == len(config.anytime_weights),
+                       "anytime_memory_capped": capped,
+                       "anytime_expanded_nodes": expanded_total,
                        "improving": False, "suboptimality_bound": bound}
         return best
 
     def _search_once(self, config: SearchConfig, grid: Any,
-                     ptc: ob.PlannerTerminationCondition) -> tuple[list[Segment] | None, str]:
+                     ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf
+                     ) -> tuple[list[Segment] | None, str]:
         """One search and its re-timing: ``(segments, status)``, segments None on failure."""
         problem = self._problem
         sx, sy, syaw, _ = problem.start
@@ -209,7 +283,8 @@ class HybridAStar(ob.Planner):
             goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=config,
             heuristic_grid=grid)
         self._search = search
-        outcome = search.run(should_stop=lambda: bool(ptc()))
+        outcome = search.run(should_stop=lambda: bool(ptc()),
+                             memory_limit_bytes=memory_limit_mb * 1e6)
         self._stats.update(search.statistics())
         self._stats.update({"dynamics": config.dynamics, "search_outcome": outcome.status,
                             "search_cost_s": outcome.cost_s})
@@ -270,6 +345,13 @@ class HybridAStar(ob.Planner):
         if self._search is not None:
             out["_expanded_xy"] = self._search.expanded_xy(MAX_EXPANDED_POINTS)
         return out
+
+
+def _reaches(grid: Any, terrain: Any, x: float, y: float) -> bool:
+    """Whether a corridor's grid connects the cell of ``(x, y)`` to the goal."""
+    i, j = terrain.cell_of_local(x, y)
+    value = grid[i, j] if grid.ndim == 2 else grid[i, j, 0]
+    return bool(value < UNREACHABLE_GUIDANCE_S)
 
 
 def allocate(si: oc.SpaceInformation, problem: Any = None, **params: Any) -> HybridAStar:

@@ -174,12 +174,14 @@ MOMENTUM_SPEED_NODES = 11
 def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
                        goal_xy: tuple[float, float], n_speeds: int = MOMENTUM_SPEED_NODES,
                        min_speed_m_s: float = 0.2,
-                       should_stop: Callable[[], bool] | None = None) -> np.ndarray:
+                       should_stop: Callable[[], bool] | None = None,
+                       region: np.ndarray | None = None) -> np.ndarray:
     """Guidance estimate (s) per (row, col, speed node) at full torque with momentum (not
     admissible); speed node k is k · v_max / (n_speeds − 1), v_max the larger speed cap.
     Steps that would slow the vehicle below ``min_speed_m_s`` (the search's stall margin)
-    are infeasible from that speed."""
-    passable, gi, gj = passable_and_goal(terrain, goal_xy)
+    are infeasible from that speed. ``region`` (a cell mask, None for all) keeps the search
+    inside a corridor."""
+    passable, gi, gj = passable_and_goal(terrain, goal_xy, region)
     vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
     rows, cols = terrain.shape
     n_speeds = int(n_speeds)

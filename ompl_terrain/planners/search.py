@@ -61,25 +61,48 @@ class SearchConfig:
     """Extra time (s) added at each change of direction, beyond the simulated stop."""
     reverse_multiplier: float = 1.0
     """Multiplier on the travel time of reverse primitives (1 = physics only)."""
-    heuristic: str = "momentum"
-    """``"eq16"`` (3D distance / v_max, the paper's plain algorithm), ``"obstacle"`` or
-    ``"admissible"`` (max with an admissible grid search: obstacles; obstacles and steps
-    unclimbable even at v_max), ``"terrain"`` (max with a grid at steady-state speeds) or
-    ``"momentum"`` (max with a grid over (cell, speed) at full torque; the two guidance grids
-    are not admissible). The default is ``"momentum"``: on the real ISPRS samp53 quarry it
-    plans in 0.25 s with ~480x fewer expansions than eq16 for 1.2 % more travel time (the
-    steady-state grid: 4.8 % more). Its weak spot is smooth hills near the stall limit (7 s on
-    the bundled hill at 43 N m). See the README and :mod:`ompl_terrain.planners.heuristics`."""
+    heuristic: str = "terrain"
+    """The first search's heuristic: ``"eq16"`` (3D distance / v_max, the paper's plain
+    algorithm), ``"obstacle"`` or ``"admissible"`` (max with an admissible grid search:
+    obstacles; obstacles and steps unclimbable even at v_max), ``"terrain"`` (max with a grid
+    at steady-state speeds) or ``"momentum"`` (max with a grid over (cell, speed) at full
+    torque; the two guidance grids are not admissible). The default is ``"terrain"``, the
+    fastest to a first path on every map measured (1 s on the 1 km ``slovenia_hill`` corner
+    to corner, where ``"momentum"`` floods: 17 s); the anytime mode then improves it with
+    ``anytime_heuristic``. See the README and :mod:`ompl_terrain.planners.heuristics`."""
     min_speed_m_s: float = 0.2
     """A primitive ending slower than this (m/s) counts as a stall: a margin that keeps plans
     off the knife edge where the search's model and the propagator disagree."""
-    anytime: bool = False
-    """Anytime mode ("best path on timeout"): after the first solution, keep searching while
-    time remains with the admissible terrain heuristic and the decreasing weights of
+    anytime: bool = True
+    """Anytime mode ("a first path fast, then better ones"): after the first solution, keep
+    searching while time remains with ``anytime_heuristic`` at each weight of
     ``anytime_weights``, returning the best path found (each improvement is recorded in the
-    statistics as ``solutions``)."""
-    anytime_weights: tuple[float, ...] = (2.0, 1.5, 1.2, 1.0)
-    """Weights of the anytime mode's successive searches (each >= 1, decreasing)."""
+    statistics as ``solutions``, with its time). The planner stops early once every one of
+    those searches has run to its end."""
+    anytime_heuristic: str = "momentum"
+    """The improvement searches' heuristic. ``"momentum"`` (the default) is about 1 % better
+    than ``"terrain"`` on real maps (speed carried over crests, which the steady-state grid
+    does not know) but floods on large ones, so its searches are capped by
+    ``anytime_memory_mb``; an admissible one (``"admissible"``) proves a bound."""
+    anytime_weights: tuple[float, ...] = (1.0,)
+    """Weights of the anytime mode's successive searches (each >= 1, decreasing); with an
+    admissible ``anytime_heuristic``, for example (2, 1.5, 1.2, 1), each completed search
+    proves the path within its weight of the optimum."""
+    anytime_memory_mb: float = 768.0
+    """Memory cap of each improvement search's node arrays (MB): one that reaches it stops,
+    and the best path so far stands. (The first search has no cap: it is the answer.)"""
+    corridor_half_width_m: float = 64.0
+    """Hierarchical planning on large maps (:mod:`ompl_terrain.planners.corridor`): a coarse
+    route on a ``corridor_cell_m`` grid, widened by this much on each side (m), bounds the
+    guidance grids and the search; when it holds no path it is widened 2x at a time, then
+    the whole map is searched. 0 searches the whole map at once."""
+    corridor_cell_m: float = 8.0
+    """Cell size of the coarse grid the corridor's route is planned on (m)."""
+    corridor_min_map_cells: int = 16_000_000
+    """Maps with fewer cells than this are searched whole. Measured corner to corner
+    (``tests/benchmarks/bench_scale.py``): on a 5 km map (25 M cells) the corridor brings the
+    first path from 23 s to 9 s for 0.2 % more travel time; on 1 km and 2 km maps, where the
+    whole map's grid takes 0.45 s and 2 s, the narrower search costs more than it saves."""
     fallback_integrated: bool = True
     """With ``dynamics="paper"``: when the path found does not replay over the real terrain,
     search again with ``"integrated"`` in the time that is left."""
@@ -120,6 +143,14 @@ class SearchConfig:
             ("direction_change_penalty_s", self.direction_change_penalty_s >= 0, ">= 0"),
             ("reverse_multiplier", self.reverse_multiplier >= 1.0, ">= 1"),
             ("heuristic", self.heuristic in HEURISTICS, f"one of {sorted(HEURISTICS)}"),
+            ("anytime_heuristic", self.anytime_heuristic in HEURISTICS,
+             f"one of {sorted(HEURISTICS)}"),
+            ("anytime_memory_mb", self.anytime_memory_mb > 0, "> 0"),
+            ("corridor_half_width_m", self.corridor_half_width_m >= 0, ">= 0"),
+            ("corridor_cell_m", self.corridor_cell_m > 0, "> 0"),
+            ("corridor_min_map_cells", self.corridor_min_map_cells >= 0
+             and int(self.corridor_min_map_cells) == self.corridor_min_map_cells,
+             "an integer >= 0"),
             ("batch_expansions", self.batch_expansions >= 1, ">= 1"),
             ("analytic_every", self.analytic_every >= 0
              and int(self.analytic_every) == self.analytic_every, "an integer >= 0"),
@@ -139,6 +170,7 @@ class SearchConfig:
         object.__setattr__(self, "n_steering", int(self.n_steering))
         object.__setattr__(self, "heading_bins", int(self.heading_bins))
         object.__setattr__(self, "analytic_every", int(self.analytic_every))
+        object.__setattr__(self, "corridor_min_map_cells", int(self.corridor_min_map_cells))
 
     def _check_types(self) -> None:
         """Reject a value of the wrong type (``weight="2"``, ``allow_reverse=1``, NaN) with an
@@ -184,8 +216,8 @@ class SearchOutcome:
     """What a search run produced."""
 
     status: str
-    """``"exact"`` (goal reached), ``"exhausted"`` (no path at this resolution) or
-    ``"timeout"``."""
+    """``"exact"`` (goal reached), ``"exhausted"`` (no path at this resolution),
+    ``"timeout"`` or ``"memory"`` (the search's memory cap reached)."""
     segments: list[Segment] = field(default_factory=list)
     """The path as the search computed it (its dynamics mode, its substep)."""
     cost_s: float = math.nan
@@ -312,9 +344,11 @@ class HybridAStarSearch:
 
     # --- running ------------------------------------------------------------------------
     def run(self, should_stop: Callable[[], bool] | None = None,
-            target_batch_s: float = 0.005) -> SearchOutcome:
-        """Search until the goal, exhaustion, or ``should_stop()`` returns True (checked
-        between batches sized to take about ``target_batch_s``)."""
+            target_batch_s: float = 0.005, memory_limit_bytes: float = math.inf
+            ) -> SearchOutcome:
+        """Search until the goal, exhaustion, ``should_stop()`` returning True (status
+        ``"timeout"``) or the node arrays outgrowing ``memory_limit_bytes`` (status
+        ``"memory"``), checked between batches sized to take about ``target_batch_s``."""
         if self._outcome is not None:
             return self._outcome
         elev, obst, valid, res = self.terrain.grids()
@@ -347,6 +381,8 @@ class HybridAStarSearch:
             self.search_time_s += elapsed
             if code == core.BATCH_NEED_ROOM:
                 a.grow(k, 2 * len(self.steering_rad))
+                if a.nbytes > memory_limit_bytes:
+                    return SearchOutcome("memory")
             elif code == core.BATCH_GOAL:
                 self._outcome = self._build_outcome(int(k[core.K_GOAL_NODE]))
                 return self._outcome

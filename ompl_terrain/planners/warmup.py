@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+from ompl_terrain.planners.corridor import coarse_route
 from ompl_terrain.planners.heuristics import build_heuristic_grid
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, retime
 from ompl_terrain.terrain.synthetic import flat
@@ -20,11 +21,11 @@ from ompl_terrain.vehicle.params import VehicleParams
 
 def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
     """Plan 9 m across a 16 m flat map with ``config`` (and, for the anytime mode, with the
-    admissible heuristic it switches to), re-timing the path as ``solve`` does. Returns each
+    heuristic its improvements use), re-timing the path as ``solve`` does. Returns each
     query's outcome (``"exact"`` unless the vehicle cannot drive on flat ground at all)."""
     terrain = flat(width_m=16.0, height_m=16.0)
     start, goal, tolerance_m = (3.0, 8.0, 0.0), (12.0, 8.0), 2.0
-    heuristics = {config.heuristic} | ({"admissible"} if config.anytime else set())
+    heuristics = {config.heuristic} | ({config.anytime_heuristic} if config.anytime else set())
     outcomes = []
     for heuristic in sorted(heuristics):
         grid = build_heuristic_grid(heuristic, terrain, vehicle, goal, tolerance_m,
@@ -35,6 +36,8 @@ def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
         if outcome.status == "exact" and config.retime:
             retime(terrain, vehicle, start, outcome, math.inf)
         outcomes.append(outcome.status)
+    # The corridor's coarse route (used on large maps only).
+    coarse_route(terrain, vehicle, start[:2], goal, config.corridor_cell_m)
     # A straight plan on flat ground never brakes for an arc's speed cap: compile the braking
     # the path's chain and its re-timing call, and the cap, here too.
     elev, obst, valid, res = terrain.grids()

@@ -3,7 +3,7 @@
 peak memory, from 250 m crops of ``slovenia_hill`` up to tiled 2 km and 5 km maps.
 
 Run: ``OMPL_TERRAIN_DATA=../shared/data python tests/benchmarks/bench_scale.py
-[--cases growth,slovenia,2km,5km] [--settings momentum:1,momentum:1.1,terrain:1]
+[--cases growth,slovenia,2km,5km] [--settings default,momentum:1,terrain:1]
 [--limit 120]``. Every (case, setting) runs in its own process (its peak memory is that
 process's maximum resident set, ``resource.getrusage``), after a warm-up plan in that process
 (so CPU times exclude numba's loading), and prints one Markdown row: CPU seconds of ``plan``
@@ -16,7 +16,11 @@ Maps:
 * ``slovenia``: the whole 1 km map corner to corner, and the issue's 210 m climb across the
   hillside at a drive torque of 50 N·m;
 * ``2km`` / ``5km``: ``slovenia_hill`` tiled 2 x 2 / 5 x 5 by mirroring (continuous heights,
-  the slope turns at the seams), corner to corner.
+  the slope turns at the seams), corner to corner;
+* ``bundled``: the bundled planning scenarios, with their own Hybrid-A* settings (run the
+  old code's side with ``PYTHONPATH`` pointing at a worktree of it).
+
+Every plan uses seed 1 (Hybrid-A* is deterministic: the seed changes nothing).
 """
 
 from __future__ import annotations
@@ -97,27 +101,56 @@ def _run_one(case: str, setting: str, limit: float, data: Path) -> dict:
 
     warm = load_scenario("smoke")
     warm.plan("hybrid_astar", seed=0, time_limit_s=30.0)
-    terrain, vehicle, start, goal = _case(case, data)
-    heuristic, weight = setting.split(":")
-    problem = TerrainProblem(terrain, vehicle, start, goal)
+    params = _planner_params(setting)
+    if case.startswith("bundled:"):
+        # A bundled scenario's case, with its own [planners.hybrid_astar] settings.
+        name, variant = case[len("bundled:"):].split("/")
+        scenario = load_scenario(name)
+        spec = scenario.case(variant, planners=["hybrid_astar"])
+        problem = scenario.problem(spec)
+        params = {**spec.planners[0].params, **params}
+        start, goal = problem.start, problem.goal
+    else:
+        terrain, vehicle, start, goal = _case(case, data)
+        problem = TerrainProblem(terrain, vehicle, start, goal)
     t0 = time.process_time()
-    result = plan(problem, "hybrid_astar", time_limit_s=limit, seed=0,
-                  planner_params={"heuristic": heuristic, "weight": float(weight)})
+    result = plan(problem, "hybrid_astar", time_limit_s=limit, seed=1, planner_params=params)
     cpu = time.process_time() - t0
+    terrain = problem.terrain
+    solutions = result.stats.get("solutions") or []
+    first = solutions[0] if solutions else {}
     return {"case": case, "setting": setting, "status": result.status, "cpu_s": cpu,
-            "expanded": result.expanded_nodes, "travel_s": result.travel_time_s,
-            "route_m": math.dist(start[:2], goal), "cells": terrain.shape[0] * terrain.shape[1],
+            "first_s": first.get("cpu_s"), "first_travel_s": first.get("travel_time_s"),
+            "expanded": result.stats.get("anytime_expanded_nodes", result.expanded_nodes),
+            "travel_s": result.travel_time_s,
+            "route_m": math.dist(start[:2], goal[:2]), "cells": terrain.shape[0] * terrain.shape[1],
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
+def _planner_params(setting: str) -> dict:
+    """``"default"`` (the planner's defaults: anytime, terrain then momentum), or
+    ``"HEURISTIC:WEIGHT"`` for one search with that heuristic and weight (anytime off); either
+    may be followed by ``/KEY=VALUE`` overrides (``default/corridor_half_width_m=0``)."""
+    setting, *overrides = setting.split("/")
+    extra = {k: json.loads(v) for k, v in (o.split("=", 1) for o in overrides)}
+    if setting == "default":
+        return extra
+    heuristic, weight = setting.split(":")
+    return {"heuristic": heuristic, "weight": float(weight), "anytime": False, **extra}
+
+
 CASES = {"growth": ["crop250", "crop500", "crop1000"], "slovenia": ["slovenia", "climb50"],
-         "2km": ["tiled2"], "5km": ["tiled5"]}
+         "2km": ["tiled2"], "5km": ["tiled5"],
+         "bundled": ["bundled:smoke/default", "bundled:quarry-floor-to-rim/default",
+                     "bundled:two-pits-passage/default", "bundled:hill-torque-sweep/low-torque",
+                     "bundled:hill-torque-sweep/paper-torque",
+                     "bundled:hill-torque-sweep/high-torque"]}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cases", default="growth,slovenia,2km")
-    parser.add_argument("--settings", default="momentum:1,momentum:1.1,terrain:1")
+    parser.add_argument("--settings", default="default,momentum:1,terrain:1")
     parser.add_argument("--limit", type=float, default=120.0)
     parser.add_argument("--one", nargs=2, metavar=("CASE", "SETTING"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -128,8 +161,9 @@ def main() -> None:
         print(json.dumps(_run_one(args.one[0], args.one[1], args.limit, data)))
         return
     print(f"cpu: {cpu_model()}; limit {args.limit:g} s per plan", flush=True)
-    print("| case | cells | route (m) | setting | status | CPU (s) | expanded | travel (s) "
-          "| peak RSS (MB) |\n|---|---|---|---|---|---|---|---|---|", flush=True)
+    print("| case | cells | route (m) | setting | status | first path (CPU s) | first travel (s) "
+          "| CPU (s) | expanded | travel (s) | peak RSS (MB) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for group in args.cases.split(","):
         for case in CASES[group]:
             for setting in args.settings.split(","):
@@ -142,9 +176,12 @@ def main() -> None:
                     continue
                 r = json.loads(proc.stdout.strip().splitlines()[-1])
                 travel = f"{r['travel_s']:.1f}" if r["travel_s"] else "-"
+                first = f"{r['first_s']:.2f}" if r["first_s"] is not None else "-"
+                first_travel = f"{r['first_travel_s']:.1f}" if r["first_travel_s"] else "-"
                 print(f"| {case} | {r['cells']:,} | {r['route_m']:.0f} | {setting} | "
-                      f"{r['status']} | {r['cpu_s']:.1f} | {r['expanded'] or 0:,} | {travel} | "
-                      f"{r['peak_rss_mb']:.0f} |", flush=True)
+                      f"{r['status']} | {first} | {first_travel} | {r['cpu_s']:.1f} | "
+                      f"{r['expanded'] or 0:,} | {travel} | {r['peak_rss_mb']:.0f} |",
+                      flush=True)
 
 
 if __name__ == "__main__":

@@ -32,12 +32,15 @@ def paper_vehicle(vehicle):
 
 def run_case(name: str, variant: str, time_limit_s: float = 300.0) -> dict:
     import ompl_terrain as ot
-    from ompl_terrain.compare import plan_case
 
     scenario = ot.load_scenario(name)
-    case = scenario.case(variant)
+    case = scenario.case(variant, planners=["hybrid_astar"])
     case = dataclasses.replace(case, vehicle=paper_vehicle(case.vehicle))
-    result = plan_case(scenario, case, "hybrid_astar", seed=1, time_limit_s=time_limit_s)
+    # The Hybrid-A*'s defaults when the reference was recorded (the momentum guidance, one
+    # search), under the scenario's own settings.
+    params = {"heuristic": "momentum", "anytime": False, **case.planners[0].params}
+    result = ot.plan(scenario.problem(case), "hybrid_astar", time_limit_s=time_limit_s,
+                     seed=1, planner_params=params)
     path = result.path_array()
     return {
         "status": result.status,

@@ -1,0 +1,106 @@
+"""Hierarchical planning (issue 14): the coarse grid, the coarse route, and a corridor that
+widens until it holds the route."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ompl_terrain as ot
+from ompl_terrain.planners import corridor
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.vehicle.params import VehicleParams
+
+
+def test_coarse_grid_averages_valid_cells_and_counts_free_ones():
+    elevation = np.arange(36, dtype=float).reshape(6, 6)
+    obstacle = np.zeros((6, 6), bool)
+    obstacle[0:3, 3:6] = True  # block (0, 1): all obstacles
+    obstacle[3, 0] = True  # block (1, 0): 1 of 9 blocked
+    valid = np.ones((6, 6), bool)
+    valid[5, 5] = False  # block (1, 1): its mean leaves the invalid cell out
+    terrain = TerrainMap(elevation, obstacle, valid, 1.0)
+    z, passable = corridor.coarse_grid(terrain, 3)
+    assert z[0, 0] == pytest.approx(elevation[0:3, 0:3].mean())
+    assert z[1, 1] == pytest.approx(elevation[3:6, 3:6][valid[3:6, 3:6]].mean())
+    assert passable.tolist() == [[True, False], [True, True]]
+
+
+def test_partial_blocks_at_the_edges_count_their_own_cells():
+    terrain = TerrainMap(np.zeros((5, 7)), np.zeros((5, 7), bool), np.ones((5, 7), bool), 1.0)
+    z, passable = corridor.coarse_grid(terrain, 4)
+    assert z.shape == (2, 2) and passable.all()
+
+
+def _walled_map(gap_m: float) -> tuple[TerrainMap, tuple[float, float, float], tuple[float, float]]:
+    """160 m x 120 m of flat ground, 1 m cells, a wall along x = 80 m from y = 0 to 110 m
+    with a gap of ``gap_m`` at y = 60 m: the straight line from (20, 60) to (140, 60) runs
+    through the gap; around the wall, the way is by its north end."""
+    rows, cols = 120, 160
+    obstacle = np.zeros((rows, cols), bool)
+    obstacle[0:110, 80] = True
+    half = int(round(gap_m / 2))
+    if gap_m > 0:
+        obstacle[60 - half:60 - half + max(1, int(round(gap_m))), 80] = False
+    terrain = TerrainMap(np.zeros((rows, cols)), obstacle, np.ones((rows, cols), bool), 1.0,
+                         name="walled")
+    return terrain, (20.5, 60.5, 0.0), (140.5, 60.5)
+
+
+def test_coarse_route_goes_through_a_gap_the_fine_grid_has():
+    terrain, start, goal = _walled_map(gap_m=1.0)
+    found = corridor.coarse_route(terrain, VehicleParams(), start[:2], goal, cell_m=4.0)
+    assert found is not None
+    route, factor = found
+    assert factor == 4
+    # Straight through: a 1 m gap leaves 3 of 4 cells of its coarse block free.
+    assert max(abs(i + factor / 2 - 60.5) for i, _ in route) < 8.0
+    mask = corridor.corridor_mask(terrain, route, factor, 8.0, (start[:2], goal))
+    assert mask[60, 20] and mask[60, 140] and not mask[100, 80]
+
+
+def test_a_corridor_that_holds_no_route_widens_until_it_does():
+    # The 1 m gap lets the reference point through but not the 1.4 m-wide body: the search
+    # exhausts the straight corridor, and finds the way round the wall's north end once the
+    # corridor is wide enough to hold it (its half width reaches 64 m: y up to 124 m).
+    terrain, start, goal = _walled_map(gap_m=1.0)
+    problem = TerrainProblem(terrain, VehicleParams(), start, goal)
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=0,
+                     planner_params={"corridor_min_map_cells": 0, "corridor_half_width_m": 8.0,
+                                     "corridor_cell_m": 4.0, "anytime": False})
+    assert result.status == "exact", result.reason
+    assert result.stats["corridor_widened"] >= 1
+    assert result.stats["corridor_half_width_m"] >= 64.0 - 1e-9
+    # Independently of the planner's own checks: the re-simulated path passes the wall's
+    # line (x = 80 m) only north of its end (y > 110 m), never through the gap.
+    x, y = np.asarray(result.x), np.asarray(result.y)
+    crossing = np.nonzero(np.diff(np.sign(x - 80.5)) != 0)[0]
+    assert crossing.size >= 1
+    assert (y[crossing] > 110.0).all()
+
+
+def test_the_corridor_is_off_on_small_maps_and_when_its_width_is_zero():
+    terrain, start, goal = _walled_map(gap_m=4.0)
+    vehicle = VehicleParams()
+    regions = list(corridor.corridors(terrain, vehicle, start[:2], goal, 64.0, 8.0,
+                                      min_map_cells=10**9))
+    assert regions == [(None, None)]
+    regions = list(corridor.corridors(terrain, vehicle, start[:2], goal, 0.0, 8.0, 0))
+    assert regions == [(None, None)]
+    widths = [w for w, _ in corridor.corridors(terrain, vehicle, start[:2], goal, 16.0, 4.0, 0)]
+    assert widths == [16.0, 32.0, 64.0, 128.0, None]
+
+
+def test_a_wide_gap_is_planned_inside_the_first_corridor():
+    terrain, start, goal = _walled_map(gap_m=6.0)
+    problem = TerrainProblem(terrain, VehicleParams(), start, goal)
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=0,
+                     planner_params={"corridor_min_map_cells": 0, "corridor_half_width_m": 8.0,
+                                     "corridor_cell_m": 4.0})
+    assert result.status == "exact", result.reason
+    assert result.stats["corridor_widened"] == 0
+    assert result.stats["corridor_cell_share"] < 0.25
+    assert result.path_length_2d_m < 1.1 * math.dist(start[:2], goal)
