@@ -13,8 +13,8 @@ Maps:
 
 * ``growth``: crops of ``slovenia_hill`` (1 m, DTM only) of 250, 500 and 1000 m, start and
   goal on the flattest free cells near opposite corners;
-* ``slovenia``: the whole 1 km map corner to corner, and the issue's 210 m climb across the
-  hillside at a drive torque of 50 N·m;
+* ``slovenia``: the whole 1 km map corner to corner, and the issue's 210 m climb up the
+  hillside (39.7 m of rise) at a drive torque of 50 N·m;
 * ``2km`` / ``5km``: ``slovenia_hill`` tiled 2 x 2 / 5 x 5 by mirroring (continuous heights,
   the slope turns at the seams), corner to corner;
 * ``bundled``: the bundled planning scenarios, with their own Hybrid-A* settings (run the
@@ -83,9 +83,11 @@ def _case(name: str, data: Path):
     terrain = TerrainMap(np.ascontiguousarray(z), np.zeros(z.shape, bool), np.ones(z.shape, bool),
                          1.0, name=name)
     if name == "climb50":
-        # Across the wooded hillside: 210 m up the slope at 50 N·m (the case).
+        # Up the wooded hillside at 50 N·m (the case): 209 m between two gentle spots
+        # (mean slope < 4 deg over 9 m), the goal 39.7 m higher, the largest rise over 210 m
+        # among 20,000 random gentle pairs of the map.
         vehicle = vehicle.replace(drive_torque_nm=50.0)
-        start, goal = _flattest_near(terrain, 0.30, 0.20), _flattest_near(terrain, 0.45, 0.38)
+        start, goal = (580.5, 740.5), (789.5, 741.5)
     else:
         window = 200.0 if name == "tiled5" else 60.0  # (a 60 m window there is all hillside)
         start = _flattest_near(terrain, 0.04, 0.05, window)
