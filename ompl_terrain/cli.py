@@ -105,7 +105,8 @@ def _out_dir(arg: str | None, scenario_name: str, command: str) -> Path:
     return out
 
 
-PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.csv", "profile.png", "path.png")
+PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.csv", "profile.png", "path.png",
+                "trajectory.csv", "trajectory_ros.json")
 """The files ``plan`` writes: each run replaces the whole set (a run without a path leaves
 no path files of an earlier run behind)."""
 
@@ -134,7 +135,23 @@ def _summary_lines(result: Any) -> list[str]:
         f"expanded, {result.graph_vertices if result.graph_vertices is not None else '-'} "
         f"graph vertices",
         f"re-sim         max deviation {f(result.max_deviation_m, 'm', 3)}",
+        *_trajectory_lines(result),
     ]
+
+
+def _trajectory_lines(result: Any) -> list[str]:
+    traj = result.trajectory
+    if traj is None:
+        return []
+    tr = traj.tracking
+    check = "not run" if tr is None else (
+        f"passed: reached the goal at {tr.arrival_time_s:.1f} s, cross-track max "
+        f"{tr.max_cross_track_m:.2f} m, RMS {tr.rms_cross_track_m:.2f} m" if traj.passed
+        else f"FAILED: {traj.reason or tr.reason}")
+    return [f"trajectory     {traj.travel_time_s:.1f} s on the smoothed path "
+            f"({traj.stats.get('pieces', 0)} pieces, "
+            f"{traj.stats.get('smoothing_fallbacks', 0)} kept unsmoothed)",
+            f"tracking       {check}"]
 
 
 def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
@@ -158,7 +175,13 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> lis
 
 
 def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
-    from ompl_terrain.export import write_csv, write_geojson, write_json
+    from ompl_terrain.export import (
+        write_csv,
+        write_geojson,
+        write_json,
+        write_ros_path,
+        write_trajectory_csv,
+    )
     from ompl_terrain.figures import path_figure, profile_figure
 
     terrain = scenario.terrain()
@@ -170,6 +193,9 @@ def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any) -> list[
         written.append(write_csv(result, out / "path.csv"))
         profile_figure(result, path=out / "profile.png")
         written.append(out / "profile.png")
+    if result.trajectory is not None and len(result.trajectory.t):
+        written.append(write_trajectory_csv(result, terrain, out / "trajectory.csv"))
+        written.append(write_ros_path(result, terrain, out / "trajectory_ros.json"))
     path_figure(terrain, [result], start=case.start, goal=case.goal[:2],
                 expanded_xy=result.stats.get("_expanded_xy"),
                 title=f"{scenario.name} [{case.variant}] — {result.planner}: {result.status}",
@@ -217,7 +243,8 @@ def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
     con.note(f"planning {scenario.name} with {planner} ... (Ctrl-C: stop, keep the best path)")
     with _Interrupt() as interrupt:
         result = plan_case(scenario, case, planner, seed=args.seed,
-                           time_limit_s=args.time_limit, should_stop=interrupt.requested)
+                           time_limit_s=args.time_limit, should_stop=interrupt.requested,
+                           smooth=not args.no_smooth)
     written = _write_plan_outputs(out, scenario, case, result)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in _summary_lines(result):
@@ -245,7 +272,8 @@ def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
         raise OmplTerrainError(f"--runs must be >= 1, got {args.runs}")
     out = _out_dir(args.out, scenario.name, "compare")
     comparison = compare(scenario, planners=planners, runs=args.runs,
-                         time_limit_s=args.time_limit, progress=con.progress)
+                         time_limit_s=args.time_limit, progress=con.progress,
+                         smooth=not args.no_smooth)
     table = comparison.table()
     con.out(f"scenario {scenario.name}: {len(comparison.runs)} runs")
     con.out(table)
@@ -351,6 +379,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", action="append", metavar="KEY=VALUE",
                    help="override a [vehicle] key, e.g. friction_coeff=0.4, "
                         "tip_over_limit=false, profile=paper (repeatable)")
+    p.add_argument("--no-smooth", action="store_true",
+                   help="skip the trajectory (smoothing, speed profile, closed-loop check)")
     p.set_defaults(func=cmd_plan)
 
     c = sub.add_parser("compare", parents=[common],
@@ -362,6 +392,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", help="output folder (default: out/SCENARIO-compare)")
     c.add_argument("--vehicle", action="append", metavar="KEY=VALUE",
                    help="override a [vehicle] key (repeatable; see plan --help)")
+    c.add_argument("--no-smooth", action="store_true",
+                   help="skip the trajectories (smoothing, speed profile, closed-loop check)")
     c.set_defaults(func=cmd_compare)
 
     s = sub.add_parser("scenarios", parents=[common], help="list the bundled scenarios")

@@ -64,6 +64,18 @@ def path_geojson(result: PlanResult, terrain: TerrainMap) -> dict[str, Any]:
                 "torque_cmd": float(result.torque[i]),
             },
         })
+    traj = result.trajectory
+    if traj is not None and len(traj.x) > 1:
+        features.append({
+            "type": "Feature",
+            "geometry": {"type": "LineString", "coordinates": [
+                [float(a + terrain.origin_x_m), float(b + terrain.origin_y_m), float(c)]
+                for a, b, c in zip(traj.x, traj.y, traj.z, strict=True)]},
+            "properties": {"kind": "trajectory", "travel_time_s": traj.travel_time_s,
+                           "passed": traj.passed,
+                           "t_s": [float(t) for t in traj.t],
+                           "v_m_s": [float(v) for v in traj.v]},
+        })
     out: dict[str, Any] = {"type": "FeatureCollection", "features": features}
     if terrain.crs is not None:
         # RFC 7946 drops "crs", but QGIS and GDAL still read this named-CRS member.
@@ -99,6 +111,74 @@ def write_csv(result: PlanResult, path: str | os.PathLike[str]) -> Path:
             w.writerow([f"{v:.6f}" for v in row])
 
     return atomic_write(path, write)
+
+
+TRAJECTORY_CSV_COLUMNS = ("t_s", "x_local_m", "y_local_m", "easting_m", "northing_m", "z_m",
+                          "yaw_rad", "kappa_per_m", "v_m_s", "a_m_s2", "speed_cap_m_s",
+                          "limited_by")
+"""Columns of ``trajectory.csv``: time, local and map coordinates (the map's CRS; local + the
+map's origin), heading, curvature, signed speed and acceleration, the speed cap and what
+bounds the speed."""
+
+
+def write_trajectory_csv(result: PlanResult, terrain: TerrainMap,
+                         path: str | os.PathLike[str]) -> Path:
+    """Write the result's trajectory as timed poses (:data:`TRAJECTORY_CSV_COLUMNS`)."""
+    traj = _trajectory_of(result)
+
+    def write(fh: IO[str]) -> None:
+        w = csv.writer(fh)
+        w.writerow(TRAJECTORY_CSV_COLUMNS)
+        for k in range(len(traj.t)):
+            w.writerow([f"{traj.t[k]:.4f}", f"{traj.x[k]:.4f}", f"{traj.y[k]:.4f}",
+                        f"{traj.x[k] + terrain.origin_x_m:.4f}",
+                        f"{traj.y[k] + terrain.origin_y_m:.4f}", f"{traj.z[k]:.4f}",
+                        f"{traj.yaw[k]:.6f}", f"{traj.kappa[k]:.6f}", f"{traj.v[k]:.4f}",
+                        f"{traj.a[k]:.4f}", f"{traj.cap_m_s[k]:.4f}", traj.limited_by[k]])
+
+    return atomic_write(path, write)
+
+
+def ros_path(result: PlanResult, terrain: TerrainMap, frame_id: str = "map"
+             ) -> dict[str, Any]:
+    """The trajectory shaped as a ROS ``nav_msgs/Path`` message (as JSON: ``header`` and
+    stamped ``poses``, each a position in the map's CRS and a quaternion about z; stamps
+    are the trajectory's times from 0). A file format only: no ROS dependency."""
+    traj = _trajectory_of(result)
+
+    def stamp(t: float) -> dict[str, int]:
+        sec = int(math.floor(t))
+        return {"sec": sec, "nanosec": int(round((t - sec) * 1e9)) % 1_000_000_000}
+
+    poses = []
+    for k in range(len(traj.t)):
+        half = 0.5 * float(traj.yaw[k])
+        poses.append({
+            "header": {"stamp": stamp(float(traj.t[k])), "frame_id": frame_id},
+            "pose": {"position": {"x": float(traj.x[k] + terrain.origin_x_m),
+                                  "y": float(traj.y[k] + terrain.origin_y_m),
+                                  "z": float(traj.z[k])},
+                     "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half),
+                                     "w": math.cos(half)}}})
+    epsg = _epsg(terrain.crs) if terrain.crs is not None else None
+    return {"header": {"stamp": stamp(0.0), "frame_id": frame_id}, "poses": poses,
+            "ompl_terrain": {"crs": f"EPSG:{epsg}" if epsg else (
+                str(terrain.crs) if terrain.crs is not None else None),
+                "speed_m_s": [float(v) for v in traj.v]}}
+
+
+def write_ros_path(result: PlanResult, terrain: TerrainMap, path: str | os.PathLike[str],
+                   frame_id: str = "map") -> Path:
+    """Write :func:`ros_path` to ``path``."""
+    data = ros_path(result, terrain, frame_id)
+    return atomic_write(path, lambda fh: json.dump(data, fh))
+
+
+def _trajectory_of(result: PlanResult) -> Any:
+    if result.trajectory is None or len(result.trajectory.t) == 0:
+        raise ValueError(f"{result.planner}: no trajectory to export (plan with smooth=True "
+                         f"and a path: {result.reason})")
+    return result.trajectory
 
 
 def write_json(data: Any, path: str | os.PathLike[str]) -> Path:

@@ -68,6 +68,10 @@ def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
                 entry["closest"] = outline_at(vehicle, r.x[k_min], r.y[k_min], r.yaw[k_min])
                 entry["closest_label"] = f"closest approach, {clear[k_min]:.2f} m"
         paths.append(entry)
+        traj = r.trajectory
+        if traj is not None and len(results) == 1 and len(traj.x) > 1:
+            paths.append({"x": traj.x, "y": traj.y, "label": "smoothed trajectory",
+                          "style": "--", "lw": 1.2, "color": "white", "zorder": 6})
     return plot_paths(terrain, paths, start=start, goal=goal, expanded_xy=expanded_xy,
                       title=title, path=path)
 
@@ -97,6 +101,11 @@ def profile_figure(result: PlanResult, *, title: str | None = None,
                 continue
             ax.fill_between(s, 0, 1, where=codes == k, transform=ax.get_xaxis_transform(),
                             color=colours[k], alpha=0.15, lw=0, label=f"bound by {name}")
+    traj = result.trajectory
+    if traj is not None and len(traj.x) > 1:
+        s_traj = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(traj.x), np.diff(traj.y)))])
+        ax.plot(s_traj, traj.v, color="tab:blue", lw=1.0,
+                label="trajectory: time-optimal profile on the smoothed path")
     ax.axhline(0.0, color="0.5", lw=0.5)
     ax.set_ylabel("speed (m/s)")
     ax.set_title(title or f"{result.planner}: speed, elevation and attitude")

@@ -26,6 +26,7 @@ from ompl_terrain.ompl_space import state_values
 from ompl_terrain.planners.registry import make_planner, require_available
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.result import PlanResult, resimulate
+from ompl_terrain.trajectory import build_trajectory
 
 _LOG_LEVELS = {
     "debug": ou.LOG_DEBUG,
@@ -252,7 +253,7 @@ def _search_statistics(planner: ob.Planner) -> dict[str, Any]:
 def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float = 10.0,
          seed: int | None = None, planner_params: Mapping[str, Any] | None = None,
          allow_approximate: bool = False,
-         should_stop: Callable[[], bool] | None = None) -> PlanResult:
+         should_stop: Callable[[], bool] | None = None, smooth: bool = True) -> PlanResult:
     """Run registered planner ``planner`` on ``problem`` for at most ``time_limit_s`` seconds.
 
     ``seed`` (an int in ``[0, 2**32 - 2]``; None draws one, reported in ``result.seed``)
@@ -266,6 +267,11 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
     ends planning early when it returns True, as the time limit does: a planner with an
     incumbent (Hybrid-A*'s ``anytime`` mode) returns its best path so far, which is then
     re-simulated and reported as usual, with ``stats["interrupted"] = True``.
+
+    With ``smooth`` (the default) a path that re-simulates cleanly also gets a trajectory
+    (``result.trajectory``, :mod:`ompl_terrain.trajectory`): smoothed, with its time-optimal
+    speed profile, and driven closed loop by a tracker through the same propagator;
+    ``stats["trajectory_time_s"]`` is what that took (not counted in ``compute_time_s``).
     """
     if not isinstance(problem, TerrainProblem):
         raise ProblemError(f"problem must be a TerrainProblem, got {type(problem).__name__}")
@@ -383,6 +389,11 @@ def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float =
         result.status = "approximate"
         result.reason = (f"approximate solution: ends {res.end_goal_distance_m:.2f} m from "
                          f"the goal centre")
+    if smooth and result.status in ("exact", "approximate"):
+        t_traj = time.perf_counter()
+        result.trajectory = build_trajectory(problem, result.x, result.y, result.yaw,
+                                             result.v, result.steer)
+        stats["trajectory_time_s"] = time.perf_counter() - t_traj
     return result
 
 

@@ -275,6 +275,10 @@ class PlanResult:
     path_control: Any = None
     """A private copy of the ``oc.PathControl`` (safe after ``ss.clear()`` or a re-solve)."""
     stats: dict = field(default_factory=dict)
+    trajectory: Any = None
+    """The :class:`~ompl_terrain.trajectory.Trajectory` built on the re-simulated path
+    (smoothed, speed-profiled, tracked closed loop), or None (``plan(..., smooth=False)``,
+    or no path)."""
 
     @property
     def success(self) -> bool:
@@ -311,6 +315,8 @@ class PlanResult:
             out[name] = _jsonable(getattr(self, name))
         out["stats"] = _jsonable({k: v for k, v in self.stats.items()
                                   if not str(k).startswith("_")})
+        out["trajectory"] = None if self.trajectory is None else _jsonable(
+            trajectory_summary(self.trajectory))
         if include_path:
             out["path"] = None if self.t is None else {
                 name: _jsonable(getattr(self, name))
@@ -318,6 +324,10 @@ class PlanResult:
             out["controls"] = _jsonable(self.controls)
             out["durations"] = _jsonable(self.durations)
             out["states"] = _jsonable(self.states)
+            if self.trajectory is not None:
+                out["trajectory"]["samples"] = {
+                    name: _jsonable(getattr(self.trajectory, name))
+                    for name in ("t", "x", "y", "z", "yaw", "kappa", "v", "a")}
         return out
 
     def summary(self) -> str:
@@ -329,6 +339,22 @@ class PlanResult:
                 f"length {self.path_length_2d_m:.1f} m, pitch {_deg(self.max_pitch_up_deg)}/"
                 f"{_deg(self.max_pitch_down_deg)} deg, roll {_deg(self.max_roll_deg)} deg, "
                 f"computed in {self.compute_time_s:.2f} s ({self.reason})")
+
+
+def trajectory_summary(trajectory: Any) -> dict[str, Any]:
+    """The figures of a trajectory and its closed-loop check, JSON-ready."""
+    tracking = trajectory.tracking
+    return {
+        "travel_time_s": trajectory.travel_time_s, "feasible": trajectory.feasible,
+        "passed": trajectory.passed, "reason": trajectory.reason or (
+            tracking.reason if tracking is not None else "not checked"),
+        "tracking": None if tracking is None else {
+            "reached_goal": tracking.reached_goal, "reason": tracking.reason,
+            "arrival_time_s": tracking.arrival_time_s,
+            "max_cross_track_m": tracking.max_cross_track_m,
+            "rms_cross_track_m": tracking.rms_cross_track_m},
+        **trajectory.stats,
+    }
 
 
 def _deg(value: float | None) -> str:

@@ -170,23 +170,26 @@ class Scenario:
             raise ScenarioError(f"{self._where(case.variant)}: {exc}") from exc
 
     def plan(self, planner: str = "hybrid_astar", *, variant: str | None = None,
-             seed: int | None = None, time_limit_s: float | None = None):
+             seed: int | None = None, time_limit_s: float | None = None,
+             smooth: bool = True):
         """Plan one case (default: the first variant) with one planner -> ``PlanResult``.
 
-        The planner's parameters and time limit come from the scenario unless overridden.
+        The planner's parameters and time limit come from the scenario unless overridden;
+        ``smooth`` as in :func:`ompl_terrain.planning.plan`.
         """
         from ompl_terrain.compare import plan_case
 
         return plan_case(self, self.case(variant), planner, seed=seed,
-                         time_limit_s=time_limit_s)
+                         time_limit_s=time_limit_s, smooth=smooth)
 
     def compare(self, *, planners: list[str] | None = None, runs: int | None = None,
-                time_limit_s: float | None = None, variants: list[str] | None = None):
+                time_limit_s: float | None = None, variants: list[str] | None = None,
+                smooth: bool = True):
         """Every planner on every variant, ``runs`` seeded runs each -> ``Comparison``."""
         from ompl_terrain.compare import compare
 
         return compare(self, planners=planners, runs=runs, time_limit_s=time_limit_s,
-                       variants=variants)
+                       variants=variants, smooth=smooth)
 
     def _where(self, variant: str) -> str:
         return str(self.source) if variant == "default" and not self.raw.get("variants") \

@@ -53,10 +53,15 @@ def cells_under_body(terrain, vehicle, result, step_m: float = 0.05,
                      replay_step_s: float = math.inf) -> dict:
     """Counts of blocked cells under the body along the path (0 for a clear path), the
     poses checked, those reaching off the map, and the first offending pose."""
+    return blocked_cells_at(terrain, vehicle,
+                            dense_poses(terrain, vehicle, result, step_m, replay_step_s))
+
+
+def blocked_cells_at(terrain, vehicle, poses) -> dict:
+    """:func:`cells_under_body`'s counts for given poses ``(x, y, yaw)``."""
     res = terrain.resolution_m
     nrows, ncols = terrain.shape
     blocked = terrain.obstacle | ~terrain.valid
-    poses = dense_poses(terrain, vehicle, result, step_m, replay_step_s)
     n_blocked = n_off = 0
     first = None
     for x, y, yaw in poses:

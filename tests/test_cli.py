@@ -109,7 +109,15 @@ def test_plan_smoke_geojson(smoke_plan):
     data = strict_json((out / "path.geojson").read_text())
     assert data["type"] == "FeatureCollection"
     assert "crs" not in data  # the map has no CRS
-    line, *points = data["features"]
+    line, *rest = data["features"]
+    points = [f for f in rest if f["properties"]["kind"] == "vertex"]
+    (trajectory,) = [f for f in rest if f["properties"]["kind"] == "trajectory"]
+    assert trajectory["geometry"]["type"] == "LineString"
+    traj = np.array(trajectory["geometry"]["coordinates"])
+    assert traj[0, :2] == pytest.approx([8.0, 30.0])
+    assert traj[:, 2] == pytest.approx([terrain.elevation_at(x, y) for x, y in traj[:, :2]],
+                                       abs=1e-6)
+    assert len(trajectory["properties"]["t_s"]) == len(traj)
     assert line["geometry"]["type"] == "LineString"
     assert line["properties"]["kind"] == "path"
     assert line["properties"]["status"] == "exact"
@@ -147,7 +155,7 @@ def test_plan_smoke_csv(smoke_plan):
     assert np.all(np.abs(arr[:, 7]) <= 1.0)
     assert np.all(np.abs(arr[:, 6]) <= np.radians(40.0) + 1e-6)
     geo = strict_json((out / "path.geojson").read_text())
-    assert len(geo["features"]) - 1 == len(arr)
+    assert sum(f["properties"]["kind"] == "vertex" for f in geo["features"]) == len(arr)
     summary = strict_json((out / "summary.json").read_text())
     assert t[-1] == pytest.approx(summary["result"]["resim_travel_time_s"], abs=1e-5)
 

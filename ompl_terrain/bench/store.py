@@ -27,7 +27,8 @@ from typing import Any
 from ompl_terrain.bench.campaign import BenchError, CampaignPlan, RunSpec, diff_definitions
 
 RESULTS_FILE = "results.db"
-SCHEMA_VERSION = "3"  # 2: envelope margins replace max_slope_deg; 3: min_clearance_m
+SCHEMA_VERSION = "4"  # 2: envelope margins replace max_slope_deg; 3: min_clearance_m;
+# 4: the trajectory's time and its closed-loop check
 
 #: Columns of the ``runs`` table besides the JSON record (name, SQLite type).
 RUN_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -40,6 +41,8 @@ RUN_COLUMNS: tuple[tuple[str, str], ...] = (
     ("max_pitch_down_deg", "REAL"), ("max_roll_deg", "REAL"), ("max_lateral_accel_m_s2", "REAL"),
     ("min_traction_margin", "REAL"), ("min_wheel_load_fraction", "REAL"),
     ("min_clearance_m", "REAL"),
+    ("trajectory_travel_time_s", "REAL"), ("tracking_passed", "INTEGER"),
+    ("max_cross_track_m", "REAL"), ("rms_cross_track_m", "REAL"),
     ("goal_distance_m", "REAL"), ("max_deviation_m", "REAL"), ("graph_vertices", "INTEGER"),
     ("graph_edges", "INTEGER"), ("expanded_nodes", "INTEGER"), ("peak_memory_mb", "REAL"),
     ("wall_time_s", "REAL"), ("attempts", "INTEGER"), ("worker", "TEXT"),

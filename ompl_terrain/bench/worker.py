@@ -316,6 +316,15 @@ def _out_of_memory(exc: BaseException) -> bool:
                                    "Unable to allocate"))
 
 
+def _trajectory_measures(summary: dict | None) -> dict[str, Any]:
+    """The record fields of a result's trajectory summary (all None without one)."""
+    tracking = (summary or {}).get("tracking") or {}
+    return {"trajectory_travel_time_s": (summary or {}).get("travel_time_s"),
+            "tracking_passed": None if summary is None else bool(summary.get("passed")),
+            "max_cross_track_m": tracking.get("max_cross_track_m"),
+            "rms_cross_track_m": tracking.get("rms_cross_track_m")}
+
+
 def _measures(result: Any, problem: Any) -> dict[str, Any]:
     """The record fields of a :class:`~ompl_terrain.result.PlanResult`."""
     d = result.to_dict(include_path=False)
@@ -333,6 +342,7 @@ def _measures(result: Any, problem: Any) -> dict[str, Any]:
                                    "max_lateral_accel_m_s2", "min_traction_margin",
                                    "min_wheel_load_fraction", "min_clearance_m")},
         "goal_distance_m": d["goal_distance_m"],
+        **_trajectory_measures(d.get("trajectory")),
         "max_deviation_m": d["max_deviation_m"], "graph_vertices": d["graph_vertices"],
         "graph_edges": d["graph_edges"], "expanded_nodes": d["expanded_nodes"],
         "n_controls": result.n_controls if result.controls is not None else None,

@@ -101,7 +101,8 @@ def plot_paths(terrain: TerrainMap, paths: Sequence[dict[str, Any]] = (),
 
     Each entry of ``paths`` is a dict with ``x``, ``y`` (arrays, local m), optional
     ``label`` and optional ``speed`` (array, m/s, same length): paths with a speed are
-    coloured by it (one shared colourbar), others drawn as plain lines; optional
+    coloured by it (one shared colourbar), others drawn as plain lines (``style``, ``lw``,
+    ``color`` and ``zorder`` optional, matplotlib's); optional
     ``outlines`` (a list of ``(n, 2)`` polygons, local m) draws the vehicle's body along it
     and ``closest`` (one polygon, with ``closest_label``) the body where it comes closest to
     an obstacle. ``start`` is
@@ -144,7 +145,8 @@ def plot_paths(terrain: TerrainMap, paths: Sequence[dict[str, Any]] = (),
             ax.add_collection(lc)
             lc_last = lc
         else:
-            ax.plot(x, y, "-", lw=2.0, label=label)
+            ax.plot(x, y, p.get("style", "-"), lw=p.get("lw", 2.0), color=p.get("color"),
+                    label=label, zorder=p.get("zorder", 3))
         if p.get("outlines"):
             ax.add_collection(PolyCollection(p["outlines"], facecolors="none",
                                              edgecolors="k", linewidths=0.6, alpha=0.7,

@@ -1,0 +1,185 @@
+"""From a planned path to a trajectory a vehicle can follow: smoothing, a speed profile, and a
+closed-loop check (issue 15).
+
+:func:`build_trajectory` takes a re-simulated path, splits it at its direction changes
+(:mod:`.geometry`), smooths each piece with a checked clearance-weighted least-squares
+smoother (:mod:`.smoother`), computes the time-optimal speed along the result
+(:mod:`.speed_profile`) and drives it closed loop through the project's propagator
+(:mod:`.tracking`). The :class:`Trajectory` holds timed poses ``(t, x, y, z, ψ, κ, v, a)``
+(v signed: negative in reverse) and the tracking report.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
+from ompl_terrain.trajectory.smoother import smooth_piece
+from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
+from ompl_terrain.trajectory.tracking import TrackingReport, track
+
+SAMPLE_SPACING_M = 0.25
+"""Spacing of the trajectory's points along the ground (m): the simulator's substep."""
+
+
+@dataclass
+class TrajectoryPiece:
+    """One direction of travel of the trajectory, with its speed profile."""
+
+    xy: np.ndarray
+    s_m: np.ndarray
+    direction: int
+    kappa_per_m: np.ndarray
+    """Curvature of the travelled curve (1/m)."""
+    yaw_rad: np.ndarray
+    speed_m_s: np.ndarray
+    accel_m_s2: np.ndarray
+    time_s: np.ndarray
+    tan_pitch: np.ndarray
+    cap_m_s: np.ndarray
+    limited_by: np.ndarray
+    smoothed: bool
+    fallback_reason: str
+
+
+@dataclass
+class Trajectory:
+    """Timed poses along the smoothed path, and what the closed-loop check found."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    yaw: np.ndarray
+    kappa: np.ndarray
+    """Curvature of the vehicle's yaw per metre driven forward (1/m; the steering's sign)."""
+    v: np.ndarray
+    """Signed speed (m/s; negative in reverse)."""
+    a: np.ndarray
+    """Signed acceleration along the heading (m/s²)."""
+    cap_m_s: np.ndarray
+    """The speed caps at each point (the direction's and the arc's)."""
+    limited_by: list[str]
+    """What bounds the speed at each point (one of :data:`.speed_profile.LIMITS`)."""
+    pieces: list[TrajectoryPiece] = field(repr=False)
+    tracking: TrackingReport | None
+    feasible: bool
+    reason: str
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def travel_time_s(self) -> float:
+        return float(self.t[-1]) if len(self.t) else float("nan")
+
+    @property
+    def passed(self) -> bool:
+        """Whether the trajectory is executable: a feasible profile, and the closed-loop
+        drive reached the goal with no collision or envelope breach."""
+        return self.feasible and self.tracking is not None and self.tracking.reached_goal
+
+    def as_array(self) -> np.ndarray:
+        """``(n, 8)``: t, x, y, z, ψ, κ, v, a."""
+        return np.column_stack([self.t, self.x, self.y, self.z, self.yaw, self.kappa, self.v,
+                                self.a])
+
+
+def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray,
+                     v: np.ndarray, steer: np.ndarray | None = None, *, smooth: bool = True,
+                     check: bool = True, spacing_m: float = SAMPLE_SPACING_M) -> Trajectory:
+    """The trajectory along a re-simulated path ``(x, y, ψ, v)`` of ``problem`` (``steer``:
+    the steering per sample, which gives the unsmoothed path its exact curvature): smoothed
+    (unless ``smooth`` is False), profiled, and tracked closed loop (unless ``check`` is
+    False). A piece whose smoothed form fails its checks, or whose speed profile is
+    infeasible, keeps the search's geometry."""
+    terrain, vehicle = problem.terrain, problem.vehicle
+    t0 = time.perf_counter()
+    raw = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
+                       vehicle.rear_to_cg_m)
+    plist: list[TrajectoryPiece] = []
+    problems: list[str] = []  # why a piece's profile is infeasible
+    fallbacks = 0
+    for k, piece in enumerate(raw):
+        last = k == len(raw) - 1
+        piece_out, problem_text = None, ""
+        if smooth:
+            result = smooth_piece(piece, terrain, vehicle)
+            why = result.reason
+            if result.smoothed:
+                piece_out, problem_text = _profiled(result.piece, terrain, vehicle, True, "",
+                                                    last)
+                if problem_text:
+                    why = f"the smoothed piece's speed profile: {problem_text}"
+                    piece_out = None
+            fallbacks += piece_out is None
+        else:
+            why = "smoothing off"
+        if piece_out is None:
+            piece_out, problem_text = _profiled(piece, terrain, vehicle, False, why, last)
+        plist.append(piece_out)
+        if problem_text:
+            problems.append(f"piece {k}: {problem_text}")
+    t_smooth = time.perf_counter()
+    traj = _assemble(plist, terrain, not problems and bool(plist),
+                     "; ".join(problems) if plist else "the path has no motion")
+    if check and plist:
+        traj.tracking = track(plist, problem)
+    t_end = time.perf_counter()
+    raw_kappa = [curvatures(pc.xy) for pc in raw]
+    traj.stats = {
+        "pieces": len(plist), "smoothing_fallbacks": fallbacks,
+        "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
+        "mean_abs_dkappa_ds_raw": _mean_abs_dkds(raw_kappa, spacing_m),
+        "mean_abs_dkappa_ds": _mean_abs_dkds([pc.kappa_per_m for pc in plist], spacing_m),
+    }
+    return traj
+
+
+def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str,
+              last: bool) -> tuple[TrajectoryPiece, str]:
+    """The piece with its speed profile (at rest at its start, and at its end unless it is
+    the last), and "" or why that profile is infeasible."""
+    xy = piece.xy
+    kappa = piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(xy)
+    yaw = headings(xy, piece.direction)
+    prof = speed_profile(xy, kappa, yaw, piece.direction, terrain, vehicle, 0.0,
+                         None if last else 0.0)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    tp = TrajectoryPiece(xy, s, piece.direction, kappa, yaw,
+                         prof.speed_m_s, prof.accel_m_s2, prof.time_s, prof.tan_pitch,
+                         prof.cap_m_s, prof.limited_by, smoothed, why)
+    return tp, ("" if prof.feasible else prof.reason)
+
+
+def _assemble(pieces: list[TrajectoryPiece], terrain: Any, feasible: bool, reason: str
+              ) -> Trajectory:
+    t_parts, t_offset = [], 0.0
+    for pc in pieces:
+        t_parts.append(pc.time_s + t_offset)
+        t_offset += float(pc.time_s[-1])
+    cat = (lambda f: np.concatenate([f(pc) for pc in pieces])) if pieces else \
+        (lambda f: np.empty(0))
+    xy = cat(lambda pc: pc.xy) if pieces else np.empty((0, 2))
+    xs = xy[:, 0] if len(xy) else np.empty(0)
+    ys = xy[:, 1] if len(xy) else np.empty(0)
+    z = np.array([terrain.elevation_at(float(a), float(b)) for a, b in zip(xs, ys, strict=True)])
+    limited = [LIMITS[int(i)] for i in cat(lambda pc: pc.limited_by)]
+    return Trajectory(
+        t=np.concatenate(t_parts) if t_parts else np.empty(0), x=xs, y=ys, z=z,
+        yaw=cat(lambda pc: pc.yaw_rad),
+        kappa=cat(lambda pc: pc.kappa_per_m * pc.direction),
+        v=cat(lambda pc: pc.speed_m_s * pc.direction),
+        a=cat(lambda pc: pc.accel_m_s2 * pc.direction),
+        cap_m_s=cat(lambda pc: pc.cap_m_s), limited_by=limited, pieces=pieces, tracking=None,
+        feasible=feasible, reason=reason)
+
+
+def _mean_abs_dkds(kappas: list[np.ndarray], spacing_m: float) -> float:
+    diffs = [np.abs(np.diff(k)) / spacing_m for k in kappas if len(k) > 1]
+    return float(np.concatenate(diffs).mean()) if diffs else 0.0
+
+
+__all__ = ["Trajectory", "TrajectoryPiece", "TrackingReport", "build_trajectory"]

@@ -1,0 +1,211 @@
+"""The trajectory (issue 15): smoothing, the speed profile and the closed-loop check, against
+analytic speeds, independent geometry and the bundled scenarios."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from footprint_check import blocked_cells_at
+from scipy.optimize import brentq
+
+import ompl_terrain as ot
+from ompl_terrain.export import TRAJECTORY_CSV_COLUMNS, ros_path, write_trajectory_csv
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.trajectory import TrajectoryPiece, build_trajectory
+from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
+from ompl_terrain.trajectory.smoother import smooth_piece
+from ompl_terrain.trajectory.speed_profile import speed_profile
+from ompl_terrain.trajectory.tracking import track
+from ompl_terrain.vehicle.params import VehicleParams
+
+V = VehicleParams()
+
+
+def plane(slope_deg: float, width: int = 200, height: int = 60) -> TerrainMap:
+    """An inclined plane rising along +x, 1 m cells, no obstacles."""
+    x = (np.arange(width) + 0.5)[None, :].repeat(height, axis=0)
+    return TerrainMap(x * math.tan(math.radians(slope_deg)), np.zeros((height, width), bool),
+                      np.ones((height, width), bool), 1.0, name=f"plane {slope_deg} deg")
+
+
+@pytest.mark.parametrize("slope_deg", [0.0, 5.0, -3.0])
+def test_a_straight_climb_gets_the_longitudinal_models_closed_form(slope_deg):
+    terrain = plane(slope_deg)
+    xy = np.column_stack([np.linspace(10.0, 150.0, 561), np.full(561, 30.5)])
+    kappa = np.zeros(len(xy))
+    prof = speed_profile(xy, kappa, headings(xy, 1), 1, terrain, V, 0.0, None)
+    assert prof.feasible, prof.reason
+    # dv²/ds = 2 (A - b v²) / m along the ground: v² = (A / b) (1 - exp(-2 b s / m)),
+    # A = M_m n / r - m g (sin θ + (ξ / r) cos θ), capped at v_max.
+    theta = math.radians(slope_deg)
+    m, g, b = V.mass_kg, V.gravity_m_s2, V.drag_kg_per_m
+    a_n = 4 * V.drive_torque_nm / V.wheel_radius_m - m * g * (
+        math.sin(theta) + V.rolling_resistance_m / V.wheel_radius_m * math.cos(theta))
+    s = (xy[:, 0] - xy[0, 0]) / math.cos(theta)
+    expected = np.minimum(np.sqrt(a_n / b * (1.0 - np.exp(-2.0 * b * s / m))), V.max_speed_m_s)
+    np.testing.assert_allclose(prof.speed_m_s, expected, rtol=1e-6, atol=1e-6)
+    limited = np.asarray(prof.limited_by)
+    assert (limited[expected < V.max_speed_m_s - 1e-3][1:] == 2).all()  # bound by the drive
+
+
+def test_a_circle_gets_the_lateral_limit_speed():
+    terrain = plane(0.0, width=120, height=120)
+    radius = 3.0
+    phi = np.linspace(0.0, 4.0 * math.pi, int(4.0 * math.pi * radius / 0.25) + 1)
+    xy = np.column_stack([60.0 + radius * np.cos(phi), 60.0 + radius * np.sin(phi)])
+    kappa = curvatures(xy)
+    np.testing.assert_allclose(kappa[5:-5], 1.0 / radius, rtol=1e-3)
+    prof = speed_profile(xy, kappa, headings(xy, 1), 1, terrain, V, 0.0, None)
+    # The arc's speed cap: the lateral acceleration limit, v² / R = a_lat,max (R the centre of
+    # gravity's radius, the path's).
+    v_lateral = math.sqrt(V.max_lateral_accel_m_s2() * radius)
+    assert v_lateral < V.max_speed_m_s
+    np.testing.assert_allclose(prof.cap_m_s[5:-5], v_lateral, rtol=1e-3)
+    # Steady state on the circle, driven: the tyres' friction circle shared between the
+    # cornering force and the drive that holds the speed against rolling resistance and
+    # drag, (v² / R)² + (g ξ / r + b v² / m)² = (μ g)².
+    g, m, b = V.gravity_m_s2, V.mass_kg, V.drag_kg_per_m
+    c_rr = V.rolling_resistance_m / V.wheel_radius_m
+
+    def excess(v: float) -> float:
+        return math.hypot(v * v / radius, g * c_rr + b * v * v / m) - V.friction_coeff * g
+
+    v_steady = brentq(excess, 0.1, v_lateral)
+    last_half_lap = prof.speed_m_s[-len(xy) // 4:]
+    np.testing.assert_allclose(last_half_lap, v_steady, rtol=1e-3)
+    assert v_steady < v_lateral
+
+
+def _v_path(terrain, cusp=(60.0, 30.0)):
+    """Samples of a path driven forward east to ``cusp``, then reversed north-west."""
+    cx, cy = cusp
+    t = np.linspace(0.0, 1.0, 201)
+    fx, fy = 20.0 + (cx - 20.0) * t, cy + 4.0 * np.sin(math.pi * t) ** 2 * 0.0
+    back = np.linspace(0.0, 25.0, 101)
+    rx, ry = cx - back * math.cos(math.radians(30)), cy + back * math.sin(math.radians(30))
+    x = np.concatenate([fx, rx[1:]])
+    y = np.concatenate([fy, ry[1:]])
+    yaw = np.concatenate([np.zeros(201), np.full(100, -math.radians(30))])
+    v = np.concatenate([np.full(200, 3.0), [0.0], np.full(100, -1.5)])
+    return x, y, yaw, v
+
+
+def test_a_cusp_stays_a_cusp():
+    terrain = plane(0.0, width=120, height=80)
+    x, y, yaw, v = _v_path(terrain)
+    pieces = split_pieces(x, y, yaw, v, 0.25)
+    assert [p.direction for p in pieces] == [1, -1]
+    smoothed = [smooth_piece(p, terrain, V).piece for p in pieces]
+    np.testing.assert_allclose(smoothed[0].xy[-1], (60.0, 30.0), atol=1e-9)
+    np.testing.assert_allclose(smoothed[1].xy[0], (60.0, 30.0), atol=1e-9)
+    # The headings at the cusp are those of the two pieces' own ends (a kink of 30°).
+    assert headings(smoothed[0].xy, 1)[-1] == pytest.approx(0.0, abs=1e-6)
+    assert headings(smoothed[1].xy, -1)[0] == pytest.approx(-math.radians(30), abs=1e-6)
+    problem = TerrainProblem(terrain, V, (20.0, 30.0, 0.0), (x[-1], y[-1]))
+    traj = build_trajectory(problem, x, y, yaw, v, check=False)
+    k = int(np.argmin(np.hypot(traj.x - 60.0, traj.y - 30.0)))
+    assert traj.v[k] == 0.0 and (traj.v[:k] >= 0).all() and (traj.v[k + 1:] <= 0).all()
+
+
+def _u_turn_around_a_block():
+    """A U around an obstacle block, 2 m from it: clear, but any strong smoothing of the U
+    pulls it into the block."""
+    rows, cols = 40, 50
+    obstacle = np.zeros((rows, cols), bool)
+    obstacle[12:28, 5:30] = True  # y 12..28, x 5..30
+    terrain = TerrainMap(np.zeros((rows, cols)), obstacle, np.ones((rows, cols), bool), 1.0)
+    xs = np.concatenate([np.linspace(5.0, 32.0, 109), np.full(63, 32.0)[1:],
+                         np.linspace(32.0, 5.0, 109)[1:]])
+    ys = np.concatenate([np.full(109, 10.0), np.linspace(10.0, 30.0, 63)[1:],
+                         np.full(108, 30.0)])
+    return terrain, Piece(np.column_stack([xs, ys]), 1, 0.0, math.pi)
+
+
+def test_smoothing_keeps_the_body_clear_of_the_block_it_goes_round():
+    terrain, piece = _u_turn_around_a_block()
+    out = smooth_piece(piece, terrain, V)
+    assert out.smoothed, out.reason
+    # Independently of the smoother's own check: the body rasterised at every point.
+    yaw = headings(out.piece.xy, 1)
+    poses = [(float(x), float(y), float(a)) for (x, y), a in zip(out.piece.xy, yaw, strict=True)]
+    assert blocked_cells_at(terrain, V, poses)["blocked_cells"] == 0
+    # And it did smooth: the U's corners are rounded.
+    assert np.abs(curvatures(out.piece.xy)).max() < 0.5 * np.abs(curvatures(piece.xy)).max()
+
+
+def test_smoothing_that_cuts_through_the_block_falls_back_to_the_search_path():
+    terrain, piece = _u_turn_around_a_block()
+    out = smooth_piece(piece, terrain, V, smoothing_length_m=40.0, attempts=1)
+    assert not out.smoothed
+    assert "obstacle" in out.reason
+    np.testing.assert_array_equal(out.piece.xy, piece.xy)
+
+
+def test_the_tracker_fails_loudly_on_an_infeasible_trajectory():
+    # A straight piece through a wall: the simulator stops the drive at the wall.
+    obstacle = np.zeros((40, 80), bool)
+    obstacle[:, 40] = True
+    terrain = TerrainMap(np.zeros((40, 80)), obstacle, np.ones((40, 80), bool), 1.0)
+    problem = TerrainProblem(terrain, V, (10.0, 20.0, 0.0), (70.0, 20.0))
+    xy = np.column_stack([np.linspace(10.0, 70.0, 241), np.full(241, 20.0)])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    speed = np.minimum(np.sqrt(2.0 * s), 4.0)
+    piece = TrajectoryPiece(xy, s, 1, np.zeros(241), np.zeros(241), speed,
+                            np.gradient(speed ** 2 / 2, s), np.zeros(241), np.zeros(241),
+                            np.full(241, 5.0), np.zeros(241, int), False, "")
+    report = track([piece], problem)
+    assert not report.reached_goal
+    assert "obstacle" in report.reason
+    assert report.x.max() < 40.0
+
+
+@pytest.fixture(scope="module")
+def quarry_result():
+    scenario = ot.load_scenario("quarry-floor-to-rim")
+    problem = scenario.problem(scenario.case())
+    return problem, scenario.plan("hybrid_astar", time_limit_s=600.0)
+
+
+def test_the_bundled_quarry_trajectory_meets_the_issues_targets(quarry_result):
+    problem, result = quarry_result
+    assert result.status == "exact", result.reason
+    traj = result.trajectory
+    assert traj is not None and traj.passed, traj.reason or traj.tracking.reason
+    tr = traj.tracking
+    assert tr.max_cross_track_m < 0.5 and tr.rms_cross_track_m < 0.15
+    assert traj.travel_time_s <= 1.05 * result.travel_time_s
+    assert traj.stats["mean_abs_dkappa_ds_raw"] >= 5.0 * traj.stats["mean_abs_dkappa_ds"]
+    # Independently: the tracker's drive ends in the goal region (recomputed here) and the
+    # body, rasterised at every pose it drove, covers no blocked cell.
+    gx, gy = problem.goal[:2]
+    assert math.hypot(tr.x[-1] - gx, tr.y[-1] - gy) <= problem.goal_tolerance_m + 1e-9
+    poses = list(zip(tr.x, tr.y, tr.yaw, strict=True))
+    assert blocked_cells_at(problem.terrain, problem.vehicle, poses)["blocked_cells"] == 0
+
+
+def test_trajectory_exports_carry_map_coordinates_and_quaternions(quarry_result, tmp_path):
+    problem, result = quarry_result
+    terrain = problem.terrain
+    path = write_trajectory_csv(result, terrain, tmp_path / "trajectory.csv")
+    lines = path.read_text().splitlines()
+    assert tuple(lines[0].split(",")) == TRAJECTORY_CSV_COLUMNS
+    assert len(lines) == len(result.trajectory.t) + 1
+    msg = ros_path(result, terrain)
+    assert msg["header"]["frame_id"] == "map" and len(msg["poses"]) == len(result.trajectory.t)
+    for pose, yaw in zip(msg["poses"][::50], result.trajectory.yaw[::50], strict=True):
+        q = pose["pose"]["orientation"]
+        assert q["x"] ** 2 + q["y"] ** 2 + q["z"] ** 2 + q["w"] ** 2 == pytest.approx(1.0)
+        assert math.atan2(2 * q["w"] * q["z"], 1 - 2 * q["z"] ** 2) == pytest.approx(
+            math.remainder(float(yaw), 2 * math.pi), abs=1e-9)
+    json.dumps(msg)  # plain JSON
+
+
+def test_smooth_false_leaves_the_trajectory_out():
+    scenario = ot.load_scenario("smoke")
+    result = scenario.plan("hybrid_astar", time_limit_s=60.0, smooth=False)
+    assert result.status == "exact" and result.trajectory is None
+    assert result.to_dict(include_path=False)["trajectory"] is None
