@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ompl_terrain.vehicle.kinematics import curvature_per_m
 
@@ -118,6 +119,7 @@ def curvatures(xy: np.ndarray, span: int = 2) -> np.ndarray:
     return out
 
 
+@njit(cache=True)
 def steering_for_curvature(wheelbase_m: float, rear_to_cg_m: float, kappa: float) -> float:
     """The steering angle (rad) whose bicycle curvature at the centre of gravity is ``kappa``
     (1/m), the inverse of :func:`~ompl_terrain.vehicle.kinematics.curvature_per_m`; beyond

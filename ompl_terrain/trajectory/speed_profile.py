@@ -125,10 +125,18 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     fwd = np.empty(n)
     fwd[0] = v[0]
     for i in range(n - 1):
-        st, _, _, _, v1, _, _ = dynamics.simulate_arc(
-            elevation, obstacle, valid, res, p, float(xy[i, 0]), float(xy[i, 1]),
-            float(yaw[i]), float(fwd[i]), direction, float(steer[i]), float(run[i]),
-            float(run[i]), dynamics.MODE_INTEGRATED)
+        for _ in range(12):
+            st, _, _, _, v1, _, _ = dynamics.simulate_arc(
+                elevation, obstacle, valid, res, p, float(xy[i, 0]), float(xy[i, 1]),
+                float(yaw[i]), float(fwd[i]), direction, float(steer[i]), float(run[i]),
+                float(run[i]), dynamics.MODE_INTEGRATED)
+            if st in (dynamics.OK, dynamics.STALL) or fwd[i] <= 0.05:
+                break
+            # An envelope limit at this entry speed (the side force on a banked or rolling
+            # arc, which the flat arc cap does not see): enter slower; the backward pass
+            # then brakes for it.
+            fwd[i] *= 0.85
+            cap[i] = fwd[i]
         if st != dynamics.OK:
             if feasible:
                 feasible, reason = False, (
@@ -154,11 +162,15 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
             limit[i] = 3
     if v[0] > v_start_m_s + 1e-6 and feasible:
         feasible, reason = False, "cannot brake from the start speed to what follows"
-    # Times: each step at the mean of its end speeds.
+    # Times: each step at the mean of its end speeds. A piece of one step between two rests
+    # is a start-stop: its time with a gentle 0.5 m/s² each way.
     mean = 0.5 * (v[:-1] + v[1:])
-    dt = np.where(mean > 1e-9, step / np.maximum(mean, 1e-9), 0.0)
-    if np.any((mean <= 1e-9) & (step > 1e-9)) and feasible:
-        feasible, reason = False, "the profile comes to rest before the piece's end"
+    dt = np.where(mean > 1e-9, step / np.maximum(mean, 1e-9), 2.0 * np.sqrt(step / 0.5))
+    if n > 2 and np.any(v[1:-1] <= 1e-9) and feasible:
+        k = int(np.argmax(v[1:-1] <= 1e-9)) + 1
+        feasible, reason = False, (f"the profile comes to rest at point {k} of {n}, before "
+                                   f"the piece's end (slope {math.degrees(math.atan(tan_t[k])):.1f}"
+                                   f" deg)")
     time_s = np.concatenate([[0.0], np.cumsum(dt)])
     accel = np.empty(n)
     accel[:-1] = np.where(step > 0, (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * np.maximum(step, 1e-12)),

@@ -5,10 +5,10 @@ algorithm", CMU-RI-TR-92-01, 1992) on the piece being driven, with a lookahead t
 with speed; in reverse the same geometry is applied to the direction of travel. Speed is the
 profile's, held by the model's feed-forward force (mass times the profile's acceleration,
 plus rolling resistance, gravity on the slope and drag) and a proportional correction; at a
-cusp the tracker brakes to rest, then drives the next piece. Every step goes through
+cusp the tracker brakes to rest on it, then drives the next piece. Every step goes through
 :func:`ompl_terrain.vehicle.dynamics.propagate`, the one simulator, with the map, the
 envelope and the body, so an obstacle, an envelope breach or a stall ends the drive with the
-simulator's reason.
+simulator's reason. The loop is compiled (numba), like every hot loop here.
 """
 
 from __future__ import annotations
@@ -17,13 +17,20 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.vehicle import dynamics
 
-_AT_CUSP_M = 0.3  # within this of a piece's end, and slow, the tracker brakes to rest and
-# switches to the next piece
+_AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
+_WINDOW = 40  # points searched ahead for the nearest one (monotone progress)
+
+REACHED, SIMULATOR_STOPPED, LOST, TIMED_OUT = 0, 1, 2, 3
+
+# Indices of the controller's settings vector.
+(K_DT, K_LOOK_MIN, K_LOOK_S, K_GAIN, K_T_MAX, K_DRIVE_N, K_BRAKE_N, K_MASS, K_G, K_DRAG,
+ K_CRR, K_WHEELBASE, K_LR, K_DELTA_MAX, K_BRAKE_DECEL) = range(15)
 
 
 @dataclass
@@ -56,104 +63,192 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
     problem's start until the goal region, a failure, or 1.5x the trajectory's time + 20 s."""
     terrain, vehicle = problem.terrain, problem.vehicle
     elevation, obstacle, valid, res = terrain.grids()
-    p = vehicle.as_array()
-    m, g, b = vehicle.mass_kg, vehicle.gravity_m_s2, vehicle.drag_kg_per_m
-    c_rr = vehicle.rolling_resistance_m / vehicle.wheel_radius_m
-    drive_n, brake_n = vehicle.drive_force_n, m * vehicle.braking_decel_m_s2
-    delta_max = vehicle.max_steering_rad
-    x, y, yaw, v = (float(c) for c in problem.start)
     total_s = sum(float(pc.time_s[-1]) for pc in pieces)
     t_max = 1.5 * total_s + 20.0
-    rows = [(0.0, x, y, yaw, v, 0.0)]
-    k, idx, t = 0, 0, 0.0
-    reason, arrival = "", math.nan
+    m = vehicle.mass_kg
+    ctrl = np.array([dt_s, lookahead_min_m, lookahead_s, speed_gain_per_m_s, t_max,
+                     vehicle.drive_force_n, m * vehicle.braking_decel_m_s2, m,
+                     vehicle.gravity_m_s2, vehicle.drag_kg_per_m,
+                     vehicle.rolling_resistance_m / vehicle.wheel_radius_m, vehicle.wheelbase_m,
+                     vehicle.rear_to_cg_m, vehicle.max_steering_rad,
+                     vehicle.braking_decel_m_s2])
+    gx, gy, gyaw = problem.goal
+    tol = problem.goal_heading_tolerance_rad
+    goal = np.array([gx, gy, problem.goal_tolerance_m, gyaw if gyaw is not None else 0.0,
+                     tol if (tol is not None and gyaw is not None) else -1.0])
+    offsets = np.concatenate([[0], np.cumsum([len(pc.xy) for pc in pieces])]).astype(np.int64)
+    cat = lambda name: np.ascontiguousarray(  # noqa: E731
+        np.concatenate([getattr(pc, name) for pc in pieces]), dtype=np.float64)
+    xy = np.ascontiguousarray(np.concatenate([pc.xy for pc in pieces]), dtype=np.float64)
+    directions = np.array([pc.direction for pc in pieces], dtype=np.int64)
+    out = np.empty((int(t_max / dt_s) + 3, 6))
+    code, status, n, arrival = _drive(
+        elevation, obstacle, valid, res, vehicle.as_array(), xy, cat("s_m"), cat("speed_m_s"),
+        cat("accel_m_s2"), cat("tan_pitch"), offsets, directions,
+        np.asarray(problem.start, dtype=np.float64), goal, ctrl, out)
+    arr = out[:n]
+    t_end, x_end, y_end = arr[-1, 0], arr[-1, 1], arr[-1, 2]
+    reason = ""
+    if code == SIMULATOR_STOPPED:
+        reason = (f"the simulator stopped the drive at t = {t_end:.1f} s, ({x_end:.1f}, "
+                  f"{y_end:.1f}): {dynamics.STATUS_NAMES[status]}")
+    elif code == LOST:
+        reason = f"lost the path: {arr[-1, 5]:.2f} m off it at t = {t_end:.1f} s"
+    elif code == TIMED_OUT:
+        reason = f"did not reach the goal within {t_max:.0f} s"
+    e = arr[:, 5]
+    return TrackingReport(code == REACHED, reason, arrival if code == REACHED else math.nan,
+                          float(e.max()), float(math.sqrt(np.mean(e * e))), arr[:, 0],
+                          arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], e)
+
+
+@njit(cache=True)
+def _in_goal(goal: np.ndarray, x: float, y: float, yaw: float) -> bool:
+    """:meth:`TerrainProblem.is_goal <ompl_terrain.problem.TerrainProblem.is_goal>` over
+    ``(x, y, tolerance, yaw, yaw tolerance or -1)``."""
+    if math.hypot(x - goal[0], y - goal[1]) > goal[2]:
+        return False
+    if goal[4] < 0.0:
+        return True
+    d = yaw - goal[3]
+    d -= 2.0 * math.pi * math.floor((d + math.pi) / (2.0 * math.pi))
+    return abs(d) <= goal[4]
+
+
+@njit(cache=True)
+def _nearest(xy: np.ndarray, s: np.ndarray, lo: int, hi: int, start: int, x: float, y: float
+             ) -> tuple[int, float, float]:
+    """The nearest segment of points ``lo..hi-1`` from ``start - 2`` to ``start + _WINDOW``:
+    ``(segment index, arc length of the projection, distance)``."""
+    best_d, best_i, best_s = math.inf, start, s[start]
+    for i in range(max(lo, start - 2), min(hi - 1, start + _WINDOW)):
+        ax, ay = xy[i, 0], xy[i, 1]
+        bx, by = xy[i + 1, 0] - ax, xy[i + 1, 1] - ay
+        length2 = max(bx * bx + by * by, 1e-12)
+        w = min(max(((x - ax) * bx + (y - ay) * by) / length2, 0.0), 1.0)
+        d = math.hypot(ax + w * bx - x, ay + w * by - y)
+        if d < best_d:
+            best_d, best_i, best_s = d, i, s[i] + w * (s[i + 1] - s[i])
+    return best_i, best_s, best_d
+
+
+@njit(cache=True)
+def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: float) -> float:
+    """``values`` at arc length ``q`` on points ``lo..hi-1``, searching from index ``i``."""
+    if q <= s[lo]:
+        return values[lo]
+    if q >= s[hi - 1]:
+        return values[hi - 1]
+    k = max(i, lo)
+    while k + 1 < hi - 1 and s[k + 1] < q:
+        k += 1
+    while k > lo and s[k] > q:
+        k -= 1
+    w = (q - s[k]) / max(s[k + 1] - s[k], 1e-12)
+    return values[k] + w * (values[k + 1] - values[k])
+
+
+@njit(cache=True)
+def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
+           p: np.ndarray, xy: np.ndarray, s: np.ndarray, speed: np.ndarray, accel: np.ndarray,
+           tanp: np.ndarray, offsets: np.ndarray, directions: np.ndarray, start: np.ndarray,
+           goal: np.ndarray, ctrl: np.ndarray, out: np.ndarray
+           ) -> tuple[int, int, int, float]:
+    """The drive: rows ``(t, x, y, ψ, v, cross-track)`` into ``out``; returns
+    ``(code, simulator status, rows, arrival time)``."""
+    dt = ctrl[K_DT]
+    x, y, yaw, v = start[0], start[1], start[2], start[3]
+    t = 0.0
+    n = 0
+    out[n] = (t, x, y, yaw, v, 0.0)
+    n += 1
+    k = 0
+    n_pieces = directions.shape[0]
+    idx = offsets[0]
     while True:
-        piece = pieces[k]
-        last = k == len(pieces) - 1
-        idx, s_here, err = _nearest(piece.xy, piece.s_m, x, y, idx)
-        rows[-1] = (*rows[-1][:5], err)
-        if last and problem.is_goal(x, y, yaw):
-            arrival = t
-            break
-        remaining = piece.s_m[-1] - s_here
+        lo, hi = offsets[k], offsets[k + 1]
+        last = k == n_pieces - 1
+        d = directions[k]
+        idx, s_here, err = _nearest(xy, s, lo, hi, max(idx, lo), x, y)
+        out[n - 1, 5] = err
+        if last and _in_goal(goal, x, y, yaw):
+            return REACHED, 0, n, t
+        remaining = s[hi - 1] - s_here
         if not last and remaining < _AT_CUSP_M and abs(v) < 1e-3:
-            k, idx = k + 1, 0
+            k += 1
+            idx = offsets[k]
             continue
         if err > _LOST_M:
-            reason = f"lost the path: {err:.2f} m off it at t = {t:.1f} s"
-            break
-        if t >= t_max:
-            reason = f"did not reach the goal within {t_max:.0f} s"
-            break
-        d = piece.direction
-        lookahead = max(lookahead_min_m, lookahead_s * abs(v))
-        tx, ty = _point_at(piece.xy, piece.s_m, s_here + lookahead)
+            return LOST, 0, n, t
+        if t >= ctrl[K_T_MAX] or n >= out.shape[0] - 1:
+            return TIMED_OUT, 0, n, t
+        # Pure pursuit: the point a lookahead ahead (beyond the end, along its tangent).
+        look = max(ctrl[K_LOOK_MIN], ctrl[K_LOOK_S] * abs(v))
+        q = s_here + look
+        if q <= s[hi - 1]:
+            tx = _interp(s, xy[:, 0], lo, hi, idx, q)
+            ty = _interp(s, xy[:, 1], lo, hi, idx, q)
+        else:
+            ex, ey = xy[hi - 1, 0] - xy[hi - 2, 0], xy[hi - 1, 1] - xy[hi - 2, 1]
+            norm = max(math.hypot(ex, ey), 1e-12)
+            tx = xy[hi - 1, 0] + (q - s[hi - 1]) * ex / norm
+            ty = xy[hi - 1, 1] + (q - s[hi - 1]) * ey / norm
         heading = yaw if d > 0 else yaw + math.pi
         alpha = math.atan2(ty - y, tx - x) - heading
-        kappa_travel = 2.0 * math.sin(alpha) / lookahead
-        steer = steering_for_curvature(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
-                                       kappa_travel * d)
-        steer = max(-delta_max, min(delta_max, steer))
+        kappa_travel = 2.0 * math.sin(alpha) / look
+        steer = steering_for_curvature(ctrl[K_WHEELBASE], ctrl[K_LR], kappa_travel * d)
+        steer = max(-ctrl[K_DELTA_MAX], min(ctrl[K_DELTA_MAX], steer))
         # Speed: the profile a little ahead (so a piece's start, at rest, asks to move).
-        s_ref = s_here + max(abs(v) * dt_s, 0.05)
-        v_ref = float(np.interp(s_ref, piece.s_m, piece.speed_m_s))
-        a_ref = float(np.interp(s_ref, piece.s_m, piece.accel_m_s2))
-        tan_t = float(np.interp(s_here, piece.s_m, piece.tan_pitch))
+        s_ref = s_here + max(abs(v) * dt, 0.05)
+        v_ref = _interp(s, speed, lo, hi, idx, s_ref)
+        a_ref = _interp(s, accel, lo, hi, idx, s_ref)
+        tan_t = _interp(s, tanp, lo, hi, idx, s_here)
         sec = math.sqrt(1.0 + tan_t * tan_t)
-        force = m * a_ref + m * g * (tan_t + c_rr) / sec + b * v * v
-        u = force / drive_n if force >= 0.0 else force / brake_n
-        u += speed_gain_per_m_s * (v_ref - abs(v))
-        # Braking distance to rest on this slope (brakes, plus gravity and rolling resistance
-        # uphill): braking later would overshoot the cusp, earlier stop short of it.
-        decel = max(vehicle.braking_decel_m_s2 + g * (tan_t + c_rr) / sec, 0.5)
-        if not last and remaining <= v * v / (2.0 * decel) + 0.02:
-            # At the cusp: brake to rest on it (the profile is nearly there), then switch.
-            u = -1.0 if abs(v) > 0.0 else 0.0
+        slope_force = ctrl[K_MASS] * ctrl[K_G] * (tan_t + ctrl[K_CRR]) / sec
+        force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
+        if not last:
+            # Creep on to the cusp (the profile reaches rest exactly there, where rolling
+            # resistance alone would stop the vehicle short of it).
+            v_ref = max(v_ref, min(0.5, math.sqrt(max(remaining - 0.02, 0.0))))
+        u = force / ctrl[K_DRIVE_N] if force >= 0.0 else force / ctrl[K_BRAKE_N]
+        u += ctrl[K_GAIN] * (v_ref - abs(v))
+        u_hold = slope_force / ctrl[K_DRIVE_N]  # the drive that holds the speed (no drag)
+        if 0.0 <= u < u_hold:
+            # Too little drive to keep rolling (it would stall under a drive command):
+            # hold the speed if it is wanted, else brake for the slower one.
+            u = u_hold + 0.05 if v_ref >= abs(v) else -0.2
+        # Braking distance to rest on this slope (brakes, plus gravity and rolling
+        # resistance uphill): braking later would overshoot the cusp, earlier stop short.
+        decel = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + ctrl[K_CRR]) / sec, 0.5)
+        at_cusp = not last and remaining <= v * v / (2.0 * decel) + 0.02
+        if at_cusp and abs(v) > 0.0:
+            # Brake to rest on the cusp, as the search stops: the simulator's own stop
+            # (propagate would drive on in reverse once at rest under u = -1).
+            st, x1, y1, yaw1, t_stop = dynamics.simulate_stop(
+                elevation, obstacle, valid, res, p, x, y, yaw, abs(v), 1 if v > 0 else -1,
+                steer, 0.25)
+            x, y, yaw, v = x1, y1, yaw1, 0.0
+            t += t_stop
+            out[n] = (t, x, y, yaw, v, err)
+            n += 1
+            if st != dynamics.OK:
+                return SIMULATOR_STOPPED, st, n, t
+            continue
+        if at_cusp:
+            u = 0.0
+        elif abs(v) < 1e-9:
+            u = 1.0  # from rest, as the profile's forward pass does: full torque
+        elif u < 0.0:
+            # Slow down, but not through rest into the other direction within the step.
+            u = max(u, -0.9 * abs(v) / (dt * ctrl[K_BRAKE_DECEL]))
         u = max(-1.0, min(1.0, u))
-        if abs(v) < 1e-9 and u < 0.0:
-            u = 0.0  # at rest: hold, do not brake "backwards" into the other direction
         torque = u * d
         st, x1, y1, yaw1, v1 = dynamics.propagate(elevation, obstacle, valid, res, p, x, y,
-                                                  yaw, v, steer, torque, dt_s)
-        if dynamics.motion_failed(st, torque, v):
-            reason = (f"the simulator stopped the drive at t = {t:.1f} s, "
-                      f"({x1:.1f}, {y1:.1f}): {dynamics.STATUS_NAMES[st]}")
-            x, y, yaw, v = x1, y1, yaw1, v1
-            t += dt_s
-            rows.append((t, x, y, yaw, v, err))
-            break
+                                                  yaw, v, steer, torque, dt)
+        failed = dynamics.motion_failed(st, torque, v)
         x, y, yaw, v = x1, y1, yaw1, v1
-        t += dt_s
-        rows.append((t, x, y, yaw, v, err))
-    arr = np.asarray(rows)
-    e = arr[:, 5]
-    return TrackingReport(not reason, reason, arrival, float(e.max()),
-                          float(math.sqrt(np.mean(e * e))), arr[:, 0], arr[:, 1], arr[:, 2],
-                          arr[:, 3], arr[:, 4], e)
-
-
-def _nearest(xy: np.ndarray, s: np.ndarray, x: float, y: float, start: int
-             ) -> tuple[int, float, float]:
-    """The nearest segment of the polyline from ``start`` on (a window, so progress is
-    monotone): ``(segment index, arc length of the projection, distance)``."""
-    hi = min(len(xy) - 1, start + 40)
-    lo = max(0, start - 2)
-    a = xy[lo:hi]
-    bvec = xy[lo + 1:hi + 1] - a
-    length2 = np.maximum((bvec * bvec).sum(axis=1), 1e-12)
-    w = np.clip(((x - a[:, 0]) * bvec[:, 0] + (y - a[:, 1]) * bvec[:, 1]) / length2, 0.0, 1.0)
-    px, py = a[:, 0] + w * bvec[:, 0], a[:, 1] + w * bvec[:, 1]
-    dist = np.hypot(px - x, py - y)
-    j = int(np.argmin(dist))
-    i = lo + j
-    return i, float(s[i] + w[j] * (s[i + 1] - s[i])), float(dist[j])
-
-
-def _point_at(xy: np.ndarray, s: np.ndarray, s_query: float) -> tuple[float, float]:
-    """The point at arc length ``s_query``, extended along the last tangent beyond the end."""
-    if s_query <= s[-1]:
-        return float(np.interp(s_query, s, xy[:, 0])), float(np.interp(s_query, s, xy[:, 1]))
-    tangent = xy[-1] - xy[-2]
-    tangent = tangent / max(float(np.hypot(*tangent)), 1e-12)
-    extra = s_query - s[-1]
-    return float(xy[-1, 0] + extra * tangent[0]), float(xy[-1, 1] + extra * tangent[1])
+        t += dt
+        out[n] = (t, x, y, yaw, v, err)
+        n += 1
+        if failed:
+            return SIMULATOR_STOPPED, st, n, t
