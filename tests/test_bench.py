@@ -434,3 +434,15 @@ def test_anytime_progress_reaches_planner_arena(tmp_path: Path) -> None:
     assert len(points) >= 2
     costs = [c for _, c in points]
     assert all(b < a for a, b in zip(costs, costs[1:], strict=False))
+
+
+def test_runs_record_their_trajectory_and_no_smooth_is_another_campaign(
+        smoke_dir: Path) -> None:
+    solved = [r for r in rows(smoke_dir) if r["status"] == "exact"]
+    assert solved
+    for r in solved:
+        assert r["trajectory_travel_time_s"] is not None and r["trajectory_travel_time_s"] > 0
+        assert r["tracking_passed"] in (0, 1)
+        assert r["max_cross_track_m"] is not None
+    rc, out, err = bench(*SMOKE, "--out", str(smoke_dir), "--resume", "--no-smooth")
+    assert rc == 2 and "trajectories" in err and len(err.strip().splitlines()) == 1

@@ -45,7 +45,7 @@ from ompl_terrain.errors import OmplTerrainError
 DEFAULT_MEMORY_LIMIT_MB = 4096.0
 #: Keys allowed in a campaign file's ``[campaign]`` table.
 CAMPAIGN_KEYS = ("name", "description", "scenarios", "planners", "runs", "time_limit_s",
-                 "memory_limit_mb", "seed", "variants")
+                 "memory_limit_mb", "seed", "variants", "smooth")
 _MAX_SEED = 2**32 - 2
 
 
@@ -71,6 +71,8 @@ class RunSpec:
     time_limit_s: float
     planner_params: dict[str, Any] = field(default_factory=dict)
     memory_limit_mb: float | None = DEFAULT_MEMORY_LIMIT_MB
+    smooth: bool = True
+    """Build the path's trajectory and check it closed loop (``plan(..., smooth=...)``)."""
 
     @property
     def run_id(self) -> str:
@@ -91,7 +93,8 @@ class RunSpec:
         does not change a campaign)."""
         return {"run_id": self.run_id, "scenario_sha256": self.scenario_sha256,
                 "seed": self.seed, "time_limit_s": self.time_limit_s,
-                "planner_params": self.planner_params, "memory_limit_mb": self.memory_limit_mb}
+                "planner_params": self.planner_params, "memory_limit_mb": self.memory_limit_mb,
+                "smooth": self.smooth}
 
     def to_task(self) -> dict[str, Any]:
         """The plain dict a worker receives (see :func:`ompl_terrain.bench.worker.run_task`)."""
@@ -158,6 +161,8 @@ class Campaign:
     name: str | None = None
     description: str = ""
     source: Path | None = None
+    smooth: bool | None = None
+    """Build and check each path's trajectory (None: yes, as ``plan()`` does)."""
     """The campaign file this came from (None when built from arguments)."""
 
     # --- campaign files ---------------------------------------------------------------
@@ -218,12 +223,16 @@ class Campaign:
         name = cfg.get("name", p.stem)
         if not isinstance(name, str) or not name.strip():
             raise BenchError(f"{p}: campaign.name must be a non-empty string")
+        smooth = cfg.get("smooth")
+        if smooth is not None and not isinstance(smooth, bool):
+            raise BenchError(f"{p}: campaign.smooth must be true or false, got {smooth!r}")
         return cls(scenarios=resolved, planners=strings("planners"), runs=number("runs", int),
                    time_limit_s=number("time_limit_s", float),
                    memory_limit_mb=number("memory_limit_mb", float)
                    if "memory_limit_mb" in cfg else DEFAULT_MEMORY_LIMIT_MB,
                    seed=number("seed", int), variants=strings("variants"), name=name,
-                   description=str(cfg.get("description", "")), source=p.resolve())
+                   description=str(cfg.get("description", "")), source=p.resolve(),
+                   smooth=smooth)
 
     def with_overrides(self, **overrides: Any) -> Campaign:
         """A copy with the given fields replaced where the value is not None."""
@@ -314,7 +323,8 @@ class Campaign:
                             scenario=scenario.name, scenario_path=str(scenario.source),
                             scenario_text=text, variant=case.variant, planner=spec.name,
                             run_index=k, seed=base + k, time_limit_s=float(spec.time_limit_s),
-                            planner_params=_plain(spec.params), memory_limit_mb=mem))
+                            planner_params=_plain(spec.params), memory_limit_mb=mem,
+                            smooth=self.smooth is not False))
             scen_defs.append({"name": scenario.name, "path": str(scenario.source),
                               "sha256": hashlib.sha256(text.encode()).hexdigest(),
                               "runs": runs, "seed": base, "variants": variants})
@@ -333,7 +343,7 @@ class Campaign:
                       "source": str(self.source) if self.source else None,
                       "scenarios": scen_defs, "planners": planner_names,
                       "time_limit_s": self.time_limit_s, "memory_limit_mb": mem,
-                      "total_runs": len(specs)}
+                      "smooth": self.smooth is not False, "total_runs": len(specs)}
         fingerprint = hashlib.sha256(json.dumps([s.identity() for s in specs],
                                                 sort_keys=True).encode()).hexdigest()
         return CampaignPlan(name, specs, definition, fingerprint)
@@ -392,6 +402,10 @@ def diff_definitions(old: dict[str, Any], new: dict[str, Any]) -> str:
     if old.get("memory_limit_mb") != new.get("memory_limit_mb"):
         return f"its memory limit is {old.get('memory_limit_mb')} MB; this campaign's " \
                f"{new.get('memory_limit_mb')} MB"
+    if old.get("smooth", True) != new.get("smooth", True):
+        return (f"its runs {'build' if old.get('smooth', True) else 'skip'} trajectories; "
+                f"this campaign's {'build' if new.get('smooth', True) else 'skip'} them "
+                f"(--no-smooth)")
     for so, sn in zip(old["scenarios"], new["scenarios"], strict=True):
         for vo, vn in zip(so["variants"], sn["variants"], strict=True):
             for planner, po in vo["planners"].items():

@@ -53,6 +53,9 @@ def add_bench_commands(sub: argparse._SubParsersAction, common: argparse.Argumen
                         "(default 4096; 0: none)")
     b.add_argument("--seed", type=int, help="base seed: run k uses seed + k (default: the "
                                             "scenario's planning.seed)")
+    b.add_argument("--no-smooth", dest="no_smooth", action="store_true",
+                   help="skip each path's trajectory (smoothing, speed profile, closed-loop "
+                        "check)")
     b.add_argument("--out", help="output folder (default: out/bench-NAME)")
     where = b.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int,
@@ -192,7 +195,7 @@ def build_campaign(args: argparse.Namespace) -> Any:
     campaign_files = [a for a in args.scenarios if resolve_campaign_path(a) is not None]
     overrides = {"planners": planners, "runs": args.runs, "time_limit_s": args.time_limit,
                  "memory_limit_mb": args.memory_limit, "seed": args.seed,
-                 "variants": variants}
+                 "variants": variants, "smooth": False if args.no_smooth else None}
     if campaign_files:
         if len(args.scenarios) > 1:
             raise BenchError(f"a campaign file ({campaign_files[0]}) must be the only "

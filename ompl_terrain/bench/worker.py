@@ -282,7 +282,8 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         with memory_limit(limit_mb) as enforced, _ompl_silent():
             record["memory_limit_enforced"] = enforced
             result = plan(problem, task["planner"], time_limit_s=float(task["time_limit_s"]),
-                          seed=int(task["seed"]), planner_params=params)
+                          seed=int(task["seed"]), planner_params=params,
+                          smooth=bool(task.get("smooth", True)))
         record["peak_memory_mb"] = peak_rss_mb()
         record["peak_memory_is_per_run"] = peak_reset
         record.update(_measures(result, problem))
