@@ -128,12 +128,14 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     if check and plist:
         traj.tracking = track(plist, problem)
     t_end = time.perf_counter()
-    raw_kappa = [curvatures(pc.xy) for pc in raw]
+    # Both from the points by the same estimator (a piece kept unsmoothed profiles with the
+    # search's exact steering, whose steps would not compare with the estimate).
     traj.stats = {
         "pieces": len(plist), "smoothing_fallbacks": fallbacks,
         "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
-        "mean_abs_dkappa_ds_raw": _mean_abs_dkds(raw_kappa, spacing_m),
-        "mean_abs_dkappa_ds": _mean_abs_dkds([pc.kappa_per_m for pc in plist], spacing_m),
+        "mean_abs_dkappa_ds_raw": _mean_abs_dkds([curvatures(pc.xy) for pc in raw],
+                                                 spacing_m),
+        "mean_abs_dkappa_ds": _mean_abs_dkds([curvatures(pc.xy) for pc in plist], spacing_m),
     }
     return traj
 
