@@ -10,6 +10,7 @@ from ompl_terrain.errors import (
     TerrainError,
     VehicleParamsError,
 )
+from ompl_terrain.planners.hybrid_astar import HybridAStar
 from ompl_terrain.planners.registry import available_planners, register_planner
 from ompl_terrain.planning import plan
 from ompl_terrain.problem import TerrainProblem
@@ -21,6 +22,7 @@ from ompl_terrain.vehicle.params import VehicleParams
 __version__ = "0.1.0"
 
 __all__ = [
+    "HybridAStar",
     "OmplTerrainError",
     "PlanResult",
     "ProblemError",

@@ -250,11 +250,13 @@ def _search_statistics(planner: ob.Planner) -> dict[str, Any]:
     return dict(stats) if stats else {}
 
 
-def plan(problem: TerrainProblem, planner: str = "rrt", *, time_limit_s: float = 10.0,
+def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
+         time_limit_s: float = 10.0,
          seed: int | None = None, planner_params: Mapping[str, Any] | None = None,
          allow_approximate: bool = False,
          should_stop: Callable[[], bool] | None = None, smooth: bool = True) -> PlanResult:
-    """Run registered planner ``planner`` on ``problem`` for at most ``time_limit_s`` seconds.
+    """Run registered planner ``planner`` (default ``"hybrid_astar"``, as everywhere else) on
+    ``problem`` for at most ``time_limit_s`` seconds.
 
     ``seed`` (an int in ``[0, 2**32 - 2]``; None draws one, reported in ``result.seed``)
     seeds OMPL right before the planner is allocated, so the same seed gives the same path.

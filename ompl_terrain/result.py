@@ -280,6 +280,14 @@ class PlanResult:
     (smoothed, speed-profiled, tracked closed loop), or None (``plan(..., smooth=False)``,
     or no path)."""
 
+    def __repr__(self) -> str:
+        """One line (no arrays): :meth:`summary` without the reason."""
+        if self.travel_time_s is None:
+            return (f"PlanResult({self.planner}: {self.status}, computed in "
+                    f"{self.compute_time_s:.2f} s)")
+        return (f"PlanResult({self.planner}: {self.status}, travel {self.travel_time_s:.1f} s, "
+                f"length {self.path_length_2d_m:.1f} m, computed in {self.compute_time_s:.2f} s)")
+
     @property
     def success(self) -> bool:
         """True only for an exact solution that re-simulated cleanly into the goal region."""

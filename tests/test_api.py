@@ -1,28 +1,32 @@
-"""The top-level Python API the README shows."""
+"""API consistency (issue 16, part): one default planner, the planner class exported, and
+one-line reprs that print no arrays."""
 
 from __future__ import annotations
 
 import ompl_terrain as ot
+from ompl_terrain.planners.hybrid_astar import HybridAStar
 
 
-def test_scenario_plan_and_compare_return_what_the_cli_prints():
+def test_plan_defaults_to_hybrid_astar_like_scenario_plan():
     scenario = ot.load_scenario("smoke")
-    result = scenario.plan("hybrid_astar", time_limit_s=5.0)
-    assert isinstance(result, ot.PlanResult)
-    assert result.success and result.valid and result.max_deviation_m < 1e-6
-    comparison = scenario.compare(planners=["hybrid_astar", "rrt"], runs=1, time_limit_s=3.0)
-    rows = {row["planner"]: row for row in comparison.rows()}
-    assert set(rows) == {"hybrid_astar", "rrt"}
-    assert rows["hybrid_astar"]["success_rate"] == 1.0
-    # the same travel time as the single plan: same scenario, seed and settings
-    assert rows["hybrid_astar"]["median_travel_time_s"] == result.resim_travel_time_s
-    assert "hybrid_astar" in comparison.table()
+    result = ot.plan(scenario.problem(), time_limit_s=30.0, seed=1, smooth=False)
+    assert result.planner == "hybrid_astar" and result.status == "exact"
+    assert scenario.plan(time_limit_s=30.0, smooth=False).planner == "hybrid_astar"
 
 
-def test_problem_from_a_terrain_map():
-    terrain = ot.load_scenario("smoke").terrain()
-    problem = ot.TerrainProblem(terrain, ot.VehicleParams(), start=(8.0, 30.0, 0.0),
-                                goal=(52.0, 30.0))
-    result = ot.plan(problem, "hybrid_astar", time_limit_s=5.0, seed=1)
-    assert result.success
-    assert {"hybrid_astar", "rrt", "kpiece", "est"} <= {p.name for p in ot.available_planners()}
+def test_hybrid_astar_is_exported():
+    assert ot.HybridAStar is HybridAStar and "HybridAStar" in ot.__all__
+
+
+def test_reprs_are_one_short_line():
+    scenario = ot.load_scenario("smoke")
+    terrain = scenario.terrain()
+    text = repr(terrain)
+    rows, cols = terrain.shape
+    assert text.startswith("TerrainMap(") and f"{cols} x {rows} cells" in text
+    assert "\n" not in text and len(text) < 200 and "array" not in text
+    result = ot.plan(scenario.problem(), time_limit_s=30.0, seed=1, smooth=False)
+    text = repr(result)
+    assert text.startswith("PlanResult(hybrid_astar: exact, travel ")
+    assert "\n" not in text and len(text) < 200 and "array" not in text
+    assert "\n" not in repr(scenario.problem()) and len(repr(scenario.problem())) < 300

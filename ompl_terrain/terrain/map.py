@@ -78,6 +78,20 @@ class TerrainMap:
         object.__setattr__(self, "resolution_m", float(self.resolution_m))
 
     # --- geometry -------------------------------------------------------------------------
+    def __repr__(self) -> str:
+        """One line: name, size, resolution, CRS, origin and obstacle share (no arrays)."""
+        rows, cols = self.shape
+        epsg = None
+        if self.crs is not None:
+            try:
+                epsg = self.crs.to_epsg()
+            except Exception:
+                epsg = None
+        crs = f"EPSG:{epsg}" if epsg else ("no CRS" if self.crs is None else "a CRS")
+        return (f"TerrainMap({self.name!r}, {cols} x {rows} cells of {self.resolution_m:g} m, "
+                f"{crs}, origin ({self.origin_x_m:g}, {self.origin_y_m:g}), "
+                f"{100.0 * self.obstacle_fraction():.1f} % obstacles)")
+
     @property
     def shape(self) -> tuple[int, int]:
         """Grid shape ``(rows, cols)``."""
