@@ -79,17 +79,10 @@ def path_geojson(result: PlanResult, terrain: TerrainMap) -> dict[str, Any]:
     out: dict[str, Any] = {"type": "FeatureCollection", "features": features}
     if terrain.crs is not None:
         # RFC 7946 drops "crs", but QGIS and GDAL still read this named-CRS member.
-        epsg = _epsg(terrain.crs)
+        epsg = terrain.epsg
         name = f"urn:ogc:def:crs:EPSG::{epsg}" if epsg else str(terrain.crs)
         out["crs"] = {"type": "name", "properties": {"name": name}}
     return out
-
-
-def _epsg(crs: Any) -> int | None:
-    try:
-        return crs.to_epsg()
-    except Exception:
-        return None
 
 
 def write_geojson(result: PlanResult, terrain: TerrainMap, path: str | os.PathLike[str]) -> Path:
@@ -160,7 +153,7 @@ def ros_path(result: PlanResult, terrain: TerrainMap, frame_id: str = "map"
                                   "z": float(traj.z[k])},
                      "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half),
                                      "w": math.cos(half)}}})
-    epsg = _epsg(terrain.crs) if terrain.crs is not None else None
+    epsg = terrain.epsg
     return {"header": {"stamp": stamp(0.0), "frame_id": frame_id}, "poses": poses,
             "ompl_terrain": {"crs": f"EPSG:{epsg}" if epsg else (
                 str(terrain.crs) if terrain.crs is not None else None),

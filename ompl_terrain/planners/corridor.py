@@ -23,8 +23,8 @@ from collections.abc import Iterator
 import numpy as np
 from scipy import ndimage
 
-from ompl_terrain.planners.grid_search import DI, DJ, POPS_PER_BATCH, drain, start_heap
-from ompl_terrain.planners.heuristics import EDGE_STEADY_SPEED, dijkstra_batch
+from ompl_terrain.planners.grid_search import DI, DJ
+from ompl_terrain.planners.heuristics import EDGE_STEADY_SPEED, grid_costs
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -68,17 +68,7 @@ def coarse_route(terrain: TerrainMap, vehicle: VehicleParams, start_xy: tuple[fl
     si, sj = _clamped_cell(terrain, start_xy, factor, rows, cols)
     gi, gj = _clamped_cell(terrain, goal_xy, factor, rows, cols)
     passable[si, sj] = passable[gi, gj] = True
-    cost = np.full((rows, cols), np.inf)
-    cost[gi, gj] = 0.0
-    done = np.zeros((rows, cols), dtype=np.bool_)
-    hf, hi = start_heap(rows * cols, gi * cols + gj)
-    mg = vehicle.mass_kg * vehicle.gravity_m_s2
-    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    args = (elevation, passable, res * factor, EDGE_STEADY_SPEED, vmax, vehicle.drive_force_n,
-            mg, vehicle.rolling_resistance_m / vehicle.wheel_radius_m, vehicle.drag_kg_per_m,
-            math.tan(vehicle.max_climbable_slope_rad()), vehicle.mass_kg, DI, DJ, cost, done,
-            hf, hi)
-    drain(lambda size: dijkstra_batch(*args, size, POPS_PER_BATCH), 1, None)
+    cost = grid_costs(elevation, passable, res * factor, vehicle, gi, gj, EDGE_STEADY_SPEED)
     if not math.isfinite(cost[si, sj]):
         return None
     # Down the cost from the start: every settled cell but the goal has a neighbour of lower

@@ -92,7 +92,7 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
 
 
 @njit(cache=True)
-def dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
+def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
                     vmax: float, p_drive: float, p_mg: float, p_roll: float, p_drag: float,
                     max_climb_tan: float, p_mass: float, di: np.ndarray, dj: np.ndarray,
                     cost: np.ndarray, done: np.ndarray, hf: np.ndarray, hi: np.ndarray,
@@ -132,18 +132,29 @@ def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, floa
          model: int, should_stop: Callable[[], bool] | None = None,
          region: np.ndarray | None = None) -> np.ndarray:
     passable, gi, gj = passable_and_goal(terrain, goal_xy, region)
-    mg = vehicle.mass_kg * vehicle.gravity_m_s2
-    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
-    rows, cols = terrain.shape
+    return grid_costs(terrain.elevation_m, passable, terrain.resolution_m, vehicle, gi, gj,
+                      model, should_stop)
+
+
+def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
+               vehicle: VehicleParams, gi: int, gj: int, model: int,
+               should_stop: Callable[[], bool] | None = None) -> np.ndarray:
+    """Cheapest time (s) from every cell of a grid (``res`` m cells) to cell ``(gi, gj)``
+    over ``passable`` cells, each 8-connected step timed by edge model ``model``
+    (``EDGE_*``): the backward Dijkstra every grid heuristic and the corridor's coarse route
+    run."""
+    rows, cols = elevation_m.shape
     cost = np.full((rows, cols), np.inf)
     cost[gi, gj] = 0.0
     done = np.zeros((rows, cols), dtype=np.bool_)
     hf, hi = start_heap(rows * cols, gi * cols + gj)
-    args = (terrain.elevation_m, passable, terrain.resolution_m, model, vmax,
-            vehicle.drive_force_n, mg, vehicle.rolling_resistance_m / vehicle.wheel_radius_m,
-            vehicle.drag_kg_per_m, math.tan(vehicle.max_climbable_slope_rad()), vehicle.mass_kg,
-            DI, DJ, cost, done, hf, hi)
-    drain(lambda size: dijkstra_batch(*args, size, POPS_PER_BATCH), 1, should_stop)
+    args = (elevation_m, passable, res, model,
+            max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s), vehicle.drive_force_n,
+            vehicle.mass_kg * vehicle.gravity_m_s2,
+            vehicle.rolling_resistance_m / vehicle.wheel_radius_m, vehicle.drag_kg_per_m,
+            math.tan(vehicle.max_climbable_slope_rad()), vehicle.mass_kg, DI, DJ, cost, done,
+            hf, hi)
+    drain(lambda size: _dijkstra_batch(*args, size, POPS_PER_BATCH), 1, should_stop)
     return cost
 
 

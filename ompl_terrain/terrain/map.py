@@ -81,16 +81,19 @@ class TerrainMap:
     def __repr__(self) -> str:
         """One line: name, size, resolution, CRS, origin and obstacle share (no arrays)."""
         rows, cols = self.shape
-        epsg = None
-        if self.crs is not None:
-            try:
-                epsg = self.crs.to_epsg()
-            except Exception:
-                epsg = None
+        epsg = self.epsg
         crs = f"EPSG:{epsg}" if epsg else ("no CRS" if self.crs is None else "a CRS")
         return (f"TerrainMap({self.name!r}, {cols} x {rows} cells of {self.resolution_m:g} m, "
                 f"{crs}, origin ({self.origin_x_m:g}, {self.origin_y_m:g}), "
                 f"{100.0 * self.obstacle_fraction():.1f} % obstacles)")
+
+    @property
+    def epsg(self) -> int | None:
+        """The CRS's EPSG code, or None (no CRS, or one without a code)."""
+        try:
+            return self.crs.to_epsg() if self.crs is not None else None
+        except Exception:
+            return None
 
     @property
     def shape(self) -> tuple[int, int]:
