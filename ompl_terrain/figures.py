@@ -110,7 +110,7 @@ def profile_figure(result: PlanResult, *, title: str | None = None,
     ax.set_ylabel("speed (m/s)")
     ax.set_title(title or f"{result.planner}: speed, elevation and attitude")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=7)
+    ax.legend(loc="upper right", fontsize=7)
     ax2 = ax.twinx() if rows is None else fig.add_subplot(n_axes, 1, 2, sharex=ax)
     ax2.plot(s, result.z, color="tab:green", label="elevation")
     ax2.set_ylabel("elevation (m)", color="tab:green")
@@ -121,7 +121,7 @@ def profile_figure(result: PlanResult, *, title: str | None = None,
         ax3.plot(s, rows[:, mg.M_ROLL_DEG], color="tab:cyan", label="roll")
         ax3.set_ylabel("deg")
         ax3.grid(alpha=0.3)
-        ax3.legend(loc="best", fontsize=7)
+        ax3.legend(loc="upper right", fontsize=7)
         ax3.set_xlabel("distance along path (m)")
     else:
         ax.set_xlabel("distance along path (m)")

@@ -16,26 +16,12 @@ planners really pass.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
-import numpy as np
-
 from ompl_terrain.planners.heuristics import HEURISTICS
-from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.planners.warmup import reversing_corridor
 from ompl_terrain.vehicle.params import VehicleParams
-
-
-def _corridor() -> tuple[TerrainMap, tuple[float, float, float], tuple[float, float, float]]:
-    """A 40 m x 14 m corridor 5 m wide with a gentle slope: the goal behind the start facing
-    back, so the search must stop and reverse (a three-point turn)."""
-    obstacle = np.ones((14, 40), dtype=bool)
-    obstacle[2:7, :] = False
-    x = (np.arange(40) + 0.5)[None, :] * np.ones((14, 1))
-    terrain = TerrainMap(0.02 * x, obstacle, np.ones(obstacle.shape, bool), 1.0,
-                         name="compile-corridor")
-    return terrain, (20.0, 4.5, 0.0), (14.0, 4.5, math.pi)
 
 
 def compile_all(report: Callable[[str], None] | None = None) -> dict[str, float]:
@@ -44,7 +30,7 @@ def compile_all(report: Callable[[str], None] | None = None) -> dict[str, float]
     from ompl_terrain.planning import plan
     from ompl_terrain.problem import TerrainProblem
 
-    terrain, start, goal = _corridor()
+    terrain, start, goal = reversing_corridor()
     steps: dict[str, float] = {}
 
     def step(name: str, fn: Callable[[], object]) -> None:

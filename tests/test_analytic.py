@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import ompl.base as ob
 import pytest
 
 from ompl_terrain.planners.analytic import ReedsSheppShot, drive_shot
@@ -27,24 +28,26 @@ def random_pairs(n: int, seed: int = 2):
         yield tuple(map(float, start)), tuple(map(float, goal))
 
 
-def test_segments_read_back_the_reeds_shepp_curve():
-    """Driving the read-back manoeuvres kinematically (exact circles) ends at the curve's
-    end, and their lengths add up to OMPL's Reeds–Shepp distance."""
+def test_segments_are_the_reeds_shepp_curve():
+    """Driving the manoeuvres kinematically (exact circles) ends on the goal pose, and their
+    lengths add up to OMPL's Reeds–Shepp distance."""
     shot = ReedsSheppShot(FLAT, V)
+    space = ob.ReedsSheppStateSpace(shot.radius_m)
+    s1, s2 = space.allocState(), space.allocState()
     for start, goal in random_pairs(40):
         manoeuvres = shot.segments(start, goal)
-        assert 1 <= len(manoeuvres) <= 6
+        assert 1 <= len(manoeuvres) <= 5
         x, y, yaw = start
         for direction, turn, arc_m in manoeuvres:
             x, y, yaw = advance_arc(x, y, yaw, direction * arc_m, turn / shot.radius_m)
-        assert math.hypot(x - goal[0], y - goal[1]) < 0.2, (start, goal, manoeuvres)
-        assert abs(wrap_angle(yaw - goal[2])) < 0.1
-        s1, s2 = shot.space.allocState(), shot.space.allocState()
+        assert math.hypot(x - goal[0], y - goal[1]) < 1e-6, (start, goal, manoeuvres)
+        assert abs(wrap_angle(yaw - goal[2])) < 1e-6
         for s, (px, py, pyaw) in ((s1, start), (s2, goal)):
             s.setX(px)
             s.setY(py)
             s.setYaw(pyaw)
-        assert sum(a for _, _, a in manoeuvres) == pytest.approx(shot.space.distance(s1, s2))
+        assert sum(a for _, _, a in manoeuvres) == pytest.approx(space.distance(s1, s2),
+                                                                 rel=1e-9)
 
 
 @pytest.mark.parametrize("vehicle", [VehicleParams.paper(), V], ids=["paper", "envelope"])

@@ -10,9 +10,9 @@ from scipy import ndimage
 
 from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.heuristics import (
-    HeuristicCache,
     admissible_terrain_heuristic,
     build_heuristic_grid,
+    cached_heuristic_grid,
     momentum_heuristic,
     terrain_heuristic,
 )
@@ -126,38 +126,43 @@ def test_heuristic_cache_reuses_and_invalidates():
     terrain, _, goal = cliff_map()
     other_map, _, _ = cliff_map()
     other_map = TerrainMap(other_map.elevation_m + 1.0, other_map.obstacle, other_map.valid, 1.0)
-    cache = HeuristicCache()
-    g1 = cache.get("terrain", terrain, V, goal, 2.0)
-    assert (cache.hits, cache.misses) == (0, 1)
-    g2 = cache.get("terrain", terrain, V, goal, 2.0)
-    assert g2 is g1 and (cache.hits, cache.misses) == (1, 1)
-    cache.get("terrain", terrain, V, (60.0, 50.0), 2.0)                       # new goal
-    cache.get("terrain", terrain, V.replace(drive_torque_nm=90.0), goal, 2.0)  # new vehicle
-    cache.get("terrain", other_map, V, goal, 2.0)                             # new map content
-    assert (cache.hits, cache.misses) == (1, 4)
+    cache = terrain.grid_cache
+    g1, hit = cached_heuristic_grid("terrain", terrain, V, goal, 2.0)
+    assert not hit and (cache.hits, cache.misses) == (0, 1)
+    g2, hit = cached_heuristic_grid("terrain", terrain, V, goal, 2.0)
+    assert hit and g2 is g1 and (cache.hits, cache.misses) == (1, 1)
+    cached_heuristic_grid("terrain", terrain, V, (60.0, 50.0), 2.0)                  # new goal
+    cached_heuristic_grid("terrain", terrain, V.replace(drive_torque_nm=90.0), goal, 2.0)
+    cached_heuristic_grid("terrain", terrain, V, goal, 3.0)                     # new tolerance
+    cached_heuristic_grid("momentum", terrain, V, goal, 2.0)                        # new kind
+    assert (cache.hits, cache.misses) == (1, 5)
+    _, hit = cached_heuristic_grid("terrain", other_map, V, goal, 2.0)  # another map: its own
+    assert not hit and other_map.grid_cache.misses == 1 and cache.misses == 5
     np.testing.assert_array_equal(
         g1, build_heuristic_grid("terrain", terrain, V, goal, 2.0))
 
 
-def test_heuristic_cache_keeps_within_its_byte_budget():
-    terrain, _, goal = cliff_map()
-    one = build_heuristic_grid("momentum", terrain, V, goal, 2.0).nbytes
-    cache = HeuristicCache(max_entries=4, max_bytes=2 * one)
-    goals = [(goal[0] - k, goal[1]) for k in range(4)]
-    for g in goals:
-        cache.get("momentum", terrain, V, g, 2.0)
-        assert cache.nbytes <= 2 * one
+def test_grid_cache_keeps_within_its_byte_budget():
+    from ompl_terrain.terrain.grid_cache import GridCache
+
+    one = np.zeros(1000)
+    cache = GridCache(max_bytes=2 * one.nbytes)
+    for k in range(4):
+        cache.get(k, lambda: np.zeros(1000))
+        assert cache.nbytes <= 2 * one.nbytes
     assert len(cache) == 2
-    cache.get("momentum", terrain, V, goals[-1], 2.0)   # the newest stays
-    assert cache.hits == 1
+    assert cache.get(3, lambda: None)[1]        # the newest stays
+    assert not cache.get(0, lambda: None)[1]    # the oldest went first
     # One grid over the budget is still kept: it is the one in use.
-    small = HeuristicCache(max_bytes=one // 2)
-    small.get("momentum", terrain, V, goal, 2.0)
-    small.get("momentum", terrain, V, goals[1], 2.0)
-    assert len(small) == 1 and small.nbytes == one
+    small = GridCache(max_bytes=one.nbytes // 2)
+    small.get("a", lambda: np.zeros(1000))
+    small.get("b", lambda: np.zeros(1000))
+    assert len(small) == 1 and small.nbytes == one.nbytes
+    with pytest.raises(ValueError, match="max_bytes"):
+        GridCache(max_bytes=-1)
 
 
-def test_planner_reuses_its_cache_when_replanning():
+def test_planners_and_plan_calls_on_one_map_share_its_grids():
     from ompl_terrain.planners.hybrid_astar import HybridAStar
 
     terrain, start, goal = cliff_map()
@@ -166,12 +171,18 @@ def test_planner_reuses_its_cache_when_replanning():
     ss = problem.simple_setup
     ss.setPlanner(planner)
     ss.solve(30.0)
-    first = planner.search_statistics()["heuristic_time_s"]
+    first = planner.search_statistics()
+    assert first["heuristic_cache_hit"] is False
     ss.clear()
     ss.solve(30.0)
     stats = planner.search_statistics()
-    assert stats["heuristic_cache_hits"] == 1
-    assert stats["heuristic_time_s"] <= first
+    assert stats["heuristic_cache_hit"] is True
+    assert stats["heuristic_time_s"] <= first["heuristic_time_s"]
+    # A new problem and a new planner (what every plan() call makes) on the same map.
+    again = plan(TerrainProblem(terrain, V, (start[0], start[1] + 1.0, start[2]), goal),
+                 "hybrid_astar", time_limit_s=30.0, seed=0)
+    assert again.stats["heuristic_cache_hit"] is True
+    assert again.stats.get("anytime_heuristic_cache_hit") in (True, None)
 
 
 def test_anytime_solutions_never_get_worse():
@@ -324,11 +335,11 @@ def test_an_interrupted_grid_build_raises_and_caches_nothing():
     from ompl_terrain.planners.grid_search import HeuristicInterrupted
 
     terrain, _, goal = cliff_map()
-    cache = HeuristicCache()
     with pytest.raises(HeuristicInterrupted, match="time limit"):
-        cache.get("momentum", terrain, V, goal, 2.0, should_stop=lambda: True)
-    assert len(cache) == 0
-    grid = cache.get("momentum", terrain, V, goal, 2.0)
+        cached_heuristic_grid("momentum", terrain, V, goal, 2.0, should_stop=lambda: True)
+    assert len(terrain.grid_cache) == 0
+    grid, hit = cached_heuristic_grid("momentum", terrain, V, goal, 2.0)
+    assert not hit
     np.testing.assert_array_equal(grid, build_heuristic_grid("momentum", terrain, V, goal, 2.0))
 
 

@@ -23,14 +23,14 @@ LISTEN = textwrap.dedent("""
 
     event.register("numba:compile", Listener())
     import ompl_terrain as ot
-    from ompl_terrain.precompile import _corridor
+    from ompl_terrain.planners.warmup import reversing_corridor
     from ompl_terrain.problem import TerrainProblem
     from ompl_terrain.vehicle.params import VehicleParams
 
     scenario = ot.load_scenario("smoke")
     for planner in ("hybrid_astar", "rrt", "kpiece"):
         scenario.plan(planner, seed=1, time_limit_s=2.0)
-    terrain, start, goal = _corridor()  # a reversing plan: stops, brakes, re-timing
+    terrain, start, goal = reversing_corridor()  # a reversing plan: stops, brakes, re-timing
     problem = TerrainProblem(terrain, VehicleParams(), start, goal,
                              goal_heading_tolerance_rad=0.35)
     r = ot.plan(problem, "hybrid_astar", time_limit_s=60.0, seed=0,

@@ -1,108 +1,56 @@
 """Analytic expansion (Dolgov et al.'s Hybrid-A*): a Reeds–Shepp shot from a search node to
 the goal, driven with the dynamic model and checked against the terrain.
 
-The curve comes from OMPL's ``ob.ReedsSheppStateSpace`` with the vehicle's turning radius at
-full steering. The 2.0.1 wheel does not expose a path's segments (``ReedsSheppPathType``
-has only its length), so :meth:`ReedsSheppShot.segments` samples the curve with
-``interpolate`` every ``sample_m`` metres and reads the segments back: the direction of
-travel from each step's displacement against the heading, the turn from its heading change.
-Each segment is then one manoeuvre of the search's model: full torque at steering +δ_max
-(left), 0 or −δ_max (right), forward or reverse, braking to rest first where the direction
-changes. A shot is accepted when every manoeuvre drives (no collision, stall or map edge)
-and it ends in the goal region.
+The curve is the shortest Reeds–Shepp curve at the vehicle's turning radius at full
+steering (:mod:`ompl_terrain.planners.reeds_shepp`, compiled; its lengths are OMPL's).
+Each piece is one manoeuvre of the search's model: full torque at steering +δ_max (left), 0
+or −δ_max (right), forward or reverse, braking to rest first where the direction changes. A
+shot is accepted when every manoeuvre drives (no collision, stall or map edge) and it ends in
+the goal region.
 """
 
 from __future__ import annotations
 
 import math
 
-import ompl.base as ob
-
+from ompl_terrain.planners import reeds_shepp
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
-from ompl_terrain.vehicle.kinematics import curvature_per_m, wrap_angle
+from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.params import VehicleParams
 
 Manoeuvre = tuple[int, int, float]
 """``(direction ±1, turn −1 / 0 / +1, arc length m)`` of one Reeds–Shepp segment."""
 
+_MIN_PIECE_M = 1e-9  # pieces shorter than this (a word's zero-length arc) are dropped
+
 
 class ReedsSheppShot:
-    """Reeds–Shepp curves of the vehicle's minimum turning radius over the map's extent."""
+    """Reeds–Shepp curves of the vehicle's minimum turning radius."""
 
-    def __init__(self, terrain: TerrainMap, vehicle: VehicleParams,
-                 sample_m: float = 0.1) -> None:
+    def __init__(self, terrain: TerrainMap, vehicle: VehicleParams) -> None:
         self.vehicle = vehicle
         self.radius_m = 1.0 / abs(curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
                                                   vehicle.max_steering_rad))
-        self.sample_m = float(sample_m)
-        self.space = ob.ReedsSheppStateSpace(self.radius_m)
-        rows, cols = terrain.shape
-        bounds = ob.RealVectorBounds(2)
-        bounds.setLow(0, 0.0)
-        bounds.setLow(1, 0.0)
-        bounds.setHigh(0, cols * terrain.resolution_m)
-        bounds.setHigh(1, rows * terrain.resolution_m)
-        self.space.setBounds(bounds)
-        self._from, self._to, self._at = (self.space.allocState() for _ in range(3))
 
     def segments(self, start: tuple[float, float, float], goal: tuple[float, float, float]
                  ) -> list[Manoeuvre]:
         """The shortest Reeds–Shepp curve from ``start`` to ``goal`` (x, y m; ψ rad) as
-        manoeuvres, read back from samples of the curve (see the module docstring). Samples
-        every ``sample_m``; the two sample steps around each change of segment are sampled
-        again 20 times finer, because a boundary misplaced by 0.1 m turns the heading by
-        0.05 rad, which a long straight after it turns into a metre off the goal."""
-        for state, (x, y, yaw) in ((self._from, start), (self._to, goal)):
-            state.setX(float(x))
-            state.setY(float(y))
-            state.setYaw(float(yaw))
-        total = self.space.distance(self._from, self._to)
-        n = max(2, math.ceil(total / self.sample_m))
-        coarse = self._labels(start, [k / n for k in range(1, n + 1)], total / n)
-        # Refine around each change of label, and any step whose heading change is not a
-        # whole turn: it holds a piece of another segment (a tiny one hides that way).
-        near_change = {k for k in range(1, n) if coarse[k][0] != coarse[k - 1][0]}
-        near_change |= {k - 1 for k in near_change}
-        near_change |= {k for k in range(n) if coarse[k][2] > 0.05}
-        pieces: list[tuple[tuple[int, int], float]] = []
-        for k in range(n):
-            if k not in near_change:
-                pieces.append(coarse[k][:2])
-                continue
-            t0 = k / n
-            fine = [t0 + (i + 1) / (20 * n) for i in range(20)]
-            pieces.extend(label[:2] for label in self._labels(
-                self._pose_at(t0) if k else start, fine, total / (20 * n)))
+        manoeuvres (consecutive pieces of one kind and direction merged)."""
+        n, kinds, lengths, _ = reeds_shepp.curve(float(start[0]), float(start[1]),
+                                                 float(start[2]), float(goal[0]),
+                                                 float(goal[1]), float(goal[2]), self.radius_m)
         out: list[list] = []
-        for (direction, turn), length in pieces:
+        for k in range(n):
+            length = float(lengths[k])
+            if abs(length) < _MIN_PIECE_M:
+                continue
+            direction, turn = (1 if length > 0.0 else -1), int(kinds[k])
             if out and out[-1][0] == direction and out[-1][1] == turn:
-                out[-1][2] += length
+                out[-1][2] += abs(length)
             else:
-                out.append([direction, turn, length])
+                out.append([direction, turn, abs(length)])
         return [(int(d), int(t), float(s)) for d, t, s in out]
-
-    def _pose_at(self, t: float) -> tuple[float, float, float]:
-        self.space.interpolate(self._from, self._to, t, self._at)
-        return self._at.getX(), self._at.getY(), self._at.getYaw()
-
-    def _labels(self, pose: tuple[float, float, float], ts: list[float], step: float
-                ) -> list[tuple[tuple[int, int], float, float]]:
-        """``((direction, turn), step, misfit)`` of each step from ``pose`` through the
-        curve's points at fractions ``ts``: the direction from the displacement against the
-        heading, the turn from the heading change (κ·s = Δψ at curvature ±1/r or 0), and how
-        far that change is from a whole turn (0 for a step within one segment)."""
-        out = []
-        px, py, pyaw = pose
-        for t in ts:
-            x, y, yaw = self._pose_at(t)
-            ahead = (x - px) * math.cos(pyaw) + (y - py) * math.sin(pyaw)
-            direction = 1 if ahead >= 0.0 else -1
-            turns = wrap_angle(yaw - pyaw) * self.radius_m / (direction * step)
-            turn = max(-1, min(1, round(turns)))
-            out.append(((direction, turn), step, abs(turns - turn)))
-            px, py, pyaw = x, y, yaw
-        return out
 
 
 def drive_shot(shot: ReedsSheppShot, terrain: TerrainMap,

@@ -248,54 +248,19 @@ def build_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
     return grid
 
 
-class HeuristicCache:
-    """Grids keyed by (map, vehicle, goal, tolerance, kind), kept by one planner object.
-
-    Re-planning from a new start, or repeated benchmark runs, reuse the grid; any change of
-    map content, vehicle, goal or tolerance is a different key.
-    """
-
-    def __init__(self, max_entries: int = 4, max_bytes: int = 512 * 2**20) -> None:
-        """Keep at most ``max_entries`` grids, and beyond the newest one at most
-        ``max_bytes`` in all (a momentum grid of a 2 km map is 350 MB), oldest out first."""
-        self.max_entries = max_entries
-        self.max_bytes = max_bytes
-        self._grids: dict[tuple, np.ndarray | None] = {}
-        self.hits = 0
-        self.misses = 0
-
-    def get(self, kind: str, terrain: TerrainMap, vehicle: VehicleParams,
-            goal_xy: tuple[float, float], goal_tolerance_m: float,
-            guidance_scale: float = 1.0, should_stop: Callable[[], bool] | None = None,
-            region: np.ndarray | None = None) -> np.ndarray | None:
-        """The cached grid, or a new one (:func:`build_heuristic_grid`; an interrupted build
-        raises :class:`~ompl_terrain.planners.grid_search.HeuristicInterrupted` and caches
-        nothing)."""
-        region_key = None if region is None else hashlib.blake2b(
-            np.packbits(region).tobytes(), digest_size=16).hexdigest()
-        key = (kind, terrain.fingerprint(), vehicle, round(goal_xy[0], 9),
-               round(goal_xy[1], 9), float(goal_tolerance_m), float(guidance_scale), region_key)
-        if key in self._grids:
-            self.hits += 1
-            return self._grids[key]
-        self.misses += 1
-        while len(self._grids) >= self.max_entries:
-            self._grids.pop(next(iter(self._grids)))
-        grid = build_heuristic_grid(kind, terrain, vehicle, goal_xy, goal_tolerance_m,
-                                    guidance_scale, should_stop, region)
-        while self._grids and self.nbytes + _nbytes(grid) > self.max_bytes:
-            self._grids.pop(next(iter(self._grids)))
-        self._grids[key] = grid
-        return grid
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes held by the cached grids."""
-        return sum(_nbytes(g) for g in self._grids.values())
-
-    def __len__(self) -> int:
-        return len(self._grids)
-
-
-def _nbytes(grid: np.ndarray | None) -> int:
-    return 0 if grid is None else int(grid.nbytes)
+def cached_heuristic_grid(kind: str, terrain: TerrainMap, vehicle: VehicleParams,
+                          goal_xy: tuple[float, float], goal_tolerance_m: float,
+                          guidance_scale: float = 1.0,
+                          should_stop: Callable[[], bool] | None = None,
+                          region: np.ndarray | None = None) -> tuple[np.ndarray | None, bool]:
+    """``(grid, hit)``: :func:`build_heuristic_grid`'s grid from the map's own cache
+    (``terrain.grid_cache``, shared by every planner and ``plan()`` call on that map object),
+    built and stored on a miss. The key is everything else the grid depends on: kind,
+    vehicle, goal, tolerance, guidance scale and region. An interrupted build raises
+    :class:`~ompl_terrain.planners.grid_search.HeuristicInterrupted` and stores nothing."""
+    region_key = None if region is None else hashlib.blake2b(
+        np.packbits(region).tobytes(), digest_size=16).hexdigest()
+    key = ("heuristic", kind, vehicle, round(goal_xy[0], 9), round(goal_xy[1], 9),
+           float(goal_tolerance_m), float(guidance_scale), region_key)
+    return terrain.grid_cache.get(key, lambda: build_heuristic_grid(
+        kind, terrain, vehicle, goal_xy, goal_tolerance_m, guidance_scale, should_stop, region))

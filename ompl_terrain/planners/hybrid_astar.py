@@ -27,7 +27,7 @@ from ompl_terrain.planners.grid_search import HeuristicInterrupted
 from ompl_terrain.planners.heuristics import (
     ADMISSIBLE_HEURISTICS,
     UNREACHABLE_GUIDANCE_S,
-    HeuristicCache,
+    cached_heuristic_grid,
 )
 from ompl_terrain.planners.momentum_grid import MOMENTUM_SPEED_NODES
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
@@ -80,7 +80,6 @@ class HybridAStar(ob.Planner):
         self._problem = problem
         self.config = SearchConfig()
         self.set_params(**params)
-        self._heuristics = HeuristicCache()
         self._stats: dict[str, Any] = {}
         self._search: HybridAStarSearch | None = None
         self.solutions: list[dict[str, Any]] = []
@@ -132,10 +131,10 @@ class HybridAStar(ob.Planner):
             corridor_s += time.perf_counter() - t
             t = time.perf_counter()
             try:
-                grid = self._heuristics.get(config.heuristic, problem.terrain,
-                                            problem.vehicle, problem.goal[:2],
-                                            problem.goal_tolerance_m, config.guidance_scale,
-                                            should_stop=lambda: bool(ptc()), region=region)
+                grid, hit = cached_heuristic_grid(
+                    config.heuristic, problem.terrain, problem.vehicle, problem.goal[:2],
+                    problem.goal_tolerance_m, config.guidance_scale,
+                    should_stop=lambda: bool(ptc()), region=region)
             except HeuristicInterrupted as exc:
                 self._stats.update({"heuristic_time_s": grid_s + time.perf_counter() - t,
                                     "corridor_time_s": corridor_s,
@@ -144,7 +143,7 @@ class HybridAStar(ob.Planner):
             grid_s += time.perf_counter() - t
             self._stats.update({
                 "heuristic_time_s": grid_s, "corridor_time_s": corridor_s,
-                "heuristic_cache_hits": self._heuristics.hits,
+                "heuristic_cache_hit": hit,
                 "corridor_half_width_m": half_width_m, "corridor_widened": widened,
                 "corridor_cell_share": 1.0 if region is None else float(region.mean())})
             if region is not None and not _reaches(grid, problem.terrain, sx, sy):
@@ -214,10 +213,11 @@ class HybridAStar(ob.Planner):
                 raise HeuristicInterrupted(
                     f"the {config.anytime_heuristic} grid would take {grid_mb:.0f} MB, more "
                     f"than anytime_memory_mb = {config.anytime_memory_mb:g}")
-            grid = self._heuristics.get(config.anytime_heuristic, problem.terrain,
-                                        problem.vehicle, problem.goal[:2],
-                                        problem.goal_tolerance_m, config.guidance_scale,
-                                        should_stop=lambda: bool(ptc()), region=self._region)
+            grid, hit = cached_heuristic_grid(
+                config.anytime_heuristic, problem.terrain, problem.vehicle, problem.goal[:2],
+                problem.goal_tolerance_m, config.guidance_scale,
+                should_stop=lambda: bool(ptc()), region=self._region)
+            first_stats["anytime_heuristic_cache_hit"] = hit
         except HeuristicInterrupted as exc:
             grid = None  # no time or memory left to improve: the first path stands
             first_stats["anytime_stopped"] = str(exc)

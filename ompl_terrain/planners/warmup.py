@@ -3,48 +3,73 @@
 numba compiles a kernel on its first call: about 15 s for the search in a cold process, about
 1 s from the on-disk cache. OMPL times a planner's ``solve`` against the limit but not its
 ``setup``, so :meth:`HybridAStar.setup <ompl_terrain.planners.hybrid_astar.HybridAStar.setup>`
-calls :func:`warm_up`, which runs every kernel the configured search will run on a tiny flat
-map. Once they are compiled it costs about a millisecond.
+calls :func:`warm_up`, which runs the configured search on a tiny map whose path must stop
+and reverse, so that every kernel a ``solve`` can reach (arcs, braking, stops, the analytic
+shot, each heuristic grid, the chain's re-drive and the re-timing) is compiled outside the
+limit. Once they are compiled it costs a few milliseconds.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ompl_terrain.planners.corridor import coarse_route
 from ompl_terrain.planners.heuristics import build_heuristic_grid
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, retime
-from ompl_terrain.terrain.synthetic import flat
+from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.params import VehicleParams
 
+REPLAY_STEP_S = 0.1
+"""Re-timing's propagation step in the warm-up (s); any finite step compiles the same code."""
+
+
+def reversing_corridor() -> tuple[TerrainMap, tuple[float, float, float],
+                                  tuple[float, float, float]]:
+    """A 40 m x 14 m map with a corridor 5 m wide on a gentle slope, and a start and goal
+    (local m, rad) with the goal behind the start facing back: the path must stop and reverse
+    (a three-point turn). A goal heading tolerance of about 0.35 rad makes it so."""
+    obstacle = np.ones((14, 40), dtype=bool)
+    obstacle[2:7, :] = False
+    x = (np.arange(40) + 0.5)[None, :] * np.ones((14, 1))
+    terrain = TerrainMap(0.02 * x, obstacle, np.ones(obstacle.shape, bool), 1.0,
+                         name="compile-corridor")
+    return terrain, (20.0, 4.5, 0.0), (14.0, 4.5, math.pi)
+
 
 def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
-    """Plan 9 m across a 16 m flat map with ``config`` (and, for the anytime mode, with the
-    heuristic its improvements use), re-timing the path as ``solve`` does. Returns each
-    query's outcome (``"exact"`` unless the vehicle cannot drive on flat ground at all)."""
-    terrain = flat(width_m=16.0, height_m=16.0)
-    start, goal, tolerance_m = (3.0, 8.0, 0.0), (12.0, 8.0), 2.0
+    """Run ``config``'s search (and, for the anytime mode, the one its improvements use)
+    through the reversing corridor, chaining and re-timing the path as ``solve`` does.
+    Returns each query's outcome (``"exact"`` unless the vehicle cannot make the turn)."""
+    terrain, start, goal = reversing_corridor()
+    tolerance_m = 2.0
     heuristics = {config.heuristic} | ({config.anytime_heuristic} if config.anytime else set())
     outcomes = []
     for heuristic in sorted(heuristics):
-        grid = build_heuristic_grid(heuristic, terrain, vehicle, goal, tolerance_m,
+        grid = build_heuristic_grid(heuristic, terrain, vehicle, goal[:2], tolerance_m,
                                     config.guidance_scale)
-        search = HybridAStarSearch(terrain, vehicle, start, goal, goal_tolerance_m=tolerance_m,
-                                   config=config, heuristic_grid=grid)
+        search = HybridAStarSearch(terrain, vehicle, start, goal[:2],
+                                   goal_tolerance_m=tolerance_m, goal_yaw_rad=goal[2],
+                                   goal_yaw_tolerance_rad=0.35, config=config,
+                                   heuristic_grid=grid)
         outcome = search.run()
         if outcome.status == "exact" and config.retime:
+            retime(terrain, vehicle, start, outcome, REPLAY_STEP_S)
             retime(terrain, vehicle, start, outcome, math.inf)
         outcomes.append(outcome.status)
     # The corridor's coarse route (used on large maps only).
-    coarse_route(terrain, vehicle, start[:2], goal, config.corridor_cell_m)
-    # A straight plan on flat ground never brakes for an arc's speed cap: compile the braking
-    # the path's chain and its re-timing call, and the cap, here too.
+    coarse_route(terrain, vehicle, start[:2], goal[:2], config.corridor_cell_m)
+    # Kernels a path on this map may not reach (a stop is certain here; braking for an arc's
+    # speed cap is not): compile them directly.
     elev, obst, valid, res = terrain.grids()
     p = vehicle.as_array()
-    dynamics.simulate_brake(elev, obst, valid, res, p, 3.0, 8.0, 0.0, 3.0, 1, 0.0,
+    dynamics.simulate_brake(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 1, 0.0,
                             config.substep_m, 1.0)
+    dynamics.simulate_stop(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 1, 0.0,
+                           config.substep_m)
     dynamics.arc_speed_cap_of(p, 1, vehicle.max_steering_rad)
-    dynamics.time_to_drive(elev, obst, valid, res, p, 3.0, 8.0, 0.0, 3.0, 0.0, -1.0, 0.0,
+    dynamics.time_to_drive(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 0.0, -1.0, 0.0,
                            math.inf, 0.1, 1.0)
     return outcomes

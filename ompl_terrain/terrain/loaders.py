@@ -16,8 +16,6 @@ from typing import Any
 
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.terrain.points import load_points
-from ompl_terrain.terrain.raster import load_geotiff
 
 RASTER_EXTENSIONS = (".tif", ".tiff")
 POINT_EXTENSIONS = (".xyz", ".txt", ".csv", ".las", ".laz")
@@ -40,12 +38,17 @@ def load_terrain(source: str | os.PathLike[str], *, dsm: Any = None,
     Rasters: ``dsm`` is a DSM path or None; options as for ``load_geotiff`` (metres).
     Point files: ``dsm`` is None (= True) or a bool; options as for ``load_points``.
     """
+    # The readers are imported here, not above: rasterio and scipy's interpolation take
+    # about a second to import, and a synthetic map needs neither.
     path = Path(source)
     ext = path.suffix.lower()
     if ext in RASTER_EXTENSIONS:
+        from ompl_terrain.terrain.raster import load_geotiff
+
         _check_options(load_geotiff, options, path)
         return load_geotiff(path, dsm, **options)
     if ext in POINT_EXTENSIONS:
+        from ompl_terrain.terrain.points import load_points
         if dsm is not None and not isinstance(dsm, bool):
             raise TerrainError(f"{path}: a point file builds its own DSM; pass dsm=True/False, "
                                f"not {dsm!r}")

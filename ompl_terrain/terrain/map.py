@@ -12,6 +12,7 @@ from affine import Affine
 
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain import queries
+from ompl_terrain.terrain.grid_cache import GridCache
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,9 +39,18 @@ class TerrainMap:
     crs: Any = None
     surface_m: np.ndarray | None = None
     name: str = "terrain"
-    _fingerprint: list[str] = field(default_factory=list, repr=False, compare=False)
-    _clearance: list[np.ndarray] = field(default_factory=list, repr=False, compare=False)
-    _gradient_bounds: dict = field(default_factory=dict, repr=False, compare=False)
+    # Derived data, computed once per map (a map never changes). init=False: a map made with
+    # dataclasses.replace gets its own, not the original's.
+    grid_cache: GridCache = field(default_factory=GridCache, init=False, repr=False,
+                                  compare=False)
+    """Grids derived from this map by the planners (heuristic grids), shared by every
+    planner and ``plan()`` call on it, within a byte budget (``grid_cache.max_bytes``)."""
+    _fingerprint: list[str] = field(default_factory=list, init=False, repr=False,
+                                    compare=False)
+    _clearance: list[np.ndarray] = field(default_factory=list, init=False, repr=False,
+                                         compare=False)
+    _gradient_bounds: dict = field(default_factory=dict, init=False, repr=False,
+                                   compare=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):

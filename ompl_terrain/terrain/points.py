@@ -25,8 +25,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import LinearNDInterpolator
-from scipy.spatial import Delaunay, QhullError
 
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain.budget import check_cells
@@ -158,6 +156,10 @@ def grid_tin(x: np.ndarray, y: np.ndarray, z: np.ndarray, resolution_m: float,
                            np.asarray(z, float))
     if len(lx) < 3:
         raise TerrainError(f"need at least 3 distinct ground points to triangulate, got {len(lx)}")
+    # Imported here: scipy.interpolate takes half a second, and only point files need it.
+    from scipy.interpolate import LinearNDInterpolator
+    from scipy.spatial import Delaunay, QhullError
+
     try:
         tri = Delaunay(np.column_stack([lx, ly]))
     except QhullError as exc:

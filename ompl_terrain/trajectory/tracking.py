@@ -23,6 +23,8 @@ from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.vehicle import dynamics
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
+# ... and within this when it came to rest by stalling on a climb it cannot hold (see _drive)
+_STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
 _WINDOW = 40  # points searched ahead for the nearest one (monotone progress)
 
@@ -30,7 +32,7 @@ REACHED, SIMULATOR_STOPPED, LOST, TIMED_OUT = 0, 1, 2, 3
 
 # Indices of the controller's settings vector.
 (K_DT, K_LOOK_MIN, K_LOOK_S, K_GAIN, K_T_MAX, K_DRIVE_N, K_BRAKE_N, K_MASS, K_G, K_DRAG,
- K_CRR, K_WHEELBASE, K_LR, K_DELTA_MAX, K_BRAKE_DECEL) = range(15)
+ K_CRR, K_WHEELBASE, K_LR, K_DELTA_MAX, K_BRAKE_DECEL, K_HEADING_GAIN) = range(16)
 
 
 @dataclass
@@ -57,7 +59,8 @@ class TrackingReport:
 
 
 def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
-          lookahead_s: float = 0.4, speed_gain_per_m_s: float = 0.5) -> TrackingReport:
+          lookahead_s: float = 0.4, speed_gain_per_m_s: float = 0.5,
+          heading_gain: float = 1.0) -> TrackingReport:
     """Drive ``pieces`` (each with ``xy``, ``s_m``, ``direction``, ``speed_m_s``,
     ``accel_m_s2``, ``tan_pitch``: :class:`ompl_terrain.trajectory.TrajectoryPiece`) from the
     problem's start until the goal region, a failure, or 1.5x the trajectory's time + 20 s."""
@@ -71,7 +74,7 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
                      vehicle.gravity_m_s2, vehicle.drag_kg_per_m,
                      vehicle.rolling_resistance_m / vehicle.wheel_radius_m, vehicle.wheelbase_m,
                      vehicle.rear_to_cg_m, vehicle.max_steering_rad,
-                     vehicle.braking_decel_m_s2])
+                     vehicle.braking_decel_m_s2, heading_gain])
     gx, gy, gyaw = problem.goal
     tol = problem.goal_heading_tolerance_rad
     goal = np.array([gx, gy, problem.goal_tolerance_m, gyaw if gyaw is not None else 0.0,
@@ -196,6 +199,14 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         heading = yaw if d > 0 else yaw + math.pi
         alpha = math.atan2(ty - y, tx - x) - heading
         kappa_travel = 2.0 * math.sin(alpha) / look
+        # Plus a heading term (as Stanley's controller has; Hoffmann et al., ACC 2007): pure
+        # pursuit alone lags the path's heading by a degree or two at the end of a piece,
+        # and at a cusp with 10 cm of clearance that puts a corner of the body in a wall.
+        px = xy[idx + 1, 0] - xy[idx, 0]
+        py = xy[idx + 1, 1] - xy[idx, 1]
+        heading_error = math.atan2(py, px) - heading
+        heading_error -= 2.0 * math.pi * math.floor((heading_error + math.pi) / (2.0 * math.pi))
+        kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
         steer = steering_for_curvature(ctrl[K_WHEELBASE], ctrl[K_LR], kappa_travel * d)
         steer = max(-ctrl[K_DELTA_MAX], min(ctrl[K_DELTA_MAX], steer))
         # Speed: the profile a little ahead (so a piece's start, at rest, asks to move).
@@ -213,7 +224,13 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         u = force / ctrl[K_DRIVE_N] if force >= 0.0 else force / ctrl[K_BRAKE_N]
         u += ctrl[K_GAIN] * (v_ref - abs(v))
         u_hold = slope_force / ctrl[K_DRIVE_N]  # the drive that holds the speed (no drag)
-        if 0.0 <= u < u_hold:
+        if u_hold >= 1.0 and u < 1.0 and v_ref > 0.5 * abs(v):
+            # A climb steeper than the full drive holds (the plan crosses it on momentum, at
+            # full torque): gravity slows the vehicle faster than any profile asks, so
+            # braking for a small dip in the profile would stop it short of the crest or
+            # the cusp. Full drive, as planned; the cusp's own stop still brakes on time.
+            u = 1.0
+        elif 0.0 <= u < u_hold:
             # Too little drive to keep rolling (it would stall under a drive command):
             # hold the speed if it is wanted, else brake for the slower one.
             u = u_hold + 0.05 if v_ref >= abs(v) else -0.2
@@ -250,5 +267,13 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         t += dt
         out[n] = (t, x, y, yaw, v, err)
         n += 1
+        if failed and st == dynamics.STALL and not last and remaining < _STALLED_AT_CUSP_M:
+            # At rest within reach of a cusp on a climb steeper than the drive holds (the
+            # plan reaches such a cusp on momentum and stops there): that is the stop the
+            # cusp asks for, so the next piece starts from here.
+            v = 0.0
+            k += 1
+            idx = offsets[k]
+            continue
         if failed:
             return SIMULATOR_STOPPED, st, n, t
