@@ -105,8 +105,8 @@ def _out_dir(arg: str | None, scenario_name: str, command: str) -> Path:
     return out
 
 
-PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.csv", "profile.png", "path.png",
-                "trajectory.csv", "trajectory_ros.json")
+PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.gpkg", "path.csv", "profile.png",
+                "path.png", "trajectory.csv", "trajectory_ros.json")
 """The files ``plan`` writes: each run replaces the whole set (a run without a path leaves
 no path files of an earlier run behind)."""
 
@@ -175,22 +175,21 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> lis
 
 
 def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
-    from ompl_terrain.export import (
-        write_csv,
-        write_geojson,
-        write_json,
-        write_ros_path,
-        write_trajectory_csv,
-    )
+    from ompl_terrain.export import write_csv, write_json, write_ros_path, write_trajectory_csv
     from ompl_terrain.figures import path_figure, profile_figure
+    from ompl_terrain.gis_export import crs_summary, write_geojson, write_geopackage
 
     terrain = scenario.terrain()
     written = [write_json({"scenario": scenario.name, "variant": case.variant,
+                           "coordinates": crs_summary(terrain),
                            "result": result.to_dict(include_path=False)},
                           out / "summary.json")]
     if result.x is not None:
-        written.append(write_geojson(result, terrain, out / "path.geojson"))
-        written.append(write_csv(result, out / "path.csv"))
+        if terrain.crs is not None:  # RFC 7946 is WGS84: a map without a CRS has no place
+            written.append(write_geojson(result, terrain, out / "path.geojson"))
+        written.append(write_geopackage(result, terrain, out / "path.gpkg", case.start,
+                                        case.goal))
+        written.append(write_csv(result, terrain, out / "path.csv"))
         profile_figure(result, path=out / "profile.png")
         written.append(out / "profile.png")
     if result.trajectory is not None and len(result.trajectory.t):

@@ -1,4 +1,5 @@
-"""Writing plan results: GeoJSON in the map's CRS, CSV, and a JSON summary.
+"""Writing plan results: CSV, the ROS-shaped trajectory and the JSON summary (the GIS
+formats are in :mod:`ompl_terrain.gis_export`).
 
 Nothing half-written: every file goes to a temporary name beside its target and is renamed
 into place once complete.
@@ -17,7 +18,12 @@ from typing import IO, Any
 from ompl_terrain.result import PlanResult, _jsonable
 from ompl_terrain.terrain.map import TerrainMap
 
-CSV_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "yaw_rad", "v_m_s", "steer_rad", "torque_cmd")
+CSV_COLUMNS = ("t_s", "x_local_m", "y_local_m", "easting_m", "northing_m", "z_m", "yaw_rad",
+               "v_m_s", "steer_rad", "drive_command")
+"""Columns of ``path.csv``: time; local metres (from the map's south-west corner) and map
+coordinates (the map's CRS, or local metres again for a map without one); elevation;
+heading; signed speed (< 0 in reverse); steering angle; the drive (torque) command as a
+fraction of the maximum, −1..1 (negative: braking or driving backwards)."""
 
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[str]], None]) -> Path:
@@ -34,65 +40,9 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[str]], None])
     return target
 
 
-def path_geojson(result: PlanResult, terrain: TerrainMap) -> dict[str, Any]:
-    """The re-simulated path as a GeoJSON FeatureCollection in the map's CRS.
-
-    One LineString feature (the path, with the run's summary as properties) and one Point
-    feature per vertex with ``t_s``, ``v_m_s``, ``z_m``, ``yaw_deg``, ``steer_deg`` and
-    ``torque_cmd``. Coordinates are world metres (map CRS); QGIS opens it as is.
-    """
-    if result.x is None:
-        raise ValueError(f"{result.planner}: no path to export ({result.reason})")
-    xw = result.x + terrain.origin_x_m
-    yw = result.y + terrain.origin_y_m
-    coords = [[float(a), float(b), float(c)] for a, b, c in zip(xw, yw, result.z, strict=True)]
-    summary = {k: v for k, v in result.to_dict(include_path=False).items() if k != "stats"}
-    features: list[dict[str, Any]] = [{
-        "type": "Feature",
-        "geometry": {"type": "LineString", "coordinates": coords},
-        "properties": {"kind": "path", **summary},
-    }]
-    for i, c in enumerate(coords):
-        features.append({
-            "type": "Feature",
-            "geometry": {"type": "Point", "coordinates": c},
-            "properties": {
-                "kind": "vertex", "index": i, "t_s": float(result.t[i]),
-                "v_m_s": float(result.v[i]), "z_m": float(result.z[i]),
-                "yaw_deg": math.degrees(float(result.yaw[i])),
-                "steer_deg": math.degrees(float(result.steer[i])),
-                "torque_cmd": float(result.torque[i]),
-            },
-        })
-    traj = result.trajectory
-    if traj is not None and len(traj.x) > 1:
-        features.append({
-            "type": "Feature",
-            "geometry": {"type": "LineString", "coordinates": [
-                [float(a + terrain.origin_x_m), float(b + terrain.origin_y_m), float(c)]
-                for a, b, c in zip(traj.x, traj.y, traj.z, strict=True)]},
-            "properties": {"kind": "trajectory", "travel_time_s": traj.travel_time_s,
-                           "passed": traj.passed,
-                           "t_s": [float(t) for t in traj.t],
-                           "v_m_s": [float(v) for v in traj.v]},
-        })
-    out: dict[str, Any] = {"type": "FeatureCollection", "features": features}
-    if terrain.crs is not None:
-        # RFC 7946 drops "crs", but QGIS and GDAL still read this named-CRS member.
-        epsg = terrain.epsg
-        name = f"urn:ogc:def:crs:EPSG::{epsg}" if epsg else str(terrain.crs)
-        out["crs"] = {"type": "name", "properties": {"name": name}}
-    return out
-
-
-def write_geojson(result: PlanResult, terrain: TerrainMap, path: str | os.PathLike[str]) -> Path:
-    """Write :func:`path_geojson` to ``path``."""
-    data = path_geojson(result, terrain)
-    return atomic_write(path, lambda fh: json.dump(data, fh))
-
-
-def write_csv(result: PlanResult, path: str | os.PathLike[str]) -> Path:
-    """Write the path as CSV with the columns of ``CSV_COLUMNS`` (local metres, SI units)."""
+def write_csv(result: PlanResult, terrain: TerrainMap, path: str | os.PathLike[str]) -> Path:
+    """Write the re-simulated path as CSV with the columns of :data:`CSV_COLUMNS`: local and
+    map coordinates (the map's CRS: local + the map's origin), SI units."""
     arr = result.path_array()
     if arr is None:
         raise ValueError(f"{result.planner}: no path to export ({result.reason})")
@@ -100,8 +50,10 @@ def write_csv(result: PlanResult, path: str | os.PathLike[str]) -> Path:
     def write(fh: IO[str]) -> None:
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
-        for row in arr:
-            w.writerow([f"{v:.6f}" for v in row])
+        for t, x, y, z, yaw, v, steer, u in arr:
+            w.writerow([f"{t:.6f}", f"{x:.6f}", f"{y:.6f}", f"{x + terrain.origin_x_m:.6f}",
+                        f"{y + terrain.origin_y_m:.6f}", f"{z:.6f}", f"{yaw:.6f}",
+                        f"{v:.6f}", f"{steer:.6f}", f"{u:.6f}"])
 
     return atomic_write(path, write)
 

@@ -130,7 +130,7 @@ def test_ctrl_c_writes_the_best_path_so_far_and_exits_130(tmp_path):
     summary = json.loads((out / "summary.json").read_text())["result"]
     assert summary["stats"]["interrupted"] is True
     if summary["status"] == "exact":  # (a machine too busy to find one in 12 s writes none)
-        assert (out / "path.csv").exists() and (out / "path.geojson").exists()
+        assert (out / "path.csv").exists() and (out / "path.gpkg").exists()
         assert summary["stats"]["improving"] is False
         assert summary["stats"]["anytime_complete"] is False
 

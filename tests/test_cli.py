@@ -24,7 +24,8 @@ from ompl_terrain.export import CSV_COLUMNS
 from ompl_terrain.scenario import bundled_dir, load_scenario
 from ompl_terrain.terrain.raster import load_geotiff
 
-PLAN_FILES = ("path.geojson", "path.csv", "summary.json", "path.png", "profile.png")
+PLAN_FILES = ("path.gpkg", "path.csv", "summary.json", "path.png", "profile.png")
+"""What ``plan`` writes on a map without a CRS (a map in a CRS adds ``path.geojson``)."""
 SMOKE_PLANNERS = ("hybrid_astar", "rrt", "kpiece", "est")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -101,43 +102,40 @@ def test_plan_smoke_exit_and_summary(smoke_plan):
         assert name in text
 
 
-def test_plan_smoke_geojson(smoke_plan):
+def test_plan_smoke_geopackage_in_the_local_frame(smoke_plan):
+    import pyogrio
+    import shapely
+
     _, out = smoke_plan
     terrain = load_scenario("smoke").terrain()
     assert terrain.crs is None and (terrain.origin_x_m, terrain.origin_y_m) == (0.0, 0.0)
-    xmin, ymin, xmax, ymax = terrain.bounds_world
-    data = strict_json((out / "path.geojson").read_text())
-    assert data["type"] == "FeatureCollection"
-    assert "crs" not in data  # the map has no CRS
-    line, *rest = data["features"]
-    points = [f for f in rest if f["properties"]["kind"] == "vertex"]
-    (trajectory,) = [f for f in rest if f["properties"]["kind"] == "trajectory"]
-    assert trajectory["geometry"]["type"] == "LineString"
-    traj = np.array(trajectory["geometry"]["coordinates"])
-    assert traj[0, :2] == pytest.approx([8.0, 30.0])
-    assert traj[:, 2] == pytest.approx([terrain.elevation_at(x, y) for x, y in traj[:, :2]],
+    # No CRS: no RFC 7946 GeoJSON (it would be read as degrees near 0 N, 0 E).
+    assert not (out / "path.geojson").exists()
+    layers = dict(pyogrio.list_layers(out / "path.gpkg"))
+    assert layers == {"path": "LineString Z", "trajectory": "Point Z", "start_goal": "Point Z"}
+    info = pyogrio.read_info(out / "path.gpkg", layer="path")
+    assert "LOCAL_CS" in info["crs"] or "ENGCRS" in info["crs"], info["crs"]
+    meta, _, geometry, fields = pyogrio.raw.read(out / "path.gpkg", layer="path")
+    line = np.array(shapely.from_wkb(geometry[0]).coords)
+    assert line.shape[1] == 3 and len(line) >= 10
+    assert line[0, :2] == pytest.approx([8.0, 30.0])
+    assert np.hypot(line[-1, 0] - 52.0, line[-1, 1] - 30.0) <= 2.0 + 1e-6
+    assert line[:, 2] == pytest.approx([terrain.elevation_at(x, y) for x, y in line[:, :2]],
                                        abs=1e-6)
-    assert len(trajectory["properties"]["t_s"]) == len(traj)
-    assert line["geometry"]["type"] == "LineString"
-    assert line["properties"]["kind"] == "path"
-    assert line["properties"]["status"] == "exact"
-    coords = np.array(line["geometry"]["coordinates"])
-    assert coords.ndim == 2 and coords.shape[1] == 3 and len(coords) >= 10
-    assert len(points) == len(coords)
-    for pt, c in zip(points, coords, strict=True):
-        assert pt["geometry"]["type"] == "Point"
-        assert pt["geometry"]["coordinates"] == pytest.approx(list(c))
-        for key in ("t_s", "v_m_s", "z_m", "yaw_deg", "steer_deg", "torque_cmd"):
-            assert key in pt["properties"], key
-    assert np.all((coords[:, 0] >= xmin) & (coords[:, 0] <= xmax))
-    assert np.all((coords[:, 1] >= ymin) & (coords[:, 1] <= ymax))
-    t = np.array([p["properties"]["t_s"] for p in points])
+    assert list(meta["fields"]) == ["planner", "status", "travel_time_s", "length_2d_m"]
+    assert fields[1][0] == "exact"
+    _, _, points, traj_fields = pyogrio.raw.read(out / "path.gpkg", layer="trajectory")
+    traj = np.array([shapely.from_wkb(g).coords[0] for g in points])
+    assert traj[0, :2] == pytest.approx([8.0, 30.0])
+    t = np.asarray(traj_fields[0])
     assert t[0] == 0.0 and np.all(np.diff(t) > 0)
-    z = np.array([p["properties"]["z_m"] for p in points])
-    assert z == pytest.approx(coords[:, 2])
-    assert z == pytest.approx([terrain.elevation_at(x, y) for x, y in coords[:, :2]], abs=1e-6)
-    assert coords[0, :2] == pytest.approx([8.0, 30.0])
-    assert np.hypot(coords[-1, 0] - 52.0, coords[-1, 1] - 30.0) <= 2.0 + 1e-6
+    _, _, ends, end_fields = pyogrio.raw.read(out / "path.gpkg", layer="start_goal")
+    assert list(end_fields[0]) == ["start", "goal"]
+    assert shapely.from_wkb(ends[1]).coords[0][:2] == pytest.approx((52.0, 30.0))
+    summary = strict_json((out / "summary.json").read_text())
+    coords = summary["coordinates"]
+    assert coords["has_map_crs"] is False and coords["epsg"] is None
+    assert coords["local_origin_m"] == [0.0, 0.0] and "ENGCRS" in coords["wkt"]
 
 
 def test_plan_smoke_csv(smoke_plan):
@@ -145,17 +143,16 @@ def test_plan_smoke_csv(smoke_plan):
     with open(out / "path.csv", newline="") as fh:
         rows = list(csv.reader(fh))
     assert rows[0] == list(CSV_COLUMNS)
-    assert rows[0] == ["t_s", "x_m", "y_m", "z_m", "yaw_rad", "v_m_s", "steer_rad",
-                       "torque_cmd"]
+    assert rows[0] == ["t_s", "x_local_m", "y_local_m", "easting_m", "northing_m", "z_m",
+                       "yaw_rad", "v_m_s", "steer_rad", "drive_command"]
     arr = np.array(rows[1:], dtype=float)
-    assert arr.shape[1] == 8 and len(arr) >= 10
+    assert arr.shape[1] == 10 and len(arr) >= 10
     t, x, y = arr[:, 0], arr[:, 1], arr[:, 2]
     assert t[0] == 0.0 and np.all(np.diff(t) > 0), "times must strictly increase"
     assert (x[0], y[0]) == pytest.approx((8.0, 30.0))
-    assert np.all(np.abs(arr[:, 7]) <= 1.0)
-    assert np.all(np.abs(arr[:, 6]) <= np.radians(40.0) + 1e-6)
-    geo = strict_json((out / "path.geojson").read_text())
-    assert sum(f["properties"]["kind"] == "vertex" for f in geo["features"]) == len(arr)
+    assert arr[:, 3:5] == pytest.approx(arr[:, 1:3])  # no CRS: map coordinates are local
+    assert np.all(np.abs(arr[:, 9]) <= 1.0)
+    assert np.all(np.abs(arr[:, 8]) <= np.radians(40.0) + 1e-6)
     summary = strict_json((out / "summary.json").read_text())
     assert t[-1] == pytest.approx(summary["result"]["resim_travel_time_s"], abs=1e-5)
 
@@ -203,22 +200,76 @@ UTM_PLAN = """\
 """
 
 
-def test_plan_geojson_in_map_crs(tmp_path, capsys):
-    write_tif(tmp_path / "dtm.tif", ground(60, 60))
+def bumpy(rows: int = 60, cols: int = 60) -> np.ndarray:
+    """Rolling ground (north-up file rows): curved enough that a misplaced vertex samples
+    a different elevation."""
+    jj, ii = np.meshgrid(np.arange(cols, dtype=float), np.arange(rows, dtype=float))
+    return 100.0 + 1.5 * np.sin(jj / 6.0) * np.cos(ii / 8.0)
+
+
+def _dtm_bilinear(tif: Path, easting: np.ndarray, northing: np.ndarray) -> np.ndarray:
+    """The DTM's elevation at map coordinates, bilinear between cell centres, read straight
+    from the GeoTIFF with rasterio (not through the project's loader)."""
+    import rasterio
+    from scipy.interpolate import RegularGridInterpolator
+
+    with rasterio.open(tif) as ds:
+        z = ds.read(1)
+        t = ds.transform
+    cx = t.c + (np.arange(z.shape[1]) + 0.5) * t.a
+    cy = t.f + (np.arange(z.shape[0]) + 0.5) * t.e  # decreasing (north-up)
+    f = RegularGridInterpolator((cy[::-1], cx), z[::-1], bounds_error=True)
+    return f(np.column_stack([northing, easting]))
+
+
+def test_plan_outputs_in_map_crs_place_the_path_on_the_dtm(tmp_path, capsys):
+    """RFC 7946 GeoJSON (WGS84 lon/lat) and a GeoPackage in EPSG:32633: every vertex,
+    transformed back to the map CRS, samples the DTM within 1 cm of its elevation."""
+    import geojson
+    import pyogrio
+    import shapely
+    from pyproj import Transformer
+
+    tif = write_tif(tmp_path / "dtm.tif", bumpy())
     scn = write(tmp_path / "utm.toml", UTM_PLAN)
     out = tmp_path / "out"
     assert cli.main(["plan", str(scn), "--out", str(out)]) == 0
     assert "exact" in capsys.readouterr().out
-    data = strict_json((out / "path.geojson").read_text())
-    assert data["crs"]["properties"]["name"] == "urn:ogc:def:crs:EPSG::32633"
-    coords = np.array(data["features"][0]["geometry"]["coordinates"])
-    assert np.all((coords[:, 0] >= X0) & (coords[:, 0] <= X0 + 60.0))
-    assert np.all((coords[:, 1] >= Y0) & (coords[:, 1] <= Y0 + 60.0))
-    assert coords[0, :2] == pytest.approx([X0 + 10.0, Y0 + 30.0])
-    assert np.hypot(coords[-1, 0] - (X0 + 50.0), coords[-1, 1] - (Y0 + 30.0)) <= 2.0 + 1e-6
-    arr = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)  # local metres
-    assert arr[:, 1:3] + [X0, Y0] == pytest.approx(coords[:, :2])
-    for name in PLAN_FILES:
+    text = (out / "path.geojson").read_text()
+    data = strict_json(text)
+    assert geojson.loads(text).is_valid, geojson.loads(text).errors()
+    assert "crs" not in data  # RFC 7946 section 4: always WGS84, no crs member
+    kinds = [f["properties"]["kind"] for f in data["features"]]
+    assert kinds == ["path", "trajectory"]
+    assert {f["geometry"]["type"] for f in data["features"]} == {"LineString"}
+    path = data["features"][0]
+    lonlat = np.array(path["geometry"]["coordinates"])
+    assert np.all((14.9 < lonlat[:, 0]) & (lonlat[:, 0] < 15.1))  # UTM 33N's meridian, 15 E
+    assert np.all((49.2 < lonlat[:, 1]) & (lonlat[:, 1] < 49.4))
+    to_utm = Transformer.from_crs("EPSG:4326", "EPSG:32633", always_xy=True)
+    e, n = to_utm.transform(lonlat[:, 0], lonlat[:, 1])
+    assert e[0] == pytest.approx(X0 + 10.0, abs=1e-3) and n[0] == pytest.approx(Y0 + 30.0,
+                                                                                abs=1e-3)
+    assert np.hypot(e[-1] - (X0 + 50.0), n[-1] - (Y0 + 30.0)) <= 2.0 + 1e-3
+    assert lonlat[:, 2] == pytest.approx(_dtm_bilinear(tif, e, n), abs=0.01)
+    props = path["properties"]
+    n_vertices = len(lonlat)
+    for key in ("t_s", "v_m_s", "direction", "z_m", "yaw_deg", "steer_deg", "drive_command"):
+        assert len(props[key]) == n_vertices, key
+    assert set(props["direction"]) <= {-1, 0, 1}
+    arr = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
+    assert arr[:, 3] == pytest.approx(e, abs=1e-3) and arr[:, 4] == pytest.approx(n, abs=1e-3)
+    assert arr[:, 1:3] + [X0, Y0] == pytest.approx(arr[:, 3:5])
+    # The GeoPackage, in the map's own CRS.
+    assert pyogrio.read_info(out / "path.gpkg", layer="path")["crs"] == "EPSG:32633"
+    _, _, geometry, _ = pyogrio.raw.read(out / "path.gpkg", layer="path")
+    line = np.array(shapely.from_wkb(geometry[0]).coords)
+    assert line[:, :2] == pytest.approx(arr[:, 3:5], abs=1e-6)
+    assert line[:, 2] == pytest.approx(_dtm_bilinear(tif, line[:, 0], line[:, 1]), abs=0.01)
+    summary = strict_json((out / "summary.json").read_text())
+    assert summary["coordinates"]["epsg"] == 32633
+    assert summary["coordinates"]["local_origin_m"] == [X0, Y0]
+    for name in PLAN_FILES + ("path.geojson",):
         assert (out / name).is_file()
 
 
@@ -478,6 +529,7 @@ def test_unreachable_goal_exit_1(tmp_path):
     assert s["result"]["status"] == "none" and s["result"]["success"] is False
     check_png(out / "path.png")
     assert not (out / "path.geojson").exists() and not (out / "path.csv").exists()
+    assert not (out / "path.gpkg").exists()
 
 
 def test_plan_vehicle_overrides_set_envelope_keys(tmp_path):
@@ -516,7 +568,7 @@ def test_plan_replaces_the_whole_output_set(tmp_path):
     summary.json; a read-only folder used to fail only after planning."""
     out = tmp_path / "out"
     assert run(["plan", "smoke", "--planner", "hybrid_astar", "--out", str(out)]).returncode == 0
-    assert (out / "path.csv").exists() and (out / "path.geojson").exists()
+    assert (out / "path.csv").exists() and (out / "path.gpkg").exists()
     # The same folder, a run that finds no path (a goal off the reachable ground).
     text = (bundled_dir() / "smoke.toml").read_text().replace("tolerance_m = 2.0",
                                                               "tolerance_m = 0.001")
@@ -525,7 +577,7 @@ def test_plan_replaces_the_whole_output_set(tmp_path):
     proc = run(["plan", str(scenario), "--planner", "rrt", "--time-limit", "0.5",
                 "--out", str(out)])
     assert proc.returncode == 1, proc.stderr
-    assert not (out / "path.csv").exists() and not (out / "path.geojson").exists()
+    assert not (out / "path.csv").exists() and not (out / "path.gpkg").exists()
     assert strict_json((out / "summary.json").read_text())["result"]["planner"] == "rrt"
     assert sorted(p.name for p in out.iterdir()) == ["path.png", "summary.json"]
 
