@@ -331,15 +331,19 @@ def cmd_terrain(args: argparse.Namespace, con: _Console) -> int:
     terrain = load_terrain(args.source, dsm=args.dsm, **options)
     con.out(json.dumps(terrain.statistics(), indent=2))
     if args.out:
-        write_geotiff(terrain, args.out)
-        png = Path(args.out).with_suffix(".png")
-        con.out(f"wrote {args.out}")
-    else:
-        png = Path(args.source).with_suffix(".hillshade.png").name
-        png = Path(png)
-    ax = plot_terrain(terrain)
-    save_figure(ax.figure, png)
-    con.out(f"wrote {png}")
+        # Only where --out says: the GeoTIFF, and its hillshade PNG beside it.
+        target = Path(args.out)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OmplTerrainError(f"cannot create the folder of --out {target}: "
+                                   f"{exc.strerror}") from exc
+        write_geotiff(terrain, target)
+        con.out(f"wrote {target}")
+        png = target.with_suffix(".png")
+        ax = plot_terrain(terrain)
+        save_figure(ax.figure, png)
+        con.out(f"wrote {png}")
     return EXIT_OK
 
 
@@ -405,7 +409,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="convert points or rasters into a map; print its statistics")
     t.add_argument("source", help="GeoTIFF DTM, or a point file (.xyz/.txt/.csv/.las/.laz)")
     t.add_argument("--dsm", help="GeoTIFF DSM for obstacles")
-    t.add_argument("--out", help="write the map as a GeoTIFF (and a hillshade PNG beside it)")
+    t.add_argument("--out", metavar="FILE.tif",
+                   help="write the map as a GeoTIFF, and a hillshade PNG beside it (folders "
+                        "are created; without --out nothing is written)")
     t.add_argument("--resolution", type=float, help="grid resolution for points (m)")
     t.add_argument("--obstacle-tolerance", type=float, default=0.5,
                    help="DSM - DTM above this is an obstacle (m, default 0.5)")

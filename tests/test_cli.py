@@ -374,11 +374,11 @@ def dtm_dsm(tmp_path):
 
 
 def _stats(stdout: str) -> dict:
-    text = stdout[:stdout.index("\nwrote")]
+    text = stdout[:stdout.index("\nwrote")] if "\nwrote" in stdout else stdout
     return strict_json(text)
 
 
-def test_terrain_statistics_and_hillshade(dtm_dsm, tmp_path):
+def test_terrain_statistics_alone_write_nothing(dtm_dsm, tmp_path):
     dtm, dsm = dtm_dsm
     work = tmp_path / "work"
     work.mkdir()
@@ -391,15 +391,13 @@ def test_terrain_statistics_and_hillshade(dtm_dsm, tmp_path):
     assert stats["bounds_world"] == [X0, Y0, X0 + 70.0, Y0 + 60.0]
     assert stats["obstacle_fraction"] == pytest.approx(100 / 4200)
     assert stats["elevation_min_m"] == pytest.approx(100.0)
-    png = work / "dtm.hillshade.png"
-    assert str(png.name) in proc.stdout
-    check_png(png, min_bytes=5_000)
+    assert list(work.iterdir()) == []  # without --out, nothing is written anywhere
+    assert "wrote" not in proc.stdout
 
 
 def test_terrain_out_geotiff_loads_back(dtm_dsm, tmp_path, capsys):
     dtm, dsm = dtm_dsm
-    target = tmp_path / "out" / "map.tif"
-    target.parent.mkdir()
+    target = tmp_path / "out" / "new" / "map.tif"  # folders that do not exist yet
     assert cli.main(["terrain", str(dtm), "--dsm", str(dsm), "--out", str(target),
                      "--inflation", "1.0"]) == 0
     proc = capsys.readouterr()
@@ -413,6 +411,11 @@ def test_terrain_out_geotiff_loads_back(dtm_dsm, tmp_path, capsys):
     assert np.allclose(back.elevation_m, original.elevation_m)
     check_png(target.with_suffix(".png"), min_bytes=5_000)
     assert str(target) in proc.out
+    umask = os.umask(0)
+    os.umask(umask)
+    for written in (target, target.with_suffix(".png")):
+        assert written.stat().st_mode & 0o777 == 0o666 & ~umask, oct(written.stat().st_mode)
+    assert sorted(p.name for p in target.parent.iterdir()) == ["map.png", "map.tif"]
     assert _stats(proc.out)["obstacle_fraction"] == pytest.approx(original.obstacle_fraction())
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import tempfile
+import secrets
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -313,12 +313,14 @@ def write_geotiff(terrain: TerrainMap, path: str | os.PathLike[str]) -> Path:
             raise TerrainError(f"{path}: cannot write CRS {terrain.crs!r}: {exc}") from exc
     profile = dict(driver="GTiff", width=cols, height=rows, count=len(bands), dtype="float64",
                    crs=crs, transform=terrain.transform, nodata=np.nan, compress="deflate")
+    # A temporary name of our own rather than mkstemp's: mkstemp creates mode 0600, and the
+    # renamed file would keep it; opened plainly, it gets 0666 less the user's umask.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        with open(tmp, "xb"):
+            pass
     except OSError as exc:
-        raise TerrainError(f"cannot write {path}: {exc}") from exc
-    os.close(fd)
-    tmp = Path(tmp_name)
+        raise TerrainError(f"cannot write {path}: {exc.strerror or exc}") from exc
     try:
         with rasterio.open(tmp, "w", **profile) as dst:
             for i, (label, arr) in enumerate(bands, start=1):
