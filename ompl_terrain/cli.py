@@ -106,7 +106,7 @@ def _out_dir(arg: str | None, scenario_name: str, command: str) -> Path:
 
 
 PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.gpkg", "path.csv", "profile.png",
-                "path.png", "trajectory.csv", "trajectory_ros.json")
+                "path.png", "trajectory.csv", "trajectory_ros.json", "scenario.toml")
 """The files ``plan`` writes: each run replaces the whole set (a run without a path leaves
 no path files of an earlier run behind)."""
 
@@ -154,7 +154,8 @@ def _trajectory_lines(result: Any) -> list[str]:
             f"tracking       {check}"]
 
 
-def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
+def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any,
+                        scenario_text: str | None = None) -> list[Path]:
     """Write the run's outputs into a fresh folder beside ``out``, then replace ``out``'s
     previous set with them, so the folder never mixes two runs and a run killed while
     writing leaves the previous set whole."""
@@ -164,6 +165,11 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any) -> lis
     staging = Path(tempfile.mkdtemp(prefix=".plan-", dir=out))
     try:
         names = [p.name for p in _write_plan_files(staging, scenario, case, result)]
+        if scenario_text is not None:  # the run's scenario, to repeat or edit it
+            from ompl_terrain.export import atomic_write
+
+            names.append(atomic_write(staging / "scenario.toml",
+                                      lambda fh: fh.write(scenario_text)).name)
         for name in PLAN_OUTPUTS:
             if name not in names:
                 (out / name).unlink(missing_ok=True)
@@ -203,16 +209,16 @@ def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any) -> list[
     return written
 
 
-def _vehicle_overrides(items: list[str] | None) -> dict[str, Any]:
-    """``KEY=VALUE`` pairs of ``--vehicle``, each VALUE read as a TOML value (``0.4``,
-    ``false``, ``"paper"``; a bare word is a string)."""
+def _vehicle_overrides(items: list[str] | None, option: str = "--vehicle") -> dict[str, Any]:
+    """``KEY=VALUE`` pairs of ``--vehicle`` (or ``option``), each VALUE read as a TOML value
+    (``0.4``, ``false``, ``"paper"``; a bare word is a string)."""
     import tomllib
 
     out: dict[str, Any] = {}
     for item in items or []:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
-            raise OmplTerrainError(f"--vehicle expects KEY=VALUE, got {item!r}")
+            raise OmplTerrainError(f"{option} expects KEY=VALUE, got {item!r}")
         try:
             value = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
@@ -230,12 +236,50 @@ def _apply_vehicle(scenario: Any, items: list[str] | None) -> None:
         scenario.cases()  # validate now, before any planning
 
 
+def _plan_scenario(args: argparse.Namespace) -> tuple[Any, str | None]:
+    """The scenario ``plan`` runs, and the text of its scenario file when it was built from
+    ``--dtm`` and the pose options (None for a scenario file)."""
+    from ompl_terrain.scenario import load_scenario, scenario_from_dict
+    from ompl_terrain.scenario_files import parse_pose, scenario_tables, scenario_toml
+
+    file_options = {"--dsm": args.dsm, "--start": args.start, "--goal": args.goal,
+                    "--frame": args.frame, "--goal-tolerance": args.goal_tolerance}
+    if args.dtm is None:
+        given = [name for name, value in file_options.items() if value is not None]
+        if args.scenario is None:
+            raise OmplTerrainError("plan needs a scenario (a file or a bundled name), or "
+                                   "--dtm FILE --start X,Y[,YAW_DEG] --goal X,Y")
+        if given:
+            raise OmplTerrainError(f"{', '.join(given)} go with --dtm, not with a scenario "
+                                   f"file ({args.scenario})")
+        scenario = load_scenario(args.scenario)
+        _apply_vehicle(scenario, args.vehicle)
+        if args.planner_param:
+            planner = args.planner or (scenario.case(args.variant).planners[0].name)
+            tables = scenario.raw.setdefault("planners", {})
+            tables[planner] = {**tables.get(planner, {}),
+                               **_vehicle_overrides(args.planner_param, "--planner-param")}
+        return scenario, None
+    if args.scenario is not None:
+        raise OmplTerrainError(f"give a scenario ({args.scenario}) or --dtm, not both")
+    if args.start is None or args.goal is None:
+        raise OmplTerrainError("--dtm needs --start X,Y[,YAW_DEG] and --goal X,Y")
+    raw = scenario_tables(
+        args.dtm, parse_pose(args.start, "--start", with_yaw=True),
+        parse_pose(args.goal, "--goal", with_yaw=False), dsm=args.dsm,
+        frame=args.frame or "crs", goal_tolerance_m=args.goal_tolerance,
+        vehicle=_vehicle_overrides(args.vehicle), planner=args.planner or "hybrid_astar",
+        planner_params=_vehicle_overrides(args.planner_param, "--planner-param"),
+        time_limit_s=args.time_limit)
+    scenario = scenario_from_dict(raw, Path(args.dtm).with_suffix(".scenario.toml"))
+    scenario.cases()  # every value checked now, before any loading or planning
+    return scenario, scenario_toml(raw)
+
+
 def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
     from ompl_terrain.compare import plan_case
-    from ompl_terrain.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario)
-    _apply_vehicle(scenario, args.vehicle)
+    scenario, scenario_text = _plan_scenario(args)
     case = scenario.case(args.variant)
     planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
     out = _out_dir(args.out, scenario.name, "plan")  # a bad --out fails before planning
@@ -244,7 +288,7 @@ def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
         result = plan_case(scenario, case, planner, seed=args.seed,
                            time_limit_s=args.time_limit, should_stop=interrupt.requested,
                            smooth=not args.no_smooth)
-    written = _write_plan_outputs(out, scenario, case, result)
+    written = _write_plan_outputs(out, scenario, case, result, scenario_text)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in _summary_lines(result):
         con.out(line)
@@ -372,8 +416,25 @@ def build_parser() -> argparse.ArgumentParser:
                         help="a line per run, tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("plan", parents=[common], help="plan one scenario with one planner")
-    p.add_argument("scenario", help="scenario file, or the name of a bundled scenario")
+    p = sub.add_parser("plan", parents=[common], help="plan one scenario with one planner",
+                       description="Plan a scenario (a file or a bundled name), or straight "
+                                   "from terrain files: --dtm FILE [--dsm FILE] --start "
+                                   "X,Y[,YAW_DEG] --goal X,Y (map coordinates; --frame local "
+                                   "for metres from the map's south-west corner), which also "
+                                   "writes the equivalent scenario.toml beside the outputs.")
+    p.add_argument("scenario", nargs="?",
+                   help="scenario file, or the name of a bundled scenario (or use --dtm)")
+    p.add_argument("--dtm", help="terrain file: a GeoTIFF DTM or a point file "
+                                 "(.xyz/.txt/.csv/.las/.laz), instead of a scenario")
+    p.add_argument("--dsm", help="GeoTIFF DSM for obstacles (with --dtm)")
+    p.add_argument("--start", metavar="X,Y[,YAW_DEG]", help="start pose (with --dtm)")
+    p.add_argument("--goal", metavar="X,Y", help="goal centre (with --dtm)")
+    p.add_argument("--goal-tolerance", type=float, metavar="M",
+                   help="goal radius (m, with --dtm; default 2)")
+    p.add_argument("--frame", choices=("crs", "local"),
+                   help="coordinates of --start/--goal (with --dtm; default crs: the map's)")
+    p.add_argument("--planner-param", action="append", metavar="KEY=VALUE",
+                   help="a planner parameter, e.g. heuristic=terrain (repeatable)")
     p.add_argument("--planner", help="registry name (default: the scenario's first planner)")
     p.add_argument("--variant", help="scenario variant (default: the first)")
     p.add_argument("--time-limit", type=float, help="seconds (default: the scenario's)")

@@ -184,12 +184,13 @@ class Scenario:
 
     def compare(self, *, planners: list[str] | None = None, runs: int | None = None,
                 time_limit_s: float | None = None, variants: list[str] | None = None,
-                smooth: bool = True):
-        """Every planner on every variant, ``runs`` seeded runs each -> ``Comparison``."""
+                smooth: bool = True, progress: Any = None):
+        """Every planner on every variant, ``runs`` seeded runs each -> ``Comparison``;
+        ``progress(done, total, label)`` is called after each run."""
         from ompl_terrain.compare import compare
 
         return compare(self, planners=planners, runs=runs, time_limit_s=time_limit_s,
-                       variants=variants, smooth=smooth)
+                       variants=variants, smooth=smooth, progress=progress)
 
     def _where(self, variant: str) -> str:
         return str(self.source) if variant == "default" and not self.raw.get("variants") \
@@ -433,6 +434,14 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(f"{p}: not valid TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{p}: cannot read: {exc}") from exc
+    return scenario_from_dict(raw, p)
+
+
+def scenario_from_dict(raw: dict[str, Any], source: str | os.PathLike[str]) -> Scenario:
+    """A scenario from its parsed tables (what a TOML file holds), validated as
+    :func:`load_scenario` validates a file; ``source`` names it in errors, and relative
+    paths in it resolve against ``source``'s folder."""
+    p = Path(source)
     validator = jsonschema.Draft202012Validator(_schema())
     errors = sorted(validator.iter_errors(raw), key=lambda e: list(e.absolute_path))
     if errors:

@@ -613,3 +613,60 @@ def test_an_internal_error_exits_3_not_the_no_path_code(monkeypatch, capsys, tmp
     assert "internal error: RuntimeError: boom" in err and "please report" in err
     assert "Traceback" not in err
     assert "3 internal error" in cli.build_parser().format_help()
+
+
+# ----------------------------------------------------------------------------------------
+# plan straight from terrain files (--dtm), and the scenario.toml it writes
+# ----------------------------------------------------------------------------------------
+def test_plan_from_files_writes_a_scenario_that_repeats_the_run(tmp_path, capsys):
+    dtm = write_tif(tmp_path / "maps" / "dtm.tif", bumpy())
+    out = tmp_path / "out"
+    args = ["plan", "--dtm", str(dtm), "--start", f"{X0 + 10},{Y0 + 30},0",
+            "--goal", f"{X0 + 50},{Y0 + 30}", "--planner-param", "anytime=false",
+            "--planner-param", "heuristic=terrain", "--vehicle", "drive_torque_nm=120",
+            "--time-limit", "60", "--out", str(out)]
+    assert cli.main(args) == 0
+    assert "exact" in capsys.readouterr().out
+    first = strict_json((out / "summary.json").read_text())["result"]
+    scenario = load_scenario(out / "scenario.toml")
+    assert scenario.raw["terrain"] == {"dtm": str(dtm.resolve())}
+    assert scenario.raw["frame"] == "crs"
+    assert scenario.raw["planners"]["hybrid_astar"] == {"anytime": False, "heuristic": "terrain"}
+    assert scenario.raw["vehicle"] == {"drive_torque_nm": 120}
+    case = scenario.case()
+    assert case.start[:2] == pytest.approx((10.0, 30.0))  # map coordinates -> local metres
+    # The scenario file alone repeats the run (a copy elsewhere: its paths are absolute).
+    copy = tmp_path / "elsewhere" / "again.toml"
+    copy.parent.mkdir()
+    copy.write_text((out / "scenario.toml").read_text())
+    assert cli.main(["plan", str(copy), "--out", str(tmp_path / "again")]) == 0
+    again = strict_json((tmp_path / "again" / "summary.json").read_text())["result"]
+    assert again["resim_travel_time_s"] == pytest.approx(first["resim_travel_time_s"],
+                                                         rel=1e-9)
+    assert not (tmp_path / "again" / "scenario.toml").exists()  # a file run writes none
+
+
+@pytest.mark.parametrize("extra, message", [
+    ([], "--start"),                                               # no poses
+    (["--start", "1,2,3,4", "--goal", "5,6"], "X,Y[,YAW_DEG]"),
+    (["--start", "1,a", "--goal", "5,6"], "numbers"),
+    (["--start", "1,2", "--goal", "5,6,7"], "--goal expects X,Y"),
+    (["--start", "1,2", "--goal", "5,6", "--dsm", "missing.tif"], "missing.tif"),
+])
+def test_plan_from_files_bad_options_name_themselves(tmp_path, capsys, extra, message):
+    dtm = write_tif(tmp_path / "dtm.tif", bumpy())
+    assert cli.main(["plan", "--dtm", str(dtm), "--out", str(tmp_path / "o")] + extra) == 2
+    assert message in one_line_error(capsys.readouterr().err)
+
+
+def test_plan_needs_a_scenario_or_a_dtm_but_not_both(tmp_path, capsys):
+    assert cli.main(["plan"]) == 2
+    assert "--dtm" in one_line_error(capsys.readouterr().err)
+    dtm = write_tif(tmp_path / "dtm.tif", bumpy())
+    assert cli.main(["plan", "smoke", "--dtm", str(dtm)]) == 2
+    assert "not both" in one_line_error(capsys.readouterr().err)
+    assert cli.main(["plan", "smoke", "--start", "1,2"]) == 2
+    assert "--start" in one_line_error(capsys.readouterr().err)
+    assert cli.main(["plan", "--dtm", str(tmp_path / "nope.tif"), "--start", "1,2",
+                     "--goal", "3,4"]) == 2
+    assert "nope.tif" in one_line_error(capsys.readouterr().err)

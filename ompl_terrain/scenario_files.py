@@ -1,0 +1,87 @@
+"""A scenario straight from terrain files, for ``ompl-terrain plan --dtm``: the tables a
+scenario file would hold, and that file's text, written beside the outputs so that the run
+can be repeated and edited."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ompl_terrain.errors import ScenarioError
+
+POINT_SUFFIXES = (".xyz", ".txt", ".csv", ".las", ".laz")
+
+
+def parse_pose(text: str, option: str, *, with_yaw: bool) -> tuple[float, ...]:
+    """``"X,Y"`` (or ``"X,Y,YAW_DEG"`` when ``with_yaw``) as floats; a clear error names
+    ``option`` otherwise."""
+    parts = [p.strip() for p in text.split(",")]
+    allowed = "X,Y[,YAW_DEG]" if with_yaw else "X,Y"
+    if len(parts) not in ((2, 3) if with_yaw else (2,)):
+        raise ScenarioError(f"{option} expects {allowed}, got {text!r}")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise ScenarioError(f"{option} expects numbers as {allowed}, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise ScenarioError(f"{option}: every value must be finite, got {text!r}")
+    return values
+
+
+def scenario_tables(dtm: str | os.PathLike[str], start: Sequence[float],
+                    goal: Sequence[float], *, dsm: str | os.PathLike[str] | None = None,
+                    frame: str = "crs", goal_tolerance_m: float | None = None,
+                    vehicle: Mapping[str, Any] | None = None, planner: str = "hybrid_astar",
+                    planner_params: Mapping[str, Any] | None = None,
+                    time_limit_s: float | None = None) -> dict[str, Any]:
+    """The tables of a one-case scenario over the terrain file ``dtm`` (a GeoTIFF DTM, with
+    an optional GeoTIFF ``dsm``, or a point file), from ``start = (x, y[, yaw_deg])`` to
+    ``goal = (x, y)``, in map coordinates (``frame = "crs"``) or local metres
+    (``"local"``). File paths are stored absolute, so the scenario file can move."""
+    if frame not in ("crs", "local"):
+        raise ScenarioError(f"--frame must be 'crs' or 'local', got {frame!r}")
+    dtm_path = Path(dtm).expanduser().resolve()
+    if not dtm_path.is_file():
+        raise ScenarioError(f"--dtm: no such file {dtm_path}")
+    if dtm_path.suffix.lower() in POINT_SUFFIXES:
+        if dsm is not None:
+            raise ScenarioError(f"--dsm: a point file ({dtm_path.name}) builds its own DSM "
+                                "from its points; leave --dsm out")
+        terrain: dict[str, Any] = {"points": str(dtm_path)}
+    else:
+        terrain = {"dtm": str(dtm_path)}
+        if dsm is not None:
+            dsm_path = Path(dsm).expanduser().resolve()
+            if not dsm_path.is_file():
+                raise ScenarioError(f"--dsm: no such file {dsm_path}")
+            terrain["dsm"] = str(dsm_path)
+    start_table: dict[str, Any] = {"x": float(start[0]), "y": float(start[1])}
+    if len(start) > 2:
+        start_table["yaw_deg"] = float(start[2])
+    goal_table: dict[str, Any] = {"x": float(goal[0]), "y": float(goal[1])}
+    if goal_tolerance_m is not None:
+        goal_table["tolerance_m"] = float(goal_tolerance_m)
+    planning: dict[str, Any] = {"planners": [planner]}
+    if time_limit_s is not None:
+        planning["time_limit_s"] = float(time_limit_s)
+    raw: dict[str, Any] = {
+        "name": dtm_path.stem,
+        "description": f"{dtm_path.name}, planned with ompl-terrain plan --dtm",
+        "frame": frame, "terrain": terrain, "start": start_table, "goal": goal_table,
+        "planning": planning,
+    }
+    if vehicle:
+        raw["vehicle"] = dict(vehicle)
+    if planner_params:
+        raw["planners"] = {planner: dict(planner_params)}
+    return raw
+
+
+def scenario_toml(raw: Mapping[str, Any]) -> str:
+    """The scenario file's text (TOML, written by tomli-w)."""
+    import tomli_w
+
+    return tomli_w.dumps(dict(raw))
