@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ompl_terrain.console import Console
 from ompl_terrain.errors import OmplTerrainError
 
 EXIT_OK = 0
@@ -54,41 +55,8 @@ class _Interrupt:
         signal.signal(signal.SIGINT, self._previous)
 
 
-class _Console:
-    """Where the command talks: summaries on stdout, progress on a terminal's stderr only."""
-
-    def __init__(self, quiet: bool, verbose: bool) -> None:
-        self.quiet = quiet
-        self.verbose = verbose
-        self.tty = sys.stderr.isatty()
-        self._t0 = time.monotonic()
-
-    def out(self, text: str = "") -> None:
-        if not self.quiet:
-            print(text)
-
-    def detail(self, text: str) -> None:
-        if self.verbose and not self.quiet:
-            print(text)
-
-    def progress(self, done: int, total: int, label: str) -> None:
-        if self.verbose and not self.quiet:
-            print(f"[{done}/{total}] {label}")
-        elif self.tty and not self.quiet:
-            elapsed = time.monotonic() - self._t0
-            eta = elapsed / done * (total - done) if done else math.nan
-            sys.stderr.write(f"\r[{done}/{total}] {label[:50]:50s} ETA {eta:5.0f} s")
-            if done == total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-
-    def note(self, text: str) -> None:
-        """A transient status line on a terminal (e.g. before a long planning call)."""
-        if self.tty and not self.quiet and not self.verbose:
-            sys.stderr.write(f"\r{text[:78]:78s}\r")
-            sys.stderr.flush()
-        else:
-            self.detail(text)
+def _minutes(seconds: float) -> str:
+    return f"{seconds / 60.0:.1f} min" if seconds >= 90.0 else f"{seconds:.0f} s"
 
 
 def _out_dir(arg: str | None, scenario_name: str, command: str) -> Path:
@@ -276,18 +244,20 @@ def _plan_scenario(args: argparse.Namespace) -> tuple[Any, str | None]:
     return scenario, scenario_toml(raw)
 
 
-def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
+def cmd_plan(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.compare import plan_case
 
     scenario, scenario_text = _plan_scenario(args)
     case = scenario.case(args.variant)
     planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
     out = _out_dir(args.out, scenario.name, "plan")  # a bad --out fails before planning
-    con.note(f"planning {scenario.name} with {planner} ... (Ctrl-C: stop, keep the best path)")
-    with _Interrupt() as interrupt:
+    con.note(f"planning {scenario.name} with {planner} (Ctrl-C: stop, keep the best path)")
+    limit = args.time_limit or next((p.time_limit_s for p in case.planners
+                                     if p.name == planner), None)
+    with _Interrupt() as interrupt, con.live(planner, limit) as update:
         result = plan_case(scenario, case, planner, seed=args.seed,
                            time_limit_s=args.time_limit, should_stop=interrupt.requested,
-                           smooth=not args.no_smooth)
+                           smooth=not args.no_smooth, progress=con.plan_progress(update))
     written = _write_plan_outputs(out, scenario, case, result, scenario_text)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in _summary_lines(result):
@@ -298,7 +268,7 @@ def cmd_plan(args: argparse.Namespace, con: _Console) -> int:
     return EXIT_OK if result.success else EXIT_NO_PATH
 
 
-def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
+def cmd_compare(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.compare import compare
     from ompl_terrain.export import write_json
     from ompl_terrain.figures import path_figure
@@ -314,9 +284,27 @@ def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
     if args.runs is not None and args.runs < 1:
         raise OmplTerrainError(f"--runs must be >= 1, got {args.runs}")
     out = _out_dir(args.out, scenario.name, "compare")
-    comparison = compare(scenario, planners=planners, runs=args.runs,
-                         time_limit_s=args.time_limit, progress=con.progress,
-                         smooth=not args.no_smooth)
+    cases = scenario.cases(planners, args.time_limit)
+    n_runs = args.runs or scenario.runs
+    total = sum(len(c.planners) for c in cases) * n_runs
+    budget_s = sum(p.time_limit_s for c in cases for p in c.planners) * n_runs
+    con.out(f"compare {scenario.name}: {total} runs, at most {budget_s:.0f} s of planning "
+            f"({_minutes(budget_s)}, the sum of the time limits) plus re-simulation")
+    with con.live(f"0/{total} runs", total) as update:
+        finished = [0]
+
+        def run_done(done: int, total_runs: int, label: str) -> None:
+            finished[0] = done
+            update(completed=done, description=f"{done}/{total_runs} runs: {label}")
+            con.run_done(done, total_runs, label)
+
+        def planning(p: Any) -> None:
+            update(completed=finished[0] + min(p.elapsed_s / p.time_limit_s, 1.0),
+                   description=f"{finished[0] + 1}/{total} runs: {p.line()}")
+
+        comparison = compare(scenario, planners=planners, runs=args.runs,
+                             time_limit_s=args.time_limit, progress=run_done,
+                             smooth=not args.no_smooth, plan_progress=planning)
     table = comparison.table()
     con.out(f"scenario {scenario.name}: {len(comparison.runs)} runs")
     con.out(table)
@@ -345,7 +333,7 @@ def cmd_compare(args: argparse.Namespace, con: _Console) -> int:
     return EXIT_OK if any(r.result.success for r in comparison.runs) else EXIT_NO_PATH
 
 
-def cmd_scenarios(args: argparse.Namespace, con: _Console) -> int:
+def cmd_scenarios(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.scenario import bundled_scenarios
 
     for name, desc in bundled_scenarios().items():
@@ -353,7 +341,7 @@ def cmd_scenarios(args: argparse.Namespace, con: _Console) -> int:
     return EXIT_OK
 
 
-def cmd_planners(args: argparse.Namespace, con: _Console) -> int:
+def cmd_planners(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.planners.registry import available_planners
 
     for info in available_planners(include_unavailable=True):
@@ -361,7 +349,7 @@ def cmd_planners(args: argparse.Namespace, con: _Console) -> int:
     return EXIT_OK
 
 
-def cmd_terrain(args: argparse.Namespace, con: _Console) -> int:
+def cmd_terrain(args: argparse.Namespace, con: Console) -> int:
     import json
 
     from ompl_terrain.terrain.loaders import load_terrain
@@ -391,14 +379,13 @@ def cmd_terrain(args: argparse.Namespace, con: _Console) -> int:
     return EXIT_OK
 
 
-def cmd_compile(args: argparse.Namespace, con: _Console) -> int:
-    import time
+def cmd_compile(args: argparse.Namespace, con: Console) -> int:
 
     from ompl_terrain.precompile import compile_all
 
     t0 = time.process_time()
     con.note("compiling the kernels into numba's cache (once per install; minutes) ...")
-    steps = compile_all(report=con.note)
+    steps = compile_all(report=con.detail if con.verbose else con.note)
     con.out(f"compiled {len(steps)} planning runs' kernels in {time.process_time() - t0:.1f} s "
             f"CPU; later runs load them from the cache")
     return EXIT_OK
@@ -494,7 +481,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    con = _Console(getattr(args, "quiet", False), getattr(args, "verbose", False))
+    con = Console(getattr(args, "quiet", False), getattr(args, "verbose", False))
     if args.time_limit is not None if hasattr(args, "time_limit") else False:
         if not args.time_limit > 0:
             print(f"ompl-terrain: error: --time-limit must be > 0 s, got {args.time_limit}",

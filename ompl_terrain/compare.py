@@ -9,10 +9,12 @@ from typing import Any
 
 from ompl_terrain.errors import ScenarioError
 from ompl_terrain.planning import plan
+from ompl_terrain.progress import ProgressFn
 from ompl_terrain.result import PlanResult
 from ompl_terrain.scenario import Case, Scenario
 
-ProgressFn = Callable[[int, int, str], None]
+RunProgressFn = Callable[[int, int, str], None]
+"""``progress(done, total, label)``: called by :func:`compare` after each run."""
 
 
 @dataclass
@@ -101,11 +103,11 @@ def _fmt(value: float | None, width: int, digits: int) -> str:
 
 def plan_case(scenario: Scenario, case: Case, planner: str, *, seed: int | None = None,
               time_limit_s: float | None = None,
-              should_stop: Callable[[], bool] | None = None, smooth: bool = True
-              ) -> PlanResult:
+              should_stop: Callable[[], bool] | None = None, smooth: bool = True,
+              progress: ProgressFn | None = None) -> PlanResult:
     """Plan one case of a scenario with one of its planners (or any registered planner:
     its ``[planners.NAME]`` table and the scenario's time limit still apply);
-    ``should_stop`` and ``smooth`` as in :func:`ompl_terrain.planning.plan`."""
+    ``should_stop``, ``smooth`` and ``progress`` as in :func:`ompl_terrain.planning.plan`."""
     spec = next((p for p in case.planners if p.name == planner), None)
     if spec is None:
         spec = scenario.case(case.variant, planners=[planner]).planners[0]
@@ -114,17 +116,19 @@ def plan_case(scenario: Scenario, case: Case, planner: str, *, seed: int | None 
     scenario.check_planner_params(case, problem)
     return plan(problem, planner, time_limit_s=limit,
                 seed=scenario.seed if seed is None else seed, planner_params=spec.params,
-                should_stop=should_stop, smooth=smooth)
+                should_stop=should_stop, smooth=smooth, progress=progress)
 
 
 def compare(scenario: Scenario, *, planners: list[str] | None = None, runs: int | None = None,
             time_limit_s: float | None = None, variants: list[str] | None = None,
-            progress: ProgressFn | None = None, smooth: bool = True) -> Comparison:
+            progress: RunProgressFn | None = None, smooth: bool = True,
+            plan_progress: ProgressFn | None = None) -> Comparison:
     """Every planner on every case (variant) of ``scenario``, ``runs`` seeded runs each.
 
     Run ``k`` uses seed ``scenario.seed + k``. ``progress(done, total, label)`` is called
-    after each run. ``smooth`` as in :func:`ompl_terrain.planning.plan` (every path found
-    also gets a checked trajectory).
+    after each run; ``plan_progress`` (a :func:`ompl_terrain.planning.plan` ``progress``
+    callback) while each run plans. ``smooth`` as in :func:`ompl_terrain.planning.plan`
+    (every path found also gets a checked trajectory).
     """
     if planners is not None and len(planners) == 0:
         raise ScenarioError("compare: planners=[] names no planner (None runs the scenario's)")
@@ -149,7 +153,7 @@ def compare(scenario: Scenario, *, planners: list[str] | None = None, runs: int 
             for k in range(n_runs):
                 result = plan(problem, spec.name, time_limit_s=spec.time_limit_s,
                               seed=scenario.seed + k, planner_params=spec.params,
-                              smooth=smooth)
+                              smooth=smooth, progress=plan_progress)
                 comparison.runs.append(CaseRun(case.variant, spec.name, k, result))
                 done += 1
                 if progress is not None:

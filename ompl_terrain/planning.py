@@ -25,6 +25,7 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import state_values
 from ompl_terrain.planners.registry import make_planner, require_available
 from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.progress import PlanProgress, ProgressFn, Throttle
 from ompl_terrain.result import PlanResult, resimulate
 from ompl_terrain.trajectory import build_trajectory
 
@@ -254,7 +255,8 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
          time_limit_s: float = 10.0,
          seed: int | None = None, planner_params: Mapping[str, Any] | None = None,
          allow_approximate: bool = False,
-         should_stop: Callable[[], bool] | None = None, smooth: bool = True) -> PlanResult:
+         should_stop: Callable[[], bool] | None = None, smooth: bool = True,
+         progress: ProgressFn | None = None) -> PlanResult:
     """Run registered planner ``planner`` (default ``"hybrid_astar"``, as everywhere else) on
     ``problem`` for at most ``time_limit_s`` seconds.
 
@@ -274,6 +276,11 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
     (``result.trajectory``, :mod:`ompl_terrain.trajectory`): smoothed, with its time-optimal
     speed profile, and driven closed loop by a tracker through the same propagator;
     ``stats["trajectory_time_s"]`` is what that took (not counted in ``compute_time_s``).
+
+    ``progress`` receives a :class:`~ompl_terrain.progress.PlanProgress` (elapsed time,
+    expanded nodes and best travel time so far where the planner reports them, paths found)
+    at most every 0.25 s while the planner runs, and a last one (``done``) when it ends. An
+    exception it raises stops planning and is raised again from ``plan``.
     """
     if not isinstance(problem, TerrainProblem):
         raise ProblemError(f"problem must be a TerrainProblem, got {type(problem).__name__}")
@@ -300,12 +307,29 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
     problem.validity_checker.calls = 0
     t0 = time.perf_counter()
     interrupted = [False]
-    if should_stop is None:
+    failed: list[BaseException] = []  # an exception of the progress callback
+
+    def report(done: bool = False) -> None:
+        expanded, best, found = _live_progress(pl, ss)
+        progress(PlanProgress(info.name, time.perf_counter() - t0, limit, expanded, best,
+                              found, done))
+
+    reporter = Throttle(report) if progress is not None else None
+    if should_stop is None and reporter is None:
         status = ss.solve(limit)
     else:
         def stop() -> bool:
-            interrupted[0] = interrupted[0] or bool(should_stop())
-            return interrupted[0]
+            # Polled by the planner (in C++ for OMPL's own): an exception must not cross it.
+            if reporter is not None and not failed:
+                try:
+                    reporter()
+                except BaseException as exc:  # noqa: BLE001 (re-raised after solve)
+                    # Without its traceback: that holds the planner's frames (and OMPL
+                    # objects) for as long as the caller keeps the exception.
+                    failed.append(exc.with_traceback(None))
+            if should_stop is not None:
+                interrupted[0] = interrupted[0] or bool(should_stop())
+            return interrupted[0] or bool(failed)
 
         user = ob.PlannerTerminationCondition(stop)
         timed = ob.timedPlannerTerminationCondition(limit)
@@ -313,6 +337,10 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
         status = ss.solve(ptc)
         del ptc, timed, user  # (nanobind reports live ones at exit as leaks)
     compute_s = time.perf_counter() - t0
+    if failed:
+        raise failed[0]
+    if reporter is not None:
+        report(done=True)
 
     code = _status_code(status)
     planner_status = _status_name(status)
@@ -397,6 +425,15 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
                                              result.v, result.steer)
         stats["trajectory_time_s"] = time.perf_counter() - t_traj
     return result
+
+
+def _live_progress(pl: ob.Planner, ss: oc.SimpleSetup) -> tuple[int | None, float | None, int]:
+    """``(expanded nodes, best travel time, paths found)`` of a running planner: its own
+    ``live_progress()`` when it has one (Hybrid-A*), else the solutions its problem
+    definition holds (OMPL's planners; no expansion count or cost to report)."""
+    if hasattr(pl, "live_progress"):
+        return pl.live_progress()
+    return None, None, int(ss.getProblemDefinition().getSolutionCount())
 
 
 def _no_path_reason(code, limit: float, compute_s: float, stats: dict, search_stats: dict,

@@ -22,6 +22,7 @@ import ompl.control as oc
 
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_space import set_state
+from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.corridor import corridors
 from ompl_terrain.planners.grid_search import HeuristicInterrupted
 from ompl_terrain.planners.heuristics import (
@@ -88,6 +89,8 @@ class HybridAStar(ob.Planner):
         CPU seconds since ``solve`` began), travel times decreasing."""
         self._cpu0 = 0.0
         self._region: Any = None  # the corridor the first path was found in (None: all)
+        self._expanded_done = 0  # nodes expanded by this solve's finished searches
+        self._running: HybridAStarSearch | None = None  # the search under way, if any
 
     def set_params(self, **params: Any) -> None:
         """Change parameters by name (validated; unknown names list the allowed ones)."""
@@ -116,6 +119,7 @@ class HybridAStar(ob.Planner):
         self._cpu0 = time.process_time()
         self._search = None
         self.solutions = []
+        self._expanded_done = 0
         self._stats = {"heuristic": self.config.heuristic,
                        "weight": self.config.weight,
                        "suboptimality_bound": self.config.weight
@@ -282,9 +286,11 @@ class HybridAStar(ob.Planner):
             goal_tolerance_m=problem.goal_tolerance_m, goal_yaw_rad=gyaw,
             goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=config,
             heuristic_grid=grid)
-        self._search = search
+        self._search = self._running = search
         outcome = search.run(should_stop=lambda: bool(ptc()),
                              memory_limit_bytes=memory_limit_mb * 1e6)
+        self._running = None
+        self._expanded_done += int(search.counters[core.K_EXPANDED])
         self._stats.update(search.statistics())
         self._stats.update({"dynamics": config.dynamics, "search_outcome": outcome.status,
                             "search_cost_s": outcome.cost_s})
@@ -334,6 +340,14 @@ class HybridAStar(ob.Planner):
         super().clear()
         self._search = None
         self._stats = {}
+
+    def live_progress(self) -> tuple[int, float | None, int]:
+        """While ``solve`` runs (polled from its termination condition): ``(nodes expanded
+        so far, travel time of the best path so far or None, paths found)``."""
+        search = self._running
+        running = int(search.counters[core.K_EXPANDED]) if search is not None else 0
+        best = min((s["travel_time_s"] for s in self.solutions), default=None)
+        return self._expanded_done + running, best, len(self.solutions)
 
     def search_statistics(self) -> dict[str, Any]:
         """Statistics of the last solve (expanded nodes, pruning, timings, memory).
