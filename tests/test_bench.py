@@ -251,6 +251,33 @@ def test_log_format_matches_ompl_benchmark(smoke_dir: Path, tmp_path: Path) -> N
     assert columns(db_ref) <= columns(db_ours)
 
 
+def test_hybrid_astar_parameters_reach_planner_arena(smoke_dir: Path, tmp_path: Path) -> None:
+    """Hybrid-A*'s parameters (every SearchConfig field, with its value) are the planner's
+    common properties in the log, and OMPL's readBenchmarkLog files them in the
+    ``plannerConfigs`` table Planner Arena shows (``ompl.tools.Benchmark`` cannot: the
+    2.0.1 wheel's ``params()`` fails on a Python planner)."""
+    import dataclasses
+
+    from ompl.tools import readBenchmarkLog
+
+    from ompl_terrain.planners.search import SearchConfig
+
+    db = tmp_path / "arena.db"
+    with contextlib.redirect_stdout(io.StringIO()):
+        readBenchmarkLog(str(db), [str(smoke_dir / "ompl" / "smoke.log")], False)
+    conn = sqlite3.connect(db)
+    try:
+        configs = dict(conn.execute("SELECT name, settings FROM plannerConfigs").fetchall())
+    finally:
+        conn.close()
+    (name,) = [n for n in configs if "HybridAStar" in n or "hybrid" in n.lower()]
+    settings = configs[name]
+    lines = {line.lstrip(";").split(" = ")[0]: line.lstrip(";").split(" = ", 1)[1]
+             for line in settings.splitlines() if " = " in line}
+    for f in dataclasses.fields(SearchConfig):
+        assert lines.get(f.name) == str(getattr(SearchConfig(), f.name)), (f.name, settings)
+
+
 def test_resume_of_a_finished_campaign_does_nothing(smoke_dir: Path) -> None:
     before = [dict(r) for r in rows(smoke_dir)]
     mtime = (smoke_dir / "results.db").stat().st_mtime_ns
