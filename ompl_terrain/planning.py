@@ -292,7 +292,24 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
                            f"got {type(planner_params).__name__}")
     if seed is None:
         seed = random.SystemRandom().randrange(0, _MAX_SEED + 1)
+    # One OMPL SimpleSetup solved from two threads at once crashes the process (RRT and EST
+    # segfaulted, KPIECE1 raised SIGFPE): a plan() that finds the problem busy plans on a
+    # copy with OMPL objects of its own (the map, and its cached grids, are shared).
+    if not problem.in_use.acquire(blocking=False):
+        problem = problem.copy()
+        problem.in_use.acquire()
+    try:
+        return _plan(problem, info, limit, seed, planner_params, allow_approximate,
+                     should_stop, smooth, progress)
+    finally:
+        problem.in_use.release()
 
+
+def _plan(problem: TerrainProblem, info: Any, limit: float, seed: int,
+          planner_params: Mapping[str, Any] | None, allow_approximate: bool,
+          should_stop: Callable[[], bool] | None, smooth: bool,
+          progress: ProgressFn | None) -> PlanResult:
+    """:func:`plan` on a problem no other thread is planning on."""
     ss = problem.simple_setup
     si = problem.space_information
     ss.clear()

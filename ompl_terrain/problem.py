@@ -8,6 +8,7 @@ raises :class:`~ompl_terrain.errors.ProblemError`.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from numbers import Real
 
@@ -156,6 +157,22 @@ class TerrainProblem:
             else math.radians(self.max_pose_slope_deg), self.params)
         self._check_start_goal()
         self._build_ompl()
+        self.in_use = threading.Lock()
+        """Held by :func:`~ompl_terrain.planning.plan` while it plans on this problem's OMPL
+        objects; a ``plan()`` that finds it held plans on a :meth:`copy` instead."""
+
+    def copy(self) -> TerrainProblem:
+        """The same problem (map, vehicle, start, goal, every option) on OMPL objects of its
+        own: one OMPL ``SimpleSetup`` must not be solved from two threads at once."""
+        gx, gy, gyaw = self.goal
+        return TerrainProblem(
+            self.terrain, self.vehicle, self.start, (gx, gy) if gyaw is None else (gx, gy, gyaw),
+            goal_tolerance_m=self.goal_tolerance_m,
+            goal_heading_tolerance_rad=self.goal_heading_tolerance_rad,
+            max_pose_slope_deg=self.max_pose_slope_deg,
+            propagation_step_s=self.propagation_step_s,
+            min_control_steps=self.min_control_steps, max_control_steps=self.max_control_steps,
+            projection_cell_m=self.projection_cell_m)
 
     # --- validation ------------------------------------------------------------------------
     @property

@@ -421,7 +421,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         raise ScenarioError(f"load_scenario expects a path or a bundled scenario's name, "
                             f"got {type(path).__name__} {path!r}")
     p = Path(path)
-    if not p.exists() and not p.suffix:
+    if not p.is_file() and not p.suffix:  # (a folder named "smoke" does not hide the bundled)
         bundled = bundled_dir() / f"{p.name}.toml"
         if bundled.exists():
             p = bundled

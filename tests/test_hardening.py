@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+import textwrap
 import time
 import warnings
 
@@ -147,3 +150,43 @@ def test_a_map_beyond_the_cell_budget_is_refused_before_allocating(tmp_path, mon
     with pytest.raises(TerrainError, match=r"pts.xyz: the map would have .* budget of 1,000"):
         load_terrain(pts, resolution_m=0.1)
     assert load_terrain(pts, resolution_m=1.0).shape == (9, 9)
+
+
+THREADS = textwrap.dedent("""
+    import sys, threading
+    import ompl_terrain as ot
+
+    problem = ot.load_scenario("smoke").problem()
+    planner = sys.argv[1]
+    results, errors = [], []
+
+    def run(seed):
+        try:
+            results.append(ot.plan(problem, planner, time_limit_s=1.0, seed=seed,
+                                   smooth=False))
+        except Exception as exc:  # noqa: BLE001
+            errors.append(repr(exc))
+
+    for round_ in range(3):
+        threads = [threading.Thread(target=run, args=(10 * round_ + k,)) for k in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    assert not errors, errors
+    assert len(results) == 6
+    # Every path found re-simulates valid on the one map.
+    assert all(r.valid for r in results if r.x is not None)
+    print("OK", sum(r.x is not None for r in results))
+""")
+
+
+@pytest.mark.parametrize("planner", ["rrt", "est", "kpiece", "hybrid_astar"])
+def test_two_threads_planning_on_one_problem_do_not_crash(planner):
+    """Item 1: RRT and EST segfaulted and KPIECE1 raised SIGFPE when two threads called
+    plan() on one TerrainProblem (one OMPL SimpleSetup solved twice at once). The second
+    now plans on a copy with OMPL objects of its own."""
+    run = subprocess.run([sys.executable, "-c", THREADS, planner], capture_output=True,
+                         text=True, timeout=600)
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    assert run.stdout.startswith("OK"), run.stdout
