@@ -190,3 +190,24 @@ def test_two_threads_planning_on_one_problem_do_not_crash(planner):
                          text=True, timeout=600)
     assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
     assert run.stdout.startswith("OK"), run.stdout
+
+
+def test_a_truncated_geotiff_names_the_file(tmp_path):
+    """Item 10: a truncated GeoTIFF said "Read failed. See previous exception for details.",
+    naming no file."""
+    import rasterio
+    from affine import Affine
+
+    from ompl_terrain.errors import TerrainError
+    from ompl_terrain.terrain.raster import load_geotiff
+
+    path = tmp_path / "dtm.tif"
+    rng = np.random.default_rng(0)
+    with rasterio.open(path, "w", driver="GTiff", width=300, height=300, count=1,
+                       dtype="float64", crs="EPSG:32633",
+                       transform=Affine(1.0, 0, 500000.0, 0, -1.0, 5460300.0)) as ds:
+        ds.write(rng.uniform(100.0, 110.0, (300, 300)), 1)  # incompressible: a long file
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(TerrainError, match=r"dtm\.tif.*truncated or damaged"):
+        load_geotiff(path)

@@ -134,9 +134,19 @@ def _window_transform(ds: Any, window: Window) -> Affine:
     return ds.transform @ Affine.translation(window.col_off, window.row_off)
 
 
+def _read_band(ds: Any, band: int, window: Window, masked: bool = False) -> np.ndarray:
+    """``ds.read`` of one band, a failure (a truncated or damaged file: GDAL says only "Read
+    failed") turned into a TerrainError naming the file and the band."""
+    try:
+        return ds.read(band, window=window, masked=masked)
+    except RasterioError as exc:
+        raise TerrainError(f"{ds.name}: cannot read band {band} ({exc}); the file may be "
+                           "truncated or damaged") from exc
+
+
 def _read(ds: Any, window: Window, band: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Band ``band`` in ``window`` as float64 (file orientation) and its validity mask."""
-    data = ds.read(band, window=window, masked=True)
+    data = _read_band(ds, band, window, masked=True)
     z = np.ma.getdata(data).astype(np.float64)
     valid = ~np.ma.getmaskarray(data) & np.isfinite(z)
     z[~valid] = np.nan
@@ -242,7 +252,7 @@ def load_geotiff(
             raise TerrainError(f"{dtm_path}: no valid elevation {where}")
         surface = obstacle = None
         if cached:
-            obstacle = dtm.read(2, window=padded) > 0.5
+            obstacle = _read_band(dtm, 2, padded) > 0.5
             if dtm.count >= 3:
                 surface, _ = _read(dtm, padded, band=3)
         elif dsm_path is not None:
