@@ -211,3 +211,16 @@ def test_a_truncated_geotiff_names_the_file(tmp_path):
     path.write_bytes(data[: len(data) // 2])
     with pytest.raises(TerrainError, match=r"dtm\.tif.*truncated or damaged"):
         load_geotiff(path)
+
+
+@pytest.mark.parametrize("torque_nm", [0.0, 0.5])
+def test_a_drive_that_cannot_leave_rest_on_flat_ground_is_refused(torque_nm):
+    """Found by the fuzzing (tests/test_fuzz.py): drive_torque_nm = 0 was accepted, and the
+    vehicle's steepest climbable slope came out negative. Rolling resistance on flat ground
+    is m g ξ / r = 500 * 9.81 * 0.02 / 0.2 = 490.5 N, 24.5 N·m per wheel of four."""
+    from ompl_terrain.errors import VehicleParamsError
+    from ompl_terrain.vehicle.params import VehicleParams
+
+    with pytest.raises(VehicleParamsError, match=r"drive_torque_nm .* 24\.5 N·m"):
+        VehicleParams(drive_torque_nm=torque_nm)
+    assert VehicleParams(drive_torque_nm=24.6).max_climbable_slope_rad() > 0.0

@@ -253,6 +253,17 @@ class VehicleParams:
             raise VehicleParamsError(
                 f"vehicle.drag_kg_per_m must be > 0 (the closed-form model needs drag), "
                 f"got {self.drag_kg_per_m}")
+        rolling_n = self.mass_kg * self.gravity_m_s2 * self.rolling_resistance_m \
+            / self.wheel_radius_m
+        if not self.drive_force_n > rolling_n:
+            # (A vehicle that cannot leave rest on flat ground plans nothing, and its
+            # steepest climbable slope comes out negative.)
+            need = rolling_n * self.wheel_radius_m / self.n_driven_wheels
+            raise VehicleParamsError(
+                f"vehicle.drive_torque_nm = {self.drive_torque_nm} N·m cannot overcome rolling "
+                f"resistance on flat ground: it needs more than {need:.3g} N·m per driven "
+                f"wheel with mass_kg = {self.mass_kg} and rolling_resistance_m = "
+                f"{self.rolling_resistance_m}")
         if not 0 <= self.rear_to_cg_m <= self.wheelbase_m:
             raise VehicleParamsError(
                 f"vehicle.rear_to_cg_m must be in [0, wheelbase_m={self.wheelbase_m}], "
