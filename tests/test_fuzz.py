@@ -56,6 +56,8 @@ def _own_error_or_result(call):
 @example({"max_speed_m_s": 1e6})                      # item 6: a hang at 12 GB
 @example({"n_steering": 256})                          # item 8: int8 overflow
 @example({"drive_torque_nm": math.nan})
+@example({"drive_torque_nm": 0.0})                     # found: accepted, could not move
+@example({"n_driven_wheels": 0.0})                     # found: ZeroDivisionError
 def test_vehicle_params_accept_or_refuse_clearly(changes):
     vehicle = _own_error_or_result(lambda: VehicleParams().replace(**changes))
     if vehicle is not None:  # accepted: its derived quantities are physical

@@ -30,6 +30,7 @@ from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain.budget import check_cells
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
+from ompl_terrain.terrain.sanity import mark_implausible
 from ompl_terrain.terrain.raster import check_crs
 
 GROUND_CLASS = 2
@@ -273,6 +274,7 @@ def load_points(
     check_cells(path, shape[0], shape[1], max_cells)
     try:
         dtm, valid = grid_tin(x[ground], y[ground], z[ground], res, origin, shape)
+        valid = mark_implausible(dtm, valid, res, str(path))
     except TerrainError as exc:
         raise TerrainError(f"point file {path}: {exc}") from exc
     if not valid.any():

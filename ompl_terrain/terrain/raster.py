@@ -34,6 +34,7 @@ from ompl_terrain.errors import TerrainError, TerrainWarning
 from ompl_terrain.terrain.budget import check_cells
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
+from ompl_terrain.terrain.sanity import mark_implausible
 
 MAP_TAG = "OMPL_TERRAIN_MAP"
 _EPS = 1e-9  # tolerance in pixel units when snapping window bounds to pixel edges
@@ -247,6 +248,9 @@ def load_geotiff(
         padded, inner = _pixel_window(dtm, window, pad, dtm_path)
         check_cells(dtm_path, int(padded.height), int(padded.width), max_cells)
         z, valid = _read(dtm, padded)
+        if not cached:  # (a map this package wrote was checked when it was made)
+            valid = mark_implausible(z, valid, res, str(dtm_path))
+            z[~valid] = np.nan
         if not valid.any():
             where = "in the window" if window is not None else "(nodata everywhere)"
             raise TerrainError(f"{dtm_path}: no valid elevation {where}")

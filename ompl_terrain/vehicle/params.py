@@ -253,6 +253,16 @@ class VehicleParams:
             raise VehicleParamsError(
                 f"vehicle.drag_kg_per_m must be > 0 (the closed-form model needs drag), "
                 f"got {self.drag_kg_per_m}")
+        if not 0 <= self.rear_to_cg_m <= self.wheelbase_m:
+            raise VehicleParamsError(
+                f"vehicle.rear_to_cg_m must be in [0, wheelbase_m={self.wheelbase_m}], "
+                f"got {self.rear_to_cg_m}")
+        if not 0 < self.max_steering_deg < 90:
+            raise VehicleParamsError(
+                f"vehicle.max_steering_deg must be in (0, 90), got {self.max_steering_deg}")
+        if int(self.n_driven_wheels) != self.n_driven_wheels or not 1 <= self.n_driven_wheels <= 4:
+            raise VehicleParamsError(
+                f"vehicle.n_driven_wheels must be 1, 2, 3 or 4, got {self.n_driven_wheels}")
         rolling_n = self.mass_kg * self.gravity_m_s2 * self.rolling_resistance_m \
             / self.wheel_radius_m
         if not self.drive_force_n > rolling_n:
@@ -264,16 +274,6 @@ class VehicleParams:
                 f"resistance on flat ground: it needs more than {need:.3g} N·m per driven "
                 f"wheel with mass_kg = {self.mass_kg} and rolling_resistance_m = "
                 f"{self.rolling_resistance_m}")
-        if not 0 <= self.rear_to_cg_m <= self.wheelbase_m:
-            raise VehicleParamsError(
-                f"vehicle.rear_to_cg_m must be in [0, wheelbase_m={self.wheelbase_m}], "
-                f"got {self.rear_to_cg_m}")
-        if not 0 < self.max_steering_deg < 90:
-            raise VehicleParamsError(
-                f"vehicle.max_steering_deg must be in (0, 90), got {self.max_steering_deg}")
-        if int(self.n_driven_wheels) != self.n_driven_wheels or not 1 <= self.n_driven_wheels <= 4:
-            raise VehicleParamsError(
-                f"vehicle.n_driven_wheels must be 1, 2, 3 or 4, got {self.n_driven_wheels}")
         for name in ("body_length_m", "body_width_m"):
             if getattr(self, name) <= 0:
                 raise VehicleParamsError(f"vehicle.{name} must be > 0, got {getattr(self, name)}")
