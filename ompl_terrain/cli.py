@@ -11,7 +11,8 @@ import math
 import sys
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -422,6 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="coordinates of --start/--goal (with --dtm; default crs: the map's)")
     p.add_argument("--planner-param", action="append", metavar="KEY=VALUE",
                    help="a planner parameter, e.g. heuristic=terrain (repeatable)")
+    _add_guard_options(p)
     p.add_argument("--planner", help="registry name (default: the scenario's first planner)")
     p.add_argument("--variant", help="scenario variant (default: the first)")
     p.add_argument("--time-limit", type=float, help="seconds (default: the scenario's)")
@@ -445,6 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a [vehicle] key (repeatable; see plan --help)")
     c.add_argument("--no-smooth", action="store_true",
                    help="skip the trajectories (smoothing, speed profile, closed-loop check)")
+    _add_guard_options(c)
     c.set_defaults(func=cmd_compare)
 
     s = sub.add_parser("scenarios", parents=[common], help="list the bundled scenarios")
@@ -478,6 +481,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _add_guard_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--strict", action="store_true",
+                   help="treat terrain warnings (a DSM that adds no obstacle or covers too "
+                        "little of the DTM, implausible elevations) as errors")
+    p.add_argument("--memory-limit", type=float, metavar="MB",
+                   help="stop a run that needs more than this much memory beyond the "
+                        "process's size at the start (an error, exit 2, not a crash)")
+
+
+@contextmanager
+def _guards(args: argparse.Namespace) -> Iterator[None]:
+    """``--strict`` (terrain warnings raise) and ``--memory-limit`` for the block."""
+    import warnings
+
+    from ompl_terrain.bench.worker import _out_of_memory, memory_limit
+    from ompl_terrain.errors import TerrainWarning
+
+    limit = getattr(args, "memory_limit", None)
+    if limit is not None and not limit > 0:
+        raise OmplTerrainError(f"--memory-limit must be > 0 MB, got {limit:g}")
+    with warnings.catch_warnings(), memory_limit(limit) as enforced:
+        if getattr(args, "strict", False):
+            warnings.simplefilter("error", TerrainWarning)
+        try:
+            yield
+        except TerrainWarning as exc:
+            raise OmplTerrainError(f"{exc} (an error under --strict)") from exc
+        except Exception as exc:
+            # Under the limit an allocation fails as MemoryError, a C++ bad_alloc, or a
+            # shared library that cannot be mapped (an import).
+            if enforced and (_out_of_memory(exc) or "failed to map segment" in str(exc)):
+                raise OmplTerrainError(
+                    f"the run needed more than --memory-limit {limit:g} MB "
+                    f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from exc
+            raise
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -488,7 +528,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                   file=sys.stderr)
             return EXIT_BAD_INPUT
     try:
-        return int(args.func(args, con))
+        with _guards(args):
+            return int(args.func(args, con))
     except (OmplTerrainError, OSError) as exc:  # OSError: e.g. --out names a file
         if con.verbose:
             traceback.print_exc()

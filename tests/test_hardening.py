@@ -224,3 +224,35 @@ def test_a_drive_that_cannot_leave_rest_on_flat_ground_is_refused(torque_nm):
     with pytest.raises(VehicleParamsError, match=r"drive_torque_nm .* 24\.5 N·m"):
         VehicleParams(drive_torque_nm=torque_nm)
     assert VehicleParams(drive_torque_nm=24.6).max_climbable_slope_rad() > 0.0
+
+
+def test_strict_turns_terrain_warnings_into_errors(tmp_path, capsys):
+    """Item 5 with --strict: a DSM that adds no obstacle warns, and is an error (exit 2)."""
+    from test_scenario import X0, Y0, ground, write_tif
+
+    from ompl_terrain import cli
+
+    z = ground(60, 60)
+    dtm = write_tif(tmp_path / "dtm.tif", z)
+    same = write_tif(tmp_path / "same.tif", z)
+    args = ["plan", "--dtm", str(dtm), "--dsm", str(same), "--start", f"{X0 + 10},{Y0 + 30}",
+            "--goal", f"{X0 + 50},{Y0 + 30}", "--planner-param", "anytime=false"]
+    with pytest.warns(Warning, match="adds no obstacle cell"):
+        assert cli.main(args + ["--out", str(tmp_path / "lenient")]) == 0
+    capsys.readouterr()
+    assert cli.main(args + ["--strict", "--out", str(tmp_path / "strict")]) == 2
+    err = capsys.readouterr().err
+    assert "same.tif" in err and "adds no obstacle cell" in err and "--strict" in err
+    assert not (tmp_path / "strict" / "summary.json").exists()
+
+
+def test_memory_limit_stops_a_run_with_a_clear_error(capsys):
+    """--memory-limit on plan (as bench has): a run that needs more is an error, exit 2."""
+    from ompl_terrain import cli
+
+    assert cli.main(["plan", "quarry-floor-to-rim", "--memory-limit", "1", "--out",
+                     "/tmp/ompl-terrain-memory-limit-test"]) == 2
+    err = capsys.readouterr().err
+    assert "--memory-limit 1 MB" in err and "Traceback" not in err
+    assert cli.main(["plan", "smoke", "--memory-limit", "0"]) == 2
+    assert "must be > 0" in capsys.readouterr().err
