@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 from ompl_terrain.errors import OmplTerrainError
 from ompl_terrain.vehicle.params import VehicleParams
 
-FUZZ_EXAMPLES = int(os.environ.get("OMPL_TERRAIN_FUZZ_EXAMPLES", "60"))
+FUZZ_EXAMPLES = int(os.environ.get("OMPL_TERRAIN_FUZZ_EXAMPLES", "200"))
 FUZZ = settings(max_examples=FUZZ_EXAMPLES, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 

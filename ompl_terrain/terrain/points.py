@@ -30,8 +30,8 @@ from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain.budget import check_cells
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
-from ompl_terrain.terrain.sanity import mark_implausible
 from ompl_terrain.terrain.raster import check_crs
+from ompl_terrain.terrain.sanity import mark_implausible
 
 GROUND_CLASS = 2
 NOISE_CLASSES = (7, 18)

@@ -11,9 +11,10 @@ wall (or, for the guidance grids, a slope kilometres long in one step). The load
 * **A single-cell outlier:** a cell that differs from the median of its eight neighbours by
   more than ``spike_min_m``, from all but at most one of them by more than that (all of
   them, for a cell with fewer than seven neighbours), and by more than ``spike_mads``
-  robust deviations of those neighbours (1.4826 × their median absolute deviation, at least ``res`` × 0.05 so that
-  flat ground does not make every centimetre a spike). A cell on a cliff edge is not one:
-  its neighbours split between the two levels, so their deviation is large.
+  robust deviations of those neighbours (1.4826 × their median absolute deviation, at
+  least ``res`` × 0.05 so that flat ground does not make every centimetre a spike). A cell
+  on a cliff edge is not one: its neighbours split between the two levels, so their
+  deviation is large.
 """
 
 from __future__ import annotations
