@@ -9,7 +9,6 @@ import contextlib
 import io
 import re
 import shutil
-import signal
 import socket
 import sqlite3
 import subprocess
@@ -22,7 +21,6 @@ import pytest
 
 from ompl_terrain.bench.campaign import BenchError, Campaign, RunSpec
 from ompl_terrain.bench.ompl_log import STATUS_STRINGS
-from ompl_terrain.bench.store import ResultStore
 from ompl_terrain.cli import main
 from ompl_terrain.scenario import bundled_dir
 
@@ -353,49 +351,6 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path: Path) -> 
     assert not out.exists()
     rc, _, err = bench(*SMOKE, "--scheduler", "localhost:8786", "--out", str(out))
     assert rc == 2 and "tcp://" in err
-
-
-def test_interrupted_campaign_keeps_finished_runs_and_resumes(tmp_path: Path) -> None:
-    """Ctrl-C mid-campaign: exit 130, the finished runs stay; --resume completes the rest."""
-    scenario = slow_scenario(tmp_path)
-    out = tmp_path / "out"
-    args = [str(scenario), "--planners", "rrt,est", "--runs", "2", "--time-limit", "1",
-            "--workers", "2", "--out", str(out)]
-    # The child must take SIGINT as Ctrl-C even when the test run itself was started in the
-    # background by a non-interactive shell (it then inherits SIGINT ignored, and the campaign
-    # ran to the end with exit 0: seen here when .ci/run ran as a background job).
-    proc = subprocess.Popen([sys.executable, "-m", "ompl_terrain.cli", "bench", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and proc.poll() is None:
-            if (out / "results.db").exists():
-                with contextlib.suppress(sqlite3.Error):
-                    if rows(out):
-                        break
-            time.sleep(0.2)
-        assert proc.poll() is None, proc.communicate()
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, stderr
-    assert "--resume" in stderr.strip().splitlines()[-1]
-    done = {r["run_id"] for r in rows(out)}
-    assert 1 <= len(done) < 4
-    resume = [a if a != "2" or args[i - 1] != "--workers" else "1"
-              for i, a in enumerate(args)]  # the worker count is no part of the campaign
-    rc, stdout, err = bench(*resume, "--resume")
-    assert rc == 0, err
-    assert f"resuming: {len(done)} of 4 runs recorded" in stdout
-    final = rows(out)
-    assert len(final) == 4 and len({r["run_id"] for r in final}) == 4
-    with ResultStore(out) as store:
-        assert store.counts() == (4, 4)
-    assert all(r["status"] == "none" for r in final)  # a 1 cm goal: time limit reached
-    assert all(0.9 <= r["compute_time_s"] <= 2.5 for r in final)
 
 
 def test_python_api_matches_the_command(tmp_path: Path) -> None:

@@ -1,23 +1,30 @@
 """Scale-out: a worker process killed mid-campaign loses only its run, and every run is
-recorded exactly once (on a LocalCluster the test starts, and on the command's own one)."""
+recorded exactly once (on a LocalCluster the test starts, and on the command's own one);
+Ctrl-C stops the command's cluster quietly, keeping the finished runs for --resume."""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import re
 import signal
 import sqlite3
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
 from typing import Any
 
+import psutil
 import pytest
-from test_bench import slow_scenario  # the same 1 cm-goal smoke field
+from test_bench import bench, rows, slow_scenario  # the same 1 cm-goal smoke field
 
 from ompl_terrain.bench import run_campaign
 from ompl_terrain.bench.campaign import Campaign
 from ompl_terrain.bench.runner import run_id_of_key
+from ompl_terrain.bench.store import ResultStore
 
 RUNS = 2
 PLANNERS = ["rrt", "est"]
@@ -119,3 +126,144 @@ def test_killed_worker_on_the_commands_own_cluster(campaign: Campaign, tmp_path:
     killed = next(r for r in rows if r["run_id"] == killer.killed_run)
     assert killed["attempts"] == 2 and killed["status"] == "none"
     assert sum(r["attempts"] for r in rows) == len(rows) + 1
+
+
+# --- Ctrl-C ----------------------------------------------------------------------------------
+INTERRUPT_RUNS = 3  # 6 runs of >= 1 s on 2 workers: several still to come at the first row
+INTERRUPT_TOTAL = len(PLANNERS) * INTERRUPT_RUNS
+INTERRUPTED = re.compile(r"ompl-terrain: interrupted: (\d+) of (\d+) runs recorded in (.+); "
+                         r"run the same command with --resume to complete it")
+
+
+def bench_args(scenario: Path, out: Path, workers: int = 2) -> list[str]:
+    return [str(scenario), "--planners", ",".join(PLANNERS), "--runs", str(INTERRUPT_RUNS),
+            "--time-limit", "1", "--workers", str(workers), "--out", str(out)]
+
+
+def start_bench(args: list[str]) -> subprocess.Popen:
+    """``ompl-terrain bench ARGS`` in a child process leading its own process group, as a
+    command started from a terminal is (Ctrl-C signals that whole group)."""
+    # SIGINT back to its default before exec, so the child takes it as Ctrl-C even when this
+    # test run was started in the background by a non-interactive shell (it then inherits
+    # SIGINT ignored, and the campaign ran to the end with exit 0: seen when .ci/run ran as
+    # a background job).
+    return subprocess.Popen([sys.executable, "-m", "ompl_terrain.cli", "bench", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def wait_for(condition: Any, proc: subprocess.Popen, timeout: float) -> None:
+    """Poll ``condition()`` until true; fail if ``proc`` ended or ``timeout`` s passed first."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, f"still waiting after {timeout:.0f} s"
+        time.sleep(0.05)
+
+
+def recorded(out: Path) -> int:
+    """Rows in ``out/results.db`` now (0 while it does not exist or is being written)."""
+    with contextlib.suppress(sqlite3.Error):
+        if (out / "results.db").is_file():
+            return len(rows(out))
+    return 0
+
+
+def interrupt(proc: subprocess.Popen, how: str) -> tuple[str, str]:
+    """SIGINT ``proc`` as Ctrl-C in its terminal does (``terminal``: its whole process group,
+    workers and planning processes included) or as ``kill -INT`` does (``parent``); wait
+    for its end and for every process it started to be gone; return (stdout, stderr)."""
+    family = psutil.Process(proc.pid).children(recursive=True)
+    assert family  # the cluster is up
+    try:
+        if how == "terminal":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    _, alive = psutil.wait_procs(family, timeout=30)
+    # Orphans an init that does not reap (a container's) leaves as zombies are gone too.
+    alive = [p for p in alive if _status(p) not in (None, psutil.STATUS_ZOMBIE)]
+    assert not alive, [p.cmdline() for p in alive]
+    return stdout, stderr
+
+
+def _status(p: psutil.Process) -> str | None:
+    try:
+        return p.status()
+    except psutil.NoSuchProcess:
+        return None
+
+
+def check_quiet(stderr: str, out: Path) -> int:
+    """stderr is the one-line interrupt message, nothing from the workers or dask (no
+    traceback, no error); returns the number of runs it says are recorded."""
+    noise = [line for line in stderr.splitlines()
+             if "Traceback" in line or line.lstrip().startswith("distributed.")
+             or "distributed." in line or "ERROR" in line or "Exception" in line
+             or "KeyboardInterrupt" in line]
+    assert not noise, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    m = INTERRUPTED.fullmatch(lines[0])
+    assert m, stderr
+    assert int(m[2]) == INTERRUPT_TOTAL and Path(m[3]) == out / "results.db"
+    return int(m[1])
+
+
+@pytest.mark.parametrize("how", ["terminal", "parent"])
+def test_interrupted_campaign_stops_quietly_and_resumes(how: str, tmp_path: Path) -> None:
+    """Ctrl-C once a run is recorded: exit 130, one line on stderr (no traceback or dask
+    error from the workers, which a terminal signals too, or from the scheduler), no
+    process left, every finished run kept; --resume runs only the others."""
+    scenario = slow_scenario(tmp_path)
+    out = tmp_path / "out"
+    proc = start_bench(bench_args(scenario, out))
+    wait_for(lambda: recorded(out) >= 1, proc, timeout=180)  # however long the start takes
+    stdout, stderr = interrupt(proc, how)
+    assert proc.returncode == 130, stderr
+    said = check_quiet(stderr, out)
+    before = {r["run_id"]: dict(r) for r in rows(out)}
+    assert said == len(before) and 1 <= len(before) < INTERRUPT_TOTAL
+    assert all(r["status"] == "none" for r in before.values())  # finished, none cancelled
+    conn = sqlite3.connect(out / "results.db")
+    try:
+        assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    finally:
+        conn.close()
+
+    # The worker count is no part of the campaign.
+    rc, stdout, err = bench(*bench_args(scenario, out, workers=1), "--resume")
+    assert rc == 0, err
+    assert f"resuming: {len(before)} of {INTERRUPT_TOTAL} runs recorded" in stdout
+    assert f"recorded {INTERRUPT_TOTAL - len(before)} runs" in stdout
+    final = {r["run_id"]: dict(r) for r in rows(out)}
+    assert len(final) == INTERRUPT_TOTAL
+    assert all(final[k] == row for k, row in before.items())  # not run again
+    with ResultStore(out) as store:
+        assert store.counts() == (INTERRUPT_TOTAL, INTERRUPT_TOTAL)
+    # A 1 cm goal: every run used its whole time limit, however much CPU that bought.
+    assert all(r["status"] == "none" and r["compute_time_s"] >= 0.9 for r in final.values())
+
+
+def test_ctrl_c_while_the_workers_start(tmp_path: Path) -> None:
+    """Ctrl-C as soon as the first worker process exists (it is still importing dask): the
+    same quiet exit 130 once the cluster is up, with nothing recorded."""
+    out = tmp_path / "out"
+    proc = start_bench(bench_args(slow_scenario(tmp_path), out))
+
+    def worker_started() -> bool:
+        with contextlib.suppress(psutil.Error):
+            return any("spawn_main" in " ".join(c.cmdline())
+                       for c in psutil.Process(proc.pid).children())
+        return False
+
+    wait_for(worker_started, proc, timeout=120)
+    stdout, stderr = interrupt(proc, "terminal")
+    assert proc.returncode == 130, stderr
+    assert check_quiet(stderr, out) == 0
+    assert recorded(out) == 0

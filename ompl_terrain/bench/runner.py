@@ -18,16 +18,25 @@ threads, so a dead worker holds at most one. Scripts that call :func:`run_campai
 local workers need the usual ``if __name__ == "__main__":`` guard (Dask spawns processes).
 A run whose worker died is submitted once more; if that attempt dies too, the run
 is recorded as ``status="error"`` with the reason. Every run is recorded exactly once.
+
+Ctrl-C (SIGINT; the command maps SIGTERM to it too) is this process's to handle: the local
+cluster's workers and their planning processes ignore SIGINT (a terminal sends it to all of
+them), a run that has finished is recorded before the interrupt takes effect, and
+:meth:`Backend.abort` then cancels the runs in flight and stops the cluster quietly, with
+short timeouts, holding off a second Ctrl-C until it is done.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import signal
+import threading
 import time
 import uuid
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,6 +48,102 @@ RecordFn = Callable[[dict[str, Any], int], None]
 """Called with each finished run's record and the number of attempts it took."""
 
 _KEY_PREFIX = "ompl_terrain_run"
+#: Preloaded by the local cluster's workers: they leave Ctrl-C to this process
+#: (:func:`ompl_terrain.bench.worker.dask_setup`).
+_WORKER_SETUP = "ompl_terrain.bench.worker"
+#: Seconds for closing the client and the cluster: normally, and after Ctrl-C (when the
+#: runs in flight are cancelled and their results are not wanted).
+CLOSE_TIMEOUT_S = 10.0
+ABORT_TIMEOUT_S = 3.0
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def interrupts_held(deliver: bool = True) -> Iterator[None]:
+    """Hold off SIGINT and SIGTERM (where Python handles them) until the block ends.
+
+    With ``deliver`` a signal that came meanwhile is handed to its handler at the end (its
+    KeyboardInterrupt is raised after the block, not inside it); without, it is dropped.
+    Outside the main thread, where handlers cannot be set, the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[signal.Signals] = []
+    saved: dict[signal.Signals, Callable[[int, Any], Any]] = {}
+    for sig in _STOP_SIGNALS:
+        handler = signal.getsignal(sig)
+        if callable(handler):  # not SIG_IGN / SIG_DFL
+            saved[sig] = handler
+    for sig in saved:
+        signal.signal(sig, lambda signum, frame: caught.append(signal.Signals(signum)))
+    try:
+        yield
+    finally:
+        # Blocked while the handlers go back, so none arrives between two of them (to a
+        # handler restored already, whose KeyboardInterrupt would stop the restoring).
+        with signals_blocked(*saved):
+            for sig, handler in saved.items():
+                signal.signal(sig, handler)  # runs the pending handlers first
+        if deliver and caught:
+            saved[caught[0]](caught[0], None)
+
+
+@contextlib.contextmanager
+def signals_blocked(*signals: int) -> Iterator[None]:
+    """Block ``signals`` in this thread during the block, and for good in the threads and
+    processes started meanwhile (new threads inherit the signal mask, processes keep it
+    through fork and exec). A signal that came meanwhile is delivered at the end."""
+    if not signals or not hasattr(signal, "pthread_sigmask"):  # pragma: no cover
+        yield
+        return
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, signals)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, set(signals) - set(before))
+
+
+@contextlib.contextmanager
+def _spawning_without_sigint() -> Iterator[None]:
+    """Start a local cluster in the block so that its worker processes never take SIGINT.
+
+    SIGINT is blocked meanwhile, so the cluster's threads, and the worker processes they
+    start (restarts too), keep it blocked from their first instruction: the preload's
+    SIG_IGN comes only once a worker has imported dask, and a Ctrl-C before that printed its
+    KeyboardInterrupt traceback. A Ctrl-C here takes effect after the block, once the
+    cluster and its client are whole, so that they can be closed.
+    """
+    if hasattr(signal, "pthread_sigmask"):
+        from multiprocessing import resource_tracker
+
+        # Started now, before the block: starting it unblocks SIGINT in the thread that does
+        # (CPython's ensure_running), which would be the cluster's, starting the workers.
+        resource_tracker.ensure_running()
+    with interrupts_held(), signals_blocked(signal.SIGINT):
+        yield
+
+
+@contextlib.contextmanager
+def _dask_logs_muted() -> Iterator[None]:
+    """Drop what dask logs in this process (the scheduler, the nanny, the client) during the
+    block: after Ctrl-C its messages about cancelled tasks and closing connections are
+    noise. A filter on the handlers, which leaves their levels (that the cluster's
+    ``silence_logs`` sets and restores while it closes) alone."""
+    loggers = [lg for name, lg in list(logging.root.manager.loggerDict.items())
+               if name.split(".")[0] == "distributed" and isinstance(lg, logging.Logger)]
+    handlers = {h for lg in loggers for h in lg.handlers}
+
+    def drop(record: logging.LogRecord) -> bool:
+        return False
+
+    for h in handlers:
+        h.addFilter(drop)
+    try:
+        yield
+    finally:
+        for h in handlers:
+            h.removeFilter(drop)
 
 
 def default_workers() -> int:
@@ -70,15 +175,18 @@ class Backend:
         self.description = ""
         self.cluster: Any = None
         self.client: Any = None
-        if scheduler is not None:
-            self._connect(scheduler, connect_timeout_s)
-        else:
-            n = int(workers) if workers is not None else default_workers()
-            if max_workers is not None:
-                n = max(1, min(n, int(max_workers)))
-            self._start_local(n)
         try:
+            if scheduler is not None:
+                self._connect(scheduler, connect_timeout_s)
+            else:
+                n = int(workers) if workers is not None else default_workers()
+                if max_workers is not None:
+                    n = max(1, min(n, int(max_workers)))
+                self._start_local(n)
             self._check_workers(connect_timeout_s)
+        except KeyboardInterrupt:
+            self.abort()
+            raise
         except BaseException:
             self.close()
             raise
@@ -105,14 +213,16 @@ class Backend:
         from distributed import Client, LocalCluster
 
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                              "distributed.scheduler.worker-saturation": 1.0}):
+                              "distributed.scheduler.worker-saturation": 1.0}), \
+                _spawning_without_sigint():
             # No dashboard; the scheduler's small HTTP server on a free local port (the
             # default, 8787, may be another cluster's).
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                         dashboard_address=None, host="127.0.0.1",
                                         scheduler_kwargs={"dashboard": False,
                                                           "dashboard_address": "127.0.0.1:0"},
-                                        silence_logs=logging.ERROR, memory_limit=0)
+                                        silence_logs=logging.ERROR, memory_limit=0,
+                                        preload=[_WORKER_SETUP])
             self.client = Client(self.cluster, set_as_default=False)
         self.description = f"{n} local worker process{'es' * (n != 1)}"
 
@@ -140,25 +250,36 @@ class Backend:
         """Process id of every worker (address -> pid)."""
         return dict(self.client.run(os.getpid))
 
-    def close(self) -> None:
+    def close(self, timeout: float = CLOSE_TIMEOUT_S) -> None:
+        """Close the client, then the local cluster (a no-op once closed)."""
         client, cluster = self.client, self.cluster
         self.client = self.cluster = None
         if client is not None:
             try:
-                client.close(timeout=10)
+                client.close(timeout=timeout)
             except Exception:
                 pass
         if cluster is not None:
             try:
-                cluster.close(timeout=10)
+                cluster.close(timeout=timeout)
             except Exception:
                 pass
+
+    def abort(self) -> None:
+        """Close after Ctrl-C: short timeouts, dask's own shutdown messages dropped, and a
+        second Ctrl-C ignored meanwhile. (One that cut the close short left the worker
+        processes to dask's exit handler, which held the interpreter ~10 s more.)"""
+        with interrupts_held(deliver=False), _dask_logs_muted():
+            self.close(timeout=ABORT_TIMEOUT_S)
 
     def __enter__(self) -> Backend:
         return self
 
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: Any) -> None:
+        if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
+            self.abort()
+        else:
+            self.close()
 
 
 def run_id_of_key(key: str) -> str | None:
@@ -184,10 +305,10 @@ def execute(backend: Backend, specs: Sequence[RunSpec], on_record: RecordFn,
     A run whose worker died is submitted again, up to ``max_attempts`` in all, then recorded
     as an error. A task that raises (only infrastructure errors: :func:`run_task` turns
     planning failures into records) is recorded as an error at once. ``on_record`` is called
-    exactly once per spec, in the calling thread. Ctrl-C cancels the runs in flight.
+    exactly once per spec, in the calling thread. Ctrl-C records the runs that have
+    finished (never half of one) and cancels the rest.
     """
-    from distributed import KilledWorker, as_completed
-    from distributed.client import FutureCancelledError
+    from distributed import as_completed
 
     from ompl_terrain.bench.worker import run_task_isolated
 
@@ -216,32 +337,61 @@ def execute(backend: Backend, specs: Sequence[RunSpec], on_record: RecordFn,
                 window, last_refresh = backend.threads(), time.monotonic()
             while pending and len(inflight) < window:
                 submit(*pending.popleft())
-            fut = next(ac)
-            spec, attempt, _ = inflight.pop(fut.key)
-            try:
-                record = fut.result()
-            except KilledWorker as exc:
-                if attempt < max_attempts:
+            fut = next(ac)  # Ctrl-C lands here, while waiting, almost always
+            # A finished run is recorded whole before Ctrl-C takes effect: an interrupt
+            # between its result and its commit would lose it.
+            with interrupts_held():
+                spec, attempt, _ = inflight.pop(fut.key)
+                record = _outcome(fut, spec, attempt, max_attempts, backend)
+                fut.release()
+                if record is None:  # the worker died: submit the run again
                     pending.appendleft((spec, attempt + 1))
-                    fut.release()
-                    continue
-                record = failed_record(spec, f"the worker process died while running it, "
-                                             f"{attempt} times ({_one_line(exc)})")
-            except FutureCancelledError as exc:
-                if client.status not in ("running", "connecting"):
-                    raise BenchError(f"lost the connection to {backend.description}") from exc
-                record = failed_record(spec, f"the run was cancelled ({_one_line(exc)})")
-            except Exception as exc:
-                record = failed_record(spec, f"the task failed: {type(exc).__name__}: "
-                                             f"{_one_line(exc)}")
-            fut.release()
-            on_record(record, attempt)
+                else:
+                    on_record(record, attempt)
+    except KeyboardInterrupt:
+        _record_finished(inflight, on_record)
+        raise
     finally:
         if inflight:
-            try:
+            with interrupts_held(), contextlib.suppress(Exception):
                 client.cancel([f for _, _, f in inflight.values()], force=True)
+
+
+def _record_finished(inflight: dict[str, tuple[RunSpec, int, Any]], on_record: RecordFn) -> None:
+    """After Ctrl-C: record the runs in flight that finished meanwhile (the interrupt may
+    have come just after one did, or two finished together); the rest are cancelled."""
+    with interrupts_held(deliver=False):
+        for key, (_spec, attempt, fut) in list(inflight.items()):
+            if fut.status != "finished":
+                continue
+            try:
+                record = fut.result(timeout=ABORT_TIMEOUT_S)
             except Exception:
-                pass
+                continue
+            del inflight[key]
+            on_record(record, attempt)
+
+
+def _outcome(fut: Any, spec: RunSpec, attempt: int, max_attempts: int,
+             backend: Backend) -> dict[str, Any] | None:
+    """The record of finished future ``fut`` (None: its worker died, try it once more)."""
+    from distributed import KilledWorker
+    from distributed.client import FutureCancelledError
+
+    try:
+        return fut.result()
+    except KilledWorker as exc:
+        if attempt < max_attempts:
+            return None
+        return failed_record(spec, f"the worker process died while running it, "
+                                   f"{attempt} times ({_one_line(exc)})")
+    except FutureCancelledError as exc:
+        if backend.client.status not in ("running", "connecting"):
+            raise BenchError(f"lost the connection to {backend.description}") from exc
+        return failed_record(spec, f"the run was cancelled ({_one_line(exc)})")
+    except Exception as exc:
+        return failed_record(spec, f"the task failed: {type(exc).__name__}: "
+                                   f"{_one_line(exc)}")
 
 
 def _one_line(exc: BaseException) -> str:
@@ -363,8 +513,11 @@ def run_campaign(campaign: Campaign | CampaignPlan, out_dir: str | Path, *,
             errors = len(store.error_ids())
         finally:
             store.close()
+    except KeyboardInterrupt:
+        backend.abort()
+        raise
     finally:
-        backend.close()
+        backend.close()  # nothing left to do after abort()
     files = finish_outputs(out_dir, report)
     return CampaignOutcome(out_dir, plan, already, ran, errors, False, backend.description,
                            files)

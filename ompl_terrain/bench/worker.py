@@ -494,11 +494,39 @@ def _error_record(task: dict[str, Any], reason: str) -> dict[str, Any]:
     return record
 
 
+def _ignore_sigint() -> None:
+    """Ignore SIGINT in this process (a no-op outside the main thread, where Python cannot
+    set handlers)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def dask_setup(worker: Any) -> None:
+    """Dask preload hook (``preload=["ompl_terrain.bench.worker"]``, set by the command's own
+    cluster): the worker process ignores SIGINT.
+
+    Ctrl-C in a terminal signals the whole foreground process group: the command, its Dask
+    worker processes and their planning processes. Only the command should act on it (it
+    cancels the runs, stops the cluster and keeps what is recorded). Workers that took it as
+    KeyboardInterrupt died mid-run with tracebacks, and the scheduler logged their tasks as
+    failed. The nanny stops the worker with its own messages and SIGTERM, which still work;
+    the planning process started from here inherits the ignored SIGINT.
+    """
+    _ignore_sigint()
+
+
 def _serve(fd_in: int, fd_out: int, parent_pid: int) -> None:
     """The planning process: run tasks from ``fd_in``, send records to ``fd_out``; exit at
     end of input or when the parent process is gone."""
     import threading
     from multiprocessing.connection import Connection
+
+    # Ctrl-C is the campaign's to handle; this process ends with its worker (below). Said
+    # again here for workers of a cluster given by --scheduler, which keep Python's handler.
+    _ignore_sigint()
 
     def watch_parent() -> None:
         while True:
