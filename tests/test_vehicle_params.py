@@ -89,7 +89,8 @@ def test_turning_radius_straight_and_minimum():
 
 
 def test_as_array_layout():
-    v = VehicleParams(mass_kg=700.0, wheelbase_m=2.0, rear_to_cg_m=0.9, drive_torque_nm=80.0,
+    # (2 driven wheels x 120 N·m / 0.3 m = 800 N beats the 686 N of rolling resistance.)
+    v = VehicleParams(mass_kg=700.0, wheelbase_m=2.0, rear_to_cg_m=0.9, drive_torque_nm=120.0,
                       wheel_radius_m=0.3, rolling_resistance_m=0.03, drag_kg_per_m=40.0,
                       gravity_m_s2=9.8, max_steering_deg=30.0, max_speed_m_s=6.0,
                       max_reverse_speed_m_s=2.0, braking_decel_m_s2=4.0, n_driven_wheels=2)
@@ -100,7 +101,7 @@ def test_as_array_layout():
         params_mod.P_MASS: 700.0,
         params_mod.P_WHEELBASE: 2.0,
         params_mod.P_REAR_TO_CG: 0.9,
-        params_mod.P_TORQUE: 80.0,
+        params_mod.P_TORQUE: 120.0,
         params_mod.P_WHEEL_RADIUS: 0.3,
         params_mod.P_ROLLING: 0.03,
         params_mod.P_DRAG: 40.0,

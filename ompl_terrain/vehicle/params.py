@@ -44,6 +44,14 @@ P_FOOT_XY = 27  # x0, y0, x1, y1, ... (m), MAX_FOOTPRINT_VERTICES pairs
 MAX_FOOTPRINT_VERTICES = 12
 MAX_SPEED_M_S = 60.0
 """Upper bound (m/s, 216 km/h) on the speed caps a VehicleParams accepts."""
+PHYSICAL_RANGES = {
+    "mass_kg": (1.0, 1.0e6),          # a toy rover to a loaded 400 t mining truck, with room
+    "gravity_m_s2": (0.1, 30.0),      # small moons to Jupiter's 24.8
+    "wheel_radius_m": (0.01, 5.0),    # a mining truck's tyre is 2 m in radius
+    "wheelbase_m": (0.05, 30.0),
+}
+"""Ranges (inclusive) of the parameters whose products the model divides by: beyond them a
+value is a typo, and a denormal one made m·g underflow to zero (found by fuzzing)."""
 N_PARAMS = P_FOOT_XY + 2 * MAX_FOOTPRINT_VERTICES
 
 # Bits of P_ENVELOPE.
@@ -241,6 +249,10 @@ class VehicleParams:
             if not getattr(self, name) <= MAX_SPEED_M_S:
                 raise VehicleParamsError(f"vehicle.{name} must be in (0, {MAX_SPEED_M_S:g}] m/s, "
                                          f"got {getattr(self, name)}")
+        for name, (lo, hi) in PHYSICAL_RANGES.items():
+            if not lo <= getattr(self, name) <= hi:
+                raise VehicleParamsError(f"vehicle.{name} must be in [{lo:g}, {hi:g}], got "
+                                         f"{getattr(self, name)}")
         positive = ("mass_kg", "wheelbase_m", "wheel_radius_m", "gravity_m_s2",
                     "max_speed_m_s", "max_reverse_speed_m_s", "braking_decel_m_s2")
         for name in positive:
