@@ -267,3 +267,61 @@ def test_ctrl_c_while_the_workers_start(tmp_path: Path) -> None:
     assert proc.returncode == 130, stderr
     assert check_quiet(stderr, out) == 0
     assert recorded(out) == 0
+
+
+# --- one campaign process per folder --------------------------------------------------------
+@pytest.mark.parametrize("second", [[], ["--resume"]])
+def test_a_second_campaign_into_a_busy_folder_is_refused(second: list[str],
+                                                          tmp_path: Path) -> None:
+    """Issue 17, item 9: two bench runs into one --out (together, or both with --resume)
+    both ran everything, the loser reporting "recorded 0 runs". The second is refused now,
+    naming the holder, and the first completes alone."""
+    scenario = slow_scenario(tmp_path)
+    out = tmp_path / "out"
+    first = start_bench(bench_args(scenario, out) + second)
+    try:
+        wait_for(lambda: (out / ".campaign.lock").is_file()
+                 and (out / ".campaign.lock").read_text().strip() != "", first, timeout=180)
+        rc, stdout, err = bench(*bench_args(scenario, out)[:-2], "--out", str(out), *second)
+        assert rc == 2, (stdout, err)
+        assert "in use by another campaign" in err and f"pid {first.pid}" in err, err
+        assert len(err.strip().splitlines()) == 1
+        stdout, stderr = first.communicate(timeout=600)
+    finally:
+        if first.poll() is None:
+            os.killpg(first.pid, signal.SIGKILL)
+    assert first.returncode in (0, 1), stderr  # 1: no path in some run (a 1 cm goal)
+    assert recorded(out) == INTERRUPT_TOTAL
+    # The lock goes with its holder: the folder takes the next campaign (a resume).
+    rc, stdout, err = bench(*bench_args(scenario, out)[:-2], "--out", str(out), "--resume")
+    assert rc in (0, 1) and "nothing to do" in stdout, (stdout, err)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_folder_is_a_clear_error(tmp_path: Path) -> None:
+    """Issue 17, item 10: bench into a read-only folder gave an sqlite traceback."""
+    out = tmp_path / "ro"
+    out.mkdir()
+    out.chmod(0o500)
+    try:
+        rc, stdout, err = bench("smoke", "--planners", "rrt", "--runs", "1", "--out", str(out))
+    finally:
+        out.chmod(0o700)
+    assert rc == 2 and "not writable" in err and "Traceback" not in err
+
+
+def test_a_refused_campaign_leaves_no_folder_behind(tmp_path: Path) -> None:
+    """Bad input still writes nothing: the lock of a folder this run created goes with it."""
+    out = tmp_path / "new"
+    rc, _, err = bench("smoke", "--workers", "0", "--out", str(out))
+    assert rc == 2 and not out.exists()
+
+
+def test_an_out_folder_that_cannot_be_made_is_a_clear_error(tmp_path: Path) -> None:
+    """Item 10 as any user (root included): a folder that cannot be created is a one-line
+    error naming it, not an sqlite traceback."""
+    (tmp_path / "a-file").write_text("x")
+    out = tmp_path / "a-file" / "out"
+    rc, _, err = bench("smoke", "--planners", "rrt", "--runs", "1", "--out", str(out))
+    assert rc == 2 and "not writable" in err and str(out) in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1

@@ -469,10 +469,26 @@ def run_campaign(campaign: Campaign | CampaignPlan, out_dir: str | Path, *,
     cluster). Ctrl-C (KeyboardInterrupt) stops the cluster and propagates; the runs recorded
     so far stay.
     """
-    from ompl_terrain.bench.store import ResultStore, check_out_dir, inspect_store
+    from ompl_terrain.bench.lock import campaign_lock
 
     plan = campaign.build() if isinstance(campaign, Campaign) else campaign
     out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise BenchError(f"--out {out_dir} is not a folder")
+    with campaign_lock(out_dir):  # one campaign process per folder (and it is writable)
+        return _run_locked(plan, out_dir, workers, scheduler, resume, retry_errors,
+                           connect_timeout_s, report, on_start, on_record, on_client)
+
+
+def _run_locked(plan: CampaignPlan, out_dir: Path, workers: int | None,
+                scheduler: str | None, resume: bool, retry_errors: bool,
+                connect_timeout_s: float, report: bool,
+                on_start: Callable[[CampaignPlan, int, int, str], None] | None,
+                on_record: Callable[[dict[str, Any], int, int], None] | None,
+                on_client: Callable[[Any], None] | None) -> CampaignOutcome:
+    """:func:`run_campaign` with the folder's lock held."""
+    from ompl_terrain.bench.store import ResultStore, check_out_dir, inspect_store
+
     check_out_dir(out_dir, plan, resume)
     done_ids: set[str] = set()
     error_ids: set[str] = set()
