@@ -60,6 +60,7 @@ def _own_error_or_result(call):
 @example({"n_driven_wheels": 0.0})                     # found: ZeroDivisionError
 @example({"gravity_m_s2": 5e-324, "mass_kg": 5e-324})  # found: m·g underflowed to 0
 @example({"wheel_radius_m": 5e-324, "gravity_m_s2": 5e-324})  # found: a NaN climb slope
+@example({"max_steering_deg": 5e-324})                 # found: an infinite turning radius
 def test_vehicle_params_accept_or_refuse_clearly(changes):
     vehicle = _own_error_or_result(lambda: VehicleParams().replace(**changes))
     if vehicle is not None:  # accepted: its derived quantities are physical

@@ -246,13 +246,16 @@ def test_strict_turns_terrain_warnings_into_errors(tmp_path, capsys):
     assert not (tmp_path / "strict" / "summary.json").exists()
 
 
-def test_memory_limit_stops_a_run_with_a_clear_error(capsys):
+def test_memory_limit_stops_a_run_with_a_clear_error(capsys, tmp_path):
     """--memory-limit on plan (as bench has): a run that needs more is an error, exit 2."""
     from ompl_terrain import cli
 
-    assert cli.main(["plan", "quarry-floor-to-rim", "--memory-limit", "1", "--out",
-                     "/tmp/ompl-terrain-memory-limit-test"]) == 2
-    err = capsys.readouterr().err
-    assert "--memory-limit 1 MB" in err and "Traceback" not in err
+    # A fresh process (one that has planned before reuses freed memory, and a 1 MB margin
+    # need not be reached there).
+    run = subprocess.run([sys.executable, "-m", "ompl_terrain.cli", "plan",
+                          "quarry-floor-to-rim", "--memory-limit", "1", "--out",
+                          str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 2, (run.stdout, run.stderr)
+    assert "--memory-limit 1 MB" in run.stderr and "Traceback" not in run.stderr
     assert cli.main(["plan", "smoke", "--memory-limit", "0"]) == 2
     assert "must be > 0" in capsys.readouterr().err

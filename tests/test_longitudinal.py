@@ -381,7 +381,9 @@ def test_ivp_speed_cap(theta, cap_frac, v0_frac, s, t):
        v0=st.floats(0.0, 8.0), s=lengths, t=durations,
        v_cap=st.one_of(st.just(math.inf), st.floats(0.5, 8.0)))
 def test_ivp_random_vehicle(m, b, theta, u, v0, s, t, v_cap):
-    p = V.replace(mass_kg=m, drag_kg_per_m=b).as_array()
+    # Torque scaled with the mass (the paper vehicle's torque per kilogram): a heavier
+    # vehicle on 65 N·m could not leave rest on flat ground, which VehicleParams refuses.
+    p = V.replace(mass_kg=m, drag_kg_per_m=b, drive_torque_nm=65.0 * m / 500.0).as_array()
     a_n = net_force_n(p, u, theta)
     _check_time(m, b, a_n, v0, t, v_cap)
     if a_n < 0.0 and v0 > 0.0:

@@ -44,6 +44,9 @@ P_FOOT_XY = 27  # x0, y0, x1, y1, ... (m), MAX_FOOTPRINT_VERTICES pairs
 MAX_FOOTPRINT_VERTICES = 12
 MAX_SPEED_M_S = 60.0
 """Upper bound (m/s, 216 km/h) on the speed caps a VehicleParams accepts."""
+MIN_STEERING_DEG = 0.01
+"""Least maximum steering angle (deg) accepted: a turning radius of 8.6 km on a 1.5 m
+wheelbase; a smaller one is a typo (a denormal one made the radius infinite)."""
 PHYSICAL_RANGES = {
     "mass_kg": (1.0, 1.0e6),          # a toy rover to a loaded 400 t mining truck, with room
     "gravity_m_s2": (0.1, 30.0),      # small moons to Jupiter's 24.8
@@ -249,15 +252,15 @@ class VehicleParams:
             if not getattr(self, name) <= MAX_SPEED_M_S:
                 raise VehicleParamsError(f"vehicle.{name} must be in (0, {MAX_SPEED_M_S:g}] m/s, "
                                          f"got {getattr(self, name)}")
-        for name, (lo, hi) in PHYSICAL_RANGES.items():
-            if not lo <= getattr(self, name) <= hi:
-                raise VehicleParamsError(f"vehicle.{name} must be in [{lo:g}, {hi:g}], got "
-                                         f"{getattr(self, name)}")
         positive = ("mass_kg", "wheelbase_m", "wheel_radius_m", "gravity_m_s2",
                     "max_speed_m_s", "max_reverse_speed_m_s", "braking_decel_m_s2")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise VehicleParamsError(f"vehicle.{name} must be > 0, got {getattr(self, name)}")
+        for name, (lo, hi) in PHYSICAL_RANGES.items():
+            if not lo <= getattr(self, name) <= hi:
+                raise VehicleParamsError(f"vehicle.{name} must be in [{lo:g}, {hi:g}], got "
+                                         f"{getattr(self, name)}")
         for name in ("drive_torque_nm", "rolling_resistance_m", "drag_kg_per_m"):
             if getattr(self, name) < 0:
                 raise VehicleParamsError(f"vehicle.{name} must be >= 0, got {getattr(self, name)}")
@@ -269,9 +272,11 @@ class VehicleParams:
             raise VehicleParamsError(
                 f"vehicle.rear_to_cg_m must be in [0, wheelbase_m={self.wheelbase_m}], "
                 f"got {self.rear_to_cg_m}")
-        if not 0 < self.max_steering_deg < 90:
+        if not MIN_STEERING_DEG <= self.max_steering_deg < 90:
+            # (A denormal angle made the turning radius infinite: found by fuzzing.)
             raise VehicleParamsError(
-                f"vehicle.max_steering_deg must be in (0, 90), got {self.max_steering_deg}")
+                f"vehicle.max_steering_deg must be in [{MIN_STEERING_DEG:g}, 90), got "
+                f"{self.max_steering_deg}")
         if int(self.n_driven_wheels) != self.n_driven_wheels or not 1 <= self.n_driven_wheels <= 4:
             raise VehicleParamsError(
                 f"vehicle.n_driven_wheels must be 1, 2, 3 or 4, got {self.n_driven_wheels}")
