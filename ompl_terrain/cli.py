@@ -124,7 +124,7 @@ def _trajectory_lines(result: Any) -> list[str]:
 
 
 def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any,
-                        scenario_text: str | None = None) -> list[Path]:
+                        scenario_text: str | None = None, figures: bool = True) -> list[Path]:
     """Write the run's outputs into a fresh folder beside ``out``, then replace ``out``'s
     previous set with them, so the folder never mixes two runs and a run killed while
     writing leaves the previous set whole."""
@@ -133,7 +133,7 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any,
 
     staging = Path(tempfile.mkdtemp(prefix=".plan-", dir=out))
     try:
-        names = [p.name for p in _write_plan_files(staging, scenario, case, result)]
+        names = [p.name for p in _write_plan_files(staging, scenario, case, result, figures)]
         if scenario_text is not None:  # the run's scenario, to repeat or edit it
             from ompl_terrain.export import atomic_write
 
@@ -149,9 +149,9 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any,
     return [out / name for name in names]
 
 
-def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any) -> list[Path]:
+def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any,
+                      figures: bool = True) -> list[Path]:
     from ompl_terrain.export import write_csv, write_json, write_ros_path, write_trajectory_csv
-    from ompl_terrain.figures import path_figure, profile_figure
     from ompl_terrain.gis_export import crs_summary, write_geojson, write_geopackage
 
     terrain = scenario.terrain()
@@ -165,11 +165,16 @@ def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any) -> list[
         written.append(write_geopackage(result, terrain, out / "path.gpkg", case.start,
                                         case.goal))
         written.append(write_csv(result, terrain, out / "path.csv"))
-        profile_figure(result, path=out / "profile.png")
-        written.append(out / "profile.png")
     if result.trajectory is not None and len(result.trajectory.t):
         written.append(write_trajectory_csv(result, terrain, out / "trajectory.csv"))
         written.append(write_ros_path(result, terrain, out / "trajectory_ros.json"))
+    if not figures:  # (matplotlib and the two PNGs are most of a small plan's process time)
+        return written
+    from ompl_terrain.figures import path_figure, profile_figure
+
+    if result.x is not None:
+        profile_figure(result, path=out / "profile.png")
+        written.append(out / "profile.png")
     path_figure(terrain, [result], start=case.start, goal=case.goal[:2],
                 expanded_xy=result.stats.get("_expanded_xy"),
                 title=f"{scenario.name} [{case.variant}] — {result.planner}: {result.status}",
@@ -259,7 +264,8 @@ def cmd_plan(args: argparse.Namespace, con: Console) -> int:
         result = plan_case(scenario, case, planner, seed=args.seed,
                            time_limit_s=args.time_limit, should_stop=interrupt.requested,
                            smooth=not args.no_smooth, progress=con.plan_progress(update))
-    written = _write_plan_outputs(out, scenario, case, result, scenario_text)
+    written = _write_plan_outputs(out, scenario, case, result, scenario_text,
+                                  figures=not args.no_figures)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in _summary_lines(result):
         con.out(line)
@@ -432,6 +438,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", action="append", metavar="KEY=VALUE",
                    help="override a [vehicle] key, e.g. friction_coeff=0.4, "
                         "tip_over_limit=false, profile=paper (repeatable)")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write no PNGs (path.png, profile.png): the fastest small plans")
     p.add_argument("--no-smooth", action="store_true",
                    help="skip the trajectory (smoothing, speed profile, closed-loop check)")
     p.set_defaults(func=cmd_plan)

@@ -670,3 +670,11 @@ def test_plan_needs_a_scenario_or_a_dtm_but_not_both(tmp_path, capsys):
     assert cli.main(["plan", "--dtm", str(tmp_path / "nope.tif"), "--start", "1,2",
                      "--goal", "3,4"]) == 2
     assert "nope.tif" in one_line_error(capsys.readouterr().err)
+
+
+def test_plan_without_figures_writes_every_other_output(tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["plan", "smoke", "--quiet", "--no-figures", "--out", str(out)]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["path.csv", "path.gpkg", "summary.json", "trajectory.csv",
+                     "trajectory_ros.json"]
