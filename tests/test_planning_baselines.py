@@ -51,7 +51,9 @@ def _enclosed() -> TerrainProblem:
 def _check_solution(problem: TerrainProblem, r: PlanResult) -> None:
     assert r.status == "exact" and r.success and r.valid, r.reason
     assert r.invalid_reason is None
-    assert r.compute_time_s < 30.0 + 2.0
+    # Within its limit (plus a batch's lag): how fast the path comes depends on the CPU the
+    # machine gives, so it is no test (EST took 33.8 s on a 3x oversubscribed machine).
+    assert r.compute_time_s <= r.time_limit_s + 1.0
     # Re-simulation reproduces the planner's own states and reaches the goal.
     assert r.max_deviation_m < 1e-6
     assert r.resim_travel_time_s == pytest.approx(r.travel_time_s, abs=1e-9)

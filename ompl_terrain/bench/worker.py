@@ -516,6 +516,17 @@ def dask_setup(worker: Any) -> None:
     the planning process started from here inherits the ignored SIGINT.
     """
     _ignore_sigint()
+    import logging
+
+    # When the command stops the cluster (after Ctrl-C, with short timeouts) the scheduler
+    # can go before a worker's last heartbeat, which a loaded machine delays: that worker
+    # then logged "Failed to communicate with scheduler during heartbeat" with a traceback.
+    # It is shutdown noise, not a failure of a run (those are the records'), so it is dropped.
+    logging.getLogger("distributed.worker").addFilter(_drop_heartbeat_failures)
+
+
+def _drop_heartbeat_failures(record: Any) -> bool:
+    return "Failed to communicate with scheduler during heartbeat" not in record.getMessage()
 
 
 def _serve(fd_in: int, fd_out: int, parent_pid: int) -> None:
