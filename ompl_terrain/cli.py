@@ -503,8 +503,8 @@ def _guards(args: argparse.Namespace) -> Iterator[None]:
     """``--strict`` (terrain warnings raise) and ``--memory-limit`` for the block."""
     import warnings
 
-    from ompl_terrain.bench.worker import _out_of_memory, memory_limit
     from ompl_terrain.errors import TerrainWarning
+    from ompl_terrain.resources import memory_limit, out_of_memory
 
     limit = getattr(args, "memory_limit", None)
     if limit is not None and not limit > 0:
@@ -517,9 +517,7 @@ def _guards(args: argparse.Namespace) -> Iterator[None]:
         except TerrainWarning as exc:
             raise OmplTerrainError(f"{exc} (an error under --strict)") from exc
         except Exception as exc:
-            # Under the limit an allocation fails as MemoryError, a C++ bad_alloc, or a
-            # shared library that cannot be mapped (an import).
-            if enforced and (_out_of_memory(exc) or "failed to map segment" in str(exc)):
+            if enforced and out_of_memory(exc):
                 raise OmplTerrainError(
                     f"the run needed more than --memory-limit {limit:g} MB "
                     f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from exc

@@ -376,7 +376,8 @@ def test_memory_limit_is_enforced_per_run(monkeypatch: pytest.MonkeyPatch) -> No
     import numpy as np
 
     import ompl_terrain.planning
-    from ompl_terrain.bench.worker import memory_limit, run_task
+    from ompl_terrain.bench.worker import run_task
+    from ompl_terrain.resources import memory_limit
 
     with memory_limit(50) as enforced:
         assert enforced

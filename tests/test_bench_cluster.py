@@ -216,8 +216,8 @@ def check_quiet(stderr: str, out: Path) -> int:
 
 
 # "parent" (kill -INT of the command alone) was clean before the terminal case was mended and
-# takes 23 s of the default run: `-k parent` is not collected; the terminal case covers it.
-@pytest.mark.parametrize("how", ["terminal"])
+# takes 23 s: the terminal case (the whole process group) covers it in the default run.
+@pytest.mark.parametrize("how", ["terminal", pytest.param("parent", marks=pytest.mark.slow)])
 def test_interrupted_campaign_stops_quietly_and_resumes(how: str, tmp_path: Path) -> None:
     """Ctrl-C once a run is recorded: exit 130, one line on stderr (no traceback or dask
     error from the workers, which a terminal signals too, or from the scheduler), no
@@ -272,7 +272,8 @@ def test_ctrl_c_while_the_workers_start(tmp_path: Path) -> None:
 
 
 # --- one campaign process per folder --------------------------------------------------------
-@pytest.mark.parametrize("second", [["--resume"]])  # (the same lock refuses a plain run)
+# The same lock refuses a plain second run: that variant is a slow duplicate.
+@pytest.mark.parametrize("second", [["--resume"], pytest.param([], marks=pytest.mark.slow)])
 def test_a_second_campaign_into_a_busy_folder_is_refused(second: list[str],
                                                           tmp_path: Path) -> None:
     """Issue 17, item 9: two bench runs into one --out (together, or both with --resume)

@@ -89,8 +89,12 @@ def _check_solution(problem: TerrainProblem, r: PlanResult) -> None:
     json.dumps(r.to_dict())
 
 
-@pytest.mark.parametrize("planner", BASELINES)
-@pytest.mark.parametrize("field", ["open", "wall"])
+# EST needs about 20 s of CPU for its first path on either field, whatever the seed: the
+# wall (the harder field) stays in the default run, the open field is a slow duplicate.
+@pytest.mark.parametrize("field,planner", [
+    pytest.param(f, p, id=f"{f}-{p}",
+                 marks=[pytest.mark.slow] if (f, p) == ("open", "est") else [])
+    for f in ("open", "wall") for p in BASELINES])
 def test_baseline_reaches_the_goal(field, planner):
     problem = PROBLEMS[field]
     # RRT, KPIECE1 and EST return at their first exact solution, and with a fixed seed they

@@ -33,6 +33,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from ompl_terrain.resources import memory_limit, out_of_memory, peak_rss_mb, reset_peak_rss
+
 #: Status of a run that did not produce a planner result (exception, memory limit, worker
 #: lost twice).
 ERROR = "error"
@@ -96,82 +98,6 @@ def _load_text_beside(text: str, original: Path) -> Any:
         tmp_file = Path(tmp_dir) / (original.name or "scenario.toml")
         tmp_file.write_text(text)
         return load_scenario(tmp_file)
-
-
-# --- memory ----------------------------------------------------------------------------------
-def _proc_status_kb(field: str) -> int | None:
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(field + ":"):
-                    return int(line.split()[1])
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
-
-
-def reset_peak_rss() -> bool:
-    """Reset this process's peak RSS (Linux ``/proc/self/clear_refs``); False if unsupported."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
-
-
-def peak_rss_mb() -> float | None:
-    """Peak resident set size of this process (MB): ``VmHWM``, else ``ru_maxrss``."""
-    kb = _proc_status_kb("VmHWM")
-    if kb is not None:
-        return kb / 1024.0
-    try:
-        import resource
-        import sys
-
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        return rss / (1024.0 * 1024.0) if sys.platform == "darwin" else rss / 1024.0
-    except (ImportError, OSError):
-        return None
-
-
-@contextlib.contextmanager
-def memory_limit(limit_mb: float | None) -> Iterator[bool]:
-    """Limit this process's address space to its current size + ``limit_mb`` (soft
-    ``RLIMIT_AS``) for the block, then restore it. Yields whether the limit is in force
-    (False without ``resource``/``/proc``, without a limit, or when the hard limit is lower)."""
-    if not limit_mb:
-        yield False
-        return
-    try:
-        import resource
-    except ImportError:  # pragma: no cover - not POSIX
-        yield False
-        return
-    size_kb = _proc_status_kb("VmSize")
-    try:
-        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    except (OSError, ValueError):
-        yield False
-        return
-    if size_kb is None:
-        yield False
-        return
-    new = size_kb * 1024 + int(limit_mb * 1024 * 1024)
-    if hard != resource.RLIM_INFINITY and new > hard:
-        new = hard
-    if soft != resource.RLIM_INFINITY and soft < new:
-        yield False  # a tighter limit is already set
-        return
-    try:
-        resource.setrlimit(resource.RLIMIT_AS, (new, hard))
-    except (OSError, ValueError):
-        yield False
-        return
-    try:
-        yield True
-    finally:
-        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
 @contextlib.contextmanager
@@ -289,7 +215,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         record.update(_measures(result, problem))
     except Exception as exc:
         text = " ".join(f"{type(exc).__name__}: {exc}".split())
-        if _out_of_memory(exc):
+        if out_of_memory(exc):
             record["reason"] = (f"memory limit of {limit_mb:g} MB exceeded ({text})"
                                 if record.get("memory_limit_enforced")
                                 else f"out of memory ({text})")
@@ -304,17 +230,6 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     if record["status"] == ERROR and record.get("compute_time_s") is None:
         record["compute_time_s"] = record["wall_time_s"]
     return record
-
-
-def _out_of_memory(exc: BaseException) -> bool:
-    """Whether an exception is an allocation failure (Python, C++ or a thread that could not
-    get its stack under the address-space limit)."""
-    if isinstance(exc, MemoryError):
-        return True
-    text = str(exc)
-    return any(s in text for s in ("bad_alloc", "Cannot allocate memory",
-                                   "Resource temporarily unavailable",
-                                   "Unable to allocate"))
 
 
 def _trajectory_measures(summary: dict | None) -> dict[str, Any]:

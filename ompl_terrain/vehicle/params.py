@@ -55,6 +55,36 @@ PHYSICAL_RANGES = {
 }
 """Ranges (inclusive) of the parameters whose products the model divides by: beyond them a
 value is a typo, and a denormal one made m·g underflow to zero (found by fuzzing)."""
+_INF = math.inf
+#: The simple bounds ``(field, low, low is exclusive, high (inclusive), unit of the range)``,
+#: checked in this order, so that a zero mass is told "must be > 0" before its physical range.
+_BOUNDS: tuple[tuple[str, float, bool, float, str], ...] = (
+    ("friction_coeff", 0.0, True, _INF, ""),
+    ("track_width_m", 0.0, True, _INF, ""),
+    ("max_step_m", 0.0, True, _INF, ""),
+    ("cg_height_m", 0.0, False, _INF, ""),
+    ("stability_safety_factor", 1.0, False, _INF, ""),
+    # Beyond any ground vehicle off road; a typo like 1e6 made re-simulation step millions
+    # of substeps per control (a hang with unbounded memory).
+    ("max_speed_m_s", 0.0, True, MAX_SPEED_M_S, "m/s"),
+    ("max_reverse_speed_m_s", 0.0, True, MAX_SPEED_M_S, "m/s"),
+    *((name, 0.0, True, _INF, "") for name in
+      ("mass_kg", "wheelbase_m", "wheel_radius_m", "gravity_m_s2", "braking_decel_m_s2")),
+    *((name, lo, False, hi, "") for name, (lo, hi) in PHYSICAL_RANGES.items()),
+    ("drive_torque_nm", 0.0, False, _INF, ""),
+    ("rolling_resistance_m", 0.0, False, _INF, ""),
+    ("drag_kg_per_m", 0.0, True, _INF, ""),  # the closed-form model needs drag
+    ("body_length_m", 0.0, True, _INF, ""),
+    ("body_width_m", 0.0, True, _INF, ""),
+    ("body_rear_overhang_m", 0.0, False, _INF, ""),
+)
+
+
+def _bound_text(lo: float, lo_open: bool, hi: float, unit: str = "") -> str:
+    """``"> 0"``, ``">= 1"``, ``"in (0, 60] m/s"``-style text of one bound."""
+    if hi == _INF:
+        return f"{'>' if lo_open else '>='} {lo:g}"
+    return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
 N_PARAMS = P_FOOT_XY + 2 * MAX_FOOTPRINT_VERTICES
 
 # Bits of P_ENVELOPE.
@@ -238,36 +268,11 @@ class VehicleParams:
             if not isinstance(value, (int, float, np.integer, np.floating)) \
                     or isinstance(value, (bool, np.bool_)) or not math.isfinite(value):
                 raise VehicleParamsError(f"vehicle.{f.name} must be a finite number, got {value!r}")
-        for name in ("friction_coeff", "track_width_m", "max_step_m"):
-            if getattr(self, name) <= 0:
-                raise VehicleParamsError(f"vehicle.{name} must be > 0, got {getattr(self, name)}")
-        if self.cg_height_m < 0:
-            raise VehicleParamsError(f"vehicle.cg_height_m must be >= 0, got {self.cg_height_m}")
-        if self.stability_safety_factor < 1:
-            raise VehicleParamsError(
-                f"vehicle.stability_safety_factor must be >= 1, got {self.stability_safety_factor}")
-        for name in ("max_speed_m_s", "max_reverse_speed_m_s"):
-            # Beyond any ground vehicle off road; a typo like 1e6 made re-simulation step
-            # millions of substeps per control (a hang with unbounded memory).
-            if not getattr(self, name) <= MAX_SPEED_M_S:
-                raise VehicleParamsError(f"vehicle.{name} must be in (0, {MAX_SPEED_M_S:g}] m/s, "
-                                         f"got {getattr(self, name)}")
-        positive = ("mass_kg", "wheelbase_m", "wheel_radius_m", "gravity_m_s2",
-                    "max_speed_m_s", "max_reverse_speed_m_s", "braking_decel_m_s2")
-        for name in positive:
-            if getattr(self, name) <= 0:
-                raise VehicleParamsError(f"vehicle.{name} must be > 0, got {getattr(self, name)}")
-        for name, (lo, hi) in PHYSICAL_RANGES.items():
-            if not lo <= getattr(self, name) <= hi:
-                raise VehicleParamsError(f"vehicle.{name} must be in [{lo:g}, {hi:g}], got "
-                                         f"{getattr(self, name)}")
-        for name in ("drive_torque_nm", "rolling_resistance_m", "drag_kg_per_m"):
-            if getattr(self, name) < 0:
-                raise VehicleParamsError(f"vehicle.{name} must be >= 0, got {getattr(self, name)}")
-        if self.drag_kg_per_m <= 0:
-            raise VehicleParamsError(
-                f"vehicle.drag_kg_per_m must be > 0 (the closed-form model needs drag), "
-                f"got {self.drag_kg_per_m}")
+        for name, lo, lo_open, hi, unit in _BOUNDS:
+            value = getattr(self, name)
+            if not ((value > lo if lo_open else value >= lo) and value <= hi):
+                raise VehicleParamsError(
+                    f"vehicle.{name} must be {_bound_text(lo, lo_open, hi, unit)}, got {value}")
         if not 0 <= self.rear_to_cg_m <= self.wheelbase_m:
             raise VehicleParamsError(
                 f"vehicle.rear_to_cg_m must be in [0, wheelbase_m={self.wheelbase_m}], "
@@ -291,12 +296,6 @@ class VehicleParams:
                 f"resistance on flat ground: it needs more than {need:.3g} N·m per driven "
                 f"wheel with mass_kg = {self.mass_kg} and rolling_resistance_m = "
                 f"{self.rolling_resistance_m}")
-        for name in ("body_length_m", "body_width_m"):
-            if getattr(self, name) <= 0:
-                raise VehicleParamsError(f"vehicle.{name} must be > 0, got {getattr(self, name)}")
-        if not 0 <= self.body_rear_overhang_m:
-            raise VehicleParamsError(
-                f"vehicle.body_rear_overhang_m must be >= 0, got {self.body_rear_overhang_m}")
         # The polygon's own checks (convex, contains the centre of gravity) are geometry's.
         from ompl_terrain.vehicle.footprint import body_polygon_m
 
