@@ -99,9 +99,12 @@ def test_search_with_analytic_expansion_ends_with_a_shot_that_replays(heuristic)
     (see the envelope test below)."""
     terrain = synthetic.flat(width_m=120.0, height_m=120.0)
     problem = TerrainProblem(terrain, VehicleParams.paper(), (20.0, 20.0, 0.0), (95.0, 90.0))
-    plain = plan(problem, "hybrid_astar", time_limit_s=30.0, seed=0,
+    # The plain eq16 search needs 2.5 s of CPU for its first path and its improvements end
+    # by themselves at 2.7 s: the limit is a safety net, so both runs return what they
+    # return on an idle machine however little CPU they get (30 s was 11 times the need).
+    plain = plan(problem, "hybrid_astar", time_limit_s=600.0, seed=0,
                  planner_params={"heuristic": heuristic})
-    shot = plan(problem, "hybrid_astar", time_limit_s=30.0, seed=0,
+    shot = plan(problem, "hybrid_astar", time_limit_s=600.0, seed=0,
                 planner_params={"heuristic": heuristic, "analytic_every": 50})
     assert plain.status == shot.status == "exact"
     assert shot.valid and shot.goal_distance_m <= problem.goal_tolerance_m

@@ -121,7 +121,14 @@ def test_ctrl_c_writes_the_best_path_so_far_and_exits_130(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "ompl_terrain.cli", "plan", str(path),
                              "--out", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(12.0)  # past the first path (about 1 s warm), inside the improvements
+    t0 = time.monotonic()
+    # The command makes its output folder just before it takes over Ctrl-C; a signal sent
+    # earlier ends it with no summary, and getting there (imports, 2.6 s of an idle machine)
+    # can take a busy one more than 12 s. Wait for the folder, then to 12 s (at least 2 s).
+    while not out.exists() and proc.poll() is None and time.monotonic() - t0 < 600.0:
+        time.sleep(0.1)
+    # past the first path (about 1 s warm), inside the improvements
+    time.sleep(max(2.0, 12.0 - (time.monotonic() - t0)))
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)

@@ -49,7 +49,9 @@ def test_hybrid_astar_takes_the_ramp_both_ways(start, goal):
     terrain = wall_terrain(with_ramp=True)
     yaw = 0.0 if start[0] < goal[0] else math.pi
     problem = TerrainProblem(terrain, VehicleParams(), (*start, yaw), goal)
-    result = plan(problem, "hybrid_astar", time_limit_s=60.0, seed=1)
+    # Downhill: the first path after 2.2 s of CPU, the improvements done by 2.8 s; the limit
+    # is a safety net (60 s was 21 times the need).
+    result = plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1)
     assert result.status == "exact", result.reason
     assert not crosses_wall(result)
     assert result.y.min() < RAMP_Y - 1.0  # it really drove the ramp

@@ -97,7 +97,9 @@ def cliff_map() -> tuple[TerrainMap, tuple, tuple]:
 def cliff_runs():
     terrain, start, goal = cliff_map()
     problem = TerrainProblem(terrain, V, start, goal)
-    return {h: plan(problem, "hybrid_astar", time_limit_s=120, seed=1,
+    # eq16 and admissible need about 6 s of CPU for their first path, and the improvements
+    # end by themselves soon after: the limit is a safety net (120 s was 20 times the need).
+    return {h: plan(problem, "hybrid_astar", time_limit_s=600, seed=1,
                     planner_params={"heuristic": h})
             for h in ("eq16", "admissible", "terrain", "momentum")}
 

@@ -1,7 +1,11 @@
-"""The three paper scenarios with the scenarios' own Hybrid-A* settings: a path on each within
-its time limit, and the torque sweep's ordering (Adámek et al., section 3).
+"""The three paper scenarios with the scenarios' own Hybrid-A* settings and anytime = false:
+a path on each within its time limit, and the torque sweep's ordering (Adámek et al.,
+section 3).
 
 Marked ``paper``; in the default run (each plan takes well under a second to a few seconds).
+The first path alone: the anytime improvements that follow it stop at the time limit, so the
+path they return depends on the CPU the machine gives (at 43 N m they ran until 28 s of the
+30 s limit on an idle machine; a busy one returns an earlier path).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ def planned(name: str, variant: str):
     key = (name, variant)
     if key not in _cache:
         sc = load_scenario(name)
+        sc.raw.setdefault("planners", {}).setdefault("hybrid_astar", {})["anytime"] = False
         case = sc.case(None if variant == "default" else variant)
         assert case.variant == variant
         _cache[key] = (sc, case, plan_case(sc, case, "hybrid_astar"))

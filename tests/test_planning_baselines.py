@@ -135,9 +135,11 @@ def test_enclosed_start_approximate_when_asked():
 
 def test_same_seed_same_path_different_seed_different_path():
     problem = PROBLEMS["wall"]
-    a = plan(problem, "rrt", time_limit_s=30.0, seed=7)
-    b = plan(problem, "rrt", time_limit_s=30.0, seed=7)
-    c = plan(problem, "rrt", time_limit_s=30.0, seed=8)
+    # RRT stops at its first exact solution (1.2-1.6 s of CPU here): the limit is a safety
+    # net, so the three runs succeed however little CPU a busy machine gives them.
+    a = plan(problem, "rrt", time_limit_s=600.0, seed=7)
+    b = plan(problem, "rrt", time_limit_s=600.0, seed=7)
+    c = plan(problem, "rrt", time_limit_s=600.0, seed=8)
     assert a.success and b.success and c.success
     np.testing.assert_array_equal(a.controls, b.controls)
     np.testing.assert_array_equal(a.durations, b.durations)
@@ -147,9 +149,12 @@ def test_same_seed_same_path_different_seed_different_path():
 
 
 def test_seed_none_is_drawn_and_reported():
-    r = plan(PROBLEMS["wall"], "kpiece", time_limit_s=30.0)
+    # KPIECE1 stops at its first exact solution (0.2-2.5 s of CPU over a dozen drawn seeds):
+    # with a safety-net limit both runs of the seed finish, whatever CPU each one gets (with
+    # 30 s, one could time out on a busy machine and the other not).
+    r = plan(PROBLEMS["wall"], "kpiece", time_limit_s=600.0)
     assert isinstance(r.seed, int) and 0 <= r.seed < 2**32
-    again = plan(PROBLEMS["wall"], "kpiece", time_limit_s=30.0, seed=r.seed)
+    again = plan(PROBLEMS["wall"], "kpiece", time_limit_s=600.0, seed=r.seed)
     assert again.status == r.status
     if r.success:
         np.testing.assert_array_equal(r.controls, again.controls)
@@ -157,7 +162,7 @@ def test_seed_none_is_drawn_and_reported():
 
 def test_results_survive_a_later_solve():
     problem = PROBLEMS["wall"]
-    first = plan(problem, "rrt", time_limit_s=30.0, seed=3)
+    first = plan(problem, "rrt", time_limit_s=600.0, seed=3)  # (its first path: 1.7 s of CPU)
     n = first.path_control.getStateCount()
     plan(problem, "kpiece", time_limit_s=30.0, seed=4)
     assert first.path_control.getStateCount() == n

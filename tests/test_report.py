@@ -24,9 +24,13 @@ PLANNERS = ("hybrid_astar", "rrt")
 
 @pytest.fixture(scope="module")
 def campaign_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A smoke campaign run in this process (no cluster): 2 planners x 2 runs."""
+    """A smoke campaign run in this process (no cluster): 2 planners x 2 runs.
+
+    The tables below need every run to succeed. RRT stops at its first path (0.1-0.5 s of
+    CPU) and Hybrid-A*'s improvements end by themselves (0.05 s): the limit is a safety net
+    (2 s was 4-14 times RRT's need, too little on a busy machine)."""
     out = tmp_path_factory.mktemp("report") / "smoke"
-    plan = Campaign(["smoke"], planners=list(PLANNERS), runs=2, time_limit_s=2.0).build()
+    plan = Campaign(["smoke"], planners=list(PLANNERS), runs=2, time_limit_s=600.0).build()
     with ResultStore.create(out, plan) as store:
         for spec in plan.specs:
             assert store.record(run_task(spec.to_task()))
