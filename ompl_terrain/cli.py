@@ -368,7 +368,18 @@ def cmd_terrain(args: argparse.Namespace, con: Console) -> int:
     if args.resolution is not None:
         options["resolution_m"] = args.resolution
     terrain = load_terrain(args.source, dsm=args.dsm, **options)
-    con.out(json.dumps(terrain.statistics(), indent=2))
+    stats = terrain.statistics()
+    if args.surfaces:
+        from ompl_terrain.terrain.surfaces import load_surfaces, parse_mapping
+
+        mapping = parse_mapping(args.surface_map) if args.surface_map else None
+        layer, water = load_surfaces(args.surfaces, terrain, mapping=mapping,
+                                     obstacle_tolerance_m=args.obstacle_tolerance)
+        stats["surfaces"] = {"source": str(args.surfaces),
+                             "shares": layer.shares(terrain.valid),
+                             "open_water_cells": int((water & terrain.valid).sum()),
+                             "used_by_planner": False}
+    con.out(json.dumps(stats, indent=2))
     if args.out:
         # Only where --out says: the GeoTIFF, and its hillshade PNG beside it.
         target = Path(args.out)
@@ -476,6 +487,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="DSM - DTM above this is an obstacle (m, default 0.5)")
     t.add_argument("--inflation", type=float, default=0.0,
                    help="grow obstacles by this radius (m, default 0)")
+    t.add_argument("--surfaces", metavar="SOURCE",
+                   help="classify the ground and print each class's share: 'heights' (DSM - "
+                        "DTM between 0.1 m and the obstacle tolerance is low vegetation), a "
+                        ".las/.laz file (ASPRS codes) or a land-cover .tif (with "
+                        "--surface-map); the planner does not use the classes yet")
+    t.add_argument("--surface-map", metavar="CODE=CLASS,...",
+                   help="codes of the --surfaces file to classes, e.g. 1=road,5=mud")
     t.set_defaults(func=cmd_terrain)
 
     k = sub.add_parser("compile", parents=[common],

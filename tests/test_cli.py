@@ -419,6 +419,32 @@ def test_terrain_out_geotiff_loads_back(dtm_dsm, tmp_path, capsys):
     assert _stats(proc.out)["obstacle_fraction"] == pytest.approx(original.obstacle_fraction())
 
 
+def test_terrain_prints_surface_class_shares(tmp_path, capsys):
+    """``--surfaces heights``: DSM - DTM of 0.3 m over 8 x 10 cells of a 60 x 70 map is low
+    vegetation; the 4 m block stays an obstacle (its class is ground). The shares are over
+    the valid cells."""
+    z = ground(60, 70)
+    dsm = z.copy()
+    dsm[10:20, 30:40] += 4.0
+    dsm[40:48, 5:15] += 0.3
+    dtm_path = write_tif(tmp_path / "in" / "dtm.tif", z)
+    dsm_path = write_tif(tmp_path / "in" / "dsm.tif", dsm)
+    assert cli.main(["terrain", str(dtm_path), "--dsm", str(dsm_path), "--surfaces",
+                     "heights"]) == 0
+    surfaces = _stats(capsys.readouterr().out)["surfaces"]
+    assert surfaces["shares"]["low_vegetation"] == pytest.approx(80 / 4200)
+    assert surfaces["shares"]["ground"] == pytest.approx(1 - 80 / 4200)
+    assert surfaces["used_by_planner"] is False
+    # Bad input: one line naming the problem, exit 2.
+    assert cli.main(["terrain", str(dtm_path), "--surfaces", "heights"]) == 2
+    assert "need a DSM" in one_line_error(capsys.readouterr().err)
+    assert cli.main(["terrain", str(dtm_path), "--surfaces", str(dsm_path)]) == 2
+    assert "give the mapping from its codes" in one_line_error(capsys.readouterr().err)
+    assert cli.main(["terrain", str(dtm_path), "--surfaces", str(dsm_path), "--surface-map",
+                     "one=road"]) == 2
+    assert "'one=road' is not CODE=CLASS" in one_line_error(capsys.readouterr().err)
+
+
 def test_terrain_bad_sources(tmp_path, capsys):
     assert cli.main(["terrain", str(tmp_path / "nope.tif")]) == 2
     assert "nope.tif" in one_line_error(capsys.readouterr().err)

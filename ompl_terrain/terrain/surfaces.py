@@ -1,0 +1,349 @@
+"""Surface classes: what the ground of each cell is made of (issue 18, first part).
+
+A :class:`SurfaceLayer` is a per-cell class code (``uint8``, the map's south-up grid) and
+the :class:`SurfaceClass` table the codes index. A class carries the physical parameters the
+vehicle model needs per cell: the rolling-resistance coefficient ``c_rr`` (the model's lever
+arm is ξ = c_rr · r for wheel radius r; the paper's ξ = 0.02 m on r = 0.2 m is c_rr = 0.1),
+the tyre–ground friction coefficient μ, and a speed cap.
+
+Class 0 is always ``ground``: the vehicle's own ξ and μ, the paper's single surface, so a map
+whose layer is all ground drives exactly as a map without one.
+
+Where the classes come from:
+
+* :func:`surfaces_from_heights`: a rule on the DSM − DTM height of each cell (between
+  ``low_vegetation_m`` and the obstacle tolerance: low vegetation or rubble);
+* :func:`surfaces_from_las`: the ASPRS classification codes of a LAS/LAZ point cloud, the
+  share of each class's points per cell, and the cell's class by majority;
+* :func:`surfaces_from_raster`: a categorical land-cover GeoTIFF, resampled (nearest) onto
+  the map's grid by rasterio, with a mapping from its codes to classes.
+
+The planner does not read the layer yet: the vehicle kernels still use the vehicle's single
+ξ and μ. The layer is loaded, checked, reported (:meth:`SurfaceLayer.shares`) and drawn; the
+kernels' per-substep lookup is the second part of issue 18.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ompl_terrain.errors import TerrainError
+
+#: Largest number of classes a layer holds (the codes are ``uint8``; the kernels will keep
+#: the table in the parameter vector).
+MAX_CLASSES = 16
+
+
+@dataclass(frozen=True)
+class SurfaceClass:
+    """One kind of ground and its parameters."""
+
+    name: str
+    rolling_resistance_coeff: float | None
+    """c_rr (dimensionless): rolling resistance over normal load; ξ = c_rr · r. None: the
+    vehicle's own (``ground``)."""
+    friction_coeff: float | None
+    """Peak tyre–ground friction μ. None: the vehicle's own (``ground``)."""
+    speed_cap_m_s: float = math.inf
+    """Highest speed (m/s) on this ground (inf: none beyond the vehicle's)."""
+    source: str = ""
+    """Where the values come from."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise TerrainError(f"surface class name must be an identifier, got {self.name!r}")
+        for key, value, low, high in (("rolling_resistance_coeff",
+                                       self.rolling_resistance_coeff, 0.0, 1.0),
+                                      ("friction_coeff", self.friction_coeff, 0.0, 2.0)):
+            if value is None:
+                continue
+            if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                    or not low < value <= high:
+                raise TerrainError(f"surfaces.{self.name}.{key} must be in ({low:g}, {high:g}], "
+                                   f"got {value!r}")
+        cap = self.speed_cap_m_s
+        if not isinstance(cap, (int, float)) or isinstance(cap, bool) or not cap > 0 \
+                or math.isnan(cap):
+            raise TerrainError(f"surfaces.{self.name}.speed_cap_m_s must be > 0 m/s (inf for "
+                               f"none), got {cap!r}")
+
+    def replace(self, **changes: Any) -> SurfaceClass:
+        """A copy with some parameters changed (checked again)."""
+        values = {"name": self.name, "rolling_resistance_coeff": self.rolling_resistance_coeff,
+                  "friction_coeff": self.friction_coeff, "speed_cap_m_s": self.speed_cap_m_s,
+                  "source": self.source}
+        unknown = set(changes) - set(values)
+        if unknown:
+            raise TerrainError(f"surfaces.{self.name}: unknown key(s) {sorted(unknown)}; "
+                               f"allowed: rolling_resistance_coeff, friction_coeff, "
+                               f"speed_cap_m_s")
+        return SurfaceClass(**{**values, **changes})
+
+
+_WONG = ("J. Y. Wong, Theory of Ground Vehicles, 4th ed., Wiley 2008: Table 1.2 (rolling "
+         "resistance) and Table 1.3 (coefficients of road adhesion)")
+
+#: The default classes, in code order. Sourced values are Wong's; the rest are stated as
+#: assumptions and meant to be overridden with the site's own.
+DEFAULT_CLASSES: tuple[SurfaceClass, ...] = (
+    SurfaceClass("ground", None, None, math.inf, "the vehicle's own ξ and μ (the paper's)"),
+    SurfaceClass("road", 0.015, 0.8, math.inf,
+                 f"{_WONG}: tyres on concrete 0.015; dry asphalt and concrete, peak 0.8-0.9"),
+    SurfaceClass("gravel", 0.02, 0.6, math.inf,
+                 f"{_WONG}: gravel, peak adhesion 0.6; c_rr of rolled gravel 0.02 "
+                 "(T. D. Gillespie, Fundamentals of Vehicle Dynamics, SAE 1992)"),
+    SurfaceClass("grass", 0.08, 0.55, math.inf,
+                 f"{_WONG}: medium-hard soil c_rr 0.08; earth road (wet) peak 0.55 "
+                 "(assumed for grass)"),
+    SurfaceClass("low_vegetation", 0.15, 0.45, 2.0,
+                 "assumption: undergrowth between medium-hard soil and sand in rolling "
+                 "resistance (Wong 0.08-0.30), slippery, and driven at walking pace or so "
+                 "(2 m/s) for what it hides"),
+    SurfaceClass("mud", 0.25, 0.3, math.inf,
+                 f"assumption: between {_WONG.split(':')[0]}'s medium-hard soil (0.08) and "
+                 "sand (0.30) in c_rr, below a wet earth road's adhesion (0.4-0.5)"),
+)
+"""Open water is not a class but an obstacle (a ground vehicle does not ford it):
+:func:`surfaces_from_las` returns its cells for the caller to mark."""
+
+#: ASPRS LAS classification codes (LAS 1.4 R15, table 17) to default classes. Codes not
+#: listed (unclassified, buildings, noise, vegetation above the obstacle rule, ...) leave a
+#: cell's class to the others.
+ASPRS_TO_CLASS: dict[int, str] = {2: "ground", 3: "low_vegetation", 11: "road"}
+#: ASPRS water (9): its cells become obstacles.
+ASPRS_WATER = 9
+
+
+@dataclass(frozen=True)
+class SurfaceLayer:
+    """A class code per cell (``uint8``, south-up like the map) and the class table."""
+
+    codes: np.ndarray
+    classes: tuple[SurfaceClass, ...] = DEFAULT_CLASSES
+
+    def __post_init__(self) -> None:
+        codes = np.asarray(self.codes)
+        if codes.ndim != 2 or codes.dtype != np.uint8:
+            raise TerrainError(f"surface codes must be a 2-D uint8 grid, got {codes.dtype} "
+                               f"of shape {codes.shape}")
+        if not 1 <= len(self.classes) <= MAX_CLASSES:
+            raise TerrainError(f"a surface layer holds 1 to {MAX_CLASSES} classes, got "
+                               f"{len(self.classes)}")
+        if self.classes[0].name != "ground":
+            raise TerrainError("surface class 0 must be 'ground' (the vehicle's own ξ and μ)")
+        names = [c.name for c in self.classes]
+        if len(set(names)) != len(names):
+            raise TerrainError(f"surface class names repeat: {names}")
+        if codes.size and int(codes.max()) >= len(self.classes):
+            raise TerrainError(f"surface code {int(codes.max())} has no class (the table "
+                               f"has {len(self.classes)})")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.classes)
+
+    def code(self, name: str) -> int:
+        """The code of class ``name``."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise TerrainError(f"no surface class {name!r}; the classes are "
+                               f"{', '.join(self.names)}") from None
+
+    def shares(self, valid: np.ndarray | None = None) -> dict[str, float]:
+        """Share of each class among the (valid) cells, every class listed, summing to 1."""
+        codes = self.codes if valid is None else self.codes[np.asarray(valid, bool)]
+        counts = np.bincount(codes.ravel(), minlength=len(self.classes)).astype(float)
+        total = counts.sum()
+        return {c.name: (float(n / total) if total else 0.0)
+                for c, n in zip(self.classes, counts, strict=True)}
+
+    def with_overrides(self, overrides: Mapping[str, Mapping[str, Any]]) -> SurfaceLayer:
+        """The layer with class parameters changed: ``{"mud": {"friction_coeff": 0.2}}``
+        (the scenario's ``[surfaces]`` table). Unknown classes or keys are errors."""
+        classes = list(self.classes)
+        for name, changes in overrides.items():
+            if not isinstance(changes, Mapping):
+                raise TerrainError(f"surfaces.{name} must be a table of parameters, got "
+                                   f"{changes!r}")
+            k = self.code(name)
+            classes[k] = classes[k].replace(**dict(changes))
+        return SurfaceLayer(self.codes, tuple(classes))
+
+
+def _layer(codes: np.ndarray, classes: Sequence[SurfaceClass]) -> SurfaceLayer:
+    return SurfaceLayer(np.ascontiguousarray(codes, dtype=np.uint8), tuple(classes))
+
+
+def surfaces_from_heights(elevation_m: np.ndarray, surface_m: np.ndarray, *,
+                          low_vegetation_m: float = 0.1, obstacle_tolerance_m: float = 0.5,
+                          classes: Sequence[SurfaceClass] = DEFAULT_CLASSES) -> SurfaceLayer:
+    """The DSM − DTM rule: a cell whose height above the ground is in
+    ``[low_vegetation_m, obstacle_tolerance_m)`` is ``low_vegetation`` (low plants or rubble
+    the vehicle drives through, slowly); every other cell is ``ground`` (an obstacle above
+    the tolerance is the obstacle layer's, and its class does not matter). NaN heights
+    (no DSM there) are ground."""
+    if not 0.0 <= low_vegetation_m < obstacle_tolerance_m:
+        raise TerrainError(f"surfaces: low_vegetation_m must be in [0, obstacle_tolerance_m="
+                           f"{obstacle_tolerance_m:g}), got {low_vegetation_m:g}")
+    elevation_m = np.asarray(elevation_m, dtype=float)
+    surface_m = np.asarray(surface_m, dtype=float)
+    if elevation_m.shape != surface_m.shape:
+        raise TerrainError(f"surfaces: DTM shape {elevation_m.shape} and DSM shape "
+                           f"{surface_m.shape} differ")
+    layer = _layer(np.zeros(elevation_m.shape), classes)
+    with np.errstate(invalid="ignore"):
+        height = surface_m - elevation_m
+        low = (height >= low_vegetation_m) & (height < obstacle_tolerance_m)
+    codes = layer.codes.copy()
+    codes[low] = layer.code("low_vegetation")
+    return _layer(codes, classes)
+
+
+def class_shares_per_cell(x: np.ndarray, y: np.ndarray, asprs: np.ndarray,
+                          origin_x_m: float, origin_y_m: float, resolution_m: float,
+                          shape: tuple[int, int], codes: Sequence[int]) -> np.ndarray:
+    """``(len(codes), rows, cols)``: the share of each cell's points whose ASPRS class is
+    each of ``codes`` (0 where a cell has no point). Cell ``(i, j)`` covers x in
+    ``[origin + j res, origin + (j + 1) res)`` and y likewise from the south."""
+    rows, cols = shape
+    j = np.floor((np.asarray(x, float) - origin_x_m) / resolution_m).astype(np.int64)
+    i = np.floor((np.asarray(y, float) - origin_y_m) / resolution_m).astype(np.int64)
+    inside = (i >= 0) & (i < rows) & (j >= 0) & (j < cols)
+    cell = (i * cols + j)[inside]
+    asprs = np.asarray(asprs)[inside]
+    total = np.bincount(cell, minlength=rows * cols).astype(float)
+    out = np.zeros((len(codes), rows, cols))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for k, code in enumerate(codes):
+            n = np.bincount(cell[asprs == code], minlength=rows * cols)
+            out[k] = np.where(total > 0, n / total, 0.0).reshape(rows, cols)
+    return out
+
+
+def surfaces_from_las(path: str | os.PathLike[str], terrain: Any, *,
+                      mapping: Mapping[int, str] | None = None,
+                      classes: Sequence[SurfaceClass] = DEFAULT_CLASSES
+                      ) -> tuple[SurfaceLayer, np.ndarray]:
+    """The classes of ``terrain``'s cells from the ASPRS codes of LAS/LAZ ``path`` (in the
+    map's CRS): per cell, the mapped class with the largest share of its points (ties: the
+    lower code; no mapped point: ``ground``). Also returns the cells where water (ASPRS 9)
+    has the largest share, for the caller to mark as obstacles."""
+    from ompl_terrain.terrain.points import read_las
+
+    mapping = dict(ASPRS_TO_CLASS if mapping is None else mapping)
+    xyz, asprs, _header = read_las(Path(path))
+    if asprs is None:
+        raise TerrainError(f"{path}: no classification codes in the point cloud")
+    layer = _layer(np.zeros(terrain.shape), classes)
+    asprs_codes = sorted(mapping) + [ASPRS_WATER]
+    shares = class_shares_per_cell(xyz[:, 0], xyz[:, 1], asprs, terrain.origin_x_m,
+                                   terrain.origin_y_m, terrain.resolution_m, terrain.shape,
+                                   asprs_codes)
+    best = np.argmax(shares, axis=0)
+    has = shares.max(axis=0) > 0
+    codes = np.zeros(terrain.shape, np.uint8)
+    for k, asprs_code in enumerate(asprs_codes[:-1]):
+        codes[has & (best == k)] = layer.code(mapping[asprs_code])
+    water = has & (best == len(asprs_codes) - 1)
+    return _layer(codes, classes), water
+
+
+def surfaces_from_raster(path: str | os.PathLike[str], terrain: Any,
+                         mapping: Mapping[int, str], *,
+                         classes: Sequence[SurfaceClass] = DEFAULT_CLASSES) -> SurfaceLayer:
+    """The classes of ``terrain``'s cells from categorical land-cover raster ``path``,
+    resampled nearest onto the map's grid (any CRS rasterio can reproject from; cells it
+    does not cover, or with codes the ``mapping`` does not name, are ``ground``). Refused,
+    naming the file, when it does not overlap the map or the mapping names no class."""
+    import rasterio
+    from affine import Affine
+    from rasterio.crs import CRS
+    from rasterio.enums import Resampling
+    from rasterio.errors import RasterioError
+    from rasterio.vrt import WarpedVRT
+
+    path = Path(path)
+    layer = _layer(np.zeros(terrain.shape), classes)
+    lookup = {int(k): layer.code(v) for k, v in mapping.items()}
+    if not lookup:
+        raise TerrainError(f"{path}: the land-cover mapping names no class")
+    if not path.is_file():
+        raise TerrainError(f"land-cover file {path} does not exist or is not a file")
+    rows, cols = terrain.shape
+    res = terrain.resolution_m
+    # North-up transform of the map's grid (its arrays are south-up; flipped after reading).
+    transform = Affine(res, 0.0, terrain.origin_x_m, 0.0, -res, terrain.origin_y_m + rows * res)
+    fill = 65535
+    try:
+        with rasterio.open(path) as src:
+            if (src.crs is None) != (terrain.crs is None):
+                missing = path if src.crs is None else "the map"
+                raise TerrainError(f"cannot resample land cover {path} onto the map: {missing} "
+                                   f"has no CRS")
+            dst_crs = CRS.from_user_input(terrain.crs) if terrain.crs is not None else src.crs
+            with WarpedVRT(src, crs=dst_crs, transform=transform, width=cols,
+                           height=rows, resampling=Resampling.nearest, nodata=fill,
+                           dtype="uint16") as vrt:
+                raw = vrt.read(1)[::-1]
+    except RasterioError as exc:
+        raise TerrainError(f"land-cover file {path} cannot be read onto the map: {exc}") from exc
+    covered = raw != fill
+    if not covered.any():
+        raise TerrainError(f"land-cover file {path} does not overlap the map")
+    codes = np.zeros(terrain.shape, np.uint8)
+    for value, code in lookup.items():
+        codes[covered & (raw == value)] = code
+    return _layer(codes, classes)
+
+
+def load_surfaces(source: str | os.PathLike[str], terrain: Any, *,
+                  mapping: Mapping[int, str] | None = None, obstacle_tolerance_m: float = 0.5,
+                  low_vegetation_m: float = 0.1) -> tuple[SurfaceLayer, np.ndarray]:
+    """A layer for ``terrain`` from ``source``: ``"heights"`` (the DSM − DTM rule, on the
+    map's own DSM), a ``.las``/``.laz`` file (ASPRS codes; ``mapping`` replaces
+    :data:`ASPRS_TO_CLASS`), or a land-cover GeoTIFF (``mapping`` from its codes to class
+    names, required). Returns the layer and the open-water cells (LAS only; else none)."""
+    no_water = np.zeros(terrain.shape, bool)
+    if str(source) == "heights":
+        if terrain.surface_m is None:
+            raise TerrainError("surfaces from 'heights' need a DSM (the map has none)")
+        return surfaces_from_heights(terrain.elevation_m, terrain.surface_m,
+                                     low_vegetation_m=low_vegetation_m,
+                                     obstacle_tolerance_m=obstacle_tolerance_m), no_water
+    path = Path(source)
+    suffix = path.suffix.lower()
+    if suffix in (".las", ".laz"):
+        return surfaces_from_las(path, terrain, mapping=mapping)
+    if suffix in (".tif", ".tiff"):
+        if not mapping:
+            raise TerrainError(f"land cover {path}: give the mapping from its codes to "
+                               f"classes (e.g. 1=road,2=grass)")
+        return surfaces_from_raster(path, terrain, mapping), no_water
+    raise TerrainError(f"surfaces source {str(source)!r} is not 'heights', a .las/.laz point "
+                       f"cloud or a .tif land-cover raster")
+
+
+def parse_mapping(text: str) -> dict[int, str]:
+    """``"1=road,2=grass"`` -> ``{1: "road", 2: "grass"}`` (a clear error otherwise)."""
+    out: dict[int, str] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        code, sep, name = item.partition("=")
+        try:
+            key = int(code)
+        except ValueError:
+            key = -1
+        if not sep or not name.strip() or not 0 <= key <= 65534:
+            raise TerrainError(f"surface mapping item {item!r} is not CODE=CLASS with CODE "
+                               f"an integer in [0, 65534]")
+        out[key] = name.strip()
+    if not out:
+        raise TerrainError(f"surface mapping {text!r} names no code")
+    return out
