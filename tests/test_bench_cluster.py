@@ -300,17 +300,33 @@ def test_a_second_campaign_into_a_busy_folder_is_refused(second: list[str],
     assert rc in (0, 1) and "nothing to do" in stdout, (stdout, err)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_a_read_only_folder_is_a_clear_error(tmp_path: Path) -> None:
+def test_a_read_only_folder_is_a_clear_error(tmp_path: Path, read_only) -> None:
     """Issue 17, item 10: bench into a read-only folder gave an sqlite traceback."""
-    out = tmp_path / "ro"
-    out.mkdir()
-    out.chmod(0o500)
-    try:
-        rc, stdout, err = bench("smoke", "--planners", "rrt", "--runs", "1", "--out", str(out))
-    finally:
-        out.chmod(0o700)
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    out = read_only(folder)
+    rc, stdout, err = bench("smoke", "--planners", "rrt", "--runs", "1", "--out", str(out))
     assert rc == 2 and "not writable" in err and "Traceback" not in err
+
+
+def test_report_on_a_read_only_campaign_says_so(tmp_path: Path, read_only) -> None:
+    """Issue 17, item 10: report on a read-only copy of a valid campaign said "not a
+    campaign results database" (sqlite cannot open a WAL database read-only there). Now the
+    database is read, and the message says the folder is read-only."""
+    camp = tmp_path / "camp"
+    rc, _, err = bench("smoke", "--planners", "rrt", "--runs", "1", "--time-limit", "1",
+                       "--out", str(camp))
+    assert rc in (0, 1), err
+    from ompl_terrain.bench.store import inspect_store
+
+    view = read_only(camp)
+    stored = inspect_store(view)
+    assert stored is not None and stored.done == stored.total == 1
+    proc = subprocess.run([sys.executable, "-m", "ompl_terrain.cli", "report", str(view)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert "read-only" in proc.stderr and "not a campaign" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
 
 
 def test_a_refused_campaign_leaves_no_folder_behind(tmp_path: Path) -> None:

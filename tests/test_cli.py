@@ -611,18 +611,14 @@ def test_plan_replaces_the_whole_output_set(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["path.png", "summary.json"]
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_plan_into_a_read_only_folder_fails_before_planning(tmp_path):
-    locked = tmp_path / "locked"
-    locked.mkdir()
-    locked.chmod(0o500)
-    try:
-        t0 = time.perf_counter()
-        proc = run(["plan", "smoke", "--out", str(locked)])
-        assert proc.returncode == 2 and "not writable" in proc.stderr
-        assert "Traceback" not in proc.stderr and "planning" not in proc.stdout
-    finally:
-        locked.chmod(0o700)
+def test_plan_into_a_read_only_folder_fails_before_planning(tmp_path, read_only):
+    folder = tmp_path / "locked"
+    folder.mkdir()
+    locked = read_only(folder)
+    t0 = time.perf_counter()
+    proc = run(["plan", "smoke", "--out", str(locked)])
+    assert proc.returncode == 2 and "not writable" in proc.stderr
+    assert "Traceback" not in proc.stderr and "planning" not in proc.stdout
     assert time.perf_counter() - t0 < 60.0
 
 

@@ -16,7 +16,13 @@ from ompl_terrain.export import TRAJECTORY_CSV_COLUMNS, ros_path, write_trajecto
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory import TrajectoryPiece, build_trajectory
-from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
+from ompl_terrain.trajectory.geometry import (
+    Piece,
+    curvatures,
+    headings,
+    max_curvature_per_m,
+    split_pieces,
+)
 from ompl_terrain.trajectory.smoother import smooth_piece
 from ompl_terrain.trajectory.speed_profile import speed_profile
 from ompl_terrain.trajectory.tracking import track
@@ -143,6 +149,46 @@ def test_smoothing_that_cuts_through_the_block_falls_back_to_the_search_path():
     assert not out.smoothed
     assert "obstacle" in out.reason
     np.testing.assert_array_equal(out.piece.xy, piece.xy)
+
+
+def _arcs(segments: list[tuple[float, float]], step_m: float = 0.25) -> np.ndarray:
+    """Points every ``step_m`` along arcs ``(length_m, curvature_per_m)`` from (10, 10),
+    heading east."""
+    x, y, yaw = 10.0, 10.0, 0.0
+    pts = [(x, y)]
+    for length, k in segments:
+        for _ in range(int(round(length / step_m))):
+            if k == 0.0:
+                x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
+            else:
+                yaw1 = yaw + k * step_m
+                x += (math.sin(yaw1) - math.sin(yaw)) / k
+                y -= (math.cos(yaw1) - math.cos(yaw)) / k
+                yaw = yaw1
+            pts.append((x, y))
+    return np.array(pts)
+
+
+def test_a_piece_that_fails_only_at_its_tight_turns_is_smoothed_elsewhere():
+    """S-bends at the steering's limit, then a turn at the limit into the piece's fixed end:
+    every λ bends some turn past the limit, and the whole piece fell back to the search's
+    path (1.0x). Anchoring the failing stretches smooths the rest: the points stay within
+    the limit and the curvature change drops at least 3x."""
+    kmax = max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m, V.max_steering_rad)
+    xy = _arcs([(4.0, 0.0), (2.0, kmax), (2.0, -kmax), (2.0, kmax), (2.0, -kmax), (8.0, 0.0),
+                (math.pi / 2 / kmax, kmax)])
+    terrain = TerrainMap(np.zeros((60, 60)), np.zeros((60, 60), bool), np.ones((60, 60), bool),
+                         1.0)
+    piece = Piece(xy, 1, 0.0, math.pi / 2, None)
+    assert smooth_piece(piece, terrain, V, anchor_rounds=0).smoothed is False
+    out = smooth_piece(piece, terrain, V)
+    assert out.smoothed and out.anchored_points > 0, out.reason
+    # The anchored points are the search's own; the piece's ends too.
+    held = np.all(out.piece.xy == xy, axis=1)
+    assert held.sum() >= out.anchored_points + 4 and not held.all()
+    assert np.abs(curvatures(out.piece.xy)).max() <= kmax * 1.02
+    rough = lambda q: np.abs(np.diff(curvatures(q))).mean()  # noqa: E731
+    assert rough(out.piece.xy) * 3.0 <= rough(xy)
 
 
 def test_the_tracker_fails_loudly_on_an_infeasible_trajectory():

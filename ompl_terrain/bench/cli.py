@@ -259,11 +259,15 @@ def cmd_bench(args: argparse.Namespace, con: Any) -> int:
 def cmd_report(args: argparse.Namespace, con: Any) -> int:
     from ompl_terrain.bench.campaign import BenchError
     from ompl_terrain.bench.runner import finish_outputs
-    from ompl_terrain.bench.store import inspect_store
+    from ompl_terrain.bench.store import inspect_store, writable_folder
 
     out = Path(args.dir)
     if inspect_store(out) is None:
         raise BenchError(f"{out}: no campaign results (results.db) here")
+    if not writable_folder(out):
+        raise BenchError(f"{out}: the folder is read-only, and the report, OMPL logs and "
+                         f"planner_arena.db are written into it: copy the folder somewhere "
+                         f"writable and run report on the copy")
     files = finish_outputs(out, report=True)
     con.out(f"wrote {', '.join(str(p) for p in files)}")
     return EXIT_OK

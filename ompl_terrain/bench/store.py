@@ -20,6 +20,7 @@ import platform
 import socket
 import sqlite3
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -136,13 +137,38 @@ class StoredCampaign:
         return json.loads(self.meta.get("definition", "{}"))
 
 
+def _connect_read_only(path: Path) -> sqlite3.Connection:
+    """A read-only connection to ``path``. A database in WAL mode needs its ``-shm`` file to
+    be read, which sqlite cannot create in a read-only folder ("unable to open database
+    file"): there it is opened ``immutable`` (no other process can write it either)."""
+    conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=30.0)
+    try:
+        conn.execute("SELECT 1 FROM sqlite_master LIMIT 1").fetchall()
+        return conn
+    except sqlite3.OperationalError:
+        conn.close()
+        if writable_folder(path.parent):
+            raise
+    return sqlite3.connect(f"file:{path}?immutable=1", uri=True, timeout=30.0)
+
+
+def writable_folder(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (tried, not guessed from the mode bits,
+    which root ignores)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
 def inspect_store(out_dir: str | Path) -> StoredCampaign | None:
     """The campaign stored in ``out_dir`` (None when it holds none). Writes nothing."""
     path = Path(out_dir) / RESULTS_FILE
     if not path.is_file():
         return None
     try:
-        conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=30.0)
+        conn = _connect_read_only(path)
         try:
             meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
             done = conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0]

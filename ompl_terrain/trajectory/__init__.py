@@ -23,6 +23,9 @@ from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
 from ompl_terrain.trajectory.tracking import TrackingReport, track
 
 SAMPLE_SPACING_M = 0.25
+SLOWER_SHARE = 0.01
+"""A smoothed piece whose profiled time exceeds the search geometry's by more than this
+share keeps the search's geometry."""
 """Spacing of the trajectory's points along the ground (m): the simulator's substep."""
 
 
@@ -104,21 +107,23 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     fallbacks = 0
     for k, piece in enumerate(raw):
         last = k == len(raw) - 1
+        raw_out, raw_problem, _ = _profiled(piece, terrain, vehicle, False, "", last)
         piece_out, problem_text = None, ""
         if smooth:
-            result = smooth_piece(piece, terrain, vehicle)
-            why = result.reason
-            if result.smoothed:
-                piece_out, problem_text = _profiled(result.piece, terrain, vehicle, True, "",
-                                                    last)
-                if problem_text:
-                    why = f"the smoothed piece's speed profile: {problem_text}"
-                    piece_out = None
+            piece_out, why = _smoothed_and_profiled(piece, terrain, vehicle, last)
+            if piece_out is not None and not raw_problem and \
+                    piece_out.time_s[-1] > raw_out.time_s[-1] * (1.0 + SLOWER_SHARE):
+                # Travel time is the plan's cost: a smoother line that drives slower (a
+                # climb straightened) is not a better trajectory.
+                why = (f"the smoothed piece takes {piece_out.time_s[-1]:.1f} s against the "
+                       f"search's {raw_out.time_s[-1]:.1f} s")
+                piece_out = None
             fallbacks += piece_out is None
         else:
             why = "smoothing off"
         if piece_out is None:
-            piece_out, problem_text = _profiled(piece, terrain, vehicle, False, why, last)
+            raw_out.fallback_reason = why
+            piece_out, problem_text = raw_out, raw_problem
         plist.append(piece_out)
         if problem_text:
             problems.append(f"piece {k}: {problem_text}")
@@ -140,10 +145,39 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     return traj
 
 
+def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
+                           rounds: int = 8, hold_m: float = 4.0
+                           ) -> tuple[TrajectoryPiece | None, str]:
+    """The smoothed piece with a feasible speed profile, or None and why not. Where the
+    smoothed geometry's profile fails (a climb the new line makes steeper, a side force),
+    the stretch within ``hold_m`` of the failure keeps the search's path and the piece is
+    smoothed again (up to ``rounds`` times), the stretch doubling each round."""
+    s0 = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(piece.xy, axis=0).T))])
+    hold = np.zeros(len(piece.xy), bool)
+    reach = hold_m
+    why = ""
+    for _ in range(rounds + 1):
+        result = smooth_piece(piece, terrain, vehicle, hold=hold)
+        if not result.smoothed:
+            return None, result.reason if not why else f"{why}; then {result.reason}"
+        out, problem_text, failed_at = _profiled(result.piece, terrain, vehicle, True, "",
+                                                 last)
+        if not problem_text:
+            return out, why
+        why = f"the smoothed piece's speed profile: {problem_text}"
+        k = min(max(failed_at, 0), len(s0) - 1)
+        hold |= np.abs(s0 - s0[k]) <= reach
+        # Failures along a climb at the stall limit come one after the other (the search's
+        # path zig-zags to keep its slope, which smoothing straightens): the stretch held
+        # doubles each round, so a long climb keeps its searched line in a few rounds.
+        reach *= 2.0
+    return None, why
+
+
 def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str,
-              last: bool) -> tuple[TrajectoryPiece, str]:
+              last: bool) -> tuple[TrajectoryPiece, str, int]:
     """The piece with its speed profile (at rest at its start, and at its end unless it is
-    the last), and "" or why that profile is infeasible."""
+    the last), "" or why that profile is infeasible, and the point where it failed (-1)."""
     xy = piece.xy
     kappa = piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(xy)
     yaw = headings(xy, piece.direction)
@@ -153,7 +187,7 @@ def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str
     tp = TrajectoryPiece(xy, s, piece.direction, kappa, yaw,
                          prof.speed_m_s, prof.accel_m_s2, prof.time_s, prof.tan_pitch,
                          prof.cap_m_s, prof.limited_by, smoothed, why)
-    return tp, ("" if prof.feasible else prof.reason)
+    return tp, ("" if prof.feasible else prof.reason), prof.failed_at
 
 
 def _assemble(pieces: list[TrajectoryPiece], terrain: Any, feasible: bool, reason: str

@@ -17,7 +17,14 @@ checked. The normal equations are one sparse banded system (scipy's ``spsolve``)
 
 A smoothed piece is accepted only if every point's curvature is within the steering's
 limit and the body fits at every point (the simulator's own exact footprint check). If not,
-λ is divided by 4, twice; then the piece falls back to the search's path.
+λ is divided by 4, twice. If that fails too, the fallback is per stretch rather than per
+piece: at the first λ, the points within ``anchor_m`` of each failing point are anchored to
+the search's path (a fixed point's weight) and the piece is solved again, the anchors doubling
+in reach on each round, so that one tight turn by a wall or at a cusp keeps its searched
+geometry while the rest of the piece is smoothed (the anchoring of violated points that
+constrained path smoothers use, e.g. Zhang et al., "Optimal vehicle path planning using
+quadratic optimization for Baidu Apollo open platform", IEEE IV 2020). When no round passes,
+the whole piece keeps the search's path.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ from ompl_terrain.vehicle.params import VehicleParams
 
 _FIXED_WEIGHT = 1e9
 _CURVATURE_SLACK = 1.02  # finite differences of a circle of the limit radius read up to ~1 % high
+_SPAN = 2  # the curvature estimate's half-width in points (geometry.curvatures' default)
 
 
 @dataclass
@@ -48,53 +56,136 @@ class SmoothedPiece:
     """The λ accepted (0 for the fallback)."""
     reason: str
     """Why the last rejected attempt failed ("" when the first was accepted)."""
+    anchored_points: int = 0
+    """Points held on the search's path because smoothing them failed a check (besides the
+    two fixed at each end)."""
 
 
 def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
-                 smoothing_length_m: float = 3.0, attempts: int = 3) -> SmoothedPiece:
+                 smoothing_length_m: float = 3.0, attempts: int = 3, anchor_rounds: int = 4,
+                 anchor_m: float = 1.0, hold: np.ndarray | None = None) -> SmoothedPiece:
     """Smooth ``piece`` (see the module doc). ``smoothing_length_m`` sets λ: about the length
-    over which the path's curvature is averaged (λ = (length / spacing)⁴)."""
+    over which the path's curvature is averaged (λ = (length / spacing)⁴). ``attempts`` λs
+    are tried (each a quarter of the last), then ``anchor_rounds`` rounds of anchoring, the
+    first reaching ``anchor_m`` (m along the piece) round each failing point. ``hold`` (one
+    bool per point) anchors points from the start: the caller's own reasons, such as a
+    speed profile that failed there."""
     xy0 = piece.xy
     n = len(xy0)
     if n < 6:
         return SmoothedPiece(piece, False, 0.0, "too short to smooth")
     spacing = piece.length_m / (n - 1)
-    lam = (smoothing_length_m / max(spacing, 1e-6)) ** 4
+    lam0 = (smoothing_length_m / max(spacing, 1e-6)) ** 4
     weights = _clearance_weights(xy0, terrain, vehicle)
-    weights[[0, 1, -2, -1]] = _FIXED_WEIGHT
+    ends = np.zeros(n, bool)
+    ends[[0, 1, -2, -1]] = True
+    if hold is not None:
+        ends |= np.asarray(hold, bool)
     d2 = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n - 2, n))
     penalty = (d2.T @ d2).tocsc()
-    w = sp.diags(weights)
-    reason = ""
-    for _ in range(attempts):
-        a = (w + lam * penalty).tocsc()
-        xy = np.column_stack([spsolve(a, weights * xy0[:, 0]), spsolve(a, weights * xy0[:, 1])])
-        xy[[0, 1, -2, -1]] = xy0[[0, 1, -2, -1]]
+
+    def attempt(lam: float, anchored: np.ndarray) -> tuple[Piece, np.ndarray, str]:
+        w = np.where(anchored, _FIXED_WEIGHT, weights)
+        a = (sp.diags(w) + lam * penalty).tocsc()
+        xy = np.column_stack([spsolve(a, w * xy0[:, 0]), spsolve(a, w * xy0[:, 1])])
+        xy[anchored] = xy0[anchored]
         candidate = Piece(xy, piece.direction, piece.yaw_start_rad, piece.yaw_end_rad, None)
-        reason = check_piece(candidate, terrain, vehicle)
-        if not reason:
-            return SmoothedPiece(candidate, True, lam, "")
+        return (candidate, *piece_violations(candidate, terrain, vehicle, _searched(anchored)))
+
+    roughness0 = _roughness(xy0)
+
+    def accepted(candidate: Piece, lam: float, why: str, n_anchored: int = 0
+                 ) -> SmoothedPiece | None:
+        # Checked and drivable, but is it smoother? (A piece ending in a turn at the
+        # steering's limit can come out with more curvature change, squeezed to its end.)
+        if _roughness(candidate.xy) <= roughness0:
+            return SmoothedPiece(candidate, True, lam, why, n_anchored)
+        return None
+
+    reason = ""
+    lam = lam0
+    for _ in range(attempts):
+        candidate, bad, reason = attempt(lam, ends)
+        if not len(bad):
+            out = accepted(candidate, lam, reason)
+            if out is not None:
+                return out
+            reason = "no smoother than the search's path"
         lam /= 4.0
+    # Per stretch: hold the points round each failure on the search's path, at the first λ.
+    s0 = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy0, axis=0).T))])
+    anchored, reach = ends.copy(), anchor_m
+    candidate, bad, _ = attempt(lam0, anchored)
+    for _ in range(anchor_rounds):
+        near = np.zeros(n, bool)
+        for k in bad:
+            near |= np.abs(s0 - s0[k]) <= reach
+        if np.all(anchored | near):
+            break
+        anchored |= near
+        reach *= 2.0
+        candidate, bad, _ = attempt(lam0, anchored)
+        if not len(bad):
+            return accepted(candidate, lam0, reason, int((anchored & ~ends).sum())) or \
+                SmoothedPiece(piece, False, 0.0, f"{reason}; held on the search's path there, "
+                                                 f"no smoother than it")
     return SmoothedPiece(piece, False, 0.0, reason)
+
+
+def _searched(anchored: np.ndarray) -> np.ndarray:
+    """Points whose curvature estimate sees only anchored points (the search's path)."""
+    n = len(anchored)
+    out = anchored.copy()
+    for k in range(1, _SPAN + 1):
+        out[k:] &= anchored[:n - k]
+        out[:n - k] &= anchored[k:]
+    out[:_SPAN] &= anchored[:2 * _SPAN + 1].all()
+    out[n - _SPAN:] &= anchored[n - 2 * _SPAN - 1:].all()
+    return out
+
+
+def _roughness(xy: np.ndarray) -> float:
+    """Mean |Δκ| between neighbouring points (1/m; the trajectory's mean |dκ/ds| times the
+    spacing), by the same curvature estimator as the trajectory's statistics."""
+    kappa = curvatures(xy)
+    return float(np.abs(np.diff(kappa)).mean()) if len(kappa) > 1 else 0.0
+
+
+def piece_violations(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
+                     searched: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+    """The indices of the piece's points that are not drivable geometrically (curvature
+    beyond the steering's limit, or the body not clear), and why the first one is not
+    (``""`` when none). ``searched`` marks points whose curvature is the search's own (they
+    and their estimator's neighbours lie on its path): the simulator drove that geometry
+    with the exact steering, and the point estimate reads up to a tenth over the limit where
+    the steering switches between its extremes, so it is not held against them."""
+    kappa_max = max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
+                                    vehicle.max_steering_rad)
+    kappa = np.abs(curvatures(piece.xy, _SPAN))
+    too_tight = kappa > kappa_max * _CURVATURE_SLACK
+    if searched is not None:
+        too_tight &= ~searched
+    elevation, obstacle, valid, res = terrain.grids()
+    p = vehicle.as_array()
+    yaw = headings(piece.xy, piece.direction)
+    blocked = np.array([footprint.pose_status(obstacle, valid, res, p, float(x), float(y),
+                                              float(psi)) != 0
+                        for (x, y), psi in zip(piece.xy, yaw, strict=True)], dtype=bool)
+    bad = np.flatnonzero(too_tight | blocked)
+    if not len(bad):
+        return bad, ""
+    k = int(bad[0])
+    if too_tight[k]:
+        return bad, (f"curvature {kappa[k]:.3f} 1/m beyond the steering's {kappa_max:.3f} 1/m "
+                     f"at ({piece.xy[k, 0]:.1f}, {piece.xy[k, 1]:.1f})")
+    return bad, (f"the body meets an obstacle, invalid cell or the map edge at "
+                 f"({piece.xy[k, 0]:.1f}, {piece.xy[k, 1]:.1f})")
 
 
 def check_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams) -> str:
     """"" when the piece is drivable geometrically: curvature within the steering's limit
     and the body clear at every point; else why not."""
-    kappa_max = max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
-                                    vehicle.max_steering_rad)
-    kappa = curvatures(piece.xy)
-    worst = float(np.max(np.abs(kappa))) if len(kappa) else 0.0
-    if worst > kappa_max * _CURVATURE_SLACK:
-        return f"curvature {worst:.3f} 1/m beyond the steering's {kappa_max:.3f} 1/m"
-    elevation, obstacle, valid, res = terrain.grids()
-    p = vehicle.as_array()
-    yaw = headings(piece.xy, piece.direction)
-    for (x, y), psi in zip(piece.xy, yaw, strict=True):
-        status = footprint.pose_status(obstacle, valid, res, p, float(x), float(y), float(psi))
-        if status != 0:
-            return f"the body meets an obstacle, invalid cell or the map edge at ({x:.1f}, {y:.1f})"
-    return ""
+    return piece_violations(piece, terrain, vehicle)[1]
 
 
 def _clearance_weights(xy: np.ndarray, terrain: TerrainMap, vehicle: VehicleParams

@@ -56,6 +56,8 @@ class SpeedProfile:
     """False when the vehicle stalls (cannot climb a step even at full torque) or cannot
     brake to a required speed."""
     reason: str = ""
+    failed_at: int = -1
+    """The point where the profile first failed (-1 when feasible)."""
 
 
 def slope_along(terrain: TerrainMap, vehicle: VehicleParams, xy: np.ndarray,
@@ -115,7 +117,7 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     limit = np.where(arc_cap < v_dir, 1, 0)
     v = cap.copy()
     v[0] = min(v_start_m_s, cap[0])
-    feasible, reason = True, ""
+    feasible, reason, failed_at = True, "", -1
 
     # Forward: each step driven at full torque by the simulator itself (its traction,
     # envelope and slope model), from the speed the step starts with.
@@ -139,6 +141,7 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
             cap[i] = fwd[i]
         if st != dynamics.OK:
             if feasible:
+                failed_at = i
                 feasible, reason = False, (
                     f"{dynamics.STATUS_NAMES[st]} at full torque over the step from point {i} "
                     f"(slope {math.degrees(math.atan(mid[i])):.1f} deg, "
@@ -161,13 +164,14 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
             v[i] = reach
             limit[i] = 3
     if v[0] > v_start_m_s + 1e-6 and feasible:
-        feasible, reason = False, "cannot brake from the start speed to what follows"
+        feasible, reason, failed_at = False, "cannot brake from the start speed to what follows", 0
     # Times: each step at the mean of its end speeds. A piece of one step between two rests
     # is a start-stop: its time with a gentle 0.5 m/s² each way.
     mean = 0.5 * (v[:-1] + v[1:])
     dt = np.where(mean > 1e-9, step / np.maximum(mean, 1e-9), 2.0 * np.sqrt(step / 0.5))
     if n > 2 and np.any(v[1:-1] <= 1e-9) and feasible:
         k = int(np.argmax(v[1:-1] <= 1e-9)) + 1
+        failed_at = k
         feasible, reason = False, (f"the profile comes to rest at point {k} of {n}, before "
                                    f"the piece's end (slope {math.degrees(math.atan(tan_t[k])):.1f}"
                                    f" deg)")
@@ -176,4 +180,4 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     accel[:-1] = np.where(step > 0, (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * np.maximum(step, 1e-12)),
                           0.0)
     accel[-1] = accel[-2] if n > 1 else 0.0
-    return SpeedProfile(v, time_s, accel, cap, limit, tan_t, feasible, reason)
+    return SpeedProfile(v, time_s, accel, cap, limit, tan_t, feasible, reason, failed_at)
