@@ -180,8 +180,8 @@ def test_a_piece_that_fails_only_at_its_tight_turns_is_smoothed_elsewhere():
     terrain = TerrainMap(np.zeros((60, 60)), np.zeros((60, 60), bool), np.ones((60, 60), bool),
                          1.0)
     piece = Piece(xy, 1, 0.0, math.pi / 2, None)
-    assert smooth_piece(piece, terrain, V, anchor_rounds=0).smoothed is False
-    out = smooth_piece(piece, terrain, V)
+    assert smooth_piece(piece, terrain, V, 3.0, anchor_rounds=0).smoothed is False
+    out = smooth_piece(piece, terrain, V, 3.0)
     assert out.smoothed and out.anchored_points > 0, out.reason
     # The anchored points are the search's own; the piece's ends too.
     held = np.all(out.piece.xy == xy, axis=1)

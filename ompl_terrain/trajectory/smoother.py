@@ -62,7 +62,7 @@ class SmoothedPiece:
 
 
 def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
-                 smoothing_length_m: float = 3.0, attempts: int = 3, anchor_rounds: int = 4,
+                 smoothing_length_m: float = 6.0, attempts: int = 3, anchor_rounds: int = 4,
                  anchor_m: float = 1.0, hold: np.ndarray | None = None) -> SmoothedPiece:
     """Smooth ``piece`` (see the module doc). ``smoothing_length_m`` sets λ: about the length
     over which the path's curvature is averaged (λ = (length / spacing)⁴). ``attempts`` λs
