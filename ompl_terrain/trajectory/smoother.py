@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from scipy.sparse.linalg import spsolve
 
 from ompl_terrain.terrain.map import TerrainMap
@@ -168,9 +169,9 @@ def piece_violations(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     elevation, obstacle, valid, res = terrain.grids()
     p = vehicle.as_array()
     yaw = headings(piece.xy, piece.direction)
-    blocked = np.array([footprint.pose_status(obstacle, valid, res, p, float(x), float(y),
-                                              float(psi)) != 0
-                        for (x, y), psi in zip(piece.xy, yaw, strict=True)], dtype=bool)
+    blocked = _blocked_poses(obstacle, valid, res, p,
+                             np.ascontiguousarray(piece.xy, dtype=np.float64),
+                             np.ascontiguousarray(yaw, dtype=np.float64))
     bad = np.flatnonzero(too_tight | blocked)
     if not len(bad):
         return bad, ""
@@ -200,3 +201,15 @@ def _clearance_weights(xy: np.ndarray, terrain: TerrainMap, vehicle: VehiclePara
     half_width = 0.5 * vehicle.body_width_m if vehicle.footprint_check else 0.0
     margin = np.maximum(clearance[i, j] - half_width, 0.05)
     return 1.0 + np.where(margin < 1.0, (1.0 / margin) ** 2, 0.0)
+
+
+@njit(cache=True)
+def _blocked_poses(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
+                   xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Whether the body meets an obstacle, an invalid cell or the map edge at each pose
+    (the simulator's exact footprint check)."""
+    out = np.empty(xy.shape[0], dtype=np.bool_)
+    for k in range(xy.shape[0]):
+        out[k] = footprint.pose_status(obstacle, valid, res, p, xy[k, 0], xy[k, 1],
+                                       yaw[k]) != 0
+    return out

@@ -24,12 +24,19 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle import envelope as env
-from ompl_terrain.vehicle.params import ENV_EXACT_SLOPE, P_ENVELOPE, VehicleParams
+from ompl_terrain.vehicle.params import (
+    ENV_EXACT_SLOPE,
+    P_ENVELOPE,
+    P_REAR_TO_CG,
+    P_WHEELBASE,
+    VehicleParams,
+)
 
 LIMITS = ("speed cap", "arc cap", "drive", "braking")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
@@ -72,13 +79,9 @@ def slope_along(terrain: TerrainMap, vehicle: VehicleParams, xy: np.ndarray,
     d = np.diff(xy, axis=0)
     run = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
     if p[P_ENVELOPE] != 0.0:
-        z_mean = np.empty(len(xy))
-        pitch = np.empty(len(xy))
-        for k, ((x, y), psi) in enumerate(zip(xy, yaw, strict=True)):
-            zfl, zfr, zrl, zrr = env.wheel_heights(elevation, res, p, float(x), float(y),
-                                                   math.cos(psi), math.sin(psi))
-            z_mean[k] = 0.25 * (zfl + zfr + zrl + zrr)
-            pitch[k] = env.plane_tilt(p, zfl, zfr, zrl, zrr)[0]
+        z_mean, pitch = _body_heights_and_pitch(elevation, res, p,
+                                                np.ascontiguousarray(xy, dtype=np.float64),
+                                                np.ascontiguousarray(yaw, dtype=np.float64))
         if env.on(p, ENV_EXACT_SLOPE):
             return np.diff(z_mean) / run
         return pitch[1:] * direction
@@ -109,9 +112,8 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     step = run * sec  # along the ground
 
     v_dir = vehicle.max_speed_m_s if direction > 0 else vehicle.max_reverse_speed_m_s
-    arc_cap = np.array([dynamics.arc_speed_cap_of(
-        p, direction, steering_for_curvature(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
-                                             float(k) * direction)) for k in kappa])
+    steer, arc_cap = _steering_and_arc_caps(p, direction,
+                                            np.ascontiguousarray(kappa, dtype=np.float64))
     arc_cap = np.nan_to_num(arc_cap, nan=v_dir, posinf=v_dir)
     cap = np.minimum(v_dir, arc_cap)
     limit = np.where(arc_cap < v_dir, 1, 0)
@@ -122,32 +124,14 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     # Forward: each step driven at full torque by the simulator itself (its traction,
     # envelope and slope model), from the speed the step starts with.
     elevation, obstacle, valid, res = terrain.grids()
-    steer = np.array([steering_for_curvature(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
-                                             float(k) * direction) for k in kappa])
-    fwd = np.empty(n)
-    fwd[0] = v[0]
-    for i in range(n - 1):
-        for _ in range(12):
-            st, _, _, _, v1, _, _ = dynamics.simulate_arc(
-                elevation, obstacle, valid, res, p, float(xy[i, 0]), float(xy[i, 1]),
-                float(yaw[i]), float(fwd[i]), direction, float(steer[i]), float(run[i]),
-                float(run[i]), dynamics.MODE_INTEGRATED)
-            if st in (dynamics.OK, dynamics.STALL) or fwd[i] <= 0.05:
-                break
-            # An envelope limit at this entry speed (the side force on a banked or rolling
-            # arc, which the flat arc cap does not see): enter slower; the backward pass
-            # then brakes for it.
-            fwd[i] *= 0.85
-            cap[i] = fwd[i]
-        if st != dynamics.OK:
-            if feasible:
-                failed_at = i
-                feasible, reason = False, (
-                    f"{dynamics.STATUS_NAMES[st]} at full torque over the step from point {i} "
-                    f"(slope {math.degrees(math.atan(mid[i])):.1f} deg, "
-                    f"{fwd[i]:.2f} m/s)")
-            v1 = 0.0 if st == dynamics.STALL else min(fwd[i], cap[i + 1])
-        fwd[i + 1] = min(v1, cap[i + 1])
+    fwd, failed_at, fail_status = _forward_pass(
+        elevation, obstacle, valid, res, p, np.ascontiguousarray(xy, dtype=np.float64),
+        np.ascontiguousarray(yaw, dtype=np.float64), steer, run, cap, float(v[0]), direction)
+    if failed_at >= 0:
+        feasible, reason = False, (
+            f"{dynamics.STATUS_NAMES[fail_status]} at full torque over the step from point "
+            f"{failed_at} (slope {math.degrees(math.atan(mid[failed_at])):.1f} deg, "
+            f"{fwd[failed_at]:.2f} m/s)")
     limit = np.where(fwd < cap - 1e-9, 2, limit)
     v = fwd.copy()
     # Backward: the brakes, within traction, with gravity and rolling resistance.
@@ -181,3 +165,64 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
                           0.0)
     accel[-1] = accel[-2] if n > 1 else 0.0
     return SpeedProfile(v, time_s, accel, cap, limit, tan_t, feasible, reason, failed_at)
+
+
+@njit(cache=True)
+def _body_heights_and_pitch(elevation: np.ndarray, res: float, p: np.ndarray, xy: np.ndarray,
+                            yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The body's mean wheel-contact height (m) and its pitch (tan) at each pose."""
+    n = xy.shape[0]
+    z_mean = np.empty(n)
+    pitch = np.empty(n)
+    for k in range(n):
+        zfl, zfr, zrl, zrr = env.wheel_heights(elevation, res, p, xy[k, 0], xy[k, 1],
+                                               math.cos(yaw[k]), math.sin(yaw[k]))
+        z_mean[k] = 0.25 * (zfl + zfr + zrl + zrr)
+        pitch[k] = env.plane_tilt(p, zfl, zfr, zrl, zrr)[0]
+    return z_mean, pitch
+
+
+@njit(cache=True)
+def _steering_and_arc_caps(p: np.ndarray, direction: int, kappa: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """The steering angle (rad) of each point's curvature (1/m) and the arc's speed cap
+    (m/s) there."""
+    n = kappa.shape[0]
+    steer = np.empty(n)
+    caps = np.empty(n)
+    for k in range(n):
+        steer[k] = steering_for_curvature(p[P_WHEELBASE], p[P_REAR_TO_CG], kappa[k] * direction)
+        caps[k] = dynamics.arc_speed_cap_of(p, direction, steer[k])
+    return steer, caps
+
+
+@njit(cache=True)
+def _forward_pass(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
+                  p: np.ndarray, xy: np.ndarray, yaw: np.ndarray, steer: np.ndarray,
+                  run: np.ndarray, cap: np.ndarray, v0: float, direction: int
+                  ) -> tuple[np.ndarray, int, int]:
+    """The forward pass: each step driven at full torque by the simulator from the speed it
+    starts with, clipped to the caps. Where an envelope limit refuses the entry speed (the
+    side force on a banked or rolling arc, which the flat arc cap does not see) the step is
+    entered slower, and that point's cap lowered (in ``cap``) for the backward pass. Returns
+    the speeds, the first point whose step failed (-1: none) and its status."""
+    n = xy.shape[0]
+    fwd = np.empty(n)
+    fwd[0] = v0
+    failed_at, fail_status = -1, dynamics.OK
+    for i in range(n - 1):
+        st, v1 = dynamics.OK, 0.0
+        for _ in range(12):
+            st, _x, _y, _yaw, v1, _t, _c = dynamics.simulate_arc(
+                elevation, obstacle, valid, res, p, xy[i, 0], xy[i, 1], yaw[i], fwd[i],
+                direction, steer[i], run[i], run[i], dynamics.MODE_INTEGRATED)
+            if st == dynamics.OK or st == dynamics.STALL or fwd[i] <= 0.05:
+                break
+            fwd[i] *= 0.85
+            cap[i] = fwd[i]
+        if st != dynamics.OK:
+            if failed_at < 0:
+                failed_at, fail_status = i, st
+            v1 = 0.0 if st == dynamics.STALL else min(fwd[i], cap[i + 1])
+        fwd[i + 1] = min(v1, cap[i + 1])
+    return fwd, failed_at, fail_status
