@@ -23,10 +23,10 @@ from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
 from ompl_terrain.trajectory.tracking import TrackingReport, track
 
 SAMPLE_SPACING_M = 0.25
+"""Spacing of the trajectory's points along the ground (m): the simulator's substep."""
 SLOWER_SHARE = 0.01
 """A smoothed piece whose profiled time exceeds the search geometry's by more than this
 share keeps the search's geometry."""
-"""Spacing of the trajectory's points along the ground (m): the simulator's substep."""
 
 
 @dataclass

@@ -59,7 +59,7 @@ class SmoothedPiece:
     """Why the last rejected attempt failed ("" when the first was accepted)."""
     anchored_points: int = 0
     """Points held on the search's path because smoothing them failed a check (besides the
-    two fixed at each end)."""
+    two fixed at each end and those the caller held)."""
 
 
 def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
@@ -78,10 +78,10 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     spacing = piece.length_m / (n - 1)
     lam0 = (smoothing_length_m / max(spacing, 1e-6)) ** 4
     weights = _clearance_weights(xy0, terrain, vehicle)
-    ends = np.zeros(n, bool)
-    ends[[0, 1, -2, -1]] = True
+    fixed = np.zeros(n, bool)  # the ends (and their headings), and what the caller holds
+    fixed[[0, 1, -2, -1]] = True
     if hold is not None:
-        ends |= np.asarray(hold, bool)
+        fixed |= np.asarray(hold, bool)
     d2 = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n - 2, n))
     penalty = (d2.T @ d2).tocsc()
 
@@ -106,7 +106,7 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     reason = ""
     lam = lam0
     for _ in range(attempts):
-        candidate, bad, reason = attempt(lam, ends)
+        candidate, bad, reason = attempt(lam, fixed)
         if not len(bad):
             out = accepted(candidate, lam, reason)
             if out is not None:
@@ -115,7 +115,7 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
         lam /= 4.0
     # Per stretch: hold the points round each failure on the search's path, at the first λ.
     s0 = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy0, axis=0).T))])
-    anchored, reach = ends.copy(), anchor_m
+    anchored, reach = fixed.copy(), anchor_m
     candidate, bad, _ = attempt(lam0, anchored)
     for _ in range(anchor_rounds):
         near = np.zeros(n, bool)
@@ -127,7 +127,7 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
         reach *= 2.0
         candidate, bad, _ = attempt(lam0, anchored)
         if not len(bad):
-            return accepted(candidate, lam0, reason, int((anchored & ~ends).sum())) or \
+            return accepted(candidate, lam0, reason, int((anchored & ~fixed).sum())) or \
                 SmoothedPiece(piece, False, 0.0, f"{reason}; held on the search's path there, "
                                                  f"no smoother than it")
     return SmoothedPiece(piece, False, 0.0, reason)
@@ -181,12 +181,6 @@ def piece_violations(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
                      f"at ({piece.xy[k, 0]:.1f}, {piece.xy[k, 1]:.1f})")
     return bad, (f"the body meets an obstacle, invalid cell or the map edge at "
                  f"({piece.xy[k, 0]:.1f}, {piece.xy[k, 1]:.1f})")
-
-
-def check_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams) -> str:
-    """"" when the piece is drivable geometrically: curvature within the steering's limit
-    and the body clear at every point; else why not."""
-    return piece_violations(piece, terrain, vehicle)[1]
 
 
 def _clearance_weights(xy: np.ndarray, terrain: TerrainMap, vehicle: VehicleParams
