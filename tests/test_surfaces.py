@@ -206,3 +206,18 @@ def test_a_land_cover_raster_that_misses_the_map_is_refused_naming_it(tmp_path):
         surfaces_from_raster(path, terrain, {10: "tarmac"})
     with pytest.raises(TerrainError, match="does not exist"):
         surfaces_from_raster(tmp_path / "missing.tif", terrain, {10: "road"})
+
+
+def test_a_land_cover_raster_and_a_map_both_without_a_crs_line_up_by_coordinates(tmp_path):
+    """No CRS on either side: the grids are matched by their coordinates (as a DSM is),
+    here a 2 m land cover onto a 1 m map, each land-cover pixel covering 2 x 2 cells."""
+    from affine import Affine
+
+    terrain = TerrainMap(np.zeros((4, 6)), np.zeros((4, 6), bool), np.ones((4, 6), bool), 1.0,
+                         origin_x_m=100.0, origin_y_m=200.0)
+    data = np.array([[10, 40, 10], [40, 10, 40]], np.uint8)  # north-up: row 0 is the north
+    path = tmp_path / "nocrs.tif"
+    _land_cover(path, None, Affine(2.0, 0.0, 100.0, 0.0, -2.0, 204.0), data)
+    names = _names(surfaces_from_raster(path, terrain, {10: "road", 40: "mud"}))
+    expect = np.repeat(np.repeat(np.where(data[::-1] == 10, "road", "mud"), 2, axis=0), 2, axis=1)
+    assert names.tolist() == expect.tolist()

@@ -151,11 +151,7 @@ class SurfaceLayer:
 
     def code(self, name: str) -> int:
         """The code of class ``name``."""
-        try:
-            return self.names.index(name)
-        except ValueError:
-            raise TerrainError(f"no surface class {name!r}; the classes are "
-                               f"{', '.join(self.names)}") from None
+        return _code_of(self.classes, name)
 
     def shares(self, valid: np.ndarray | None = None) -> dict[str, float]:
         """Share of each class among the (valid) cells, every class listed, summing to 1."""
@@ -182,6 +178,14 @@ def _layer(codes: np.ndarray, classes: Sequence[SurfaceClass]) -> SurfaceLayer:
     return SurfaceLayer(np.ascontiguousarray(codes, dtype=np.uint8), tuple(classes))
 
 
+def _code_of(classes: Sequence[SurfaceClass], name: str) -> int:
+    """The code (index) of class ``name`` in ``classes``."""
+    names = [c.name for c in classes]
+    if name not in names:
+        raise TerrainError(f"no surface class {name!r}; the classes are {', '.join(names)}")
+    return names.index(name)
+
+
 def surfaces_from_heights(elevation_m: np.ndarray, surface_m: np.ndarray, *,
                           low_vegetation_m: float = 0.1, obstacle_tolerance_m: float = 0.5,
                           classes: Sequence[SurfaceClass] = DEFAULT_CLASSES) -> SurfaceLayer:
@@ -198,12 +202,11 @@ def surfaces_from_heights(elevation_m: np.ndarray, surface_m: np.ndarray, *,
     if elevation_m.shape != surface_m.shape:
         raise TerrainError(f"surfaces: DTM shape {elevation_m.shape} and DSM shape "
                            f"{surface_m.shape} differ")
-    layer = _layer(np.zeros(elevation_m.shape), classes)
     with np.errstate(invalid="ignore"):
         height = surface_m - elevation_m
         low = (height >= low_vegetation_m) & (height < obstacle_tolerance_m)
-    codes = layer.codes.copy()
-    codes[low] = layer.code("low_vegetation")
+    codes = np.zeros(elevation_m.shape, np.uint8)
+    codes[low] = _code_of(classes, "low_vegetation")
     return _layer(codes, classes)
 
 
@@ -242,7 +245,6 @@ def surfaces_from_las(path: str | os.PathLike[str], terrain: Any, *,
     xyz, asprs, _header = read_las(Path(path))
     if asprs is None:
         raise TerrainError(f"{path}: no classification codes in the point cloud")
-    layer = _layer(np.zeros(terrain.shape), classes)
     asprs_codes = sorted(mapping) + [ASPRS_WATER]
     shares = class_shares_per_cell(xyz[:, 0], xyz[:, 1], asprs, terrain.origin_x_m,
                                    terrain.origin_y_m, terrain.resolution_m, terrain.shape,
@@ -251,7 +253,7 @@ def surfaces_from_las(path: str | os.PathLike[str], terrain: Any, *,
     has = shares.max(axis=0) > 0
     codes = np.zeros(terrain.shape, np.uint8)
     for k, asprs_code in enumerate(asprs_codes[:-1]):
-        codes[has & (best == k)] = layer.code(mapping[asprs_code])
+        codes[has & (best == k)] = _code_of(classes, mapping[asprs_code])
     water = has & (best == len(asprs_codes) - 1)
     return _layer(codes, classes), water
 
@@ -263,38 +265,35 @@ def surfaces_from_raster(path: str | os.PathLike[str], terrain: Any,
     resampled nearest onto the map's grid (any CRS rasterio can reproject from; cells it
     does not cover, or with codes the ``mapping`` does not name, are ``ground``). Refused,
     naming the file, when it does not overlap the map or the mapping names no class."""
-    import rasterio
-    from affine import Affine
     from rasterio.crs import CRS
     from rasterio.enums import Resampling
     from rasterio.errors import RasterioError
     from rasterio.vrt import WarpedVRT
 
+    from ompl_terrain.terrain.raster import _PLACEHOLDER_CRS, _open
+
     path = Path(path)
-    layer = _layer(np.zeros(terrain.shape), classes)
-    lookup = {int(k): layer.code(v) for k, v in mapping.items()}
+    lookup = {int(k): _code_of(classes, v) for k, v in mapping.items()}
     if not lookup:
         raise TerrainError(f"{path}: the land-cover mapping names no class")
-    if not path.is_file():
-        raise TerrainError(f"land-cover file {path} does not exist or is not a file")
     rows, cols = terrain.shape
-    res = terrain.resolution_m
-    # North-up transform of the map's grid (its arrays are south-up; flipped after reading).
-    transform = Affine(res, 0.0, terrain.origin_x_m, 0.0, -res, terrain.origin_y_m + rows * res)
     fill = 65535
-    try:
-        with rasterio.open(path) as src:
-            if (src.crs is None) != (terrain.crs is None):
-                missing = path if src.crs is None else "the map"
-                raise TerrainError(f"cannot resample land cover {path} onto the map: {missing} "
-                                   f"has no CRS")
-            dst_crs = CRS.from_user_input(terrain.crs) if terrain.crs is not None else src.crs
-            with WarpedVRT(src, crs=dst_crs, transform=transform, width=cols,
-                           height=rows, resampling=Resampling.nearest, nodata=fill,
-                           dtype="uint16") as vrt:
-                raw = vrt.read(1)[::-1]
-    except RasterioError as exc:
-        raise TerrainError(f"land-cover file {path} cannot be read onto the map: {exc}") from exc
+    with _open(path, "land-cover") as src:  # (a missing or unreadable file, named)
+        if (src.crs is None) != (terrain.crs is None):
+            missing = path if src.crs is None else "the map"
+            raise TerrainError(f"cannot resample land cover {path} onto the map: {missing} "
+                               f"has no CRS")
+        # Two grids without a CRS share one placeholder, as the DSM's resampling does.
+        src_crs = src.crs or _PLACEHOLDER_CRS
+        dst_crs = CRS.from_user_input(terrain.crs) if terrain.crs is not None else src_crs
+        try:
+            with WarpedVRT(src, src_crs=src_crs, crs=dst_crs, transform=terrain.transform,
+                           width=cols, height=rows, resampling=Resampling.nearest,
+                           nodata=fill, dtype="uint16") as vrt:
+                raw = vrt.read(1)[::-1]  # north-up -> the map's south-up rows
+        except RasterioError as exc:
+            raise TerrainError(f"land-cover file {path} cannot be read onto the map: "
+                               f"{exc}") from exc
     covered = raw != fill
     if not covered.any():
         raise TerrainError(f"land-cover file {path} does not overlap the map")
