@@ -29,6 +29,7 @@ the whole piece keeps the search's path.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -202,8 +203,9 @@ def _blocked_poses(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.nd
                    xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Whether the body meets an obstacle, an invalid cell or the map edge at each pose
     (the simulator's exact footprint check)."""
+    hull = footprint.body_hull(p)  # once, not per pose as pose_status builds it
     out = np.empty(xy.shape[0], dtype=np.bool_)
     for k in range(xy.shape[0]):
-        out[k] = footprint.pose_status(obstacle, valid, res, p, xy[k, 0], xy[k, 1],
-                                       yaw[k]) != 0
+        out[k] = footprint.body_status(obstacle, valid, res, hull, xy[k, 0], xy[k, 1],
+                                       math.cos(yaw[k]), math.sin(yaw[k])) != 0
     return out
