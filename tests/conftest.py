@@ -41,13 +41,10 @@ def read_only():
         for args in (["mount", "--bind", str(folder), str(view)],
                      ["mount", "-o", "remount,ro,bind", str(view)]):
             proc = subprocess.run(args, capture_output=True, text=True)
-            if proc.returncode:
-                if mounts:
-                    subprocess.run(["umount", str(view)], capture_output=True)
-                    mounts.clear()
+            if proc.returncode:  # (a bind already made is undone below, skip or not)
                 pytest.skip(f"no read-only view as root: {' '.join(args)}: "
                             f"{proc.stderr.strip()}")
-            if not mounts:
+            if view not in mounts:
                 mounts.append(view)
         return view
 
