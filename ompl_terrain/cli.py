@@ -378,7 +378,12 @@ def cmd_terrain(args: argparse.Namespace, con: Console) -> int:
         stats["surfaces"] = {"source": str(args.surfaces),
                              "shares": layer.shares(terrain.valid),
                              "open_water_cells": int((water & terrain.valid).sum()),
-                             "used_by_planner": False}
+                             "classes": {c.name: {"rolling_resistance_coeff":
+                                                  c.rolling_resistance_coeff,
+                                                  "friction_coeff": c.friction_coeff,
+                                                  "speed_cap_m_s": c.speed_cap_m_s
+                                                  if math.isfinite(c.speed_cap_m_s) else None}
+                                         for c in layer.classes}}
     con.out(json.dumps(stats, indent=2))
     if args.out:
         # Only where --out says: the GeoTIFF, and its hillshade PNG beside it.
@@ -491,7 +496,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="classify the ground and print each class's share: 'heights' (DSM - "
                         "DTM between 0.1 m and the obstacle tolerance is low vegetation), a "
                         ".las/.laz file (ASPRS codes) or a land-cover .tif (with "
-                        "--surface-map); the planner does not use the classes yet")
+                        "--surface-map); a scenario's [surfaces] table plans on them")
     t.add_argument("--surface-map", metavar="CODE=CLASS,...",
                    help="codes of the --surfaces file to classes, e.g. 1=road,5=mud")
     t.set_defaults(func=cmd_terrain)

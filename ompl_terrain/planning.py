@@ -415,6 +415,7 @@ def _plan(problem: TerrainProblem, info: Any, limit: float, seed: int,
     for key, value in res.envelope.items():
         setattr(result, key, value)
     result.margins = res.margins
+    result.surfaces = res.surfaces
     result.body_clearance_m = res.body_clearance_m
     result.min_clearance_m = float(res.body_clearance_m.min()) if res.body_clearance_m.size \
         else None

@@ -28,6 +28,7 @@ from ompl_terrain.ompl_space import (
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.surface import kernel_params
 
 #: Default control durations, in propagation steps (0.1 s each on a 1 m map): 0.2 s to 3 s.
 DEFAULT_MIN_CONTROL_STEPS = 2
@@ -131,7 +132,7 @@ class TerrainProblem:
         gx, gy, *gyaw = _numbers("goal", goal, (2, 3))
         self.terrain = terrain
         self.vehicle = vehicle
-        self.params = vehicle.as_array()
+        self.params = kernel_params(vehicle, terrain)
         # Headings in [-π, π): OMPL's SO(2) bounds reject +π (math.remainder gives +π).
         self.start = (sx, sy, _heading(syaw), sv[0] if sv else 0.0)
         self.goal = (gx, gy, _heading(gyaw[0]) if gyaw else None)

@@ -71,6 +71,9 @@ class Resimulation:
     body_clearance_m: np.ndarray = field(default_factory=lambda: np.empty(0))
     """Per dense row, the least distance (m) between the body and a blocked cell over the
     motion since the row before (:func:`body_clearance_along`)."""
+    surfaces: dict | None = None
+    """On a map with a surface layer, the distance (m) and time (s) on each class met
+    (:meth:`~ompl_terrain.terrain.surfaces.SurfaceLayer.along_path`); None without one."""
 
 
 CLEARANCE_STEP_M = 0.1
@@ -173,7 +176,8 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
             max_dev_yaw = float(np.nanmax(dyaw)) if np.isfinite(dyaw).any() else math.inf
     dxy = np.hypot(np.diff(dense[:, 1]), np.diff(dense[:, 2]))
     dz = np.diff(dense[:, 3])
-    margin_rows = np.asarray(envelope_margins.envelope_along(elev, res, problem.params, dense))
+    margin_rows = np.asarray(envelope_margins.envelope_along(elev, valid, res, problem.params,
+                                                                  dense))
     extremes = envelope_margins.summarise(margin_rows)
     if m:
         # Attitude between the rows too (every 0.1 m), so no peak hides between two steps.
@@ -183,8 +187,10 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
                                                                    dense, 0.1))
     extremes["speed_limited_by"] = envelope_margins.limit_shares(margin_rows, dense[:, 0])
     clearance = body_clearance_along(problem, dense)
+    layer = problem.terrain.surfaces
+    surfaces = None if layer is None else layer.along_path(dense[:, 1:3], dense[:, 0], res)
     return Resimulation(
-        margins=margin_rows, envelope=extremes, body_clearance_m=clearance,
+        margins=margin_rows, envelope=extremes, body_clearance_m=clearance, surfaces=surfaces,
         ok=bool(ok), reaches_goal=reaches_goal, reason=reason, status_code=int(st),
         failed_control_index=int(failed), boundary_states=boundary, dense=dense,
         travel_time_s=float(dense[-1, 0]) if m else 0.0,
@@ -251,6 +257,9 @@ class PlanResult:
     """Per path row, the least body clearance (m) since the row before."""
     speed_limited_by: dict | None = None
     """Share of the travel time during which each limit bounded the speed."""
+    surfaces: dict | None = None
+    """On a map with a surface layer, ``{class: {"distance_m", "time_s"}}`` of the
+    re-simulated path on each class it meets; None without a layer."""
     margins: np.ndarray | None = None
     """``(m, 7)`` envelope margins per path row (see :mod:`ompl_terrain.vehicle.margins`)."""
     goal_distance_m: float | None = None
@@ -318,7 +327,7 @@ class PlanResult:
                      "max_pitch_up_deg", "max_pitch_down_deg", "max_roll_deg",
                      "max_lateral_accel_m_s2", "min_traction_margin",
                      "min_wheel_load_fraction", "min_clearance_m", "speed_limited_by",
-                     "goal_distance_m",
+                     "surfaces", "goal_distance_m",
                      "graph_vertices", "graph_edges", "expanded_nodes"):
             out[name] = _jsonable(getattr(self, name))
         out["stats"] = _jsonable({k: v for k, v in self.stats.items()

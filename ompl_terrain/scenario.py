@@ -81,8 +81,12 @@ class Scenario:
     def terrain(self) -> TerrainMap:
         """The scenario's map (built on first call, then kept)."""
         if self._terrain is None:
-            self._terrain = _build_terrain(self.raw["terrain"], self.source,
-                                           self.raw.get("frame", "local"))
+            terrain = _build_terrain(self.raw["terrain"], self.source,
+                                     self.raw.get("frame", "local"))
+            if "surfaces" in self.raw:
+                terrain = _apply_surfaces(terrain, self.raw["surfaces"], self.raw["terrain"],
+                                          self.source)
+            self._terrain = terrain
         return self._terrain
 
     # --- cases ------------------------------------------------------------------------
@@ -322,6 +326,54 @@ def _build_terrain(cfg: dict[str, Any], source: Path, frame: str) -> TerrainMap:
         raise ScenarioError(f"{source}: terrain: {exc}") from exc
     except TypeError as exc:
         raise ScenarioError(f"{source}: terrain.params: {exc}") from exc
+
+
+def _apply_surfaces(terrain: TerrainMap, cfg: dict[str, Any], terrain_cfg: dict[str, Any],
+                    source: Path) -> TerrainMap:
+    """The map with the ``[surfaces]`` table applied: a layer from ``source`` (its open
+    water made obstacles) or the map's own layer, and the class overrides."""
+    from ompl_terrain.terrain.surfaces import load_surfaces
+
+    try:
+        mapping = None
+        if "mapping" in cfg:
+            mapping = {}
+            for code, name in cfg["mapping"].items():
+                try:
+                    mapping[int(code)] = name
+                except ValueError:
+                    raise ScenarioError(f"{source}: surfaces.mapping: key {code!r} is not an "
+                                        "integer code") from None
+        if "source" in cfg:
+            text = cfg["source"]
+            where = text if text == "heights" else _expand(text, source)
+            if where != "heights" and not Path(where).is_file():
+                raise ScenarioError(f"{source}: surfaces.source: no such file {where}")
+            layer, water = load_surfaces(
+                where, terrain, mapping=mapping,
+                obstacle_tolerance_m=terrain_cfg.get("obstacle_tolerance_m", 0.5),
+                low_vegetation_m=cfg.get("low_vegetation_m", 0.1))
+            if water.any():
+                terrain = TerrainMap(terrain.elevation_m, terrain.obstacle | water,
+                                     terrain.valid, terrain.resolution_m, terrain.origin_x_m,
+                                     terrain.origin_y_m, terrain.crs, terrain.surface_m,
+                                     terrain.name)
+        elif terrain.surfaces is not None:
+            if mapping is not None or "low_vegetation_m" in cfg:
+                raise ScenarioError(f"{source}: surfaces.mapping and low_vegetation_m need a "
+                                    "surfaces.source")
+            layer = terrain.surfaces
+        else:
+            raise ScenarioError(f"{source}: surfaces: this terrain has no surface layer of "
+                                "its own; give surfaces.source ('heights', a .las/.laz or a "
+                                ".tif land-cover file)")
+        if "classes" in cfg:
+            layer = layer.with_overrides(cfg["classes"])
+    except ScenarioError:
+        raise
+    except OmplTerrainError as exc:
+        raise ScenarioError(f"{source}: surfaces: {exc}") from exc
+    return terrain.with_surfaces(layer)
 
 
 def _check_finite(value: Any, source: Path, key: str = "") -> None:

@@ -434,7 +434,8 @@ def test_terrain_prints_surface_class_shares(tmp_path, capsys):
     surfaces = _stats(capsys.readouterr().out)["surfaces"]
     assert surfaces["shares"]["low_vegetation"] == pytest.approx(80 / 4200)
     assert surfaces["shares"]["ground"] == pytest.approx(1 - 80 / 4200)
-    assert surfaces["used_by_planner"] is False
+    assert surfaces["classes"]["mud"]["rolling_resistance_coeff"] == 0.25
+    assert surfaces["classes"]["ground"]["speed_cap_m_s"] is None  # inf, as JSON null
     # Bad input: one line naming the problem, exit 2.
     assert cli.main(["terrain", str(dtm_path), "--surfaces", "heights"]) == 2
     assert "need a DSM" in one_line_error(capsys.readouterr().err)

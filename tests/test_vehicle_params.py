@@ -137,6 +137,10 @@ def test_as_array_layout():
         cx, cy = corners[k] if k < 4 else (0.0, 0.0)
         expected[params_mod.P_FOOT_XY + 2 * k] = cx
         expected[params_mod.P_FOOT_XY + 2 * k + 1] = cy
+    # No surface layer: no class table (ompl_terrain.vehicle.surface.kernel_params adds one).
+    expected[params_mod.P_SURF_N] = 0.0
+    for k in range(params_mod.SURF_STRIDE * params_mod.MAX_SURFACE_CLASSES):
+        expected[params_mod.P_SURF + k] = 0.0
     assert sorted(expected) == list(range(params_mod.N_PARAMS))
     for index, value in expected.items():
         assert p[index] == pytest.approx(value), index

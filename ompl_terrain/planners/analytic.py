@@ -18,6 +18,7 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.surface import kernel_params
 
 Manoeuvre = tuple[int, int, float]
 """``(direction ±1, turn −1 / 0 / +1, arc length m)`` of one Reeds–Shepp segment."""
@@ -72,7 +73,7 @@ def drive_shot(shot: ReedsSheppShot, terrain: TerrainMap,
     None when a manoeuvre collides, leaves the map or stalls."""
     elev, obst, valid, res = terrain.grids()
     vehicle = shot.vehicle
-    p = vehicle.as_array()
+    p = kernel_params(vehicle, terrain)
     x, y, yaw, v, d, steer = state
     out: list[tuple[str, float, int, float, float, tuple]] = []
     for _ in range(max_curves):

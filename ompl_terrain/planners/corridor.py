@@ -24,7 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from ompl_terrain.planners.grid_search import DI, DJ
-from ompl_terrain.planners.heuristics import EDGE_STEADY_SPEED, grid_costs
+from ompl_terrain.planners.heuristics import EDGE_STEADY_SPEED, grid_costs, ground_table
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -55,6 +55,16 @@ def coarse_grid(terrain: TerrainMap, factor: int) -> tuple[np.ndarray, np.ndarra
     return np.ascontiguousarray(elevation), passable
 
 
+def _block_majority(codes: np.ndarray, factor: int) -> np.ndarray:
+    """The most frequent class code of each ``factor`` x ``factor`` block (``uint8``)."""
+    rows, cols = codes.shape
+    r, c = -(-rows // factor), -(-cols // factor)
+    padded = np.pad(codes, ((0, r * factor - rows), (0, c * factor - cols)), mode="edge")
+    blocks = padded.reshape(r, factor, c, factor)
+    counts = np.stack([(blocks == k).sum(axis=(1, 3)) for k in range(int(codes.max()) + 1)])
+    return counts.argmax(axis=0).astype(np.uint8)
+
+
 def coarse_route(terrain: TerrainMap, vehicle: VehicleParams, start_xy: tuple[float, float],
                  goal_xy: tuple[float, float], cell_m: float = 8.0
                  ) -> tuple[list[tuple[int, int]], int] | None:
@@ -68,7 +78,12 @@ def coarse_route(terrain: TerrainMap, vehicle: VehicleParams, start_xy: tuple[fl
     si, sj = _clamped_cell(terrain, start_xy, factor, rows, cols)
     gi, gj = _clamped_cell(terrain, goal_xy, factor, rows, cols)
     passable[si, sj] = passable[gi, gj] = True
-    cost = grid_costs(elevation, passable, res * factor, vehicle, gi, gj, EDGE_STEADY_SPEED)
+    codes = passable.astype(np.uint8)
+    if terrain.surfaces is not None:
+        # Each block drives as the class most of its cells hold.
+        codes = np.where(passable, _block_majority(terrain.surfaces.codes, factor) + 1, 0)
+    cost = grid_costs(elevation, codes, res * factor, vehicle, gi, gj, EDGE_STEADY_SPEED,
+                      ground=ground_table(vehicle, terrain))
     if not math.isfinite(cost[si, sj]):
         return None
     # Down the cost from the start: every settled cell but the goal has a neighbour of lower

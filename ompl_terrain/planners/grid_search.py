@@ -66,14 +66,19 @@ def passable_and_goal(terrain: TerrainMap, goal_xy: tuple[float, float],
                       region: np.ndarray | None = None) -> tuple[np.ndarray, int, int]:
     """``(passable, goal row, goal col)``: the cells a grid search may enter (valid and free
     of obstacles, inside ``region`` when one is given, and the goal's cell whatever it holds)
-    and the goal's cell, clamped to the map."""
+    and the goal's cell, clamped to the map. ``passable`` is ``uint8``: 0 where the search
+    may not go, else ``1 +`` the cell's surface class (1 everywhere on a map without a
+    surface layer), the encoding of :mod:`ompl_terrain.vehicle.surface`."""
     i, j = terrain.cell_of_local(*goal_xy)
     rows, cols = terrain.shape
     gi, gj = min(max(i, 0), rows - 1), min(max(j, 0), cols - 1)
-    passable = terrain.valid & ~terrain.obstacle
+    free = terrain.valid & ~terrain.obstacle
     if region is not None:
-        passable &= region
-    passable[gi, gj] = True
+        free &= region
+    codes = 1 if terrain.surfaces is None else terrain.surfaces.codes.astype(np.uint8) + 1
+    passable = np.ascontiguousarray(np.where(free, codes, 0), dtype=np.uint8)
+    if passable[gi, gj] == 0:
+        passable[gi, gj] = 1 if terrain.surfaces is None else terrain.surfaces.codes[gi, gj] + 1
     return passable, gi, gj
 
 

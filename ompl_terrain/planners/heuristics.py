@@ -54,6 +54,7 @@ from ompl_terrain.planners.momentum_grid import momentum_heuristic
 from ompl_terrain.planners.search_core import heap_pop, heap_push
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.surface import surface_table
 
 _OCTILE_EXCESS = 1.0 / math.cos(math.pi / 8.0)
 
@@ -66,7 +67,8 @@ EDGE_ADMISSIBLE = 2
 def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
                  p_mg: float, p_roll: float, p_drag: float, max_climb_tan: float,
                  p_mass: float) -> float:
-    """Time (s) to drive a grid step of horizontal length ``run`` (m) rising ``dz`` (m)."""
+    """Time (s) to drive a grid step of horizontal length ``run`` (m) rising ``dz`` (m) on
+    ground of rolling-resistance coefficient ``p_roll`` at speeds up to ``vmax`` (m/s)."""
     if model == EDGE_DISTANCE:
         return run / vmax
     if model == EDGE_ADMISSIBLE:
@@ -93,14 +95,16 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
 
 @njit(cache=True)
 def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
-                    vmax: float, p_drive: float, p_mg: float, p_roll: float, p_drag: float,
-                    max_climb_tan: float, p_mass: float, di: np.ndarray, dj: np.ndarray,
-                    cost: np.ndarray, done: np.ndarray, hf: np.ndarray, hi: np.ndarray,
-                    size: int, max_pops: int) -> int:
+                    vmax: float, p_drive: float, p_mg: float, ground: np.ndarray,
+                    p_drag: float, max_climb_tan: float, p_mass: float, di: np.ndarray,
+                    dj: np.ndarray, cost: np.ndarray, done: np.ndarray, hf: np.ndarray,
+                    hi: np.ndarray, size: int, max_pops: int) -> int:
     """Up to ``max_pops`` steps of a backward Dijkstra, cost[c] = cheapest time from cell c
     to the goal cell; the state (``cost``, ``done``, the heap ``hf``/``hi`` of ``size``
     entries) is the caller's, so the search resumes where it stopped. Returns the heap size
-    (0: finished)."""
+    (0: finished). ``passable[c]`` is 0 for a cell the search may not enter, else 1 + its
+    surface class, whose row of ``ground`` is ``(c_rr, speed cap m/s)``: a step is timed on
+    the ground of the cell it starts from."""
     nrows, ncols = elevation_m.shape
     for _ in range(max_pops):
         if size == 0:
@@ -119,8 +123,9 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
             run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
             # The vehicle drives from (a, b) towards (i, j): that step's rise.
             dz = elevation_m[i, j] - elevation_m[a, b]
-            t = _edge_time_s(model, dz, run, vmax, p_drive, p_mg, p_roll, p_drag,
-                             max_climb_tan, p_mass)
+            k = int(passable[a, b]) - 1
+            t = _edge_time_s(model, dz, run, min(vmax, ground[k, 1]), p_drive, p_mg,
+                             ground[k, 0], p_drag, max_climb_tan, p_mass)
             nf = f + t
             if nf < cost[a, b]:
                 cost[a, b] = nf
@@ -133,27 +138,48 @@ def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, floa
          region: np.ndarray | None = None) -> np.ndarray:
     passable, gi, gj = passable_and_goal(terrain, goal_xy, region)
     return grid_costs(terrain.elevation_m, passable, terrain.resolution_m, vehicle, gi, gj,
-                      model, should_stop)
+                      model, should_stop, ground_table(vehicle, terrain))
+
+
+def ground_table(vehicle: VehicleParams, terrain: TerrainMap | None = None) -> np.ndarray:
+    """``(n, 2)`` rows ``(c_rr, speed cap m/s)`` of the map's surface classes (one row, the
+    vehicle's own ξ / r, without a layer): the grids' ground, indexed as ``passable - 1``."""
+    if terrain is None or terrain.surfaces is None:
+        return np.array([[vehicle.rolling_resistance_m / vehicle.wheel_radius_m, math.inf]])
+    table = surface_table(vehicle, terrain.surfaces.classes)
+    return np.ascontiguousarray(np.column_stack([table[:, 0] / vehicle.wheel_radius_m,
+                                                 table[:, 2]]))
 
 
 def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
                vehicle: VehicleParams, gi: int, gj: int, model: int,
-               should_stop: Callable[[], bool] | None = None) -> np.ndarray:
+               should_stop: Callable[[], bool] | None = None,
+               ground: np.ndarray | None = None) -> np.ndarray:
     """Cheapest time (s) from every cell of a grid (``res`` m cells) to cell ``(gi, gj)``
     over ``passable`` cells, each 8-connected step timed by edge model ``model``
     (``EDGE_*``): the backward Dijkstra every grid heuristic and the corridor's coarse route
-    run."""
+    run. ``passable`` is boolean, or ``uint8`` with the surface classes (0 impassable, else
+    1 + the row of ``ground``, :func:`ground_table`; None: the vehicle's own ground). The
+    admissible model takes the fastest class everywhere (the least rolling resistance and
+    no speed cap): a lower bound whatever a cell holds."""
     rows, cols = elevation_m.shape
+    if ground is None:
+        ground = ground_table(vehicle)
+    if model == EDGE_ADMISSIBLE:
+        ground = np.array([[float(ground[:, 0].min()), math.inf]])
+        passable = np.minimum(passable, 1)
+    passable = np.ascontiguousarray(passable, dtype=np.uint8)
+    # The steepest steady climb of the vehicle's own ground (on other classes the step's
+    # net force, which the edge model also checks, decides).
+    climb_tan = math.tan(vehicle.max_climbable_slope_rad()) if len(ground) == 1 else math.inf
     cost = np.full((rows, cols), np.inf)
     cost[gi, gj] = 0.0
     done = np.zeros((rows, cols), dtype=np.bool_)
     hf, hi = start_heap(rows * cols, gi * cols + gj)
     args = (elevation_m, passable, res, model,
             max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s), vehicle.drive_force_n,
-            vehicle.mass_kg * vehicle.gravity_m_s2,
-            vehicle.rolling_resistance_m / vehicle.wheel_radius_m, vehicle.drag_kg_per_m,
-            math.tan(vehicle.max_climbable_slope_rad()), vehicle.mass_kg, DI, DJ, cost, done,
-            hf, hi)
+            vehicle.mass_kg * vehicle.gravity_m_s2, np.ascontiguousarray(ground, np.float64),
+            vehicle.drag_kg_per_m, climb_tan, vehicle.mass_kg, DI, DJ, cost, done, hf, hi)
     drain(lambda size: _dijkstra_batch(*args, size, POPS_PER_BATCH), 1, should_stop)
     return cost
 

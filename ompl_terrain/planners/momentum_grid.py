@@ -23,28 +23,30 @@ from ompl_terrain.planners.grid_search import (
 from ompl_terrain.planners.search_core import heap_pop, heap_push
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import envelope as env
+from ompl_terrain.vehicle import surface as sf
 from ompl_terrain.vehicle.longitudinal import net_force_cs
 from ompl_terrain.vehicle.params import (
     P_DRAG,
     P_ENVELOPE,
     P_GRAVITY,
     P_MASS,
-    P_ROLLING,
     P_TAN_PITCH_DOWN,
     P_TAN_PITCH_UP,
     P_VMAX,
     P_WHEEL_RADIUS,
     VehicleParams,
 )
+from ompl_terrain.vehicle.surface import kernel_params
 
 
 @njit(cache=True, inline="always")
-def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float) -> float:
+def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float, xi_m: float,
+                       mu: float) -> float:
     """A/b (m²/s²) of a grid step of horizontal ``run`` and rise ``dz`` (m) at full torque
-    under the vehicle envelope (the drive within traction), or NaN where the envelope forbids
-    it: past a static tip-over pitch, or downhill where the brakes cannot hold the forward
-    speed cap (a runaway). The cell-to-cell slope stands in for the body's pitch: guidance,
-    not a bound."""
+    under the vehicle envelope (the drive within traction), on ground of lever arm ``xi_m``
+    (m) and friction ``mu``, or NaN where the envelope forbids it: past a static tip-over
+    pitch, or downhill where the brakes cannot hold the forward speed cap (a runaway). The
+    cell-to-cell slope stands in for the body's pitch: guidance, not a bound."""
     tan_t = dz / run
     if tan_t > p[P_TAN_PITCH_UP] or -tan_t > p[P_TAN_PITCH_DOWN]:
         return math.nan
@@ -53,12 +55,12 @@ def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float) -> float:
     cos_t = run / s
     sin_t = dz / s
     f_z = g * cos_t
-    free = env.free_long_force(p, f_z, 0.0)
+    free = env.free_long_force_mu(p, mu, f_z, 0.0)
     force, _ = env.tyre_force(p, 1.0, free)
-    rolling = m * f_z * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+    rolling = m * f_z * xi_m / p[P_WHEEL_RADIUS]
     gravity = m * g * sin_t
     hold = rolling + gravity + p[P_DRAG] * p[P_VMAX] * p[P_VMAX]
-    if env.hold_status(p, f_z, 0.0, hold) != env.OK:
+    if env.hold_status_mu(p, mu, f_z, 0.0, hold) != env.OK:
         return math.nan
     return (force - rolling - gravity) / p[P_DRAG]
 
@@ -111,8 +113,12 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
             run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
             dz = zb - elevation_m[a, e_]
             s = math.sqrt(run * run + dz * dz)
-            if p[P_ENVELOPE] != 0.0:
-                vt2 = _envelope_step_vt2(p, run, dz, s)
+            # On the ground of the cell it drives from (its class's ξ, μ and speed cap).
+            xi_m, mu, v_top = sf.surface_at(p, passable, a, e_)
+            if v_top > vmax:
+                v_top = vmax
+            if p[P_ENVELOPE] != 0.0 or sf.has_layer(p):
+                vt2 = _envelope_step_vt2(p, run, dz, s, xi_m, mu)
                 if vt2 != vt2:  # NaN: the envelope forbids the step
                     continue
             else:
@@ -129,7 +135,7 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
                 v0_need = 0.0
             else:
                 v0_need = math.sqrt(max((v_need * v_need - vt2 * (1.0 - e)) / e, 0.0))
-            if v0_need > vmax:
+            if v0_need > v_top:
                 continue
             if v0_need < vmin[a, e_]:
                 vmin[a, e_] = v0_need
@@ -138,7 +144,11 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
                 v0 = k * dv
                 if v0 < v0_need:
                     continue
+                if v0 > v_top:
+                    v0 = v_top  # the class is entered at its cap (as the simulator does)
                 v1 = math.sqrt(max(vt2 * (1.0 - e) + v0 * v0 * e, v_need * v_need))
+                if v1 > v_top:
+                    v1 = v_top
                 if v1 >= vmax:
                     jb = cost[i, j, n_speeds - 1]
                     v1 = vmax
@@ -191,7 +201,8 @@ def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
     cost[gi, gj, :] = best[gi, gj] = vmin[gi, gj] = 0.0
     done = np.zeros((rows, cols), dtype=np.bool_)
     hf, hi = start_heap(rows * cols, gi * cols + gj)
-    args = (terrain.elevation_m, passable, terrain.resolution_m, vehicle.as_array(), vmax,
+    args = (terrain.elevation_m, passable, terrain.resolution_m,
+            kernel_params(vehicle, terrain), vmax,
             n_speeds, float(min_speed_m_s), DI, DJ, cost, best, done, vmin, hf, hi)
     # A momentum step does about 11 times a plain step's work: fewer per batch.
     drain(lambda size: _momentum_batch(*args, size, POPS_PER_BATCH // 8), 1, should_stop)

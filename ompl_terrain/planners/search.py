@@ -26,6 +26,7 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.dynamics import SUBSTEP_M
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.surface import kernel_params
 
 DYNAMICS_MODES = {"paper": dynamics.MODE_PAPER, "integrated": dynamics.MODE_INTEGRATED}
 # Analytic expansion shoots only from nodes this close to the goal (m; a long curve rarely
@@ -275,7 +276,7 @@ class HybridAStarSearch:
         self.terrain = terrain
         self.vehicle = vehicle
         self.config = config or SearchConfig()
-        self.params = vehicle.as_array()
+        self.params = kernel_params(vehicle, terrain)
         self.start = (float(start[0]), float(start[1]), float(start[2]))
         self.goal_xy = (float(goal_xy[0]), float(goal_xy[1]))
         self.goal_yaw_rad = goal_yaw_rad
@@ -554,7 +555,7 @@ def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, floa
     (``Segment.inserted``).
     """
     elev, obst, valid, res = terrain.grids()
-    p = vehicle.as_array()
+    p = kernel_params(vehicle, terrain)
     x, y, yaw = start
     v = 0.0
     out: list[Segment] = []

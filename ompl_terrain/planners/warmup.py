@@ -21,6 +21,7 @@ from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, retime
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.surface import kernel_params
 
 REPLAY_STEP_S = 0.1
 """Re-timing's propagation step in the warm-up (s); any finite step compiles the same code."""
@@ -64,7 +65,7 @@ def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
     # Kernels a path on this map may not reach (a stop is certain here; braking for an arc's
     # speed cap is not): compile them directly.
     elev, obst, valid, res = terrain.grids()
-    p = vehicle.as_array()
+    p = kernel_params(vehicle, terrain)
     dynamics.simulate_brake(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 1, 0.0,
                             config.substep_m, 1.0)
     dynamics.simulate_stop(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 1, 0.0,

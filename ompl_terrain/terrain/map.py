@@ -39,6 +39,10 @@ class TerrainMap:
     crs: Any = None
     surface_m: np.ndarray | None = None
     name: str = "terrain"
+    surfaces: Any = None
+    """What the ground of each cell is made of: a
+    :class:`~ompl_terrain.terrain.surfaces.SurfaceLayer` (the vehicle's ξ, μ and a speed cap
+    per class), or None for one surface everywhere (the vehicle's own, the paper's)."""
     # Derived data, computed once per map (a map never changes). init=False: a map made with
     # dataclasses.replace gets its own, not the original's.
     grid_cache: GridCache = field(default_factory=GridCache, init=False, repr=False,
@@ -51,6 +55,8 @@ class TerrainMap:
                                          compare=False)
     _gradient_bounds: dict = field(default_factory=dict, init=False, repr=False,
                                    compare=False)
+    _ground: list[np.ndarray] = field(default_factory=list, init=False, repr=False,
+                                      compare=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
@@ -79,6 +85,16 @@ class TerrainMap:
                                    f"match elevation shape {elev.shape}")
             surface.setflags(write=False)
             object.__setattr__(self, "surface_m", surface)
+        if self.surfaces is not None:
+            from ompl_terrain.terrain.surfaces import SurfaceLayer
+
+            if not isinstance(self.surfaces, SurfaceLayer):
+                raise TerrainError(f"{self.name}: surfaces must be a SurfaceLayer, got "
+                                   f"{type(self.surfaces).__name__}")
+            if self.surfaces.codes.shape != elev.shape:
+                raise TerrainError(f"{self.name}: surface layer shape "
+                                   f"{self.surfaces.codes.shape} does not match elevation "
+                                   f"shape {elev.shape}")
         grids: tuple[np.ndarray, ...] = (elev, obstacle, valid)
         for grid in grids:
             grid.setflags(write=False)
@@ -243,6 +259,9 @@ class TerrainMap:
             h = hashlib.blake2b(digest_size=16)
             for arr in (self.elevation_m, self.obstacle, self.valid):
                 h.update(arr.tobytes())
+            if self.surfaces is not None:
+                h.update(self.surfaces.codes.tobytes())
+                h.update(repr(self.surfaces.classes).encode())
             h.update(np.array([self.resolution_m, self.origin_x_m, self.origin_y_m]).tobytes())
             h.update(str(self.crs).encode())
             self._fingerprint.append(h.hexdigest())
@@ -294,8 +313,26 @@ class TerrainMap:
         return self._gradient_bounds[key]
 
     def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """``(elevation_m, obstacle, valid, resolution_m)``: the plain arrays kernels take."""
-        return self.elevation_m, self.obstacle, self.valid, self.resolution_m
+        """``(elevation_m, obstacle, valid, resolution_m)``: the plain arrays kernels take.
+
+        With a surface layer the third grid carries the class too (``uint8``: 0 invalid,
+        ``1 + class code`` valid; see :mod:`ompl_terrain.vehicle.surface`): the kernels test
+        it as validity and look the class up in the parameter vector. Python code that needs
+        the boolean mask uses :attr:`valid`."""
+        if self.surfaces is None:
+            return self.elevation_m, self.obstacle, self.valid, self.resolution_m
+        if not self._ground:
+            ground = np.where(self.valid, self.surfaces.codes.astype(np.uint8) + 1, 0)
+            ground = np.ascontiguousarray(ground, dtype=np.uint8)
+            ground.setflags(write=False)
+            self._ground.append(ground)
+        return self.elevation_m, self.obstacle, self._ground[0], self.resolution_m
+
+    def with_surfaces(self, surfaces: Any) -> TerrainMap:
+        """This map with a surface layer (or None: without one); the grids are shared."""
+        return TerrainMap(self.elevation_m, self.obstacle, self.valid, self.resolution_m,
+                          self.origin_x_m, self.origin_y_m, self.crs, self.surface_m,
+                          self.name, surfaces)
 
 
 def _fill_from_nearest(elevation_m: np.ndarray, valid: np.ndarray) -> np.ndarray:

@@ -171,6 +171,14 @@ def _draw_terrain(ax: Axes, terrain: TerrainMap, show_obstacles: bool = True) ->
     if not terrain.valid.all():
         ax.imshow(np.where(terrain.valid, np.nan, 1.0), cmap="Greys", origin="lower",
                   extent=extent, vmin=0.0, vmax=2.0, interpolation="nearest")
+    classes = _surface_classes_shown(terrain)
+    if classes:
+        # One RGBA image of the classes other than ground (which shows the terrain as is).
+        codes = terrain.surfaces.codes
+        rgba = np.zeros(codes.shape + (4,))
+        for code, colour in classes.values():
+            rgba[codes == code] = colour
+        ax.imshow(rgba, origin="lower", extent=extent, interpolation="nearest")
     if show_obstacles and terrain.obstacle.any():
         ax.imshow(terrain.obstacle.astype(np.uint8), cmap=_OBSTACLE_CMAP, origin="lower",
                   extent=extent, vmin=0, vmax=1, interpolation="nearest")
@@ -180,6 +188,24 @@ def _draw_terrain(ax: Axes, terrain: TerrainMap, show_obstacles: bool = True) ->
     label_map_axes(ax, terrain)
     ax.set_title(terrain.name)
     return im
+
+
+# Surface classes over the terrain (semi-transparent; ground is not tinted).
+_SURFACE_RGBA = {"road": (0.25, 0.25, 0.28, 0.6), "gravel": (0.75, 0.65, 0.45, 0.6),
+                 "grass": (0.35, 0.7, 0.25, 0.45), "low_vegetation": (0.45, 0.5, 0.1, 0.55),
+                 "mud": (0.45, 0.28, 0.1, 0.6)}
+_OTHER_SURFACE_RGBA = (0.55, 0.3, 0.7, 0.5)
+
+
+def _surface_classes_shown(terrain: TerrainMap) -> dict[str, tuple[int, tuple]]:
+    """The map's surface classes present other than ground: ``{name: (code, RGBA)}``."""
+    layer = terrain.surfaces
+    if layer is None:
+        return {}
+    present = np.flatnonzero(np.bincount(layer.codes.ravel(), minlength=len(layer.classes)))
+    return {layer.classes[k].name: (int(k), _SURFACE_RGBA.get(layer.classes[k].name,
+                                                              _OTHER_SURFACE_RGBA))
+            for k in present if k != 0}
 
 
 def plot_paths(terrain: TerrainMap, paths: Sequence[dict[str, Any]] = (),
@@ -361,6 +387,9 @@ def _legend(fig: Figure, ax: Axes, terrain: TerrainMap) -> Legend:
     if not terrain.valid.all():
         handles.append(Patch(facecolor=_NODATA_RGBA, edgecolor="none"))
         labels.append("no data")
+    for name, (_code, colour) in _surface_classes_shown(terrain).items():
+        handles.append(Patch(facecolor=colour, edgecolor="none"))
+        labels.append(name.replace("_", " "))
     # grey, not white: the smoothed trajectory's white dashes must show in their entry
     style = {"loc": "upper center", "fontsize": 8, "facecolor": "0.82", "framealpha": 1.0}
     renderer = fig.canvas.get_renderer()

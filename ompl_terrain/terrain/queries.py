@@ -117,4 +117,4 @@ def is_free(obstacle: np.ndarray, valid: np.ndarray, res: float, x: float, y: fl
         return False
     i = int(y / res)
     j = int(x / res)
-    return valid[i, j] and not obstacle[i, j]
+    return valid[i, j] != 0 and not obstacle[i, j]

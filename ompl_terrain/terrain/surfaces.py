@@ -18,9 +18,11 @@ Where the classes come from:
 * :func:`surfaces_from_raster`: a categorical land-cover GeoTIFF, resampled (nearest) onto
   the map's grid by rasterio, with a mapping from its codes to classes.
 
-The planner does not read the layer yet: the vehicle kernels still use the vehicle's single
-ξ and μ. The layer is loaded, checked, reported (:meth:`SurfaceLayer.shares`) and drawn; the
-kernels' per-substep lookup is the second part of issue 18.
+A map carries its layer as :attr:`TerrainMap.surfaces`; the one simulator reads the class of
+every substep (:mod:`ompl_terrain.vehicle.surface`), so the search, the OMPL propagator,
+re-simulation and the trajectory all drive on the same ground, and slow ground is avoided
+because it takes longer to cross, not through a cost weight. A planned path reports its
+distance and time per class (:meth:`SurfaceLayer.along_path`).
 """
 
 from __future__ import annotations
@@ -172,6 +174,35 @@ class SurfaceLayer:
             k = self.code(name)
             classes[k] = classes[k].replace(**dict(changes))
         return SurfaceLayer(self.codes, tuple(classes))
+
+
+    def along_path(self, xy_m: np.ndarray, t_s: np.ndarray, resolution_m: float,
+                   step_m: float = 0.1) -> dict[str, dict[str, float]]:
+        """Distance (m, horizontal) and time (s) a path spends on each class: ``xy_m`` the
+        path's local positions (m) at times ``t_s`` (s), each segment sampled every
+        ``step_m`` (m) and its share given to the class of the cell under each sample (time
+        shared in proportion to distance within a segment). Only classes met are listed."""
+        xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+        t = np.asarray(t_s, dtype=float).reshape(-1)
+        if len(xy) < 2:
+            return {}
+        d = np.diff(xy, axis=0)
+        seg_m = np.hypot(d[:, 0], d[:, 1])
+        seg_s = np.diff(t)
+        n = np.maximum(1, np.ceil(seg_m / step_m).astype(np.int64))
+        seg = np.repeat(np.arange(len(d)), n)
+        # Sample k of n at the middle of its share of the segment.
+        k = np.arange(seg.size) - np.repeat(np.cumsum(n) - n, n)
+        frac = (k + 0.5) / n[seg]
+        pts = xy[seg] + frac[:, None] * d[seg]
+        rows, cols = self.codes.shape
+        i = np.clip((pts[:, 1] / resolution_m).astype(np.int64), 0, rows - 1)
+        j = np.clip((pts[:, 0] / resolution_m).astype(np.int64), 0, cols - 1)
+        code = self.codes[i, j]
+        dist = np.bincount(code, weights=seg_m[seg] / n[seg], minlength=len(self.classes))
+        time = np.bincount(code, weights=seg_s[seg] / n[seg], minlength=len(self.classes))
+        return {c.name: {"distance_m": float(dist[q]), "time_s": float(time[q])}
+                for q, c in enumerate(self.classes) if dist[q] > 0.0 or time[q] > 0.0}
 
 
 def _layer(codes: np.ndarray, classes: Sequence[SurfaceClass]) -> SurfaceLayer:

@@ -41,6 +41,7 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, max_curvature_per_m
 from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.surface import kernel_params
 
 _FIXED_WEIGHT = 1e9
 _CURVATURE_SLACK = 1.02  # finite differences of a circle of the limit radius read up to ~1 % high
@@ -168,7 +169,7 @@ def piece_violations(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     if searched is not None:
         too_tight &= ~searched
     elevation, obstacle, valid, res = terrain.grids()
-    p = vehicle.as_array()
+    p = kernel_params(vehicle, terrain)
     yaw = headings(piece.xy, piece.direction)
     blocked = _blocked_poses(obstacle, valid, res, p,
                              np.ascontiguousarray(piece.xy, dtype=np.float64),

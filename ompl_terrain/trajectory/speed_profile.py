@@ -37,8 +37,9 @@ from ompl_terrain.vehicle.params import (
     P_WHEELBASE,
     VehicleParams,
 )
+from ompl_terrain.vehicle.surface import has_layer, kernel_params, surface_at_xy
 
-LIMITS = ("speed cap", "arc cap", "drive", "braking")
+LIMITS = ("speed cap", "arc cap", "drive", "braking", "surface cap")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
 
 
@@ -53,7 +54,7 @@ class SpeedProfile:
     """Rate of change of the speed magnitude over the step that starts at each point (the
     last point repeats the one before)."""
     cap_m_s: np.ndarray
-    """The speed caps (direction and arc) at each point."""
+    """The speed caps (direction, arc and the ground's class) at each point."""
     limited_by: np.ndarray
     """Index into :data:`LIMITS` per point."""
     tan_pitch: np.ndarray
@@ -75,10 +76,10 @@ def slope_along(terrain: TerrainMap, vehicle: VehicleParams, xy: np.ndarray,
     wheel_heights`) over the step, or the body's pitch at the step's end; with the paper's
     model, the DTM's gradient at the step's midpoint."""
     elevation, res = terrain.elevation_m, terrain.resolution_m
-    p = vehicle.as_array()
+    p = kernel_params(vehicle, terrain)
     d = np.diff(xy, axis=0)
     run = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
-    if p[P_ENVELOPE] != 0.0:
+    if p[P_ENVELOPE] != 0.0 or has_layer(p):  # the simulator's per-substep slope
         z_mean, pitch = _body_heights_and_pitch(elevation, res, p,
                                                 np.ascontiguousarray(xy, dtype=np.float64),
                                                 np.ascontiguousarray(yaw, dtype=np.float64))
@@ -100,10 +101,14 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     and vehicle headings ``yaw`` (rad), starting at ``v_start_m_s`` and ending at
     ``v_end_m_s`` (None: as fast as it gets)."""
     n = len(xy)
-    p = vehicle.as_array()
+    p = kernel_params(vehicle, terrain)
     g = vehicle.gravity_m_s2
-    c_rr = vehicle.rolling_resistance_m / vehicle.wheel_radius_m
-    mu = vehicle.friction_coeff if vehicle.traction_limit else math.inf
+    # The ground each step ends on (the simulator reads a substep's class there): its
+    # rolling resistance and grip for the brakes, its speed cap for the point.
+    elevation, obstacle, valid, res = terrain.grids()
+    ground = _ground_along(p, valid, res, np.ascontiguousarray(xy, dtype=np.float64))
+    c_rr = ground[:, 0] / vehicle.wheel_radius_m
+    mu = ground[:, 1]
     run = np.hypot(*np.diff(xy, axis=0).T)
     mid = slope_along(terrain, vehicle, xy, yaw, direction)
     tan_t = np.append(mid, mid[-1]) if len(mid) else np.zeros(n)
@@ -117,13 +122,14 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     arc_cap = np.nan_to_num(arc_cap, nan=v_dir, posinf=v_dir)
     cap = np.minimum(v_dir, arc_cap)
     limit = np.where(arc_cap < v_dir, 1, 0)
+    limit = np.where(ground[:, 2] < cap, 4, limit)
+    cap = np.minimum(cap, ground[:, 2])
     v = cap.copy()
     v[0] = min(v_start_m_s, cap[0])
     feasible, reason, failed_at = True, "", -1
 
     # Forward: each step driven at full torque by the simulator itself (its traction,
     # envelope and slope model), from the speed the step starts with.
-    elevation, obstacle, valid, res = terrain.grids()
     fwd, failed_at, fail_status = _forward_pass(
         elevation, obstacle, valid, res, p, np.ascontiguousarray(xy, dtype=np.float64),
         np.ascontiguousarray(yaw, dtype=np.float64), steer, run, cap, float(v[0]), direction)
@@ -138,9 +144,9 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     if v_end_m_s is not None:
         v[-1] = min(v[-1], v_end_m_s)
     for i in range(n - 2, -1, -1):
-        grip = mu * g * cos_t[i]
+        grip = mu[i + 1] * g * cos_t[i]
         brake = min(vehicle.braking_decel_m_s2, grip)
-        decel = brake + g * (sin_t[i] + c_rr * cos_t[i])
+        decel = brake + g * (sin_t[i] + c_rr[i + 1] * cos_t[i])
         # The fastest speed at i from which braking over the step reaches v[i + 1].
         reach2 = v[i + 1] ** 2 + 2.0 * decel * step[i]
         reach = math.sqrt(reach2) if reach2 > 0.0 else 0.0
@@ -180,6 +186,16 @@ def _body_heights_and_pitch(elevation: np.ndarray, res: float, p: np.ndarray, xy
         z_mean[k] = 0.25 * (zfl + zfr + zrl + zrr)
         pitch[k] = env.plane_tilt(p, zfl, zfr, zrl, zrr)[0]
     return z_mean, pitch
+
+
+@njit(cache=True)
+def _ground_along(p: np.ndarray, valid: np.ndarray, res: float, xy: np.ndarray) -> np.ndarray:
+    """``(ξ_m, μ, speed_cap_m_s)`` of the ground under each point, as the simulator reads it
+    (:func:`ompl_terrain.vehicle.surface.surface_at_xy`)."""
+    out = np.empty((xy.shape[0], 3))
+    for k in range(xy.shape[0]):
+        out[k, 0], out[k, 1], out[k, 2] = surface_at_xy(p, valid, res, xy[k, 0], xy[k, 1])
+    return out
 
 
 @njit(cache=True)

@@ -21,6 +21,7 @@ from numba import njit
 
 from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle.surface import kernel_params
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 # ... and within this when it came to rest by stalling on a climb it cannot hold (see _drive)
@@ -86,8 +87,8 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
     directions = np.array([pc.direction for pc in pieces], dtype=np.int64)
     out = np.empty((int(t_max / dt_s) + 3, 6))
     code, status, n, arrival = _drive(
-        elevation, obstacle, valid, res, vehicle.as_array(), xy, cat("s_m"), cat("speed_m_s"),
-        cat("accel_m_s2"), cat("tan_pitch"), offsets, directions,
+        elevation, obstacle, valid, res, kernel_params(vehicle, terrain), xy, cat("s_m"),
+        cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), offsets, directions,
         np.asarray(problem.start, dtype=np.float64), goal, ctrl, out)
     arr = out[:n]
     t_end, x_end, y_end = arr[-1, 0], arr[-1, 1], arr[-1, 2]

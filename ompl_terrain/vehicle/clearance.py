@@ -39,7 +39,7 @@ def body_clearance_m(obstacle: np.ndarray, valid: np.ndarray, res: float, vehicl
     i1 = min(int((y.max() + margin) / res) + 1, nrows)
     j0 = max(int((x.min() - margin) / res), 0)
     j1 = min(int((x.max() + margin) / res) + 1, ncols)
-    ii, jj = np.nonzero(obstacle[i0:i1, j0:j1] | ~valid[i0:i1, j0:j1])
+    ii, jj = np.nonzero(obstacle[i0:i1, j0:j1] | (valid[i0:i1, j0:j1] == 0))
     if ii.size == 0:
         return out
     ii = ii + i0

@@ -26,6 +26,7 @@ from numba import njit
 from ompl_terrain.terrain.queries import elevation_at, gradient_at
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
+from ompl_terrain.vehicle import surface as sf
 from ompl_terrain.vehicle.envelope import (  # noqa: F401 (re-exported)
     LATERAL,
     RUNAWAY,
@@ -46,8 +47,10 @@ from ompl_terrain.vehicle.params import (
     P_GRAVITY,
     P_MASS,
     P_MAX_STEP,
+    P_MU,
     P_REAR_TO_CG,
     P_ROLLING,
+    P_SURF_N,
     P_TAN_PITCH_DOWN,
     P_TAN_PITCH_UP,
     P_TAN_ROLL,
@@ -179,6 +182,14 @@ def _speed_cap(p: np.ndarray, direction: int) -> float:
     return p[P_VMAX] if direction > 0 else p[P_VREV_MAX]
 
 
+@njit(cache=True, inline="always")
+def _per_substep_forces(p: np.ndarray) -> bool:
+    """Whether motions run through the per-substep profile (:func:`_env_piece`): with any
+    envelope limit on, or on a map with a surface layer (whose ξ, μ and speed cap change
+    from cell to cell). Otherwise the paper's model runs unchanged (bit for bit)."""
+    return p[P_ENVELOPE] != 0.0 or p[P_SURF_N] != 0.0
+
+
 @njit(cache=True)
 def simulate_arc(
     elevation_m: np.ndarray,
@@ -270,7 +281,7 @@ def simulate_arc_stepped(
     v_cap = _speed_cap(p, direction)
     arc_m = abs(sigma) * n_sub
     yaw_end = yaw + kappa * sigma * n_sub
-    if p[P_ENVELOPE] != 0.0:
+    if _per_substep_forces(p):
         return _env_arc(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw, speed,
                         direction, kappa, n_sub, sigma, cos_step, sin_step, cos_half, sin_half,
                         yaw_end, mode, check_cells, hull, clearance, grad_bound)
@@ -380,16 +391,32 @@ def _entry_status(p: np.ndarray, direction: int, cap: float, speed: float) -> in
     return OK
 
 
+@njit(cache=True, inline="always")
+def _ground_of(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
+               v_cap: float, speed: float) -> tuple[float, float, float, float]:
+    """The ground a substep ending at ``(x, y)`` drives on (:mod:`ompl_terrain.vehicle.
+    surface`): ``(ξ_m, μ, v_cap, speed)``, the cap lowered to the class's speed cap and the
+    entry speed to the cap. (A slower class is entered at its cap: the search does not brake
+    ahead of a surface change, as it does ahead of an arc's side-force cap; the
+    trajectory's speed profile does, so its time includes that braking.)"""
+    xi_m, mu, cap = sf.surface_at_xy(p, valid, res, x, y)
+    if cap < v_cap:
+        v_cap = cap
+    if speed > v_cap:
+        speed = v_cap
+    return xi_m, mu, v_cap, speed
+
+
 @njit(cache=True)
 def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: float,
                  v_cap: float, f_z: float, g_lat_lo: float, g_lat_hi: float, rolling: float,
-                 gravity: float) -> tuple[int, float, bool, float, float, bool, float, float,
-                                          float]:
+                 gravity: float, mu: float) -> tuple[int, float, bool, float, float, bool,
+                                                     float, float, float]:
     """One closed-form piece of slope length ``s`` (m) from ``v0`` under torque command
     ``u_along``, the tyre force within the friction circle: normal specific force ``f_z``,
     side force that of the turn at the piece's highest speed plus the lateral gravity in
-    ``[g_lat_lo, g_lat_hi]`` that loads the tyres most. Holding the speed cap ``v_cap`` must
-    fit the brakes and the grip.
+    ``[g_lat_lo, g_lat_hi]`` that loads the tyres most, on ground of friction coefficient
+    ``mu``. Holding the speed cap ``v_cap`` must fit the brakes and the grip.
 
     Returns ``(status, A, reached, v1, time_s, capped, tyre_force_n, f_y_max, free_min_n)``:
     ``status`` LATERAL (sliding) or RUNAWAY (the cap cannot be held), else OK with the
@@ -400,7 +427,7 @@ def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: floa
     b = p[P_DRAG]
     turn = v0 * v0 * kappa
     f_y_max = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
-    free = env.free_long_force(p, f_z, f_y_max)
+    free = env.free_long_force_mu(p, mu, f_z, f_y_max)
     if free < 0.0:
         return LATERAL, 0.0, False, 0.0, 0.0, False, 0.0, f_y_max, free
     force, _bound = env.tyre_force(p, u_along, free)
@@ -411,7 +438,7 @@ def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: floa
         f_y1 = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
         if f_y1 > f_y_max:
             f_y_max = f_y1
-            free = env.free_long_force(p, f_z, f_y1)
+            free = env.free_long_force_mu(p, mu, f_z, f_y1)
             if free < 0.0:
                 return LATERAL, 0.0, False, 0.0, 0.0, False, 0.0, f_y_max, free
             force1, bound1 = env.tyre_force(p, u_along, free)
@@ -426,10 +453,10 @@ def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: floa
         turn = v_cap * v_cap * kappa
         f_y_cap = max(abs(turn + g_lat_lo), abs(turn + g_lat_hi))
         f_y_max = max(f_y_max, f_y_cap)
-        st = env.hold_status(p, f_z, f_y_cap, rolling + gravity + b * v_cap * v_cap)
+        st = env.hold_status_mu(p, mu, f_z, f_y_cap, rolling + gravity + b * v_cap * v_cap)
         if st != OK:
             return st, a_n, reached, v1, t, capped, force, f_y_max, free
-        free = min(free, env.free_long_force(p, f_z, f_y_cap))
+        free = min(free, env.free_long_force_mu(p, mu, f_z, f_y_cap))
     return OK, a_n, reached, v1, t, capped, force, f_y_max, free
 
 
@@ -437,12 +464,13 @@ def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: floa
 def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: int,
                kappa: float, u_along: float, v0: float, v_cap: float, run_m: float,
                xe: float, ye: float, ce: float, se: float, z0fl: float, z0fr: float,
-               z0rl: float, z0rr: float
+               z0rl: float, z0rr: float, xi_m: float, mu: float
                ) -> tuple[int, float, bool, float, float, bool, float, float, float, float,
                           float]:
     """One substep of horizontal run ``run_m`` (m) ending at pose ``(xe, ye)``, heading
     ``(ce, se)``, from speed ``v0`` under torque command ``u_along`` (signed along travel),
-    the start's wheel heights ``z0*`` given.
+    the start's wheel heights ``z0*`` given, on ground of rolling-resistance lever arm
+    ``xi_m`` (m) and friction coefficient ``mu`` (:func:`_ground_of`).
 
     Returns ``(status, A, reached, v1, time_s, capped, sec θ, zfl, zfr, zrl, zrr)``: the net
     force A (N) the substep integrates, the closed-form motion over the whole substep at the
@@ -465,10 +493,10 @@ def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: in
     g = p[P_GRAVITY]
     f_z, g_lat = env.specific_forces(p, cos_t, tan_roll)
     # Rolling resistance on the true normal force (the paper's m g cos θ, times cos φ).
-    rolling = m * f_z * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+    rolling = m * f_z * xi_m / p[P_WHEEL_RADIUS]
     gravity = m * g * sin_t
     st, a_n, reached, v1, t, capped, force, f_y_hi, _free = _grip_motion(
-        p, u_along, v0, kappa, run_m * sec_t, v_cap, f_z, g_lat, g_lat, rolling, gravity)
+        p, u_along, v0, kappa, run_m * sec_t, v_cap, f_z, g_lat, g_lat, rolling, gravity, mu)
     if st != OK:
         return st, a_n, reached, v1, t, capped, sec_t, zfl, zfr, zrl, zrr
     fx_worst = force - rolling
@@ -528,9 +556,10 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
                 st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, px, py, pc, ps)
             if st != OK:
                 return st, xi, yi, yaw_end, 0.0, 0.0, False
+        xi_m, mu, v_cap_here, v = _ground_of(p, valid, res, xi, yi, v_cap, v)
         st, _a, reached, v, t, cap_here, _sec, z0fl, z0fr, z0rl, z0rr = _env_piece(
-            elevation_m, res, p, direction, kappa, 1.0, v, v_cap, ds, xi, yi, cos_yaw, sin_yaw,
-            z0fl, z0fr, z0rl, z0rr)
+            elevation_m, res, p, direction, kappa, 1.0, v, v_cap_here, ds, xi, yi, cos_yaw,
+            sin_yaw, z0fl, z0fr, z0rl, z0rr, xi_m, mu)
         if st != OK:
             return st, xi, yi, yaw_end, 0.0, 0.0, False
         if not reached:
@@ -543,17 +572,19 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
 @njit(cache=True)
 def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
                   cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
-                  g_lat_hi: float) -> tuple[int, float, float, bool, float]:
+                  g_lat_hi: float, xi_m: float, mu: float
+                  ) -> tuple[int, float, float, bool, float]:
     """The paper mode's one closed-form piece over slope length ``s`` at full torque within
     traction (:func:`_grip_motion`; the normal force at roll cosine ``cos_roll``, the paper's
-    rolling resistance m g cos θ ξ / r). Returns ``(status, v1, time_s, capped, free_n)``,
-    ``free_n`` the least grip left (for the caller's proof that the roll cannot matter)."""
+    rolling resistance m g cos θ ξ / r), on ground of lever arm ``xi_m`` (m) and friction
+    ``mu``. Returns ``(status, v1, time_s, capped, free_n)``, ``free_n`` the least grip left
+    (for the caller's proof that the roll cannot matter)."""
     m = p[P_MASS]
     g = p[P_GRAVITY]
-    rolling = m * g * cos_t * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+    rolling = m * g * cos_t * xi_m / p[P_WHEEL_RADIUS]
     st, _a, reached, v1, t, capped, _force, _fy, free = _grip_motion(
         p, 1.0, speed, kappa, s, v_cap, g * cos_t * cos_roll, g_lat_lo, g_lat_hi, rolling,
-        m * g * sin_t)
+        m * g * sin_t, mu)
     if st == OK and not reached:
         st = STALL
     if st != OK:
@@ -596,6 +627,10 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     x_mid, y_mid, c_mid, s_mid = x, y, cos_yaw, sin_yaw
     pi, pj = _cell_index(res, nrows, ncols, xi, yi)
     body = check_cells and hull[0, 0] > 0.0
+    # The ground of the substeps (one class throughout is the common case: one closed form).
+    layer = sf.has_layer(p)
+    xi_m, mu, cap_ground = p[P_ROLLING], p[P_MU], math.inf
+    mixed = False
     for k in range(n_sub):
         px, py = xi, yi
         pc, ps = c_i, s_i
@@ -605,6 +640,12 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         c_i, s_i = c_i * cos_step - s_i * sin_step, s_i * cos_step + c_i * sin_step
         if k == k_mid:
             x_mid, y_mid, c_mid, s_mid = xi, yi, c_i, s_i
+        if layer:
+            xi_k, mu_k, cap_k = sf.surface_at_xy(p, valid, res, xi, yi)
+            if k == 0:
+                xi_m, mu, cap_ground = xi_k, mu_k, cap_k
+            elif xi_k != xi_m or mu_k != mu or cap_k != cap_ground:
+                mixed = True
         if check_cells:
             st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
                                          xi, yi)
@@ -617,26 +658,34 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     s = math.sqrt(dh * dh + arc_m * arc_m)
     cos_t = arc_m / s
     sin_t = dh / s
+    if not mixed and cap_ground < v_cap:
+        v_cap = cap_ground
+        speed = min(speed, v_cap)  # entered at the class's cap (see _ground_of)
     # Could the wheels change anything? Geometry: within its limits below the safe gradient.
     need_geometry = grad_bound > min(p[P_TAN_PITCH_UP], p[P_TAN_PITCH_DOWN], p[P_TAN_ROLL]) \
         or grad_bound * ds * (1.0 + abs(kappa) * p[P_WHEEL_REACH]) > p[P_MAX_STEP]
     need_roll = False
-    if not env.traction_on(p):
+    if mixed:
+        # Several classes: the one slope, each substep on its own ground (below); the roll
+        # sampled as without proof that it cannot matter.
+        need_roll = env.traction_on(p)
+        st, v1, t, capped = OK, 0.0, 0.0, False
+    elif not env.traction_on(p):
         st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t, 1.0,
-                                                 0.0, 0.0)
+                                                 0.0, 0.0, xi_m, mu)
     elif grad_bound < math.inf:
         # With the worst roll the bound allows: when the drive is still not limited by grip
         # and the cap still held, the true roll (smaller) gives this same motion.
         sec_b = math.sqrt(1.0 + grad_bound * grad_bound)
         g_b = p[P_GRAVITY] * grad_bound / sec_b
         st, v1, t, capped, free_b = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
-                                                  1.0 / sec_b, -g_b, g_b)
+                                                  1.0 / sec_b, -g_b, g_b, xi_m, mu)
         drive = p[P_WHEELS] * p[P_TORQUE] / p[P_WHEEL_RADIUS]
         need_roll = not (st == OK and 0.25 * p[P_WHEELS] * free_b >= drive)
     else:
         need_roll = True
         st, v1, t, capped = OK, 0.0, 0.0, False
-    if not (need_geometry or need_roll):
+    if not (need_geometry or need_roll or mixed):
         if st != OK:
             return st, xi, yi, yaw_end, 0.0, 0.0, False
         return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
@@ -660,9 +709,9 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
             if st_g != OK:
                 return st_g, xw, yw, yaw_end, 0.0, 0.0, False
             z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+    g_lat_lo = g_lat_hi = 0.0
+    cos_roll = 1.0
     if need_roll:
-        g_lat_lo = g_lat_hi = 0.0
-        cos_roll = 1.0
         for xr, yr, cr, sr in ((x_mid, y_mid, c_mid, s_mid), (xi, yi, c_i, s_i)):
             zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xr, yr, cr, sr)
             _tp, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
@@ -671,8 +720,27 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
             g_lat_lo = min(g_lat_lo, g_lat)
             g_lat_hi = max(g_lat_hi, g_lat)
             cos_roll = min(cos_roll, 1.0 / sec_r)
-        st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
-                                                 cos_roll, g_lat_lo, g_lat_hi)
+        if not mixed:
+            st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
+                                                     cos_roll, g_lat_lo, g_lat_hi, xi_m, mu)
+    if mixed:
+        # The primitive's one slope, substep by substep on the ground each ends on.
+        v1 = speed
+        xw, yw = x, y
+        dx, dy = dx0, dy0
+        s_sub = s / n_sub
+        for _ in range(n_sub):
+            xw += dx
+            yw += dy
+            dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+            xi_k, mu_k, v_cap_k, v1 = _ground_of(p, valid, res, xw, yw, v_cap, v1)
+            st, v1, t_k, cap_k, _free = _paper_motion(p, v1, kappa, s_sub, v_cap_k, cos_t,
+                                                      sin_t, cos_roll, g_lat_lo, g_lat_hi,
+                                                      xi_k, mu_k)
+            if st != OK:
+                break
+            t += t_k
+            capped = capped or cap_k
     if st != OK:
         return st, xi, yi, yaw_end, 0.0, 0.0, False
     return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
@@ -720,9 +788,10 @@ def simulate_brake_stepped(
         xn, yn = xi + dx, yi + dy
         c1 = c_yaw * c_step - s_yaw * s_step
         s1 = s_yaw * c_step + c_yaw * s_step
+        xi_m, mu, v_cap, v = _ground_of(p, valid, res, xn, yn, math.inf, v)
         st, a_n, reached, v1, t, _cap, sec_t, zfl, zfr, zrl, zrr = _env_piece(
-            elevation_m, res, p, direction, kappa, -1.0, v, math.inf, ds, xn, yn, c1, s1,
-            z0fl, z0fr, z0rl, z0rr)
+            elevation_m, res, p, direction, kappa, -1.0, v, v_cap, ds, xn, yn, c1, s1,
+            z0fl, z0fr, z0rl, z0rr, xi_m, mu)
         if st != OK:
             return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
         if a_n >= 0.0:
@@ -850,7 +919,7 @@ def simulate_stop_stepped(
     of the start heading; ``hull`` and ``clearance`` as in :func:`simulate_brake_stepped`."""
     if speed <= 0.0:
         return OK, x, y, yaw, 0.0
-    if p[P_ENVELOPE] != 0.0:
+    if _per_substep_forces(p):
         return simulate_brake_stepped(elevation_m, obstacle, valid, res, p, x, y, yaw, c_yaw,
                                       s_yaw, speed, direction, kappa, sigma, c_step, s_step,
                                       c_half, s_half, 0.0, hull, clearance)
@@ -1010,7 +1079,7 @@ def propagate(
     short); on the first bad one the motion stops there with that status. Returns
     ``(status, x, y, yaw, v)``.
     """
-    if p[P_ENVELOPE] != 0.0:
+    if _per_substep_forces(p):
         return _env_propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v, steering_rad,
                               torque_command, duration_s)
     m = p[P_MASS]
@@ -1131,9 +1200,10 @@ def _env_propagate(
                                           y0, yaw0, x, y, yaw)
             return st, x, y, wrap_angle(yaw), v1 * direction
         xe, ye, yawe = advance_arc(x, y, yaw, sigma, kappa)
+        xi_m, mu, v_cap, speed = _ground_of(p, valid, res, xe, ye, v_cap, speed)
         st, a_n, reached, v1, tau, _c, sec_t, zfl, zfr, zrl, zrr = _env_piece(
             elevation_m, res, p, direction, kappa, u_along, speed, v_cap, SUBSTEP_M, xe, ye,
-            math.cos(yawe), math.sin(yawe), z0fl, z0fr, z0rl, z0rr)
+            math.cos(yawe), math.sin(yawe), z0fl, z0fr, z0rl, z0rr, xi_m, mu)
         if st != OK:
             return st, x, y, wrap_angle(yaw), v
         a_prev = a_n

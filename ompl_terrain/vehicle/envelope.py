@@ -159,7 +159,12 @@ def free_long_force(p: np.ndarray, f_z: float, f_y: float) -> float:
     """Longitudinal force (N) the friction circle leaves beside the lateral force ``m f_y``;
     -1 when the lateral force alone exceeds μN (the vehicle slides sideways); inf when the
     traction limit is off."""
-    mu = p[P_MU]
+    return free_long_force_mu(p, p[P_MU], f_z, f_y)
+
+
+@njit(cache=True, inline="always")
+def free_long_force_mu(p: np.ndarray, mu: float, f_z: float, f_y: float) -> float:
+    """:func:`free_long_force` on ground of friction coefficient ``mu`` (inf: no limit)."""
     if mu == math.inf:
         return math.inf
     m = p[P_MASS]
@@ -199,12 +204,19 @@ def hold_status(p: np.ndarray, f_z: float, f_y_cap: float, hold_n: float) -> int
     """RUNAWAY when holding a speed cap needs more brake than there is (``hold_n`` the tyre
     force that holds it, N; negative means braking) within traction; OK otherwise, and
     always OK with the braking limit off."""
+    return hold_status_mu(p, p[P_MU], f_z, f_y_cap, hold_n)
+
+
+@njit(cache=True, inline="always")
+def hold_status_mu(p: np.ndarray, mu: float, f_z: float, f_y_cap: float, hold_n: float
+                   ) -> int:
+    """:func:`hold_status` on ground of friction coefficient ``mu``."""
     if not on(p, ENV_BRAKING):
         return OK
     if hold_n >= 0.0:
-        free_n = free_long_force(p, f_z, f_y_cap)
+        free_n = free_long_force_mu(p, mu, f_z, f_y_cap)
         return OK if hold_n <= free_n else RUNAWAY
-    if -hold_n > max_brake_n(p, free_long_force(p, f_z, f_y_cap)):
+    if -hold_n > max_brake_n(p, free_long_force_mu(p, mu, f_z, f_y_cap)):
         return RUNAWAY
     return OK
 

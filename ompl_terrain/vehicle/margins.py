@@ -21,14 +21,13 @@ from ompl_terrain.vehicle.params import (
     P_DRAG,
     P_GRAVITY,
     P_MASS,
-    P_MU,
     P_REAR_TO_CG,
-    P_ROLLING,
     P_VMAX,
     P_VREV_MAX,
     P_WHEEL_RADIUS,
     P_WHEELBASE,
 )
+from ompl_terrain.vehicle.surface import surface_at_xy
 
 # Columns of :func:`envelope_along`.
 M_PITCH_DEG = 0  # body pitch along the travel direction (deg, uphill positive)
@@ -42,10 +41,11 @@ N_MARGIN_COLS = 7
 
 
 @njit(cache=True)
-def envelope_along(elevation_m: np.ndarray, res: float, p: np.ndarray, dense: np.ndarray
-                   ) -> np.ndarray:
-    """Margins at every row ``(t, x, y, z, ψ, v, δ, u)`` of a re-simulated path; returns an
-    ``(m, N_MARGIN_COLS)`` array (columns ``M_*``)."""
+def envelope_along(elevation_m: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
+                   dense: np.ndarray) -> np.ndarray:
+    """Margins at every row ``(t, x, y, z, ψ, v, δ, u)`` of a re-simulated path, on the ground
+    under each row (``valid`` the kernels' grid, :meth:`TerrainMap.grids`, which carries a
+    surface layer's classes); returns an ``(m, N_MARGIN_COLS)`` array (columns ``M_*``)."""
     m_rows = dense.shape[0]
     out = np.empty((m_rows, N_MARGIN_COLS))
     m = p[P_MASS]
@@ -71,12 +71,17 @@ def envelope_along(elevation_m: np.ndarray, res: float, p: np.ndarray, dense: np
         sin_t = tan_t / sec_t
         f_z, g_lat = env.specific_forces(p, cos_t, tan_roll)
         f_y = speed * speed * kappa + g_lat
-        rolling = m * f_z * p[P_ROLLING] / p[P_WHEEL_RADIUS]
+        xi_m, mu, ground_cap = surface_at_xy(p, valid, res, x, y)
+        rolling = m * f_z * xi_m / p[P_WHEEL_RADIUS]
         gravity = m * g * sin_t
         cap = env.arc_speed_cap(p, direction, kappa)
         dir_cap = p[P_VMAX] if direction > 0 else p[P_VREV_MAX]
+        if ground_cap < dir_cap:
+            dir_cap = ground_cap  # the ground's cap bounds as the direction's does
+        if ground_cap < cap:
+            cap = ground_cap
         u_along = u * direction
-        free = env.free_long_force(p, f_z, f_y)
+        free = env.free_long_force_mu(p, mu, f_z, f_y)
         if free < 0.0:
             free = 0.0
         force, bound = env.tyre_force(p, u_along, free)
@@ -94,7 +99,6 @@ def envelope_along(elevation_m: np.ndarray, res: float, p: np.ndarray, dense: np
         out[i, M_PITCH_DEG] = math.degrees(math.atan(tan_t))
         out[i, M_ROLL_DEG] = math.degrees(math.atan(tan_roll))
         out[i, M_LAT_ACCEL] = speed * speed * kappa
-        mu = p[P_MU]
         if mu < math.inf:
             out[i, M_FRICTION_USE] = math.hypot(force, m * f_y) / (mu * m * f_z)
         else:

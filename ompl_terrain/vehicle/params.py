@@ -85,7 +85,13 @@ def _bound_text(lo: float, lo_open: bool, hi: float, unit: str = "") -> str:
     if hi == _INF:
         return f"{'>' if lo_open else '>='} {lo:g}"
     return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
-N_PARAMS = P_FOOT_XY + 2 * MAX_FOOTPRINT_VERTICES
+# The surface classes of the map the vehicle drives on (see ``ompl_terrain.vehicle.surface``):
+# filled by ``surface.kernel_params`` for a map with a surface layer, 0 here.
+P_SURF_N = P_FOOT_XY + 2 * MAX_FOOTPRINT_VERTICES  # number of classes; 0 = no layer
+P_SURF = P_SURF_N + 1  # per class: ξ (m), μ (inf: traction off), speed cap (m/s)
+SURF_STRIDE = 3
+MAX_SURFACE_CLASSES = 16
+N_PARAMS = P_SURF + SURF_STRIDE * MAX_SURFACE_CLASSES
 
 # Bits of P_ENVELOPE.
 ENV_TRACTION = 1
@@ -417,7 +423,7 @@ class VehicleParams:
         p[P_SAFETY] = s
         p[P_WHEEL_REACH] = math.hypot(max(self.wheelbase_m - self.rear_to_cg_m,
                                           self.rear_to_cg_m), 0.5 * self.track_width_m)
-        p[P_FOOT_N:] = 0.0
+        p[P_FOOT_N:] = 0.0  # (the footprint, and no surface layer: P_SURF_N = 0)
         if self.footprint_check:
             from ompl_terrain.vehicle.footprint import body_polygon_m, inscribed_radius_m
 

@@ -1,0 +1,206 @@
+"""The surface layer in the one simulator (issue 18): each class's ξ, μ and speed cap read per
+substep by the propagator, the search's primitives, the heuristics and re-simulation.
+
+Oracles: the closed-form terminal speed of the longitudinal model per class, the position of
+a class boundary, consistency between the search's primitives and the propagator, the
+distance per class recomputed from the layer, and the planner's choice against routes forced
+through each alternative.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ompl_terrain.planners.heuristics import admissible_terrain_heuristic, terrain_heuristic
+from ompl_terrain.planning import plan
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.terrain import synthetic
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.terrain.surfaces import DEFAULT_CLASSES, SurfaceLayer
+from ompl_terrain.vehicle import dynamics, surface
+from ompl_terrain.vehicle.params import VehicleParams
+
+NAMES = [c.name for c in DEFAULT_CLASSES]
+VEHICLES = {"envelope": VehicleParams(), "paper": VehicleParams.paper()}
+
+
+def _uniform(name: str, width_m: float = 400.0, height_m: float = 40.0) -> TerrainMap:
+    tm = synthetic.flat(width_m=width_m, height_m=height_m)
+    codes = np.full(tm.shape, NAMES.index(name), dtype=np.uint8)
+    return tm.with_surfaces(SurfaceLayer(codes))
+
+
+def _closed_form_terminal_m_s(vehicle: VehicleParams, c: object) -> float:
+    """sqrt(A / b) on flat ground, A = n M / r − m g ξ / r, ξ the class's c_rr · r (the
+    vehicle's own for ground), capped by the class's and the vehicle's speed caps."""
+    c_rr = c.rolling_resistance_coeff
+    xi = vehicle.rolling_resistance_m if c_rr is None else c_rr * vehicle.wheel_radius_m
+    a_n = vehicle.n_driven_wheels * vehicle.drive_torque_nm / vehicle.wheel_radius_m \
+        - vehicle.mass_kg * vehicle.gravity_m_s2 * xi / vehicle.wheel_radius_m
+    return min(math.sqrt(a_n / vehicle.drag_kg_per_m), c.speed_cap_m_s, vehicle.max_speed_m_s)
+
+
+@pytest.mark.parametrize("profile", sorted(VEHICLES))
+@pytest.mark.parametrize("name", NAMES)
+def test_terminal_speed_per_class_is_the_closed_form(name, profile):
+    vehicle = VEHICLES[profile]
+    tm = _uniform(name)
+    p = surface.kernel_params(vehicle, tm)
+    e, o, g, r = tm.grids()
+    st, x, _y, _yaw, v = dynamics.propagate(e, o, g, r, p, 5.0, 20.0, 0.0, 0.0, 0.0, 1.0, 60.0)
+    assert st == dynamics.OK
+    expected = _closed_form_terminal_m_s(vehicle, DEFAULT_CLASSES[NAMES.index(name)])
+    # 60 s is many relaxation lengths (m / 2b = 5 m) on every class: terminal to 1e-6.
+    assert v == pytest.approx(expected, rel=1e-6)
+
+
+def test_a_layer_of_ground_drives_as_no_layer():
+    """Class 0 is the vehicle's own surface: the same motion to rounding."""
+    plain = synthetic.flat(width_m=200.0, height_m=200.0)
+    layered = _uniform("ground", 200.0, 200.0)
+    for vehicle in VEHICLES.values():
+        out = []
+        for tm in (plain, layered):
+            e, o, g, r = tm.grids()
+            p = surface.kernel_params(vehicle, tm)
+            out.append(dynamics.propagate(e, o, g, r, p, 50.0, 100.0, 0.0, 1.0, 0.1, 1.0,
+                                          20.0))
+        assert out[0][0] == out[1][0] == dynamics.OK
+        assert np.allclose(out[0][1:], out[1][1:], rtol=0, atol=1e-9)
+
+
+def _split_map(left: str, right: str, boundary_x_m: float) -> TerrainMap:
+    tm = synthetic.flat(width_m=200.0, height_m=40.0)
+    codes = np.full(tm.shape, NAMES.index(left), dtype=np.uint8)
+    codes[:, int(boundary_x_m / tm.resolution_m):] = NAMES.index(right)
+    return tm.with_surfaces(SurfaceLayer(codes))
+
+
+def _drive(tm: TerrainMap, vehicle: VehicleParams, duration_s: float, dt_s: float = 0.005
+           ) -> np.ndarray:
+    """Rows (t, x, y, ψ, v) every ``dt_s`` of full drive east from rest at (5, 20)."""
+    e, o, g, r = tm.grids()
+    p = surface.kernel_params(vehicle, tm)
+    st, _k, _b, dense = dynamics.simulate_controls(
+        e, o, g, r, p, np.array([5.0, 20.0, 0.0, 0.0]), np.array([[0.0, 1.0]]),
+        np.array([duration_s]), 0.5, dt_s)
+    assert st == dynamics.OK
+    return np.asarray(dense)
+
+
+@pytest.mark.parametrize(("left", "right"), [("road", "mud"), ("road", "low_vegetation")])
+def test_speed_changes_where_the_layer_changes(left, right):
+    """Road then mud (or undergrowth, capped at 2 m/s) at x = 100.5 m: the speed rises up to
+    the boundary and falls after it; where it starts to fall is within one substep of the
+    boundary (the simulator reads the class under each substep's end)."""
+    boundary = 100.0
+    vehicle = VehicleParams()
+    dense = _drive(_split_map(left, right, boundary), vehicle, 60.0)
+    x, v = dense[:, 1], dense[:, 4]
+    falling = np.flatnonzero(np.diff(v) < -1e-9)
+    assert falling.size
+    first_x = x[falling[0]]
+    assert boundary - dynamics.SUBSTEP_M - 0.05 <= first_x <= boundary + 1e-9
+    assert np.all(np.diff(v[: falling[0] + 1]) >= -1e-12)  # no slowing before it
+    road = _closed_form_terminal_m_s(vehicle, DEFAULT_CLASSES[NAMES.index(left)])
+    slow = _closed_form_terminal_m_s(vehicle, DEFAULT_CLASSES[NAMES.index(right)])
+    assert v[falling[0]] == pytest.approx(road, rel=1e-3)  # ~95 m of road: terminal
+    assert v[-1] == pytest.approx(slow, rel=1e-4)
+    beyond = x > boundary + dynamics.SUBSTEP_M
+    if right == "low_vegetation":  # a speed cap holds from the first substep past it
+        assert np.all(v[beyond] <= 2.0 + 1e-9)
+
+
+@pytest.mark.parametrize("mode", [dynamics.MODE_PAPER, dynamics.MODE_INTEGRATED])
+def test_a_primitive_across_a_boundary_takes_the_propagators_time(mode):
+    """The search's primitive over a class boundary (several classes in one primitive) and
+    the propagator agree: replaying the primitive's control for its simulated time ends
+    where the primitive ends (flat ground, so the paper mode's one slope is exact)."""
+    tm = _split_map("road", "mud", 100.0)
+    vehicle = VehicleParams()
+    p = surface.kernel_params(vehicle, tm)
+    e, o, g, r = tm.grids()
+    for x0 in (98.2, 99.0, 99.9):
+        st, x1, y1, _yaw, v1, t, _cap = dynamics.simulate_arc(
+            e, o, g, r, p, x0, 20.0, 0.0, 4.0, 1, 0.0, 2.0, dynamics.SUBSTEP_M, mode)
+        assert st == dynamics.OK
+        st2, x2, y2, _yaw2, v2 = dynamics.propagate(e, o, g, r, p, x0, 20.0, 0.0, 4.0, 0.0,
+                                                    1.0, t)
+        assert st2 == dynamics.OK
+        assert x2 == pytest.approx(x1, abs=1e-6) and y2 == pytest.approx(y1, abs=1e-9)
+        assert v2 == pytest.approx(v1, abs=1e-6)
+
+
+def test_guidance_heuristic_reads_each_class_and_the_bound_the_fastest():
+    """On a flat all-mud map, the steady-speed guidance along a row is distance / the mud's
+    terminal speed; the admissible bound uses the fastest class (here mud too, so it is
+    distance / v_max) and stays below the guidance."""
+    tm = _uniform("mud", width_m=120.0, height_m=20.0)
+    vehicle = VehicleParams()
+    goal = (110.5, 10.5)
+    guide = terrain_heuristic(tm, vehicle, goal)
+    bound = admissible_terrain_heuristic(tm, vehicle, goal, 2.0)
+    v_mud = _closed_form_terminal_m_s(vehicle, DEFAULT_CLASSES[NAMES.index("mud")])
+    i, j = 10, 10
+    assert guide[i, j] == pytest.approx(100.0 / v_mud, rel=1e-9)
+    assert bound[i, j] <= guide[i, j]
+    assert bound[i, j] <= 100.0 / vehicle.max_speed_m_s
+
+
+@pytest.fixture(scope="module")
+def road_and_mud_plans():
+    """The road_and_mud scenario planned as it is, and with the road (and the ground north
+    of it) made obstacles, which forces the route through the mud."""
+    tm = synthetic.generate("road_and_mud")
+    poses = synthetic.poses("road_and_mud")
+    params = {"anytime": False}
+    chosen = plan(TerrainProblem(tm, start=poses["start"], goal=poses["goal"]),
+                  time_limit_s=600.0, planner_params=params, smooth=False)
+    codes = tm.surfaces.codes
+    rows = np.arange(tm.shape[0])[:, None] * tm.resolution_m + 0.5
+    cols = np.arange(tm.shape[1])[None, :] * tm.resolution_m + 0.5
+    start_x, goal_x = poses["start"][0], poses["goal"][0]
+    # The road's top and everything north of it are walls; the legs stay (start and goal).
+    blocked = (rows >= poses["road_y_m"] - 4.0) & (cols > start_x + 4.0) & (cols < goal_x - 4.0)
+    forced_map = TerrainMap(tm.elevation_m, blocked | tm.obstacle, tm.valid, tm.resolution_m,
+                            name="road_and_mud_forced", surfaces=SurfaceLayer(codes))
+    forced = plan(TerrainProblem(forced_map, start=poses["start"], goal=poses["goal"]),
+                  time_limit_s=600.0, planner_params=params, smooth=False)
+    return tm, chosen, forced
+
+
+def test_the_road_beats_the_mud_by_simulation(road_and_mud_plans):
+    """The planner takes the longer road; the best route forced through the mud is slower,
+    both as re-simulated (travel time is the only cost: no surface weight exists)."""
+    tm, chosen, forced = road_and_mud_plans
+    assert chosen.status == "exact" and forced.status == "exact"
+    assert chosen.surfaces["road"]["distance_m"] > 150.0
+    assert chosen.surfaces.get("mud", {"distance_m": 0.0})["distance_m"] < 5.0
+    assert forced.surfaces["mud"]["distance_m"] > 50.0
+    assert chosen.resim_travel_time_s < forced.resim_travel_time_s
+    assert chosen.path_length_2d_m > forced.path_length_2d_m  # the road is the longer way
+
+
+def test_distance_and_time_per_class_match_the_layer(road_and_mud_plans):
+    """Recomputed from the layer's codes under the re-simulated path: the distances per class
+    sum to the path's length and the times to its travel time; in the mud the speed never
+    is the mud's terminal speed once the vehicle is 40 m into it (eight relaxation lengths
+    m / 2b: what it carried in from the ground has decayed to 0.2 %)."""
+    tm, _chosen, forced = road_and_mud_plans
+    per_class = forced.surfaces
+    assert sum(c["distance_m"] for c in per_class.values()) == pytest.approx(
+        forced.path_length_2d_m, rel=1e-3)
+    assert sum(c["time_s"] for c in per_class.values()) == pytest.approx(
+        forced.resim_travel_time_s, rel=1e-9)
+    # Independently: the cells under the rows, and the speed a few metres into the mud.
+    i = np.clip((forced.y / tm.resolution_m).astype(int), 0, tm.shape[0] - 1)
+    j = np.clip((forced.x / tm.resolution_m).astype(int), 0, tm.shape[1] - 1)
+    in_mud = tm.surfaces.codes[i, j] == NAMES.index("mud")
+    mud_x = synthetic.poses("road_and_mud")["mud_x_m"]
+    deep = in_mud & (forced.x > mud_x[0] + 40.0) & (forced.x < mud_x[1] - 1.0)
+    v_mud = _closed_form_terminal_m_s(VehicleParams(), DEFAULT_CLASSES[NAMES.index("mud")])
+    assert deep.any()
+    assert np.abs(forced.v[deep]).max() <= v_mud * 1.01
