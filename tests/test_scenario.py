@@ -16,7 +16,7 @@ from rasterio.crs import CRS
 from ompl_terrain.errors import OmplTerrainError, ScenarioError
 from ompl_terrain.scenario import bundled_dir, bundled_scenarios, load_scenario
 
-BUNDLED = ["hill-torque-sweep", "quarry-floor-to-rim", "smoke", "two-pits-passage"]
+BUNDLED = ["hill-torque-sweep", "quarry-floor-to-rim", "road-or-mud", "smoke", "two-pits-passage"]
 
 # A 100 m x 80 m UTM 33N raster whose lower-left corner is (X0, Y0).
 X0, Y0 = 500_000.0, 5_460_000.0

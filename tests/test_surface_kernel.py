@@ -204,3 +204,25 @@ def test_distance_and_time_per_class_match_the_layer(road_and_mud_plans):
     v_mud = _closed_form_terminal_m_s(VehicleParams(), DEFAULT_CLASSES[NAMES.index("mud")])
     assert deep.any()
     assert np.abs(forced.v[deep]).max() <= v_mud * 1.01
+
+
+@pytest.mark.realdata
+def test_the_isprs_surfaces_example_classifies_its_labelled_points():
+    """The real-data example: the LAZ's object points (class 1) below the obstacle tolerance
+    are low vegetation, by majority per cell; cells without points are ground."""
+    import os
+    from pathlib import Path
+
+    from ompl_terrain.scenario import load_scenario
+
+    root = Path(__file__).resolve().parent.parent
+    if not os.environ.get("OMPL_TERRAIN_DATA"):
+        pytest.skip("OMPL_TERRAIN_DATA is not set")
+    sc = load_scenario(root / "scenarios" / "examples" / "isprs-samp53-surfaces.toml")
+    terrain = sc.terrain()
+    layer = terrain.surfaces
+    shares = layer.shares(terrain.valid)
+    assert 0.001 < shares["low_vegetation"] < 0.05
+    assert shares["ground"] + shares["low_vegetation"] == pytest.approx(1.0)
+    low = layer.classes[layer.code("low_vegetation")]
+    assert (low.rolling_resistance_coeff, low.speed_cap_m_s) == (0.2, 2.5)

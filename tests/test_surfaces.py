@@ -221,3 +221,75 @@ def test_a_land_cover_raster_and_a_map_both_without_a_crs_line_up_by_coordinates
     names = _names(surfaces_from_raster(path, terrain, {10: "road", 40: "mud"}))
     expect = np.repeat(np.repeat(np.where(data[::-1] == 10, "road", "mud"), 2, axis=0), 2, axis=1)
     assert names.tolist() == expect.tolist()
+
+
+# --- the scenario's [surfaces] table -------------------------------------------------------
+def _scenario(tmp_path, surfaces: str, terrain: str = 'synthetic = "road_and_mud"'):
+    from ompl_terrain.scenario import load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\n[terrain]\n{terrain}\n{surfaces}\n'
+                    "[start]\nx = 20.0\ny = 48.0\n[goal]\nx = 180.0\ny = 48.0\n")
+    return load_scenario(path)
+
+
+def test_scenario_overrides_a_class_and_the_kernels_read_it(tmp_path):
+    from ompl_terrain.vehicle.params import P_SURF, SURF_STRIDE, VehicleParams
+    from ompl_terrain.vehicle.surface import kernel_params
+
+    sc = _scenario(tmp_path, "[surfaces.classes.mud]\nrolling_resistance_coeff = 0.12\n"
+                             "speed_cap_m_s = 1.0\n")
+    terrain = sc.terrain()
+    mud = terrain.surfaces.code("mud")
+    assert terrain.surfaces.classes[mud].rolling_resistance_coeff == 0.12
+    p = kernel_params(VehicleParams(), terrain)
+    base = P_SURF + SURF_STRIDE * mud
+    assert p[base] == pytest.approx(0.12 * 0.2)  # ξ = c_rr · r
+    assert p[base + 1] == 0.3 and p[base + 2] == 1.0  # μ kept, the cap replaced
+    # The bundled scenario's layer is the generator's own.
+    from ompl_terrain.scenario import load_scenario
+
+    bundled = load_scenario("road-or-mud").terrain()
+    assert bundled.surfaces.shares()["road"] > 0.05
+
+
+def test_scenario_surfaces_from_heights_on_a_dsm(tmp_path):
+    sc = _scenario(tmp_path, '[surfaces]\nsource = "heights"\nlow_vegetation_m = 0.05\n',
+                   terrain='synthetic = "smoke"')
+    terrain = sc.terrain()
+    height = terrain.surface_m - terrain.elevation_m
+    low = (height >= 0.05) & (height < 0.5)
+    assert np.array_equal(terrain.surfaces.codes == terrain.surfaces.code("low_vegetation"),
+                          low)
+
+
+@pytest.mark.parametrize(("surfaces", "terrain", "message"), [
+    ("[surfaces.classes.swamp]\nfriction_coeff = 0.2\n", None, "no surface class 'swamp'"),
+    ("[surfaces.classes.mud]\nfriction_coeff = 3.0\n", None, "friction_coeff"),
+    ("[surfaces.classes.mud]\ncolour = 1\n", None, "colour"),
+    ('[surfaces]\nsource = "nowhere.tif"\nmapping = { 1 = "road" }\n', None,
+     "surfaces.source: no such file"),
+    ('[surfaces]\nmapping = { x = "road" }\nsource = "heights"\n', 'synthetic = "smoke"',
+     "not an integer code"),
+    ("[surfaces.classes.mud]\nfriction_coeff = 0.2\n", 'synthetic = "smoke"',
+     "has no surface layer of its own"),
+    ('[surfaces]\nsource = "heights"\n', 'synthetic = "flat"', "need a DSM"),
+])
+def test_scenario_surfaces_errors_name_the_problem(tmp_path, surfaces, terrain, message):
+    from ompl_terrain.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=message):
+        _scenario(tmp_path, surfaces, terrain or 'synthetic = "road_and_mud"').terrain()
+
+
+def test_surfaces_along_a_path_split_distance_and_time_by_cell():
+    """A straight run east over ten cells of road then ten of mud, at 1 m/s then 0.5 m/s."""
+    codes = np.zeros((3, 20), np.uint8)
+    codes[:, :10] = 1  # road
+    codes[:, 10:] = 5  # mud
+    layer = SurfaceLayer(codes)
+    x = np.array([0.0, 10.0, 20.0])
+    xy = np.column_stack([x, np.full(3, 1.5)])
+    out = layer.along_path(xy, np.array([0.0, 10.0, 30.0]), 1.0)
+    assert out == {"road": {"distance_m": pytest.approx(10.0), "time_s": pytest.approx(10.0)},
+                   "mud": {"distance_m": pytest.approx(10.0), "time_s": pytest.approx(20.0)}}

@@ -200,7 +200,7 @@ class TerrainMap:
 
     def is_free(self, x_local: float, y_local: float) -> bool:
         """Whether a local point is inside the map, on a valid cell and not on an obstacle."""
-        return bool(queries.is_free(self.obstacle, self.valid, self.resolution_m,
+        return bool(queries.is_free(self.obstacle, self.grids()[2], self.resolution_m,
                                     float(x_local), float(y_local)))
 
     def is_obstacle(self, x_local: float, y_local: float) -> bool:
@@ -315,15 +315,19 @@ class TerrainMap:
     def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """``(elevation_m, obstacle, valid, resolution_m)``: the plain arrays kernels take.
 
-        With a surface layer the third grid carries the class too (``uint8``: 0 invalid,
-        ``1 + class code`` valid; see :mod:`ompl_terrain.vehicle.surface`): the kernels test
-        it as validity and look the class up in the parameter vector. Python code that needs
-        the boolean mask uses :attr:`valid`."""
-        if self.surfaces is None:
-            return self.elevation_m, self.obstacle, self.valid, self.resolution_m
+        The third grid is ``uint8`` and carries the surface class too (0 invalid, ``1 +
+        class code`` valid, so 1 on every valid cell of a map without a layer; see
+        :mod:`ompl_terrain.vehicle.surface`): the kernels test it as validity and look the
+        class up in the parameter vector. Python code that needs the boolean mask uses
+        :attr:`valid`."""
         if not self._ground:
-            ground = np.where(self.valid, self.surfaces.codes.astype(np.uint8) + 1, 0)
-            ground = np.ascontiguousarray(ground, dtype=np.uint8)
+            if self.surfaces is None:
+                # The mask's own bytes (0/1: class 0 everywhere): one array type for every
+                # map, so the kernels are compiled once, layer or not.
+                ground = self.valid.view(np.uint8)
+            else:
+                ground = np.where(self.valid, self.surfaces.codes.astype(np.uint8) + 1, 0)
+                ground = np.ascontiguousarray(ground, dtype=np.uint8)
             ground.setflags(write=False)
             self._ground.append(ground)
         return self.elevation_m, self.obstacle, self._ground[0], self.resolution_m
