@@ -344,7 +344,8 @@ def test_scenarios_lists_bundled():
     proc = run(["scenarios"])
     assert proc.returncode == 0, proc.stderr
     names = [line.split()[0] for line in proc.stdout.splitlines() if line.strip()]
-    assert names == ["hill-torque-sweep", "quarry-floor-to-rim", "smoke", "two-pits-passage"]
+    assert names == ["hill-torque-sweep", "quarry-floor-to-rim", "road-or-mud", "smoke",
+                     "two-pits-passage"]
     assert all(len(line.split()) > 3 for line in proc.stdout.splitlines() if line.strip())
 
 

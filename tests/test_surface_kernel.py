@@ -226,3 +226,23 @@ def test_the_isprs_surfaces_example_classifies_its_labelled_points():
     assert shares["ground"] + shares["low_vegetation"] == pytest.approx(1.0)
     low = layer.classes[layer.code("low_vegetation")]
     assert (low.rolling_resistance_coeff, low.speed_cap_m_s) == (0.2, 2.5)
+
+
+def test_path_figure_shows_the_surface_classes(road_and_mud_plans, tmp_path):
+    """path.png tints the classes present (not ground) and names them in the legend, and the
+    tint's pixels lie where the layer holds them (mud's colour over the mud's cells)."""
+    from ompl_terrain.figures import path_figure
+    from ompl_terrain.terrain import plot
+
+    tm, chosen, _forced = road_and_mud_plans
+    fig = path_figure(tm, [chosen], start=chosen.states[0][:3], goal=(180.0, 48.0),
+                      path=tmp_path / "path.png")
+    labels = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    assert "road" in labels and "mud" in labels and "ground" not in labels
+    ax = fig.axes[0]
+    tint = next(im for im in ax.get_images() if im.get_array().ndim == 3)
+    rgba = np.asarray(tint.get_array())
+    mud = tm.surfaces.codes == tm.surfaces.code("mud")
+    assert np.allclose(rgba[mud], plot._SURFACE_RGBA["mud"])
+    assert np.all(rgba[tm.surfaces.codes == 0][:, 3] == 0.0)
+    assert (tmp_path / "path.png").stat().st_size > 0

@@ -593,6 +593,53 @@ def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: fl
 
 
 @njit(cache=True)
+def _paper_motion_mixed(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
+                        dx: float, dy: float, cos_step: float, sin_step: float, n_sub: int,
+                        speed: float, kappa: float, s: float, v_cap: float, cos_t: float,
+                        sin_t: float, cos_roll: float, g_lat_lo: float, g_lat_hi: float
+                        ) -> tuple[int, float, float, bool]:
+    """The paper mode's primitive over several surface classes: its one slope (slope length
+    ``s`` in all), substep by substep on the ground each substep ends on (chords as in
+    :func:`_primitive_ground`). Returns ``(status, v1, time_s, capped)``."""
+    v1 = speed
+    t = 0.0
+    capped = False
+    s_sub = s / n_sub
+    for _ in range(n_sub):
+        x += dx
+        y += dy
+        dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        xi_k, mu_k, v_cap_k, v1 = _ground_of(p, valid, res, x, y, v_cap, v1)
+        st, v1, t_k, cap_k, _free = _paper_motion(p, v1, kappa, s_sub, v_cap_k, cos_t, sin_t,
+                                                  cos_roll, g_lat_lo, g_lat_hi, xi_k, mu_k)
+        if st != OK:
+            return st, 0.0, 0.0, False
+        t += t_k
+        capped = capped or cap_k
+    return OK, v1, t, capped
+
+
+@njit(cache=True)
+def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
+                      dx: float, dy: float, cos_step: float, sin_step: float, n_sub: int
+                      ) -> tuple[float, float, float, bool]:
+    """The ground under the ends of a primitive's substeps (first substep's chord
+    ``(dx, dy)`` from ``(x, y)``, turned by the step's rotation): ``(ξ_m, μ, speed cap,
+    mixed)``, the first substep's class and whether another follows."""
+    xi_m, mu, cap = math.nan, math.nan, math.nan
+    for k in range(n_sub):
+        x += dx
+        y += dy
+        dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        xi_k, mu_k, cap_k = sf.surface_at_xy(p, valid, res, x, y)
+        if k == 0:
+            xi_m, mu, cap = xi_k, mu_k, cap_k
+        elif xi_k != xi_m or mu_k != mu or cap_k != cap:
+            return xi_m, mu, cap, True
+    return xi_m, mu, cap, False
+
+
+@njit(cache=True)
 def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
                    res: float, p: np.ndarray, x: float, y: float, cos_yaw: float,
                    sin_yaw: float, speed: float, direction: int, kappa: float, n_sub: int,
@@ -627,10 +674,6 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     x_mid, y_mid, c_mid, s_mid = x, y, cos_yaw, sin_yaw
     pi, pj = _cell_index(res, nrows, ncols, xi, yi)
     body = check_cells and hull[0, 0] > 0.0
-    # The ground of the substeps (one class throughout is the common case: one closed form).
-    layer = sf.has_layer(p)
-    xi_m, mu, cap_ground = p[P_ROLLING], p[P_MU], math.inf
-    mixed = False
     for k in range(n_sub):
         px, py = xi, yi
         pc, ps = c_i, s_i
@@ -640,12 +683,6 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         c_i, s_i = c_i * cos_step - s_i * sin_step, s_i * cos_step + c_i * sin_step
         if k == k_mid:
             x_mid, y_mid, c_mid, s_mid = xi, yi, c_i, s_i
-        if layer:
-            xi_k, mu_k, cap_k = sf.surface_at_xy(p, valid, res, xi, yi)
-            if k == 0:
-                xi_m, mu, cap_ground = xi_k, mu_k, cap_k
-            elif xi_k != xi_m or mu_k != mu or cap_k != cap_ground:
-                mixed = True
         if check_cells:
             st, pi, pj = _substep_status(obstacle, valid, res, nrows, ncols, pi, pj, px, py,
                                          xi, yi)
@@ -658,6 +695,12 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     s = math.sqrt(dh * dh + arc_m * arc_m)
     cos_t = arc_m / s
     sin_t = dh / s
+    # The ground of the substeps (one class throughout is the common case: one closed form).
+    xi_m, mu, cap_ground = p[P_ROLLING], p[P_MU], math.inf
+    mixed = False
+    if sf.has_layer(p):
+        xi_m, mu, cap_ground, mixed = _primitive_ground(p, valid, res, x, y, dx0, dy0,
+                                                        cos_step, sin_step, n_sub)
     if not mixed and cap_ground < v_cap:
         v_cap = cap_ground
         speed = min(speed, v_cap)  # entered at the class's cap (see _ground_of)
@@ -724,23 +767,9 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
             st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
                                                      cos_roll, g_lat_lo, g_lat_hi, xi_m, mu)
     if mixed:
-        # The primitive's one slope, substep by substep on the ground each ends on.
-        v1 = speed
-        xw, yw = x, y
-        dx, dy = dx0, dy0
-        s_sub = s / n_sub
-        for _ in range(n_sub):
-            xw += dx
-            yw += dy
-            dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
-            xi_k, mu_k, v_cap_k, v1 = _ground_of(p, valid, res, xw, yw, v_cap, v1)
-            st, v1, t_k, cap_k, _free = _paper_motion(p, v1, kappa, s_sub, v_cap_k, cos_t,
-                                                      sin_t, cos_roll, g_lat_lo, g_lat_hi,
-                                                      xi_k, mu_k)
-            if st != OK:
-                break
-            t += t_k
-            capped = capped or cap_k
+        st, v1, t, capped = _paper_motion_mixed(p, valid, res, x, y, dx0, dy0, cos_step,
+                                                sin_step, n_sub, speed, kappa, s, v_cap,
+                                                cos_t, sin_t, cos_roll, g_lat_lo, g_lat_hi)
     if st != OK:
         return st, xi, yi, yaw_end, 0.0, 0.0, False
     return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped

@@ -92,6 +92,8 @@ def surface_at(p: np.ndarray, ground: np.ndarray, i: int, j: int
 def surface_at_xy(p: np.ndarray, ground: np.ndarray, res: float, x: float, y: float
                   ) -> tuple[float, float, float]:
     """:func:`surface_at` of the cell under the local point ``(x, y)`` (m)."""
+    if p[P_SURF_N] == 0.0:  # no layer: no cell to find (the common case, first)
+        return p[P_ROLLING], p[P_MU], math.inf
     nrows, ncols = ground.shape
     fi = y / res
     fj = x / res
