@@ -99,6 +99,11 @@ def _summary_lines(result: Any) -> list[str]:
         "clearance      " + (
             "no obstacle within 20 m of the body" if result.min_clearance_m == math.inf else
             f"{f(result.min_clearance_m, 'm', 2)} between the body and the nearest obstacle"),
+        *([] if not result.surfaces else [
+            "surfaces       " + ", ".join(
+                f"{name.replace('_', ' ')} {c['distance_m']:.0f} m / {c['time_s']:.1f} s"
+                for name, c in sorted(result.surfaces.items(),
+                                      key=lambda item: -item[1]["distance_m"]))]),
         f"compute time   {f(result.compute_time_s, 's', 3)} (limit {result.time_limit_s:g} s)",
         f"nodes          {result.expanded_nodes if result.expanded_nodes is not None else '-'} "
         f"expanded, {result.graph_vertices if result.graph_vertices is not None else '-'} "

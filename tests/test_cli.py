@@ -702,3 +702,21 @@ def test_plan_without_figures_writes_every_other_output(tmp_path):
     names = sorted(p.name for p in out.iterdir())
     assert names == ["path.csv", "path.gpkg", "summary.json", "trajectory.csv",
                      "trajectory_ros.json"]
+
+
+def test_plan_reports_distance_and_time_per_surface_class(tmp_path, capsys):
+    """``plan road-or-mud``: the summary's surfaces line and summary.json's per-class
+    figures, which sum to the path's length and travel time."""
+    out = tmp_path / "rm"
+    assert cli.main(["plan", "road-or-mud", "--out", str(out), "--no-smooth"]) == 0
+    text = capsys.readouterr().out
+    line = next(x for x in text.splitlines() if x.startswith("surfaces"))
+    assert "road" in line
+    result = json.loads((out / "summary.json").read_text())["result"]
+    per_class = result["surfaces"]
+    assert set(per_class) <= {"ground", "road", "mud"}
+    assert sum(c["distance_m"] for c in per_class.values()) == pytest.approx(
+        result["path_length_2d_m"], rel=1e-3)
+    assert sum(c["time_s"] for c in per_class.values()) == pytest.approx(
+        result["resim_travel_time_s"], rel=1e-9)
+    assert per_class["road"]["distance_m"] > 150.0
