@@ -347,6 +347,12 @@ def _apply_surfaces(terrain: TerrainMap, cfg: dict[str, Any], terrain_cfg: dict[
         if "source" in cfg:
             text = cfg["source"]
             where = text if text == "heights" else _expand(text, source)
+            if text == "heights" and mapping is not None:
+                raise ScenarioError(f"{source}: surfaces.mapping applies to a .las/.laz or "
+                                    "a .tif source, not to 'heights'")
+            if text != "heights" and "low_vegetation_m" in cfg:
+                raise ScenarioError(f"{source}: surfaces.low_vegetation_m applies to "
+                                    "source = 'heights' only")
             if where != "heights" and not Path(where).is_file():
                 raise ScenarioError(f"{source}: surfaces.source: no such file {where}")
             layer, water = load_surfaces(

@@ -57,11 +57,20 @@ def test_terminal_speed_per_class_is_the_closed_form(name, profile):
     assert v == pytest.approx(expected, rel=1e-6)
 
 
-def test_a_layer_of_ground_drives_as_no_layer():
-    """Class 0 is the vehicle's own surface: the same motion to rounding."""
-    plain = synthetic.flat(width_m=200.0, height_m=200.0)
-    layered = _uniform("ground", 200.0, 200.0)
-    for vehicle in VEHICLES.values():
+@pytest.mark.parametrize("sloped", [False, True])
+def test_a_layer_of_ground_drives_as_no_layer(sloped):
+    """Class 0 is the vehicle's own surface: the same motion to rounding, with the envelope
+    on (on a 4° x 2° plane too). With the paper's profile a layer switches the motion to
+    the per-substep profile (the body plane's slope, the roll in the normal force), which
+    is the paper's model only on flat ground: checked there."""
+    make = (lambda: synthetic.tilted_plane(width_m=200.0, height_m=200.0, slope_x_deg=4.0,
+                                           slope_y_deg=2.0)) if sloped else \
+        (lambda: synthetic.flat(width_m=200.0, height_m=200.0))
+    plain = make()
+    layered = plain.with_surfaces(SurfaceLayer(np.zeros(plain.shape, dtype=np.uint8)))
+    for profile, vehicle in VEHICLES.items():
+        if sloped and profile == "paper":
+            continue
         out = []
         for tm in (plain, layered):
             e, o, g, r = tm.grids()
@@ -93,7 +102,7 @@ def _drive(tm: TerrainMap, vehicle: VehicleParams, duration_s: float, dt_s: floa
 
 @pytest.mark.parametrize(("left", "right"), [("road", "mud"), ("road", "low_vegetation")])
 def test_speed_changes_where_the_layer_changes(left, right):
-    """Road then mud (or undergrowth, capped at 2 m/s) at x = 100.5 m: the speed rises up to
+    """Road then mud (or undergrowth, capped at 2 m/s) at x = 100 m: the speed rises up to
     the boundary and falls after it; where it starts to fall is within one substep of the
     boundary (the simulator reads the class under each substep's end)."""
     boundary = 100.0
@@ -134,10 +143,31 @@ def test_a_primitive_across_a_boundary_takes_the_propagators_time(mode):
         assert v2 == pytest.approx(v1, abs=1e-6)
 
 
+def test_admissible_bound_takes_the_fastest_class_everywhere():
+    """On a 53° plane rising towards the goal, a straight uphill grid step is a wall for mud
+    (entering at v_max it stops within the step) but not for road: the all-mud bound must
+    zigzag and is higher. The bound on a mud map with one road cell equals the all-road
+    bound everywhere (the fastest class present, in every cell)."""
+    plane = synthetic.tilted_plane(width_m=40.0, height_m=12.0, slope_x_deg=53.0)
+    vehicle = VehicleParams()
+    goal = (38.5, 6.5)
+
+    def bound(codes: np.ndarray) -> np.ndarray:
+        return admissible_terrain_heuristic(plane.with_surfaces(SurfaceLayer(codes)),
+                                            vehicle, goal, 2.0)
+
+    mud = np.full(plane.shape, NAMES.index("mud"), dtype=np.uint8)
+    road = np.full(plane.shape, NAMES.index("road"), dtype=np.uint8)
+    mixed = mud.copy()
+    mixed[0, 0] = NAMES.index("road")
+    all_mud, all_road = bound(mud), bound(road)
+    assert np.array_equal(bound(mixed), all_road)
+    assert np.all(all_mud >= all_road) and np.any(all_mud > all_road + 1e-9)
+
+
 def test_guidance_heuristic_reads_each_class_and_the_bound_the_fastest():
     """On a flat all-mud map, the steady-speed guidance along a row is distance / the mud's
-    terminal speed; the admissible bound uses the fastest class (here mud too, so it is
-    distance / v_max) and stays below the guidance."""
+    terminal speed; the admissible bound stays below it."""
     tm = _uniform("mud", width_m=120.0, height_m=20.0)
     vehicle = VehicleParams()
     goal = (110.5, 10.5)
@@ -200,6 +230,14 @@ def test_distance_and_time_per_class_match_the_layer(road_and_mud_plans):
     j = np.clip((forced.x / tm.resolution_m).astype(int), 0, tm.shape[1] - 1)
     in_mud = tm.surfaces.codes[i, j] == NAMES.index("mud")
     mud_x = synthetic.poses("road_and_mud")["mud_x_m"]
+    # The layer under the rows agrees with the per-class report: the share of the path's
+    # length between rows whose both ends lie in the mud is at most the reported mud
+    # distance, and all but the two crossings' segments of it.
+    seg = np.hypot(np.diff(forced.x), np.diff(forced.y))
+    both = in_mud[:-1] & in_mud[1:]
+    either = in_mud[:-1] | in_mud[1:]
+    assert seg[both].sum() <= per_class["mud"]["distance_m"] + 1e-6
+    assert per_class["mud"]["distance_m"] <= seg[either].sum() + 1e-6
     deep = in_mud & (forced.x > mud_x[0] + 40.0) & (forced.x < mud_x[1] - 1.0)
     v_mud = _closed_form_terminal_m_s(VehicleParams(), DEFAULT_CLASSES[NAMES.index("mud")])
     assert deep.any()
@@ -246,3 +284,19 @@ def test_path_figure_shows_the_surface_classes(road_and_mud_plans, tmp_path):
     assert np.allclose(rgba[mud], plot._SURFACE_RGBA["mud"])
     assert np.all(rgba[tm.surfaces.codes == 0][:, 3] == 0.0)
     assert (tmp_path / "path.png").stat().st_size > 0
+
+
+def test_braking_into_a_slower_class_never_moves_back():
+    """Braking towards an arc's cap (3.38 m/s) as the vehicle reaches undergrowth (capped at
+    2 m/s): the target is met where the undergrowth begins, never behind the start."""
+    tm = _split_map("road", "low_vegetation", 100.0)
+    vehicle = VehicleParams()
+    p = surface.kernel_params(vehicle, tm)
+    e, o, g, r = tm.grids()
+    for x0 in (99.0, 99.5, 99.9):
+        st, x1, _y1, _yaw1, t = dynamics.simulate_brake(e, o, g, r, p, x0, 20.0, 0.0, 4.9, 1,
+                                                        0.0, dynamics.SUBSTEP_M, 3.378)
+        assert st == dynamics.OK
+        assert x1 >= x0 and t >= 0.0
+        assert x1 <= 100.0 + dynamics.SUBSTEP_M
+

@@ -274,6 +274,10 @@ def test_scenario_surfaces_from_heights_on_a_dsm(tmp_path):
     ("[surfaces.classes.mud]\nfriction_coeff = 0.2\n", 'synthetic = "smoke"',
      "has no surface layer of its own"),
     ('[surfaces]\nsource = "heights"\n', 'synthetic = "flat"', "need a DSM"),
+    ('[surfaces]\nsource = "heights"\nmapping = { 1 = "swamp" }\n', 'synthetic = "smoke"',
+     "mapping applies to a .las/.laz or a .tif"),
+    ('[surfaces]\nsource = "x.laz"\nlow_vegetation_m = 0.2\n', None,
+     "low_vegetation_m applies to source = 'heights' only"),
 ])
 def test_scenario_surfaces_errors_name_the_problem(tmp_path, surfaces, terrain, message):
     from ompl_terrain.errors import ScenarioError

@@ -160,15 +160,19 @@ def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
     (``EDGE_*``): the backward Dijkstra every grid heuristic and the corridor's coarse route
     run. ``passable`` is boolean, or ``uint8`` with the surface classes (0 impassable, else
     1 + the row of ``ground``, :func:`ground_table`; None: the vehicle's own ground). The
-    admissible model takes the fastest class everywhere (the least rolling resistance and
-    no speed cap): a lower bound whatever a cell holds."""
+    admissible model takes the fastest class present everywhere (the least rolling
+    resistance and no speed cap): a lower bound whatever a cell holds."""
     rows, cols = elevation_m.shape
     if ground is None:
         ground = ground_table(vehicle)
-    if model == EDGE_ADMISSIBLE:
-        ground = np.array([[float(ground[:, 0].min()), math.inf]])
-        passable = np.minimum(passable, 1)
     passable = np.ascontiguousarray(passable, dtype=np.uint8)
+    if model == EDGE_ADMISSIBLE:
+        # The fastest class on the map (the least rolling resistance among the classes
+        # present), everywhere, and no speed cap.
+        present = np.bincount(passable.ravel(), minlength=len(ground) + 1)[1:] > 0
+        c_rr = float(ground[present, 0].min()) if present.any() else float(ground[:, 0].min())
+        ground = np.array([[c_rr, math.inf]])
+        passable = np.minimum(passable, 1)
     # The steepest steady climb of the vehicle's own ground (on other classes the step's
     # net force, which the edge model also checks, decides).
     climb_tan = math.tan(vehicle.max_climbable_slope_rad()) if len(ground) == 1 else math.inf

@@ -518,7 +518,7 @@ def _with_heights(terrain: TerrainMap, heights: np.ndarray) -> TerrainMap:
     return TerrainMap(elevation_m=dtm, obstacle=obstacle, valid=terrain.valid,
                       resolution_m=terrain.resolution_m, origin_x_m=terrain.origin_x_m,
                       origin_y_m=terrain.origin_y_m, crs=terrain.crs, surface_m=surface,
-                      name=terrain.name)
+                      name=terrain.name, surfaces=terrain.surfaces)
 
 
 # --------------------------------------------------------------------------------------------

@@ -21,7 +21,8 @@ from numba import njit
 
 from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.vehicle import dynamics
-from ompl_terrain.vehicle.surface import kernel_params
+from ompl_terrain.vehicle.params import P_WHEEL_RADIUS
+from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 # ... and within this when it came to rest by stalling on a climb it cannot hold (see _drive)
@@ -33,7 +34,7 @@ REACHED, SIMULATOR_STOPPED, LOST, TIMED_OUT = 0, 1, 2, 3
 
 # Indices of the controller's settings vector.
 (K_DT, K_LOOK_MIN, K_LOOK_S, K_GAIN, K_T_MAX, K_DRIVE_N, K_BRAKE_N, K_MASS, K_G, K_DRAG,
- K_CRR, K_WHEELBASE, K_LR, K_DELTA_MAX, K_BRAKE_DECEL, K_HEADING_GAIN) = range(16)
+ K_WHEELBASE, K_LR, K_DELTA_MAX, K_BRAKE_DECEL, K_HEADING_GAIN) = range(15)
 
 
 @dataclass
@@ -72,8 +73,7 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
     m = vehicle.mass_kg
     ctrl = np.array([dt_s, lookahead_min_m, lookahead_s, speed_gain_per_m_s, t_max,
                      vehicle.drive_force_n, m * vehicle.braking_decel_m_s2, m,
-                     vehicle.gravity_m_s2, vehicle.drag_kg_per_m,
-                     vehicle.rolling_resistance_m / vehicle.wheel_radius_m, vehicle.wheelbase_m,
+                     vehicle.gravity_m_s2, vehicle.drag_kg_per_m, vehicle.wheelbase_m,
                      vehicle.rear_to_cg_m, vehicle.max_steering_rad,
                      vehicle.braking_decel_m_s2, heading_gain])
     gx, gy, gyaw = problem.goal
@@ -216,7 +216,9 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         a_ref = _interp(s, accel, lo, hi, idx, s_ref)
         tan_t = _interp(s, tanp, lo, hi, idx, s_here)
         sec = math.sqrt(1.0 + tan_t * tan_t)
-        slope_force = ctrl[K_MASS] * ctrl[K_G] * (tan_t + ctrl[K_CRR]) / sec
+        # The rolling resistance of the ground under the vehicle (its surface class).
+        c_rr = surface_at_xy(p, valid, res, x, y)[0] / p[P_WHEEL_RADIUS]
+        slope_force = ctrl[K_MASS] * ctrl[K_G] * (tan_t + c_rr) / sec
         force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
         if not last:
             # Creep on to the cusp (the profile reaches rest exactly there, where rolling
@@ -237,7 +239,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             u = u_hold + 0.05 if v_ref >= abs(v) else -0.2
         # Braking distance to rest on this slope (brakes, plus gravity and rolling
         # resistance uphill): braking later would overshoot the cusp, earlier stop short.
-        decel = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + ctrl[K_CRR]) / sec, 0.5)
+        decel = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
         at_cusp = not last and remaining <= v * v / (2.0 * decel) + 0.02
         if at_cusp and abs(v) > 0.0:
             # Brake to rest on the cusp, as the search stops: the simulator's own stop

@@ -398,7 +398,12 @@ def _ground_of(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
     surface`): ``(ξ_m, μ, v_cap, speed)``, the cap lowered to the class's speed cap and the
     entry speed to the cap. (A slower class is entered at its cap: the search does not brake
     ahead of a surface change, as it does ahead of an arc's side-force cap; the
-    trajectory's speed profile does, so its time includes that braking.)"""
+    trajectory's speed profile does, so its time includes that braking.) The class's μ
+    bounds the side force through the friction circle (:func:`_grip_motion`), not through
+    the arc's speed cap, which is the vehicle's own μ's: a turn too fast for slippery
+    ground fails as a slide rather than being slowed."""
+    if not sf.has_layer(p):
+        return p[P_ROLLING], p[P_MU], v_cap, min(speed, v_cap)
     xi_m, mu, cap = sf.surface_at_xy(p, valid, res, x, y)
     if cap < v_cap:
         v_cap = cap
@@ -818,6 +823,10 @@ def simulate_brake_stepped(
         c1 = c_yaw * c_step - s_yaw * s_step
         s1 = s_yaw * c_step + c_yaw * s_step
         xi_m, mu, v_cap, v = _ground_of(p, valid, res, xn, yn, math.inf, v)
+        if v <= target_speed:
+            # Entered ground whose cap is below the target: the target is met where it
+            # begins (a braking distance from a speed below the target is negative).
+            return OK, xi, yi, wrap_angle(yaw + kappa * travelled), t_total
         st, a_n, reached, v1, t, _cap, sec_t, zfl, zfr, zrl, zrr = _env_piece(
             elevation_m, res, p, direction, kappa, -1.0, v, v_cap, ds, xn, yn, c1, s1,
             z0fl, z0fr, z0rl, z0rr, xi_m, mu)

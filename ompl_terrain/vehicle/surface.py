@@ -12,7 +12,10 @@ compiled kernels its classes in two plain arrays they already take:
 
 With no layer ``P_SURF_N`` is 0 and :func:`surface_at` gives the vehicle's own ξ and μ, so
 the kernels compute exactly what they did before layers existed. Class 0 (``ground``) is
-the vehicle's own ξ and μ too: a layer that is all ground drives as no layer.
+the vehicle's own ξ and μ too: with the envelope on, a layer that is all ground drives as no
+layer. With every envelope limit off (the paper's profile), a map with a layer runs the
+per-substep profile all the same (the body plane's slope, the roll in the normal force):
+the paper's model on flat ground, close to it elsewhere, no longer bit for bit.
 
 Which cell a substep reads: the one under its end point (the cell it is checked against),
 so the parameters change where the layer changes, to within one substep (0.25 m).
