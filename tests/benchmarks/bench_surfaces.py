@@ -23,6 +23,7 @@ import argparse
 import statistics
 
 import numpy as np
+from bench_search_kernel import cpu_model  # (this script's folder is on sys.path)
 
 from ompl_terrain.planners.heuristics import build_heuristic_grid
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
@@ -32,16 +33,6 @@ from ompl_terrain.scenario import load_scenario
 from ompl_terrain.terrain import synthetic
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.surfaces import DEFAULT_CLASSES, SurfaceLayer
-
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
 
 
 def mixed_layer(shape: tuple[int, int], seed: int = 0) -> SurfaceLayer:
