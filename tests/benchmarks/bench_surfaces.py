@@ -9,7 +9,8 @@ Run: ``python tests/benchmarks/bench_surfaces.py [--repeats 5]`` (not collected 
    it is (no layer), the same map with a layer that is all ``ground`` (the same physics, so
    the same search tree: what the per-substep class lookup costs), and with a mixed layer
    (patches of every class, a different tree). Expanded nodes per second of kernel time,
-   medians. Target: with a layer >= 90 % of the rate without.
+   medians of samples of about a second of search each. Target: with a layer >= 90 % of the
+   rate without.
 2. **The choice.** ``road-or-mud`` planned as it is, and with the road (and the ground north
    of it) walled off so that the best route must cross the mud; travel times re-simulated.
    Target: the chosen route is the faster.
@@ -68,13 +69,21 @@ def node_rates(repeats: int) -> None:
         expanded = search.statistics()["expanded_nodes"]
         return expanded / search.search_time_s, expanded, outcome.cost_s
 
-    for name in maps:  # warm-up (compiles)
-        run(name)
+    # Each sample drives about a second of searching (the quarry's first search takes well
+    # under 0.1 s, too short to time alone on a VM): its rate is total nodes / total time.
+    per_sample = {}
+    for name in maps:  # warm-up (compiles), and the number of runs per sample
+        rate, expanded, _ = run(name)
+        per_sample[name] = max(1, int(round(rate / max(expanded, 1))))
     costs: dict[str, float] = {}
     for _ in range(repeats):
         for name in maps:
-            rate, expanded, cost = run(name)
-            rates[name].append(rate)
+            total_nodes, total_s = 0, 0.0
+            for _ in range(per_sample[name]):
+                rate, expanded, cost = run(name)
+                total_nodes += expanded
+                total_s += expanded / rate
+            rates[name].append(total_nodes / total_s)
             nodes[name] = expanded
             costs[name] = cost
     base = statistics.median(rates["no layer"])
