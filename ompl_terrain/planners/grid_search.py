@@ -75,10 +75,9 @@ def passable_and_goal(terrain: TerrainMap, goal_xy: tuple[float, float],
     free = terrain.valid & ~terrain.obstacle
     if region is not None:
         free &= region
-    codes = 1 if terrain.surfaces is None else terrain.surfaces.codes.astype(np.uint8) + 1
-    passable = np.ascontiguousarray(np.where(free, codes, 0), dtype=np.uint8)
-    if passable[gi, gj] == 0:
-        passable[gi, gj] = 1 if terrain.surfaces is None else terrain.surfaces.codes[gi, gj] + 1
+    ground = terrain.grids()[2]  # the kernels' grid: 0 invalid, 1 + class
+    passable = np.ascontiguousarray(np.where(free, ground, 0), dtype=np.uint8)
+    passable[gi, gj] = max(int(ground[gi, gj]), 1)  # (an invalid goal cell: class 0)
     return passable, gi, gj
 
 
