@@ -30,6 +30,8 @@ from ompl_terrain.vehicle.params import (
     P_ENVELOPE,
     P_GRAVITY,
     P_MASS,
+    P_MU,
+    P_ROLLING,
     P_TAN_PITCH_DOWN,
     P_TAN_PITCH_UP,
     P_VMAX,
@@ -93,6 +95,9 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
     m = p[P_MASS]
     b = p[P_DRAG]
     dv = vmax / (n_speeds - 1)
+    layer = sf.has_layer(p)
+    envelope = p[P_ENVELOPE] != 0.0 or layer
+    xi_own, mu_own = p[P_ROLLING], p[P_MU]
     for _ in range(max_pops):
         if size == 0:
             break
@@ -114,10 +119,12 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
             dz = zb - elevation_m[a, e_]
             s = math.sqrt(run * run + dz * dz)
             # On the ground of the cell it drives from (its class's ξ, μ and speed cap).
-            xi_m, mu, v_top = sf.surface_at(p, passable, a, e_)
-            if v_top > vmax:
-                v_top = vmax
-            if p[P_ENVELOPE] != 0.0 or sf.has_layer(p):
+            xi_m, mu, v_top = xi_own, mu_own, vmax
+            if layer:
+                xi_m, mu, v_top = sf.surface_at(p, passable, a, e_)
+                if v_top > vmax:
+                    v_top = vmax
+            if envelope:
                 vt2 = _envelope_step_vt2(p, run, dz, s, xi_m, mu)
                 if vt2 != vt2:  # NaN: the envelope forbids the step
                     continue
@@ -144,10 +151,10 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
                 v0 = k * dv
                 if v0 < v0_need:
                     continue
-                if v0 > v_top:
+                if layer and v0 > v_top:
                     v0 = v_top  # the class is entered at its cap (as the simulator does)
                 v1 = math.sqrt(max(vt2 * (1.0 - e) + v0 * v0 * e, v_need * v_need))
-                if v1 > v_top:
+                if layer and v1 > v_top:
                     v1 = v_top
                 if v1 >= vmax:
                     jb = cost[i, j, n_speeds - 1]
