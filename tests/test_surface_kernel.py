@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ompl_terrain.planners.heuristics import admissible_terrain_heuristic, terrain_heuristic
 from ompl_terrain.planning import plan
@@ -300,3 +302,62 @@ def test_braking_into_a_slower_class_never_moves_back():
         assert x1 >= x0 and t >= 0.0
         assert x1 <= 100.0 + dynamics.SUBSTEP_M
 
+
+
+# --- fuzz: the kernels on random layers ------------------------------------------------------
+_FUZZ_MAPS: dict[int, TerrainMap] = {}
+
+
+def _random_layer_map(seed: int) -> TerrainMap:
+    """A 40 m x 40 m plane tilted 0-12° with a random class per 4 m block (every class)."""
+    if seed not in _FUZZ_MAPS:
+        rng = np.random.default_rng(seed)
+        plane = synthetic.tilted_plane(width_m=40.0, height_m=40.0,
+                                       slope_x_deg=float(rng.uniform(-12, 12)),
+                                       slope_y_deg=float(rng.uniform(-12, 12)))
+        blocks = rng.integers(0, len(DEFAULT_CLASSES), size=(10, 10))
+        codes = np.kron(blocks, np.ones((4, 4), dtype=np.int64)).astype(np.uint8)
+        _FUZZ_MAPS[seed] = plane.with_surfaces(SurfaceLayer(codes))
+    return _FUZZ_MAPS[seed]
+
+
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 7), x=st.floats(12.0, 28.0), y=st.floats(12.0, 28.0),
+       yaw=st.floats(-math.pi, math.pi), speed=st.floats(0.0, 5.0),
+       steer_share=st.floats(-1.0, 1.0), torque=st.floats(-1.0, 1.0),
+       duration=st.floats(0.05, 3.0), target=st.floats(0.0, 4.0))
+def test_kernels_on_random_layers_keep_their_invariants(seed, x, y, yaw, speed,
+                                                        steer_share, torque, duration,
+                                                        target):
+    """Whatever the ground: states stay finite and within the speed caps; a primitive's
+    time is finite and positive; a brake never ends behind where it started nor takes
+    negative time; the propagator agrees with the primitive it replays."""
+    tm = _random_layer_map(seed)
+    vehicle = VehicleParams()
+    p = surface.kernel_params(vehicle, tm)
+    e, o, g, r = tm.grids()
+    steer = steer_share * vehicle.max_steering_rad
+    st_p, x1, y1, yaw1, v1 = dynamics.propagate(e, o, g, r, p, x, y, yaw, speed, steer,
+                                                torque, duration)
+    assert all(math.isfinite(q) for q in (x1, y1, yaw1, v1))
+    assert -vehicle.max_reverse_speed_m_s - 1e-9 <= v1 <= vehicle.max_speed_m_s + 1e-9
+    v0 = min(speed, dynamics.arc_speed_cap_of(p, 1, steer))
+    for mode in (dynamics.MODE_PAPER, dynamics.MODE_INTEGRATED):
+        st_a, xa, ya, _ya, va, ta, _c = dynamics.simulate_arc(
+            e, o, g, r, p, x, y, yaw, v0, 1, steer, 2.0, dynamics.SUBSTEP_M, mode)
+        if st_a == dynamics.OK:
+            assert math.isfinite(ta) and ta > 0.0 and 0.0 <= va <= 5.0 + 1e-9
+            if mode == dynamics.MODE_INTEGRATED:  # the propagator's own substeps
+                st_r, xr, yr, _yr, vr = dynamics.propagate(e, o, g, r, p, x, y, yaw, v0,
+                                                           steer, 1.0, ta)
+                assert st_r == dynamics.OK
+                assert math.hypot(xr - xa, yr - ya) < 1e-6 and abs(vr - va) < 1e-6
+    if speed > target:
+        st_b, xb, yb, _yb, tb = dynamics.simulate_brake(e, o, g, r, p, x, y, yaw, speed, 1,
+                                                        steer, dynamics.SUBSTEP_M, target)
+        if st_b == dynamics.OK:
+            assert tb >= 0.0
+            # Not behind the start along the (initial) heading, beyond what the arc bends.
+            ahead = (xb - x) * math.cos(yaw) + (yb - y) * math.sin(yaw)
+            assert ahead >= -1e-9
