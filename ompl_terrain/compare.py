@@ -36,7 +36,8 @@ class Comparison:
     runs: list[CaseRun] = field(default_factory=list)
 
     def rows(self) -> list[dict[str, Any]]:
-        """One row per (variant, planner): success rate and medians over successful runs."""
+        """One row per (variant, planner): success rate and medians over successful runs
+        (on a map with surface classes, also the median distance on each class met)."""
         out = []
         keys = []
         for r in self.runs:
@@ -45,7 +46,7 @@ class Comparison:
         for variant, planner in keys:
             rs = [r.result for r in self.runs if r.variant == variant and r.planner == planner]
             ok = [r for r in rs if r.success]
-            out.append({
+            row = {
                 "variant": variant,
                 "planner": planner,
                 "runs": len(rs),
@@ -59,7 +60,14 @@ class Comparison:
                 "median_expanded_nodes": _median([r.expanded_nodes for r in ok
                                                   if r.expanded_nodes is not None]),
                 "failures": sorted({r.reason for r in rs if not r.success}),
-            })
+            }
+            layers = [r.surfaces for r in ok if r.surfaces]
+            if layers:  # a map with surface classes: the distance driven on each
+                names = sorted({name for layer in layers for name in layer})
+                row["median_distance_by_surface_m"] = {
+                    name: _median([layer.get(name, {}).get("distance_m", 0.0)
+                                   for layer in layers]) for name in names}
+            out.append(row)
         return out
 
     def table(self) -> str:

@@ -361,3 +361,19 @@ def test_kernels_on_random_layers_keep_their_invariants(seed, x, y, yaw, speed,
             # Not behind the start along the (initial) heading, beyond what the arc bends.
             ahead = (xb - x) * math.cos(yaw) + (yb - y) * math.sin(yaw)
             assert ahead >= -1e-9
+
+
+def test_compare_reports_the_distance_on_each_class():
+    """``compare`` on road-or-mud: the row's median distance per class is the run's own
+    (one run), and the run drove mostly on the road."""
+    from ompl_terrain.scenario import load_scenario
+
+    comparison = load_scenario("road-or-mud").compare(planners=["hybrid_astar"], runs=1,
+                                                      smooth=False)
+    (row,) = comparison.rows()
+    result = comparison.runs[0].result
+    assert result.success
+    by_class = row["median_distance_by_surface_m"]
+    assert by_class == {name: pytest.approx(c["distance_m"])
+                        for name, c in result.surfaces.items()}
+    assert by_class["road"] > 150.0
