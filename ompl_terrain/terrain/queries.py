@@ -103,6 +103,21 @@ def inside_map(nrows: int, ncols: int, res: float, x: float, y: float) -> bool:
     return 0.0 <= x < ncols * res and 0.0 <= y < nrows * res
 
 
+@njit(cache=True, inline="always")
+def cell_index(res: float, nrows: int, ncols: int, x: float, y: float) -> tuple[int, int]:
+    """Cell ``(i, j)`` under local ``(x, y)`` of a ``nrows`` x ``ncols`` grid, or
+    ``(-1, -1)`` off the map.
+
+    Scalars only, so hot loops can index the masks themselves: a call of a helper that takes
+    the arrays costs ~20 ns in numba (array reference counting), more than the check itself.
+    """
+    fi = y / res
+    fj = x / res
+    if not (0.0 <= fj < ncols and 0.0 <= fi < nrows):
+        return -1, -1
+    return int(fi), int(fj)
+
+
 @njit(cache=True)
 def cell_of(res: float, x: float, y: float) -> tuple[int, int]:
     """Cell ``(row, col)`` containing local ``(x, y)``; may be outside the grid."""

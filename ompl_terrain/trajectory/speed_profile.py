@@ -32,12 +32,11 @@ from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle.params import (
     ENV_EXACT_SLOPE,
-    P_ENVELOPE,
     P_REAR_TO_CG,
     P_WHEELBASE,
     VehicleParams,
 )
-from ompl_terrain.vehicle.surface import has_layer, kernel_params, surface_at_xy
+from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 
 LIMITS = ("speed cap", "arc cap", "drive", "braking", "surface cap")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
@@ -79,7 +78,7 @@ def slope_along(terrain: TerrainMap, vehicle: VehicleParams, xy: np.ndarray,
     p = kernel_params(vehicle, terrain)
     d = np.diff(xy, axis=0)
     run = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
-    if p[P_ENVELOPE] != 0.0 or has_layer(p):  # the simulator's per-substep slope
+    if dynamics.per_substep_forces(p):  # the simulator's per-substep slope
         z_mean, pitch = _body_heights_and_pitch(elevation, res, p,
                                                 np.ascontiguousarray(xy, dtype=np.float64),
                                                 np.ascontiguousarray(yaw, dtype=np.float64))

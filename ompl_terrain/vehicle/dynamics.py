@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ompl_terrain.terrain.queries import cell_index as _cell_index
 from ompl_terrain.terrain.queries import elevation_at, gradient_at
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
@@ -84,21 +85,6 @@ STATUS_NAMES = ("ok", "stall", "obstacle", "off-map", "invalid cell", "cannot st
                 "runaway (brakes cannot hold the speed cap)",
                 "side force (beyond traction or the arc's speed cap)",
                 "tip-over (pitch, roll or wheel load)", "step (a wheel rises or drops too far)")
-
-
-@njit(cache=True, inline="always")
-def _cell_index(res: float, nrows: int, ncols: int, x: float, y: float) -> tuple[int, int]:
-    """Cell ``(i, j)`` under ``(x, y)``, or ``(-1, -1)`` off the map.
-
-    Scalars only, so hot loops can index the masks themselves: a call of a helper that takes
-    the arrays (like :func:`cell_status`) costs ~20 ns in numba (array reference counting),
-    more than the check itself.
-    """
-    fi = y / res
-    fj = x / res
-    if not (0.0 <= fj < ncols and 0.0 <= fi < nrows):
-        return -1, -1
-    return int(fi), int(fj)
 
 
 @njit(cache=True)
@@ -183,7 +169,7 @@ def _speed_cap(p: np.ndarray, direction: int) -> float:
 
 
 @njit(cache=True, inline="always")
-def _per_substep_forces(p: np.ndarray) -> bool:
+def per_substep_forces(p: np.ndarray) -> bool:
     """Whether motions run through the per-substep profile (:func:`_env_piece`): with any
     envelope limit on, or on a map with a surface layer (whose ξ, μ and speed cap change
     from cell to cell). Otherwise the paper's model runs unchanged (bit for bit)."""
@@ -281,7 +267,7 @@ def simulate_arc_stepped(
     v_cap = _speed_cap(p, direction)
     arc_m = abs(sigma) * n_sub
     yaw_end = yaw + kappa * sigma * n_sub
-    if _per_substep_forces(p):
+    if per_substep_forces(p):
         return _env_arc(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw, speed,
                         direction, kappa, n_sub, sigma, cos_step, sin_step, cos_half, sin_half,
                         yaw_end, mode, check_cells, hull, clearance, grad_bound)
@@ -957,7 +943,7 @@ def simulate_stop_stepped(
     of the start heading; ``hull`` and ``clearance`` as in :func:`simulate_brake_stepped`."""
     if speed <= 0.0:
         return OK, x, y, yaw, 0.0
-    if _per_substep_forces(p):
+    if per_substep_forces(p):
         return simulate_brake_stepped(elevation_m, obstacle, valid, res, p, x, y, yaw, c_yaw,
                                       s_yaw, speed, direction, kappa, sigma, c_step, s_step,
                                       c_half, s_half, 0.0, hull, clearance)
@@ -1117,7 +1103,7 @@ def propagate(
     short); on the first bad one the motion stops there with that status. Returns
     ``(status, x, y, yaw, v)``.
     """
-    if _per_substep_forces(p):
+    if per_substep_forces(p):
         return _env_propagate(elevation_m, obstacle, valid, res, p, x, y, yaw, v, steering_rad,
                               torque_command, duration_s)
     m = p[P_MASS]

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from ompl_terrain.terrain.queries import cell_index
 from ompl_terrain.vehicle.params import (
     MAX_SURFACE_CLASSES,
     P_MU,
@@ -77,6 +78,12 @@ def kernel_params(vehicle: VehicleParams, terrain: TerrainMap | None = None) -> 
 
 
 @njit(cache=True, inline="always")
+def has_layer(p: np.ndarray) -> bool:
+    """Whether the parameter vector carries a surface table."""
+    return p[P_SURF_N] != 0.0
+
+
+@njit(cache=True, inline="always")
 def surface_at(p: np.ndarray, ground: np.ndarray, i: int, j: int
                ) -> tuple[float, float, float]:
     """``(ξ_m, μ, speed_cap_m_s)`` of cell ``(i, j)`` (``i < 0``: off the map, the vehicle's
@@ -95,18 +102,8 @@ def surface_at(p: np.ndarray, ground: np.ndarray, i: int, j: int
 def surface_at_xy(p: np.ndarray, ground: np.ndarray, res: float, x: float, y: float
                   ) -> tuple[float, float, float]:
     """:func:`surface_at` of the cell under the local point ``(x, y)`` (m)."""
-    if p[P_SURF_N] == 0.0:  # no layer: no cell to find (the common case, first)
+    if not has_layer(p):  # no cell to find (the common case, first)
         return p[P_ROLLING], p[P_MU], math.inf
     nrows, ncols = ground.shape
-    fi = y / res
-    fj = x / res
-    if not (0.0 <= fj < ncols and 0.0 <= fi < nrows):
-        return surface_at(p, ground, -1, -1)
-    return surface_at(p, ground, int(fi), int(fj))
-
-
-@njit(cache=True, inline="always")
-def has_layer(p: np.ndarray) -> bool:
-    """Whether the parameter vector carries a surface table."""
-    return p[P_SURF_N] != 0.0
-
+    i, j = cell_index(res, nrows, ncols, x, y)
+    return surface_at(p, ground, i, j)
