@@ -17,7 +17,9 @@ paper's eq. 16 by ``max``:
   3D length / v_max.
 * ``terrain_heuristic`` — a guidance heuristic, *not* admissible. The time to the goal if the
   vehicle drove each grid step at its steady-state full-torque speed on that step's slope
-  (capped at v_max); uphill steps steeper than the vehicle can climb at steady state are walls.
+  (capped at v_max); uphill steps steeper than the vehicle can climb at steady state are walls,
+  and so are steps the envelope forbids by pitch, roll or wheel step
+  (:mod:`ompl_terrain.planners.step_tilt`).
   It knows the walls a quarry has, so it cuts expansions sharply; weigh the travel-time loss.
 * ``momentum_heuristic`` — a guidance heuristic over (cell, speed), *not* admissible: a
   ``(rows, cols, MOMENTUM_SPEED_NODES)`` grid of the time to the goal from each cell entered
@@ -52,9 +54,12 @@ from ompl_terrain.planners.grid_search import (
 )
 from ompl_terrain.planners.momentum_grid import momentum_heuristic
 from ompl_terrain.planners.search_core import heap_pop, heap_push
+from ompl_terrain.planners.step_tilt import cells_to_check, step_pose_status
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.vehicle.params import VehicleParams
-from ompl_terrain.vehicle.surface import surface_table
+from ompl_terrain.vehicle import surface as sf
+from ompl_terrain.vehicle.envelope import OK
+from ompl_terrain.vehicle.params import P_MU, VehicleParams
+from ompl_terrain.vehicle.surface import kernel_params, surface_table
 
 _OCTILE_EXCESS = 1.0 / math.cos(math.pi / 8.0)
 
@@ -96,16 +101,20 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
 @njit(cache=True)
 def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
                     vmax: float, p_drive: float, p_mg: float, ground: np.ndarray,
-                    p_drag: float, max_climb_tan: float, p_mass: float, di: np.ndarray,
-                    dj: np.ndarray, cost: np.ndarray, done: np.ndarray, hf: np.ndarray,
-                    hi: np.ndarray, size: int, max_pops: int) -> int:
+                    p_drag: float, max_climb_tan: float, p_mass: float, p: np.ndarray,
+                    tilt_walls: bool, check: np.ndarray, di: np.ndarray, dj: np.ndarray,
+                    cost: np.ndarray, done: np.ndarray, hf: np.ndarray, hi: np.ndarray,
+                    size: int, max_pops: int) -> int:
     """Up to ``max_pops`` steps of a backward Dijkstra, cost[c] = cheapest time from cell c
     to the goal cell; the state (``cost``, ``done``, the heap ``hf``/``hi`` of ``size``
     entries) is the caller's, so the search resumes where it stopped. Returns the heap size
     (0: finished). ``passable[c]`` is 0 for a cell the search may not enter, else 1 + its
     surface class, whose row of ``ground`` is ``(c_rr, speed cap m/s)``: a step is timed on
-    the ground of the cell it starts from."""
+    the ground of the cell it starts from. With ``tilt_walls``, steps from the cells marked
+    in ``check`` that the envelope of kernel parameters ``p`` forbids at the step's midpoint
+    are walls too (:mod:`ompl_terrain.planners.step_tilt`)."""
     nrows, ncols = elevation_m.shape
+    layer = sf.has_layer(p)
     for _ in range(max_pops):
         if size == 0:
             break
@@ -123,6 +132,10 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
             run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
             # The vehicle drives from (a, b) towards (i, j): that step's rise.
             dz = elevation_m[i, j] - elevation_m[a, b]
+            if tilt_walls and check[a, b]:
+                mu = sf.surface_at(p, passable, a, b)[1] if layer else p[P_MU]
+                if step_pose_status(p, elevation_m, res, a, b, i, j, mu)[0] != OK:
+                    continue
             k = int(passable[a, b]) - 1
             t = _edge_time_s(model, dz, run, min(vmax, ground[k, 1]), p_drive, p_mg,
                              ground[k, 0], p_drag, max_climb_tan, p_mass)
@@ -137,8 +150,15 @@ def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, floa
          model: int, should_stop: Callable[[], bool] | None = None,
          region: np.ndarray | None = None) -> np.ndarray:
     passable, gi, gj = passable_and_goal(terrain, goal_xy, region)
+    # The steady-speed guidance knows the envelope's tilt walls; the admissible grids do not
+    # (a wall judged at one pose per grid step is no proof).
+    if model != EDGE_STEADY_SPEED:
+        return grid_costs(terrain.elevation_m, passable, terrain.resolution_m, vehicle, gi, gj,
+                          model, should_stop, ground_table(vehicle, terrain))
+    p = kernel_params(vehicle, terrain)
     return grid_costs(terrain.elevation_m, passable, terrain.resolution_m, vehicle, gi, gj,
-                      model, should_stop, ground_table(vehicle, terrain))
+                      model, should_stop, ground_table(vehicle, terrain), p,
+                      cells_to_check(terrain, p))
 
 
 def ground_table(vehicle: VehicleParams, terrain: TerrainMap | None = None) -> np.ndarray:
@@ -154,14 +174,20 @@ def ground_table(vehicle: VehicleParams, terrain: TerrainMap | None = None) -> n
 def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
                vehicle: VehicleParams, gi: int, gj: int, model: int,
                should_stop: Callable[[], bool] | None = None,
-               ground: np.ndarray | None = None) -> np.ndarray:
+               ground: np.ndarray | None = None,
+               walls_p: np.ndarray | None = None,
+               walls_check: np.ndarray | None = None) -> np.ndarray:
     """Cheapest time (s) from every cell of a grid (``res`` m cells) to cell ``(gi, gj)``
     over ``passable`` cells, each 8-connected step timed by edge model ``model``
     (``EDGE_*``): the backward Dijkstra every grid heuristic and the corridor's coarse route
     run. ``passable`` is boolean, or ``uint8`` with the surface classes (0 impassable, else
     1 + the row of ``ground``, :func:`ground_table`; None: the vehicle's own ground). The
     admissible model takes the fastest class present everywhere (the least rolling
-    resistance and no speed cap): a lower bound whatever a cell holds."""
+    resistance and no speed cap): a lower bound whatever a cell holds. ``walls_p`` (kernel
+    parameters, :func:`~ompl_terrain.vehicle.surface.kernel_params`; None: no such walls)
+    also walls off the steps its envelope forbids by tilt, step or side slip, on steps from
+    the cells ``walls_check`` marks (:func:`~ompl_terrain.planners.step_tilt.cells_to_check`).
+    """
     rows, cols = elevation_m.shape
     if ground is None:
         ground = ground_table(vehicle)
@@ -183,7 +209,10 @@ def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
     args = (elevation_m, passable, res, model,
             max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s), vehicle.drive_force_n,
             vehicle.mass_kg * vehicle.gravity_m_s2, np.ascontiguousarray(ground, np.float64),
-            vehicle.drag_kg_per_m, climb_tan, vehicle.mass_kg, DI, DJ, cost, done, hf, hi)
+            vehicle.drag_kg_per_m, climb_tan, vehicle.mass_kg,
+            vehicle.as_array() if walls_p is None else walls_p, walls_p is not None,
+            np.zeros((1, 1), np.uint8) if walls_check is None else walls_check, DI, DJ,
+            cost, done, hf, hi)
     drain(lambda size: _dijkstra_batch(*args, size, POPS_PER_BATCH), 1, should_stop)
     return cost
 

@@ -1,7 +1,8 @@
 """Momentum-aware guidance over (cell, speed): a backward search from the goal whose label
 per cell is a vector over speed nodes, each grid step driven at full torque with the
 longitudinal model's closed form (see :func:`_momentum_batch`), within the vehicle envelope
-when it is on (:func:`_envelope_step_vt2`). Not admissible."""
+when it is on (:func:`_envelope_step_vt2`, and the tilt walls of
+:mod:`ompl_terrain.planners.step_tilt`). Not admissible."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from ompl_terrain.planners.grid_search import (
     start_heap,
 )
 from ompl_terrain.planners.search_core import heap_pop, heap_push
+from ompl_terrain.planners.step_tilt import cells_to_check, step_pose_status
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import surface as sf
@@ -32,8 +34,6 @@ from ompl_terrain.vehicle.params import (
     P_MASS,
     P_MU,
     P_ROLLING,
-    P_TAN_PITCH_DOWN,
-    P_TAN_PITCH_UP,
     P_VMAX,
     P_WHEEL_RADIUS,
     VehicleParams,
@@ -46,12 +46,9 @@ def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float, xi_m: flo
                        mu: float) -> float:
     """A/b (m²/s²) of a grid step of horizontal ``run`` and rise ``dz`` (m) at full torque
     under the vehicle envelope (the drive within traction), on ground of lever arm ``xi_m``
-    (m) and friction ``mu``, or NaN where the envelope forbids it: past a static tip-over
-    pitch, or downhill where the brakes cannot hold the forward speed cap (a runaway). The
-    cell-to-cell slope stands in for the body's pitch: guidance, not a bound."""
-    tan_t = dz / run
-    if tan_t > p[P_TAN_PITCH_UP] or -tan_t > p[P_TAN_PITCH_DOWN]:
-        return math.nan
+    (m) and friction ``mu``, or NaN where the brakes cannot hold the forward speed cap
+    downhill (a runaway). The tilt walls are
+    :func:`~ompl_terrain.planners.step_tilt.step_pose_status`'s."""
     m = p[P_MASS]
     g = p[P_GRAVITY]
     cos_t = run / s
@@ -69,7 +66,8 @@ def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float, xi_m: flo
 
 @njit(cache=True)
 def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p: np.ndarray,
-                    vmax: float, n_speeds: int, min_speed: float, di: np.ndarray,
+                    vmax: float, n_speeds: int, min_speed: float, check: np.ndarray,
+                    di: np.ndarray,
                     dj: np.ndarray, cost: np.ndarray, best: np.ndarray, done: np.ndarray,
                     vmin: np.ndarray, hf: np.ndarray, hi: np.ndarray, size: int,
                     max_pops: int) -> int:
@@ -125,6 +123,9 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
                 if v_top > vmax:
                     v_top = vmax
             if envelope:
+                if check[a, e_] and \
+                        step_pose_status(p, elevation_m, res, a, e_, i, j, mu)[0] != env.OK:
+                    continue
                 vt2 = _envelope_step_vt2(p, run, dz, s, xi_m, mu)
                 if vt2 != vt2:  # NaN: the envelope forbids the step
                     continue
@@ -208,9 +209,10 @@ def momentum_heuristic(terrain: TerrainMap, vehicle: VehicleParams,
     cost[gi, gj, :] = best[gi, gj] = vmin[gi, gj] = 0.0
     done = np.zeros((rows, cols), dtype=np.bool_)
     hf, hi = start_heap(rows * cols, gi * cols + gj)
-    args = (terrain.elevation_m, passable, terrain.resolution_m,
-            kernel_params(vehicle, terrain), vmax,
-            n_speeds, float(min_speed_m_s), DI, DJ, cost, best, done, vmin, hf, hi)
+    p = kernel_params(vehicle, terrain)
+    args = (terrain.elevation_m, passable, terrain.resolution_m, p, vmax, n_speeds,
+            float(min_speed_m_s), cells_to_check(terrain, p), DI, DJ, cost, best, done, vmin,
+            hf, hi)
     # A momentum step does about 11 times a plain step's work: fewer per batch.
     drain(lambda size: _momentum_batch(*args, size, POPS_PER_BATCH // 8), 1, should_stop)
     return cost
