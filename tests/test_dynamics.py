@@ -21,9 +21,11 @@ from ompl_terrain.vehicle.dynamics import (
     STALL,
     SUBSTEP_M,
     propagate,
+    propagate_control,
     simulate_arc,
     simulate_controls,
     simulate_stop,
+    time_to_drive,
 )
 from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.longitudinal import advance_distance, net_force_n
@@ -559,3 +561,47 @@ def test_a_whole_number_of_steps_replays_exactly_as_ompl_stepped_it():
                                                np.array([1.5]), 0.1)
     assert status == OK
     assert tuple(boundary[-1]) == (x, y, yaw, v)
+
+
+def _bisection_time(tm, p, x, y, yaw, v, steering, u, arc_m, target_v):
+    """The smallest replay duration that covers ``arc_m`` (or slows to ``target_v`` when
+    ``arc_m`` is 0), by plain bisection to 1e-9 s: the reference for time_to_drive."""
+    e, o, va, r = tm.grids()
+    kappa = curvature_per_m(p[1], p[2], steering)
+    sign = 1.0 if (v > 0 or (v == 0 and u > 0)) else -1.0
+
+    def reached(t):
+        st_, x1, y1, yaw1, v1 = propagate_control(e, o, va, r, p, x, y, yaw, v, steering, u,
+                                                  t, 0.1)
+        assert st_ == OK
+        if arc_m == 0.0:
+            return v1 * sign <= target_v
+        if kappa == 0.0:
+            along = (x1 - x) * math.cos(yaw) + (y1 - y) * math.sin(yaw)
+        else:
+            along = math.remainder(yaw1 - yaw, 2 * math.pi) / kappa
+        return along * sign >= abs(arc_m)
+
+    lo, hi = 0.0, 0.05
+    while not reached(hi):
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1e-9:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if reached(mid) else (mid, hi)
+    return hi
+
+
+@pytest.mark.parametrize(("steering_deg", "v0", "u", "arc_m", "target_v"), [
+    (0.0, 0.0, 1.0, 2.0, 0.0), (12.0, 1.5, 1.0, 6.0, 0.0), (-30.0, 3.0, 1.0, 2.0, 0.0),
+    (20.0, -1.0, -1.0, -2.0, 0.0), (0.0, 3.0, -1.0, 0.0, 0.0), (-15.0, 4.0, -1.0, 0.0, 1.5)])
+def test_time_to_drive_finds_the_shortest_replay_to_1e_9_s(bumpy, steering_deg, v0, u, arc_m,
+                                                           target_v):
+    # The envelope vehicle on the bumpy map: the replay's progress is not a closed form.
+    p = VehicleParams().as_array()
+    e, o, va, r = bumpy.grids()
+    delta = math.radians(steering_deg)
+    st_, d = time_to_drive(e, o, va, r, p, 8.0, 9.0, 0.5, v0, delta, u, arc_m, 0.1, 0.3,
+                           target_v)
+    assert st_ == OK
+    reference = _bisection_time(bumpy, p, 8.0, 9.0, 0.5, v0, delta, u, arc_m, target_v)
+    assert d == pytest.approx(reference, abs=2e-9)

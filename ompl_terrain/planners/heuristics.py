@@ -76,11 +76,12 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
     ground of rolling-resistance coefficient ``p_roll`` at speeds up to ``vmax`` (m/s)."""
     if model == EDGE_DISTANCE:
         return run / vmax
+    length = math.sqrt(run * run + dz * dz)
+    # sin θ = dz / length and cos θ = run / length (no trigonometry: these are most of a
+    # grid step's time).
     if model == EDGE_ADMISSIBLE:
-        length = math.sqrt(run * run + dz * dz)
         if dz > 0.0:
-            theta = math.atan2(dz, run)
-            a_n = p_drive - p_mg * (math.sin(theta) + p_roll * math.cos(theta))
+            a_n = p_drive - p_mg * (dz + p_roll * run) / length
             # Stops short of the step's end even entering at v_max: a wall.
             if a_n < 0.0 and p_mass / (2.0 * p_drag) * math.log1p(
                     p_drag * vmax * vmax / -a_n) < length:
@@ -88,14 +89,13 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
         return length / vmax
     if dz > max_climb_tan * run:
         return math.inf
-    theta = math.atan2(dz, run)
-    a_n = p_drive - p_mg * (math.sin(theta) + p_roll * math.cos(theta))
+    a_n = p_drive - p_mg * (dz + p_roll * run) / length
     if a_n <= 0.0:
         return math.inf
     v = math.sqrt(a_n / p_drag)
     if v > vmax:
         v = vmax
-    return math.sqrt(run * run + dz * dz) / v
+    return length / v
 
 
 @njit(cache=True)
