@@ -483,17 +483,11 @@ def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: in
     m = p[P_MASS]
     g = p[P_GRAVITY]
     f_z, g_lat = env.specific_forces(p, cos_t, tan_roll)
-    # The roll changes over the substep: the tyres hold the lateral gravity of the start's
-    # roll as well as the end's (with the end's alone, a path at the grip limit across a
-    # roll change used up to 6 % more friction between two substep ends than it has).
-    _tp0, tan_roll0 = env.plane_tilt(p, z0fl, z0fr, z0rl, z0rr)
-    _f_z0, g_lat0 = env.specific_forces(p, cos_t, tan_roll0)
     # Rolling resistance on the true normal force (the paper's m g cos θ, times cos φ).
     rolling = m * f_z * xi_m / p[P_WHEEL_RADIUS]
     gravity = m * g * sin_t
     st, a_n, reached, v1, t, capped, force, f_y_hi, _free = _grip_motion(
-        p, u_along, v0, kappa, run_m * sec_t, v_cap, f_z, min(g_lat0, g_lat),
-        max(g_lat0, g_lat), rolling, gravity, mu)
+        p, u_along, v0, kappa, run_m * sec_t, v_cap, f_z, g_lat, g_lat, rolling, gravity, mu)
     if st != OK:
         return st, a_n, reached, v1, t, capped, sec_t, zfl, zfr, zrl, zrr
     fx_worst = force - rolling
