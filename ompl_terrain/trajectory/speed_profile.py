@@ -142,16 +142,8 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     # Backward: the brakes, within traction, with gravity and rolling resistance.
     if v_end_m_s is not None:
         v[-1] = min(v[-1], v_end_m_s)
-    for i in range(n - 2, -1, -1):
-        grip = mu[i + 1] * g * cos_t[i]
-        brake = min(vehicle.braking_decel_m_s2, grip)
-        decel = brake + g * (sin_t[i] + c_rr[i + 1] * cos_t[i])
-        # The fastest speed at i from which braking over the step reaches v[i + 1].
-        reach2 = v[i + 1] ** 2 + 2.0 * decel * step[i]
-        reach = math.sqrt(reach2) if reach2 > 0.0 else 0.0
-        if reach < v[i] - 1e-9:
-            v[i] = reach
-            limit[i] = 3
+    _backward_pass(v, limit, np.ascontiguousarray(mu), np.ascontiguousarray(c_rr), cos_t,
+                   sin_t, step, g, vehicle.braking_decel_m_s2)
     if v[0] > v_start_m_s + 1e-6 and feasible:
         feasible, reason, failed_at = False, "cannot brake from the start speed to what follows", 0
     # Times: each step at the mean of its end speeds. A piece of one step between two rests
@@ -170,6 +162,26 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
                           0.0)
     accel[-1] = accel[-2] if n > 1 else 0.0
     return SpeedProfile(v, time_s, accel, cap, limit, tan_t, feasible, reason, failed_at)
+
+
+@njit(cache=True)
+def _backward_pass(v: np.ndarray, limit: np.ndarray, mu: np.ndarray, c_rr: np.ndarray,
+                   cos_t: np.ndarray, sin_t: np.ndarray, step: np.ndarray, g: float,
+                   braking_m_s2: float) -> None:
+    """The backward pass, in place: each speed ``v[i]`` (m/s) lowered to the fastest from
+    which the brakes (within the grip of the ground ahead, with gravity and rolling
+    resistance) reach ``v[i + 1]`` over the step of ``step[i]`` m along the ground, and its
+    ``limit`` set to 3 (braking) where that binds."""
+    for i in range(v.shape[0] - 2, -1, -1):
+        grip = mu[i + 1] * g * cos_t[i]
+        brake = min(braking_m_s2, grip)
+        decel = brake + g * (sin_t[i] + c_rr[i + 1] * cos_t[i])
+        # The fastest speed at i from which braking over the step reaches v[i + 1].
+        reach2 = v[i + 1] ** 2 + 2.0 * decel * step[i]
+        reach = math.sqrt(reach2) if reach2 > 0.0 else 0.0
+        if reach < v[i] - 1e-9:
+            v[i] = reach
+            limit[i] = 3
 
 
 @njit(cache=True)
