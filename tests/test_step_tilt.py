@@ -36,7 +36,7 @@ def plane(tan_x: float, tan_y: float, n: int = 40) -> TerrainMap:
 def status_east(terrain: TerrainMap, vehicle: VehicleParams = V) -> int:
     """The pose check of the grid step from cell (20, 20) east to (20, 21)."""
     p = vehicle.as_array()
-    return step_pose_status(p, terrain.elevation_m, 1.0, 20, 20, 20, 21, p[P_MU])[0]
+    return step_pose_status(p, terrain.elevation_m, 1.0, 20, 20, 20, 21, p[P_MU])
 
 
 def limits() -> dict[str, float]:
@@ -98,7 +98,7 @@ def test_the_cells_left_unchecked_hold_no_wall(seed):
                     if di == dj == 0:
                         continue
                     st = step_pose_status(p, z, 1.0, a, b, a + di, b + dj,
-                                          V.friction_coeff)[0]
+                                          V.friction_coeff)
                     if st != env.OK:
                         walls += 1
                         assert check[a, b], (a, b, di, dj, st)

@@ -18,7 +18,7 @@ paper's eq. 16 by ``max``:
 * ``terrain_heuristic`` — a guidance heuristic, *not* admissible. The time to the goal if the
   vehicle drove each grid step at its steady-state full-torque speed on that step's slope
   (capped at v_max); uphill steps steeper than the vehicle can climb at steady state are walls,
-  and so are steps the envelope forbids by pitch, roll or wheel step
+  and so are steps the envelope forbids by tip-over, wheel step or side slip
   (:mod:`ompl_terrain.planners.step_tilt`).
   It knows the walls a quarry has, so it cuts expansions sharply; weigh the travel-time loss.
 * ``momentum_heuristic`` — a guidance heuristic over (cell, speed), *not* admissible: a
@@ -134,7 +134,7 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
             dz = elevation_m[i, j] - elevation_m[a, b]
             if tilt_walls and check[a, b]:
                 mu = sf.surface_at(p, passable, a, b)[1] if layer else p[P_MU]
-                if step_pose_status(p, elevation_m, res, a, b, i, j, mu)[0] != OK:
+                if step_pose_status(p, elevation_m, res, a, b, i, j, mu) != OK:
                     continue
             k = int(passable[a, b]) - 1
             t = _edge_time_s(model, dz, run, min(vmax, ground[k, 1]), p_drive, p_mg,

@@ -67,10 +67,9 @@ def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float, xi_m: flo
 @njit(cache=True)
 def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p: np.ndarray,
                     vmax: float, n_speeds: int, min_speed: float, check: np.ndarray,
-                    di: np.ndarray,
-                    dj: np.ndarray, cost: np.ndarray, best: np.ndarray, done: np.ndarray,
-                    vmin: np.ndarray, hf: np.ndarray, hi: np.ndarray, size: int,
-                    max_pops: int) -> int:
+                    di: np.ndarray, dj: np.ndarray, cost: np.ndarray, best: np.ndarray,
+                    done: np.ndarray, vmin: np.ndarray, hf: np.ndarray, hi: np.ndarray,
+                    size: int, max_pops: int) -> int:
     """Up to ``max_pops`` steps of the search for the cost-to-go J[i, j, k] = ``cost`` (s)
     from cell (i, j) at speed k·vmax/(n_speeds − 1); the state arrays are the caller's (see
     :func:`momentum_heuristic`), so it resumes where it stopped. Returns the heap size.
@@ -124,7 +123,7 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
                     v_top = vmax
             if envelope:
                 if check[a, e_] and \
-                        step_pose_status(p, elevation_m, res, a, e_, i, j, mu)[0] != env.OK:
+                        step_pose_status(p, elevation_m, res, a, e_, i, j, mu) != env.OK:
                     continue
                 vt2 = _envelope_step_vt2(p, run, dz, s, xi_m, mu)
                 if vt2 != vt2:  # NaN: the envelope forbids the step

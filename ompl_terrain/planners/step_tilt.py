@@ -80,12 +80,11 @@ def cells_to_check(terrain: TerrainMap, p: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def step_pose_status(p: np.ndarray, elevation_m: np.ndarray, res: float, a: int, b: int,
-                     i: int, j: int, mu: float) -> tuple[int, float, float]:
-    """``(status, f_z, f_y)`` of the vehicle driving the grid step from cell ``(a, b)`` to the
+                     i: int, j: int, mu: float) -> int:
+    """The envelope's verdict on driving the grid step from cell ``(a, b)`` to the
     neighbouring cell ``(i, j)``, at the step's midpoint, on ground of friction ``mu``:
-    ``status`` is ``envelope.OK``, ``TIP_OVER``, ``STEP`` or ``LATERAL`` (the cross slope
-    alone slides the vehicle), and ``(f_z, f_y)`` the specific normal and lateral forces
-    (m/s²) of the pose, for the caller's traction."""
+    ``envelope.OK``, ``TIP_OVER``, ``STEP`` or ``LATERAL`` (the cross slope alone slides the
+    vehicle)."""
     dx = float(j - b)
     dy = float(i - a)
     norm = (dx * dx + dy * dy) ** 0.5
@@ -98,8 +97,10 @@ def step_pose_status(p: np.ndarray, elevation_m: np.ndarray, res: float, a: int,
     f0, f1, f2, f3 = env.wheel_heights(elevation_m, res, p, x + h * c, y + h * s, c, s)
     tan_pitch, tan_roll = env.plane_tilt(p, f0, f1, f2, f3)
     status = env.geometry_status(p, tan_pitch, tan_roll, f0 - r0, f1 - r1, f2 - r2, f3 - r3)
+    if status != env.OK:
+        return status
     cos_slope = 1.0 / (1.0 + tan_pitch * tan_pitch) ** 0.5
     f_z, f_y = env.specific_forces(p, cos_slope, tan_roll)
-    if status == env.OK and env.free_long_force_mu(p, mu, f_z, f_y) < 0.0:
-        status = env.LATERAL
-    return status, f_z, f_y
+    if env.free_long_force_mu(p, mu, f_z, f_y) < 0.0:
+        return env.LATERAL
+    return env.OK
