@@ -152,13 +152,10 @@ def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, floa
     passable, gi, gj = passable_and_goal(terrain, goal_xy, region)
     # The steady-speed guidance knows the envelope's tilt walls; the admissible grids do not
     # (a wall judged at one pose per grid step is no proof).
-    if model != EDGE_STEADY_SPEED:
-        return grid_costs(terrain.elevation_m, passable, terrain.resolution_m, vehicle, gi, gj,
-                          model, should_stop, ground_table(vehicle, terrain))
-    p = kernel_params(vehicle, terrain)
+    p = kernel_params(vehicle, terrain) if model == EDGE_STEADY_SPEED else None
     return grid_costs(terrain.elevation_m, passable, terrain.resolution_m, vehicle, gi, gj,
                       model, should_stop, ground_table(vehicle, terrain), p,
-                      cells_to_check(terrain, p))
+                      None if p is None else cells_to_check(terrain, p))
 
 
 def ground_table(vehicle: VehicleParams, terrain: TerrainMap | None = None) -> np.ndarray:

@@ -1426,8 +1426,9 @@ def time_to_drive(
                 f_hi *= 0.5
             side = -1
     # ...then the bisection of [lo, hi] to 1e-9 s, replaying only the midpoints inside that
-    # bracket (the others' answers are known): the same duration as plain bisection, bit for
-    # bit, in a replay or two more.
+    # bracket (the others' answers are known where the progress grows with the duration, as
+    # a drive's arc and a brake's loss of speed do): plain bisection's duration, bit for bit,
+    # in a replay or two more.
     while hi - lo > 1e-9:
         mid = 0.5 * (lo + hi)
         if mid <= known_lo:
