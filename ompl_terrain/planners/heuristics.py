@@ -58,7 +58,7 @@ from ompl_terrain.planners.step_tilt import cells_to_check, step_pose_status
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import surface as sf
 from ompl_terrain.vehicle.envelope import OK
-from ompl_terrain.vehicle.params import P_MU, VehicleParams
+from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.surface import kernel_params, surface_table
 
 _OCTILE_EXCESS = 1.0 / math.cos(math.pi / 8.0)
@@ -114,7 +114,6 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
     in ``check`` that the envelope of kernel parameters ``p`` forbids at the step's midpoint
     are walls too (:mod:`ompl_terrain.planners.step_tilt`)."""
     nrows, ncols = elevation_m.shape
-    layer = sf.has_layer(p)
     for _ in range(max_pops):
         if size == 0:
             break
@@ -133,7 +132,8 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
             # The vehicle drives from (a, b) towards (i, j): that step's rise.
             dz = elevation_m[i, j] - elevation_m[a, b]
             if tilt_walls and check[a, b]:
-                mu = sf.surface_at(p, passable, a, b)[1] if layer else p[P_MU]
+                # (the vehicle's own μ without a layer: surface_at returns it first)
+                mu = sf.surface_at(p, passable, a, b)[1]
                 if step_pose_status(p, elevation_m, res, a, b, i, j, mu) != OK:
                     continue
             k = int(passable[a, b]) - 1
