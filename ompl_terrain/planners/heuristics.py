@@ -44,16 +44,15 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
+from ompl_terrain.planners.bucket_queue import MAX_COST_S, BucketQueue, bucket_pop, bucket_push
 from ompl_terrain.planners.grid_search import (
     DI,
     DJ,
     POPS_PER_BATCH,
     drain,
     passable_and_goal,
-    start_heap,
 )
 from ompl_terrain.planners.momentum_grid import momentum_heuristic
-from ompl_terrain.planners.search_core import heap_pop, heap_push
 from ompl_terrain.planners.step_tilt import cells_to_check, step_pose_status
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import surface as sf
@@ -103,26 +102,30 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
                     vmax: float, p_drive: float, p_mg: float, ground: np.ndarray,
                     p_drag: float, max_climb_tan: float, p_mass: float, p: np.ndarray,
                     tilt_walls: bool, check: np.ndarray, di: np.ndarray, dj: np.ndarray,
-                    cost: np.ndarray, done: np.ndarray, hf: np.ndarray, hi: np.ndarray,
-                    size: int, max_pops: int) -> int:
+                    cost: np.ndarray, done: np.ndarray, inv_width: float, heads: np.ndarray,
+                    node_of: np.ndarray, next_of: np.ndarray, state: np.ndarray,
+                    max_pops: int) -> np.ndarray:
     """Up to ``max_pops`` steps of a backward Dijkstra, cost[c] = cheapest time from cell c
-    to the goal cell; the state (``cost``, ``done``, the heap ``hf``/``hi`` of ``size``
-    entries) is the caller's, so the search resumes where it stopped. Returns the heap size
-    (0: finished). ``passable[c]`` is 0 for a cell the search may not enter, else 1 + its
-    surface class, whose row of ``ground`` is ``(c_rr, speed cap m/s)``: a step is timed on
-    the ground of the cell it starts from. With ``tilt_walls``, steps from the cells marked
-    in ``check`` that the envelope of kernel parameters ``p`` forbids at the step's midpoint
-    are walls too (:mod:`ompl_terrain.planners.step_tilt`)."""
+    to the goal cell; the state (``cost``, ``done``, the bucket queue ``heads``/``node_of``/
+    ``next_of``/``state`` of :mod:`~ompl_terrain.planners.bucket_queue`, buckets
+    ``1 / inv_width`` s wide) is the caller's, so the search resumes where it stopped.
+    Returns ``heads`` (reallocated when the queue grew). ``passable[c]`` is 0 for a cell the
+    search may not enter, else 1 + its surface class, whose row of ``ground`` is
+    ``(c_rr, speed cap m/s)``: a step is timed on the ground of the cell it starts from.
+    With ``tilt_walls``, steps from the cells marked in ``check`` that the envelope of kernel
+    parameters ``p`` forbids at the step's midpoint are walls too
+    (:mod:`ompl_terrain.planners.step_tilt`)."""
     nrows, ncols = elevation_m.shape
     for _ in range(max_pops):
-        if size == 0:
+        c = bucket_pop(heads, node_of, next_of, state)
+        if c < 0:
             break
-        f, c, size = heap_pop(hf, hi, size)
         i = c // ncols
         j = c - i * ncols
         if done[i, j]:
-            continue
+            continue  # a stale entry: the cell was final from an earlier, cheaper one
         done[i, j] = True
+        f = cost[i, j]
         for n in range(8):
             a = i + di[n]
             b = j + dj[n]
@@ -140,10 +143,11 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
             t = _edge_time_s(model, dz, run, min(vmax, ground[k, 1]), p_drive, p_mg,
                              ground[k, 0], p_drag, max_climb_tan, p_mass)
             nf = f + t
-            if nf < cost[a, b]:
+            if nf < cost[a, b] and nf < MAX_COST_S:
                 cost[a, b] = nf
-                size = heap_push(hf, hi, size, nf, a * ncols + b)
-    return size
+                heads = bucket_push(heads, node_of, next_of, state, inv_width, nf,
+                                    a * ncols + b)
+    return heads
 
 
 def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, float],
@@ -202,15 +206,23 @@ def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
     cost = np.full((rows, cols), np.inf)
     cost[gi, gj] = 0.0
     done = np.zeros((rows, cols), dtype=np.bool_)
-    hf, hi = start_heap(rows * cols, gi * cols + gj)
-    args = (elevation_m, passable, res, model,
-            max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s), vehicle.drive_force_n,
+    vmax = max(vehicle.max_speed_m_s, vehicle.max_reverse_speed_m_s)
+    # Buckets a little narrower than the cheapest step (an orthogonal one at v_max: no model
+    # drives a step faster), so that rounding cannot put a cell in its predecessor's bucket.
+    queue = BucketQueue(rows * cols, 0.999 * res / vmax, gi * cols + gj)
+    args = (elevation_m, passable, res, model, vmax, vehicle.drive_force_n,
             vehicle.mass_kg * vehicle.gravity_m_s2, np.ascontiguousarray(ground, np.float64),
             vehicle.drag_kg_per_m, climb_tan, vehicle.mass_kg,
             vehicle.as_array() if walls_p is None else walls_p, walls_p is not None,
             np.zeros((1, 1), np.uint8) if walls_check is None else walls_check, DI, DJ,
-            cost, done, hf, hi)
-    drain(lambda size: _dijkstra_batch(*args, size, POPS_PER_BATCH), 1, should_stop)
+            cost, done, 1.0 / queue.width_s)
+
+    def batch(_pending: int) -> int:
+        queue.heads = _dijkstra_batch(*args, queue.heads, queue.node_of, queue.next_of,
+                                      queue.state, POPS_PER_BATCH)
+        return queue.pending
+
+    drain(batch, queue.pending, should_stop)
     return cost
 
 

@@ -55,6 +55,8 @@ class TerrainMap:
                                          compare=False)
     _gradient_bounds: dict = field(default_factory=dict, init=False, repr=False,
                                    compare=False)
+    _gradient_patch: list[np.ndarray] = field(default_factory=list, init=False, repr=False,
+                                              compare=False)
     _ground: list[np.ndarray] = field(default_factory=list, init=False, repr=False,
                                       compare=False)
 
@@ -295,22 +297,33 @@ class TerrainMap:
             if min(z.shape) < 2:
                 bound = np.zeros(z.shape, dtype=np.float32)
             else:
-                dx = np.abs(np.diff(z, axis=1)) / res  # (n, m-1)
-                dy = np.abs(np.diff(z, axis=0)) / res  # (n-1, m)
-                gx = np.maximum(dx[:-1], dx[1:])  # (n-1, m-1) per patch
-                gy = np.maximum(dy[:, :-1], dy[:, 1:])
-                patch = np.hypot(gx, gy)
                 # padded[i, j] is patch (i-1, j-1): cell (i, j) touches padded[i..i+1, j..j+1],
                 # and a point within the radius the rows i-half .. i+half+1; the odd window
                 # i-half-1 .. i+half+1 covers them (one patch more than needed).
-                padded = np.pad(patch, 1, mode="edge")
                 half = int(np.ceil(radius_m / res)) + 1
-                bound = ndimage.maximum_filter(padded, size=2 * half + 3, mode="nearest")
-                bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]],
-                                             dtype=np.float32)
+                bound = ndimage.maximum_filter(self._patch_gradient_bound(), size=2 * half + 3,
+                                               mode="nearest")
+                bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]])
             bound.setflags(write=False)
             self._gradient_bounds[key] = bound
         return self._gradient_bounds[key]
+
+    def _patch_gradient_bound(self) -> np.ndarray:
+        """The bound on |∇z| per patch between four cell centres, padded by one patch on
+        each side (edge values), ``float32``: computed once per map for every radius of
+        :meth:`max_gradient_within`. (Rounding to float32 before the maximum filter gives
+        the same bound as after it: rounding is monotone.)"""
+        if not self._gradient_patch:
+            z = self.elevation_m
+            res = self.resolution_m
+            dx = np.abs(np.diff(z, axis=1)) / res  # (n, m-1)
+            dy = np.abs(np.diff(z, axis=0)) / res  # (n-1, m)
+            gx = np.maximum(dx[:-1], dx[1:])  # (n-1, m-1) per patch
+            gy = np.maximum(dy[:, :-1], dy[:, 1:])
+            patch = np.pad(np.hypot(gx, gy).astype(np.float32), 1, mode="edge")
+            patch.setflags(write=False)
+            self._gradient_patch.append(patch)
+        return self._gradient_patch[0]
 
     def grids(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """``(elevation_m, obstacle, valid, resolution_m)``: the plain arrays kernels take.
