@@ -1,5 +1,5 @@
-"""Hierarchical planning (issue 14): the coarse grid, the coarse route, and a corridor that
-widens until it holds the route."""
+"""Hierarchical planning (issue 14): the coarse grid, the band of near-fastest coarse routes,
+and a corridor round it that widens until it holds the route."""
 
 from __future__ import annotations
 
@@ -50,22 +50,57 @@ def _walled_map(gap_m: float) -> tuple[TerrainMap, tuple[float, float, float], t
     return terrain, (20.5, 60.5, 0.0), (140.5, 60.5)
 
 
-def test_coarse_route_goes_through_a_gap_the_fine_grid_has():
+def test_the_coarse_band_goes_through_a_gap_the_fine_grid_has():
     terrain, start, goal = _walled_map(gap_m=1.0)
-    found = corridor.coarse_route(terrain, VehicleParams(), start[:2], goal, cell_m=4.0)
+    found = corridor.coarse_route_times(terrain, VehicleParams(), start[:2], goal, cell_m=4.0)
     assert found is not None
-    route, factor = found
+    through_s, best_s, factor = found
     assert factor == 4
+    band = through_s <= 1.02 * best_s
     # Straight through: a 1 m gap leaves 3 of 4 cells of its coarse block free.
-    assert max(abs(i + factor / 2 - 60.5) for i, _ in route) < 8.0
-    mask = corridor.corridor_mask(terrain, route, factor, 8.0, (start[:2], goal))
+    rows = np.nonzero(band.any(axis=1))[0] * factor + factor / 2
+    assert np.abs(rows - 60.5).max() < 8.0
+    mask = corridor.corridor_mask(terrain, band, factor, 8.0, (start[:2], goal))
     assert mask[60, 20] and mask[60, 140] and not mask[100, 80]
+
+
+def test_the_band_holds_the_routes_within_its_margin():
+    """Flat ground, a wall across with a 5 m gap in the middle and open ends: the straight
+    way through the gap is the fastest, the ways round the ends are about 21 % longer in a
+    straight line (a little more on the 8-connected grid). ``through_s`` at a block is the
+    fastest route through it, between the straight legs' time at v_max and 10 % above; a
+    5 % band holds the gap and not the ends, a 40 % band holds the ends too."""
+    rows, cols = 120, 200
+    obstacle = np.zeros((rows, cols), bool)
+    obstacle[8:112, 100] = True
+    obstacle[58:63, 100] = False
+    terrain = TerrainMap(np.zeros((rows, cols)), obstacle, np.ones((rows, cols), bool), 1.0)
+    start, goal = (20.5, 60.5), (180.5, 60.5)
+    vehicle = VehicleParams()
+    through_s, best_s, factor = corridor.coarse_route_times(terrain, vehicle, start, goal, 4.0)
+    # The steady full-torque speed on flat ground (drive force against rolling resistance
+    # and drag), capped at v_max: the coarse grid's speed there.
+    rolling_n = vehicle.mass_kg * vehicle.gravity_m_s2 * vehicle.rolling_resistance_m \
+        / vehicle.wheel_radius_m
+    vmax = min(vehicle.max_speed_m_s,
+               math.sqrt((vehicle.drive_force_n - rolling_n) / vehicle.drag_kg_per_m))
+    assert best_s == pytest.approx(160.0 / vmax, rel=0.02)
+    north_end = (100.0, 116.0)
+    legs_s = (math.dist(start, north_end) + math.dist(north_end, goal)) / vmax
+    at_end = through_s[int(north_end[1]) // factor, int(north_end[0]) // factor]
+    assert legs_s * 0.98 <= at_end <= 1.1 * legs_s
+    gap = (int(60.5) // factor, int(100.5) // factor)
+    end = (int(north_end[1]) // factor, int(north_end[0]) // factor)
+    band5 = through_s <= 1.05 * best_s
+    band40 = through_s <= 1.4 * best_s
+    assert band5[gap] and not band5[end]
+    assert band40[gap] and band40[end]
 
 
 def test_a_corridor_that_holds_no_route_widens_until_it_does():
     # The 1 m gap lets the reference point through but not the 1.4 m-wide body: the search
-    # exhausts the straight corridor, and finds the way round the wall's north end once the
-    # corridor is wide enough to hold it (its half width reaches 64 m: y up to 124 m).
+    # exhausts the straight corridor, and finds the way round the wall's north end (35 %
+    # longer than through the gap) once the corridor is wide enough to hold it.
     terrain, start, goal = _walled_map(gap_m=1.0)
     problem = TerrainProblem(terrain, VehicleParams(), start, goal)
     result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=0,
@@ -73,7 +108,9 @@ def test_a_corridor_that_holds_no_route_widens_until_it_does():
                                      "corridor_cell_m": 4.0, "anytime": False})
     assert result.status == "exact", result.reason
     assert result.stats["corridor_widened"] >= 1
-    assert result.stats["corridor_half_width_m"] >= 64.0 - 1e-9
+    # (a corridor that would cover the whole map is the whole map: None)
+    width = result.stats["corridor_half_width_m"]
+    assert width is None or width >= 64.0 - 1e-9
     # Independently of the planner's own checks: the re-simulated path passes the wall's
     # line (x = 80 m) only north of its end (y > 110 m), never through the gap.
     x, y = np.asarray(result.x), np.asarray(result.y)
@@ -90,8 +127,12 @@ def test_the_corridor_is_off_on_small_maps_and_when_its_width_is_zero():
     assert regions == [(None, None)]
     regions = list(corridor.corridors(terrain, vehicle, start[:2], goal, 0.0, 8.0, 0))
     assert regions == [(None, None)]
-    widths = [w for w, _ in corridor.corridors(terrain, vehicle, start[:2], goal, 16.0, 4.0, 0)]
-    assert widths == [16.0, 32.0, 64.0, 128.0, None]
+    regions = list(corridor.corridors(terrain, vehicle, start[:2], goal, 16.0, 4.0, 0))
+    widths = [w for w, _ in regions]
+    # Doubling until a corridor would cover the map (here at 64 m), then the whole map.
+    assert widths == [16.0, 32.0, None]
+    assert all(not mask.all() for _, mask in regions[:-1])
+    assert regions[0][1].sum() < regions[1][1].sum()
 
 
 def test_a_wide_gap_is_planned_inside_the_first_corridor():

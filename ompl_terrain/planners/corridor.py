@@ -1,19 +1,20 @@
-"""A coarse route on a downsampled grid, and the corridor around it that the Hybrid-A* searches.
+"""The band of near-fastest coarse routes on a downsampled grid, and the corridor around it
+that the Hybrid-A* searches.
 
 On a large map the guidance grid is the first path's largest cost: a Dijkstra over every cell
-of the map (0.45 s per million cells), most of them nowhere near the route. The hierarchical
+of the map (0.35 s per million cells), most of them nowhere near the route. The hierarchical
 step here plans first on a coarse grid (``cell_m`` cells: 1/64 of the cells at 8 m on a 1 m
-map) with the steady-state guidance's edge times (:mod:`ompl_terrain.planners.heuristics`),
-follows that grid's cost downhill from the start to the goal, and widens the route by
-``half_width_m`` on each side. The planner then builds its guidance grids only over that
-corridor and prunes every state outside it (an infinite heuristic), so the grid's work and
-the search's both scale with the route's length instead of the map's area.
+map) with the steady-state guidance's edge times (:mod:`ompl_terrain.planners.heuristics`):
+two searches, from the goal and from the start, give each block the time of the fastest
+coarse route through it, and the band is every block within ``margin`` of the fastest (the
+"ellipse" of near-optimal routes), widened by ``half_width_m`` on each side. The planner then
+builds its guidance grids only over that corridor and prunes every state outside it (an
+infinite heuristic), so the grid's work and the search's both shrink with the band.
 
 The corridor is a restriction, never a claim: the search still checks every motion over the
 full-resolution map. When the corridor holds no route (its grid does not reach the start, or
 the search exhausts it), :class:`~ompl_terrain.planners.hybrid_astar.HybridAStar` widens it
-(doubling its half width) and finally searches the whole map.
-"""
+(doubling its margin and half width) and finally searches the whole map."""
 
 from __future__ import annotations
 
@@ -23,7 +24,6 @@ from collections.abc import Iterator
 import numpy as np
 from scipy import ndimage
 
-from ompl_terrain.planners.grid_search import DI, DJ
 from ompl_terrain.planners.heuristics import EDGE_STEADY_SPEED, grid_costs, ground_table
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
@@ -65,12 +65,22 @@ def _block_majority(codes: np.ndarray, factor: int) -> np.ndarray:
     return counts.argmax(axis=0).astype(np.uint8)
 
 
-def coarse_route(terrain: TerrainMap, vehicle: VehicleParams, start_xy: tuple[float, float],
-                 goal_xy: tuple[float, float], cell_m: float = 8.0
-                 ) -> tuple[list[tuple[int, int]], int] | None:
-    """The coarse route from the start to the goal, as fine-grid ``(row, col)`` block corners
-    with the block size: ``(cells, factor)``. None when the coarse grid finds no route (the
-    caller then searches the whole map)."""
+def coarse_route_times(terrain: TerrainMap, vehicle: VehicleParams,
+                       start_xy: tuple[float, float], goal_xy: tuple[float, float],
+                       cell_m: float = 8.0) -> tuple[np.ndarray, float, int] | None:
+    """``(through_s, best_s, factor)`` on the coarse grid of ``factor`` x ``factor`` blocks:
+    per block c, the time T(start -> c) + T(c -> goal) (s) of the fastest coarse route from
+    the start to the goal through it, and the fastest route's time T*. None when the coarse
+    grid finds no route (the caller then searches the whole map). The blocks with
+    ``through_s <= (1 + margin) best_s`` are the band of routes within ``margin`` of the
+    coarse optimum.
+
+    A band, not one route: the coarse grid averages the heights of a block and knows none
+    of the fine tilt walls, so its best route is often not the fine one (on the 1 km
+    ``slovenia_hill`` it takes another valley, 12 % slower for the vehicle); a band keeps
+    every route near it. T(c -> goal) is the steady-state guidance's backward search;
+    T(start -> c), the same search from the start over the mirrored heights (a step's rise
+    on -z, driven backwards, is its rise on z driven forwards)."""
     res = terrain.resolution_m
     factor = max(1, int(round(cell_m / res)))
     elevation, passable = coarse_grid(terrain, factor)
@@ -82,42 +92,27 @@ def coarse_route(terrain: TerrainMap, vehicle: VehicleParams, start_xy: tuple[fl
     if terrain.surfaces is not None:
         # Each block drives as the class most of its cells hold.
         codes = np.where(passable, _block_majority(terrain.surfaces.codes, factor) + 1, 0)
-    cost = grid_costs(elevation, codes, res * factor, vehicle, gi, gj, EDGE_STEADY_SPEED,
-                      ground=ground_table(vehicle, terrain))
-    if not math.isfinite(cost[si, sj]):
+    ground = ground_table(vehicle, terrain)
+    to_goal = grid_costs(elevation, codes, res * factor, vehicle, gi, gj, EDGE_STEADY_SPEED,
+                         ground=ground)
+    best_s = to_goal[si, sj]
+    if not math.isfinite(best_s):
         return None
-    # Down the cost from the start: every settled cell but the goal has a neighbour of lower
-    # cost (its Dijkstra parent), so the walk ends at the goal in at most rows * cols steps.
-    route = [(si, sj)]
-    i, j = si, sj
-    while (i, j) != (gi, gj):
-        best, nxt = cost[i, j], None
-        for di, dj in zip(DI, DJ, strict=True):
-            a, b = i + int(di), j + int(dj)
-            if 0 <= a < rows and 0 <= b < cols and cost[a, b] < best:
-                best, nxt = cost[a, b], (a, b)
-        if nxt is None:  # (a plateau of equal costs cannot occur with positive edge times)
-            return None
-        i, j = nxt
-        route.append(nxt)
-    return [(a * factor, b * factor) for a, b in route], factor
+    from_start = grid_costs(np.ascontiguousarray(-elevation), codes, res * factor, vehicle,
+                            si, sj, EDGE_STEADY_SPEED, ground=ground)
+    return to_goal + from_start, float(best_s), factor
 
 
-def corridor_mask(terrain: TerrainMap, route: list[tuple[int, int]], factor: int,
+def corridor_mask(terrain: TerrainMap, blocks: np.ndarray, factor: int,
                   half_width_m: float, points_xy: tuple[tuple[float, float], ...] = ()
                   ) -> np.ndarray:
     """Boolean mask over ``terrain``'s cells within about ``half_width_m`` of the coarse
-    ``route`` (whole coarse blocks, so up to one block wider), plus the cells of
-    ``points_xy`` (the start and goal)."""
+    ``blocks`` (a boolean grid of ``factor`` x ``factor`` blocks; whole blocks, so up to one
+    block wider), plus the cells of ``points_xy`` (the start and goal)."""
     rows, cols = terrain.shape
-    r, c = -(-rows // factor), -(-cols // factor)
-    on_route = np.zeros((r, c), bool)
-    for i, j in route:
-        on_route[i // factor, j // factor] = True
     radius = max(1, int(math.ceil(half_width_m / (terrain.resolution_m * factor))))
-    yy, xx = np.mgrid[-radius:radius + 1, -radius:radius + 1]
-    disk = xx * xx + yy * yy <= radius * radius
-    wide = ndimage.binary_dilation(on_route, structure=disk)
+    # Every block within ``radius`` blocks of a marked one (a disc's dilation, by distance).
+    wide = ndimage.distance_transform_edt(~blocks) <= radius
     mask = np.repeat(np.repeat(wide, factor, axis=0), factor, axis=1)[:rows, :cols]
     mask = np.ascontiguousarray(mask)
     for x, y in points_xy:
@@ -134,20 +129,28 @@ def _clamped_cell(terrain: TerrainMap, xy: tuple[float, float], factor: int, row
 
 def corridors(terrain: TerrainMap, vehicle: VehicleParams, start_xy: tuple[float, float],
               goal_xy: tuple[float, float], half_width_m: float, cell_m: float,
-              min_map_cells: int) -> Iterator[tuple[float | None, np.ndarray | None]]:
-    """The regions to search in turn, ``(half_width_m, mask)``: corridors around the coarse
-    route of half widths ``half_width_m``, 2x that, 4x that, ... while narrower than the map,
-    then ``(None, None)``, the whole map. Only ``(None, None)`` when corridors are off
-    (``half_width_m`` 0), the map has fewer than ``min_map_cells`` cells, or the coarse grid
-    finds no route."""
+              min_map_cells: int, margin: float = 0.02
+              ) -> Iterator[tuple[float | None, np.ndarray | None]]:
+    """The regions to search in turn, ``(half_width_m, mask)``: the coarse band of routes
+    within ``margin`` of the coarse optimum (:func:`coarse_route_times`) widened by
+    ``half_width_m``, then with the margin and the width doubled, again and again while the
+    width is narrower than the map, then ``(None, None)``, the whole map. Only
+    ``(None, None)`` when corridors are off (``half_width_m`` 0), the map has fewer than
+    ``min_map_cells`` cells, or the coarse grid finds no route."""
     rows, cols = terrain.shape
+    found = None
     if half_width_m > 0 and rows * cols >= min_map_cells:
-        found = coarse_route(terrain, vehicle, start_xy, goal_xy, cell_m)
-        if found is not None:
-            route, factor = found
-            span_m = max(rows, cols) * terrain.resolution_m
-            width = half_width_m
-            while width < span_m:
-                yield width, corridor_mask(terrain, route, factor, width, (start_xy, goal_xy))
-                width *= 2.0
+        found = coarse_route_times(terrain, vehicle, start_xy, goal_xy, cell_m)
+    if found is not None:
+        through_s, best_s, factor = found
+        span_m = max(rows, cols) * terrain.resolution_m
+        width, share = half_width_m, margin
+        while width < span_m:
+            # (the start's and goal's blocks are in every band: through_s there is T*)
+            band = through_s <= (1.0 + share) * best_s
+            mask = corridor_mask(terrain, band, factor, width, (start_xy, goal_xy))
+            if mask.all():
+                break
+            yield width, mask
+            width, share = 2.0 * width, 2.0 * share
     yield None, None

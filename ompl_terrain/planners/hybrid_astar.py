@@ -88,7 +88,6 @@ class HybridAStar(ob.Planner):
         ``{"elapsed_s", "cpu_s", "travel_time_s", "heuristic", "weight"}`` (wall and process
         CPU seconds since ``solve`` began), travel times decreasing."""
         self._cpu0 = 0.0
-        self._region: Any = None  # the corridor the first path was found in (None: all)
         self._expanded_done = 0  # nodes expanded by this solve's finished searches
         self._running: HybridAStarSearch | None = None  # the search under way, if any
 
@@ -128,7 +127,7 @@ class HybridAStar(ob.Planner):
         segments, status, grid_s, corridor_s, widened = None, "exhausted", 0.0, 0.0, 0
         regions = corridors(problem.terrain, problem.vehicle, (sx, sy), problem.goal[:2],
                             config.corridor_half_width_m, config.corridor_cell_m,
-                            config.corridor_min_map_cells)
+                            config.corridor_min_map_cells, config.corridor_margin)
         while True:
             t = time.perf_counter()
             half_width_m, region = next(regions)
@@ -158,7 +157,6 @@ class HybridAStar(ob.Planner):
                 widened += 1  # no path inside this corridor: a wider one
                 continue
             break
-        self._region = region
         if segments is not None and config.anytime:
             segments = self._improve(segments, t0, ptc)
         if segments is not None:
@@ -192,8 +190,9 @@ class HybridAStar(ob.Planner):
                  ptc: ob.PlannerTerminationCondition) -> list[Segment]:
         """Anytime mode: re-search with ``anytime_heuristic`` at each of ``anytime_weights``
         while time remains, each search capped at ``anytime_memory_mb``; keep the fastest path
-        (ARA*-style restarts, no tree reuse). Each solution's ``elapsed_s`` counts from
-        ``t_start``, the start of ``solve``."""
+        (ARA*-style restarts, no tree reuse), over the whole map whatever corridor the first
+        path came from. Each solution's ``elapsed_s`` counts from ``t_start``, the start of
+        ``solve``."""
         problem = self._problem
         config = self.config
         best = segments
@@ -220,7 +219,10 @@ class HybridAStar(ob.Planner):
             grid, hit = cached_heuristic_grid(
                 config.anytime_heuristic, problem.terrain, problem.vehicle, problem.goal[:2],
                 problem.goal_tolerance_m, config.guidance_scale,
-                should_stop=lambda: bool(ptc()), region=self._region)
+                # Over the whole map, not the first path's corridor: the corridor's coarse
+                # band can miss the best route (the 50 N·m climb of slovenia_hill: its
+                # switchbacks; 516 s in the band against 346 s over the map).
+                should_stop=lambda: bool(ptc()), region=None)
             first_stats["anytime_heuristic_cache_hit"] = hit
         except HeuristicInterrupted as exc:
             grid = None  # no time or memory left to improve: the first path stands

@@ -93,17 +93,22 @@ class SearchConfig:
     """Memory cap of each improvement search's node arrays (MB): one that reaches it stops,
     and the best path so far stands. (The first search has no cap: it is the answer.)"""
     corridor_half_width_m: float = 64.0
-    """Hierarchical planning on large maps (:mod:`ompl_terrain.planners.corridor`): a coarse
-    route on a ``corridor_cell_m`` grid, widened by this much on each side (m), bounds the
-    guidance grids and the search; when it holds no path it is widened 2x at a time, then
-    the whole map is searched. 0 searches the whole map at once."""
+    """Hierarchical planning on large maps (:mod:`ompl_terrain.planners.corridor`): the band
+    of coarse routes within ``corridor_margin`` of the fastest on a ``corridor_cell_m`` grid,
+    widened by this much on each side (m), bounds the first path's guidance grid and search;
+    when it holds no path, margin and width are doubled, then the whole map is searched. The
+    anytime improvements search the whole map. 0 searches the whole map at once."""
     corridor_cell_m: float = 8.0
-    """Cell size of the coarse grid the corridor's route is planned on (m)."""
-    corridor_min_map_cells: int = 16_000_000
-    """Maps with fewer cells than this are searched whole. Measured corner to corner
-    (``tests/benchmarks/bench_scale.py``): on a 5 km map (25 M cells) the corridor brings the
-    first path from 23 s to 9 s for 0.2 % more travel time; on 1 km and 2 km maps, where the
-    whole map's grid takes 0.45 s and 2 s, the narrower search costs more than it saves."""
+    """Cell size of the coarse grid the corridor's routes are planned on (m)."""
+    corridor_margin: float = 0.02
+    """The corridor's band holds every coarse route at most this fraction slower than the
+    coarse grid's fastest (doubled with the half width at each widening)."""
+    corridor_min_map_cells: int = 250_000
+    """Maps with fewer cells than this are searched whole. Measured corner to corner on
+    ``slovenia_hill`` (``tests/benchmarks/bench_scale.py``, first path's CPU, whole map ->
+    corridor): 500 m crop 0.19 -> 0.15 s, 1 km 0.74-0.81 -> 0.52-0.57 s, 2 km tiled 3.2 ->
+    2.4 s, 5 km tiled 8.0 s, the same travel times; on the bundled 300 m maps the grid is a
+    few hundredths of a second and the corridor would save nothing."""
     fallback_integrated: bool = True
     """With ``dynamics="paper"``: when the path found does not replay over the real terrain,
     search again with ``"integrated"`` in the time that is left."""
@@ -149,6 +154,7 @@ class SearchConfig:
             ("anytime_memory_mb", self.anytime_memory_mb > 0, "> 0"),
             ("corridor_half_width_m", self.corridor_half_width_m >= 0, ">= 0"),
             ("corridor_cell_m", self.corridor_cell_m > 0, "> 0"),
+            ("corridor_margin", self.corridor_margin >= 0, ">= 0"),
             ("corridor_min_map_cells", self.corridor_min_map_cells >= 0
              and int(self.corridor_min_map_cells) == self.corridor_min_map_cells,
              "an integer >= 0"),

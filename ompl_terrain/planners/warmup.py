@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ompl_terrain.planners.corridor import coarse_route
+from ompl_terrain.planners.corridor import coarse_route_times
 from ompl_terrain.planners.heuristics import build_heuristic_grid
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, retime
 from ompl_terrain.terrain.map import TerrainMap
@@ -60,8 +60,8 @@ def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
             retime(terrain, vehicle, start, outcome, REPLAY_STEP_S)
             retime(terrain, vehicle, start, outcome, math.inf)
         outcomes.append(outcome.status)
-    # The corridor's coarse route (used on large maps only).
-    coarse_route(terrain, vehicle, start[:2], goal[:2], config.corridor_cell_m)
+    # The corridor's coarse routes (used on large maps only).
+    coarse_route_times(terrain, vehicle, start[:2], goal[:2], config.corridor_cell_m)
     # Kernels a path on this map may not reach (a stop is certain here; braking for an arc's
     # speed cap is not): compile them directly.
     elev, obst, valid, res = terrain.grids()
