@@ -209,6 +209,32 @@ def test_the_tracker_fails_loudly_on_an_infeasible_trajectory():
     assert report.x.max() < 40.0
 
 
+def test_the_tracker_keeps_the_momentum_of_a_full_torque_climb():
+    """The 43 N·m hill: the vehicle climbs at full torque all the way (every profile point is
+    bound by the drive) and crosses the steep stretches on momentum. A tracker that eases
+    off where it runs a little above the profile (its speed controller braking towards a
+    profile that falls on the climb) stalled at t = 332 s; it must drive at full torque
+    there, reach the goal, and never run more than 0.25 m/s below the profile."""
+    scenario = ot.load_scenario("hill-torque-sweep")
+    case = scenario.case("low-torque")
+    problem = scenario.problem(case)
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
+                     planner_params={"heuristic": "terrain", "anytime": False})
+    assert result.status == "exact", result.reason
+    traj = result.trajectory
+    assert traj.passed, traj.reason or traj.tracking.reason
+    tr = traj.tracking
+    gx, gy = problem.goal[:2]
+    assert math.hypot(tr.x[-1] - gx, tr.y[-1] - gy) <= problem.goal_tolerance_m + 1e-9
+    for piece in traj.pieces:
+        drive = piece.limited_by == 2  # LIMITS[2]: "drive"
+        for x, y, v in zip(tr.x, tr.y, tr.v, strict=True):
+            d = np.hypot(piece.xy[:, 0] - x, piece.xy[:, 1] - y)
+            k = int(d.argmin())
+            if d[k] < 0.5 and drive[k]:
+                assert abs(v) >= piece.speed_m_s[k] - 0.25, (x, y, v, piece.speed_m_s[k])
+
+
 @pytest.fixture(scope="module")
 def quarry_result():
     scenario = ot.load_scenario("quarry-floor-to-rim")

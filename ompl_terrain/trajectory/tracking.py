@@ -4,8 +4,10 @@ Steering is pure pursuit (Coulter, "Implementation of the pure pursuit path trac
 algorithm", CMU-RI-TR-92-01, 1992) on the piece being driven, with a lookahead that grows
 with speed; in reverse the same geometry is applied to the direction of travel. Speed is the
 profile's, held by the model's feed-forward force (mass times the profile's acceleration,
-plus rolling resistance, gravity on the slope and drag) and a proportional correction; at a
-cusp the tracker brakes to rest on it, then drives the next piece. Every step goes through
+plus rolling resistance, gravity on the slope and drag) and a proportional correction; where
+the profile is the drive's own (full torque, carrying momentum into a climb) the tracker
+drives at full torque and does not brake; at a cusp it brakes to rest on it, then drives
+the next piece. Every step goes through
 :func:`ompl_terrain.vehicle.dynamics.propagate`, the one simulator, with the map, the
 envelope and the body, so an obstacle, an envelope breach or a stall ends the drive with the
 simulator's reason. The loop is compiled (numba), like every hot loop here.
@@ -20,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from ompl_terrain.trajectory.geometry import steering_for_curvature
+from ompl_terrain.trajectory.speed_profile import LIMITS
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.params import P_WHEEL_RADIUS
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
@@ -31,6 +34,7 @@ _LOST_M = 3.0  # a cross-track error beyond this ends the drive
 _WINDOW = 40  # points searched ahead for the nearest one (monotone progress)
 
 REACHED, SIMULATOR_STOPPED, LOST, TIMED_OUT = 0, 1, 2, 3
+DRIVE_LIMIT = LIMITS.index("drive")
 
 # Indices of the controller's settings vector.
 (K_DT, K_LOOK_MIN, K_LOOK_S, K_GAIN, K_T_MAX, K_DRIVE_N, K_BRAKE_N, K_MASS, K_G, K_DRAG,
@@ -86,9 +90,14 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
     xy = np.ascontiguousarray(np.concatenate([pc.xy for pc in pieces]), dtype=np.float64)
     directions = np.array([pc.direction for pc in pieces], dtype=np.int64)
     out = np.empty((int(t_max / dt_s) + 3, 6))
+    # Where the profile is the drive's own (full torque: LIMITS index 2), the tracker drives
+    # at full torque too.
+    full_drive = np.ascontiguousarray(
+        np.concatenate([np.asarray(pc.limited_by) == DRIVE_LIMIT for pc in pieces]),
+        dtype=np.bool_)
     code, status, n, arrival = _drive(
         elevation, obstacle, valid, res, kernel_params(vehicle, terrain), xy, cat("s_m"),
-        cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), offsets, directions,
+        cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), full_drive, offsets, directions,
         np.asarray(problem.start, dtype=np.float64), goal, ctrl, out)
     arr = out[:n]
     t_end, x_end, y_end = arr[-1, 0], arr[-1, 1], arr[-1, 2]
@@ -155,7 +164,8 @@ def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: floa
 @njit(cache=True)
 def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
            p: np.ndarray, xy: np.ndarray, s: np.ndarray, speed: np.ndarray, accel: np.ndarray,
-           tanp: np.ndarray, offsets: np.ndarray, directions: np.ndarray, start: np.ndarray,
+           tanp: np.ndarray, full_drive: np.ndarray, offsets: np.ndarray,
+           directions: np.ndarray, start: np.ndarray,
            goal: np.ndarray, ctrl: np.ndarray, out: np.ndarray
            ) -> tuple[int, int, int, float]:
     """The drive: rows ``(t, x, y, ψ, v, cross-track)`` into ``out``; returns
@@ -213,6 +223,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # Speed: the profile a little ahead (so a piece's start, at rest, asks to move).
         s_ref = s_here + max(abs(v) * dt, 0.05)
         v_ref = _interp(s, speed, lo, hi, idx, s_ref)
+        v_here = _interp(s, speed, lo, hi, idx, s_here)
         a_ref = _interp(s, accel, lo, hi, idx, s_ref)
         tan_t = _interp(s, tanp, lo, hi, idx, s_here)
         sec = math.sqrt(1.0 + tan_t * tan_t)
@@ -227,7 +238,19 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         u = force / ctrl[K_DRIVE_N] if force >= 0.0 else force / ctrl[K_BRAKE_N]
         u += ctrl[K_GAIN] * (v_ref - abs(v))
         u_hold = slope_force / ctrl[K_DRIVE_N]  # the drive that holds the speed (no drag)
-        if u_hold >= 1.0 and u < 1.0 and v_ref > 0.5 * abs(v):
+        # Braking distance to rest on this slope (brakes, plus gravity and rolling
+        # resistance uphill): braking later would overshoot the cusp, earlier stop short.
+        decel = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
+        stop_m = v * v / (2.0 * decel)
+        if full_drive[idx] and full_drive[idx + 1] and (last or remaining > stop_m + 0.5):
+            # The profile here is the full-torque drive (momentum into a climb): anything
+            # less arrives slower than planned, and on a climb the drive barely holds that
+            # is a stall short of the crest (the 43 N·m hill stalled so at t = 316 s). Above
+            # it, no brakes either: the climb takes the excess (the points where braking
+            # binds are the profile's "braking" ones). Not within half a metre of the braking
+            # distance to a cusp: the stop there is the cusp's own.
+            u = 1.0 if abs(v) <= v_here + 0.05 else max(u, 0.0)
+        elif u_hold >= 1.0 and u < 1.0 and v_ref > 0.5 * abs(v):
             # A climb steeper than the full drive holds (the plan crosses it on momentum, at
             # full torque): gravity slows the vehicle faster than any profile asks, so
             # braking for a small dip in the profile would stop it short of the crest or
@@ -237,10 +260,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             # Too little drive to keep rolling (it would stall under a drive command):
             # hold the speed if it is wanted, else brake for the slower one.
             u = u_hold + 0.05 if v_ref >= abs(v) else -0.2
-        # Braking distance to rest on this slope (brakes, plus gravity and rolling
-        # resistance uphill): braking later would overshoot the cusp, earlier stop short.
-        decel = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
-        at_cusp = not last and remaining <= v * v / (2.0 * decel) + 0.02
+        at_cusp = not last and remaining <= stop_m + 0.02
         if at_cusp and abs(v) > 0.0:
             # Brake to rest on the cusp, as the search stops: the simulator's own stop
             # (propagate would drive on in reverse once at rest under u = -1).
