@@ -169,6 +169,32 @@ def _arcs(segments: list[tuple[float, float]], step_m: float = 0.25) -> np.ndarr
     return np.array(pts)
 
 
+@pytest.mark.parametrize("run_up_m", [8.0, 20.0])
+def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m):
+    """A straight run-up at full torque into a quarter turn at κ = 0.45 1/m (a raw search
+    path's kink): the profile drops to the arc's cap within one or two 0.25 m points, less
+    than one 0.1 s control step. The tracker must brake ahead for it and keep its steering
+    within the side-force limit: it reaches the goal, and the lateral acceleration of its own
+    drive (v times the yaw rate, from its states) stays within the limit."""
+    terrain = plane(0.0, 120, 60)
+    xy = _arcs([(run_up_m, 0.0), (math.pi / 2 / 0.45, 0.45), (20.0, 0.0)])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    yaw, kappa = headings(xy, 1), curvatures(xy)
+    prof = speed_profile(xy, kappa, yaw, 1, terrain, V)
+    assert prof.feasible
+    piece = TrajectoryPiece(xy, s, 1, kappa, yaw, prof.speed_m_s, prof.accel_m_s2,
+                            prof.time_s, prof.tan_pitch, prof.cap_m_s, prof.limited_by,
+                            False, "")
+    problem = TerrainProblem(terrain, V, (float(xy[0, 0]), float(xy[0, 1]), 0.0),
+                             (float(xy[-1, 0]), float(xy[-1, 1])))
+    report = track([piece], problem)
+    assert report.reached_goal, report.reason
+    assert report.max_cross_track_m < 0.5
+    yaw_rate = np.diff(np.unwrap(report.yaw)) / np.diff(report.t)
+    v_mid = 0.5 * (report.v[1:] + report.v[:-1])
+    assert np.max(np.abs(v_mid * yaw_rate)) <= 1.02 * V.max_lateral_accel_m_s2()
+
+
 def test_a_piece_that_fails_only_at_its_tight_turns_is_smoothed_elsewhere():
     """S-bends at the steering's limit, then a turn at the limit into the piece's fixed end:
     every λ bends some turn past the limit, and the whole piece fell back to the search's

@@ -6,8 +6,11 @@ with speed; in reverse the same geometry is applied to the direction of travel. 
 profile's, held by the model's feed-forward force (mass times the profile's acceleration,
 plus rolling resistance, gravity on the slope and drag) and a proportional correction; where
 the profile is the drive's own (full torque, carrying momentum into a climb) the tracker
-drives at full torque and does not brake; at a cusp it brakes to rest on it, then drives
-the next piece. Every step goes through
+drives at full torque and does not brake; ahead of a capped point within braking reach (an
+arc's cap after a raw path's kink can come within one 0.25 m point) it brakes at 0.8 of the
+brakes' deceleration so as to arrive at the cap; its steering never asks for more curvature
+than the side-force limit allows at the speed it has; at a cusp it brakes to rest on it,
+then drives the next piece. Every step goes through
 :func:`ompl_terrain.vehicle.dynamics.propagate`, the one simulator, with the map, the
 envelope and the body, so an obstacle, an envelope breach or a stall ends the drive with the
 simulator's reason. The loop is compiled (numba), like every hot loop here.
@@ -24,7 +27,7 @@ from numba import njit
 from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.trajectory.speed_profile import LIMITS
 from ompl_terrain.vehicle import dynamics
-from ompl_terrain.vehicle.params import P_WHEEL_RADIUS
+from ompl_terrain.vehicle.params import P_A_LAT_MAX, P_WHEEL_RADIUS
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
@@ -32,6 +35,8 @@ _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches 
 _STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
 _WINDOW = 40  # points searched ahead for the nearest one (monotone progress)
+_SIDE_MARGIN = 0.9  # share of the side-force limit's curvature the steering may use
+_BRAKE_AHEAD = 0.8  # share of the brakes' deceleration planned for the caps ahead
 
 REACHED, SIMULATOR_STOPPED, LOST, TIMED_OUT = 0, 1, 2, 3
 DRIVE_LIMIT = LIMITS.index("drive")
@@ -218,6 +223,11 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         heading_error = math.atan2(py, px) - heading
         heading_error -= 2.0 * math.pi * math.floor((heading_error + math.pi) / (2.0 * math.pi))
         kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
+        # No tighter than the side-force limit allows at this speed (the arc's speed cap,
+        # inverted): wide of the path for a moment rather than a side-force breach.
+        if p[P_A_LAT_MAX] < math.inf and abs(v) > 0.1:
+            kappa_side = _SIDE_MARGIN * p[P_A_LAT_MAX] / (v * v)
+            kappa_travel = max(-kappa_side, min(kappa_side, kappa_travel))
         steer = steering_for_curvature(ctrl[K_WHEELBASE], ctrl[K_LR], kappa_travel * d)
         steer = max(-ctrl[K_DELTA_MAX], min(ctrl[K_DELTA_MAX], steer))
         # Speed: the profile a little ahead (so a piece's start, at rest, asks to move).
@@ -225,6 +235,24 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         v_ref = _interp(s, speed, lo, hi, idx, s_ref)
         v_here = _interp(s, speed, lo, hi, idx, s_here)
         a_ref = _interp(s, accel, lo, hi, idx, s_ref)
+        # Brake ahead for the caps within reach (the profile may drop to an arc's cap within
+        # one 0.25 m step, less than one control step of 0.1 s): the speed from which a
+        # braking of _BRAKE_AHEAD x the brakes' reaches each capped point ahead.
+        brake_ahead = _BRAKE_AHEAD * ctrl[K_BRAKE_DECEL]
+        reach_m = v * v / (2.0 * brake_ahead) + look
+        braking_ahead = False
+        ahead = idx + 1
+        while ahead < hi and s[ahead] <= s_here + reach_m:
+            if not full_drive[ahead]:
+                gap = max(s[ahead] - s_here, 0.05)
+                v_cap = speed[ahead]
+                allowed = math.sqrt(v_cap * v_cap + 2.0 * brake_ahead * gap)
+                if allowed < v_ref:
+                    v_ref = allowed
+                if abs(v) > allowed:
+                    braking_ahead = True
+                    a_ref = min(a_ref, -(v * v - v_cap * v_cap) / (2.0 * gap))
+            ahead += 1
         tan_t = _interp(s, tanp, lo, hi, idx, s_here)
         sec = math.sqrt(1.0 + tan_t * tan_t)
         # The rolling resistance of the ground under the vehicle (its surface class).
@@ -242,7 +270,8 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # resistance uphill): braking later would overshoot the cusp, earlier stop short.
         decel = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
         stop_m = v * v / (2.0 * decel)
-        if full_drive[idx] and full_drive[idx + 1] and (last or remaining > stop_m + 0.5):
+        if full_drive[idx] and full_drive[idx + 1] and not braking_ahead \
+                and (last or remaining > stop_m + 0.5):
             # The profile here is the full-torque drive (momentum into a climb): anything
             # less arrives slower than planned, and on a climb the drive barely holds that
             # is a stall short of the crest (the 43 N·m hill stalled so at t = 316 s). Above
