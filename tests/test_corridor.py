@@ -107,8 +107,9 @@ def test_a_corridor_that_holds_no_route_widens_until_it_does():
                      planner_params={"corridor_min_map_cells": 0, "corridor_half_width_m": 8.0,
                                      "corridor_cell_m": 4.0, "anytime": False})
     assert result.status == "exact", result.reason
-    assert result.stats["corridor_widened"] >= 1
-    # (a corridor that would cover the whole map is the whole map: None)
+    # Exhausted in the 8 m and 16 m corridors (the gap), then wide enough for the way round
+    # (a corridor that would cover the whole map is the whole map: None).
+    assert result.stats["corridor_widened"] >= 2
     width = result.stats["corridor_half_width_m"]
     assert width is None or width >= 64.0 - 1e-9
     # Independently of the planner's own checks: the re-simulated path passes the wall's

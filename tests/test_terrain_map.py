@@ -36,6 +36,17 @@ def test_plane_elevation_and_slopes_are_exact_inside_the_centres():
         assert m.max_slope_rad(x, y) == pytest.approx(math.atan(math.hypot(B, C)), abs=1e-12)
 
 
+def test_elevations_at_many_points_are_the_plane_and_the_single_lookups():
+    m = plane_map()
+    rng = np.random.default_rng(2)
+    xy = rng.uniform([1.0, 1.0], [19.0, 15.0], size=(200, 2))  # inside the centres
+    z = m.elevations_at(xy[:, 0], xy[:, 1])
+    np.testing.assert_allclose(z, A + B * xy[:, 0] + C * xy[:, 1], atol=1e-9)
+    outside = rng.uniform([-5.0, -5.0], [25.0, 21.0], size=(50, 2))  # clamped at the edges
+    np.testing.assert_array_equal(m.elevations_at(outside[:, 0], outside[:, 1]),
+                                  [m.elevation_at(x, y) for x, y in outside])
+
+
 def test_geometry_cells_and_frames():
     m = plane_map(rows=8, cols=10, res=2.0, origin_x_m=500.0, origin_y_m=1000.0)
     assert m.shape == (8, 10)

@@ -24,7 +24,7 @@ from ompl_terrain.trajectory.geometry import (
     split_pieces,
 )
 from ompl_terrain.trajectory.smoother import smooth_piece
-from ompl_terrain.trajectory.speed_profile import speed_profile
+from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
 from ompl_terrain.trajectory.tracking import track
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -169,15 +169,16 @@ def _arcs(segments: list[tuple[float, float]], step_m: float = 0.25) -> np.ndarr
     return np.array(pts)
 
 
-@pytest.mark.parametrize("run_up_m", [8.0, 20.0])
-def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m):
-    """A straight run-up at full torque into a quarter turn at κ = 0.45 1/m (a raw search
-    path's kink): the profile drops to the arc's cap within one or two 0.25 m points, less
-    than one 0.1 s control step. The tracker must brake ahead for it and keep its steering
-    within the side-force limit: it reaches the goal, and the lateral acceleration of its own
-    drive (v times the yaw rate, from its states) stays within the limit."""
+@pytest.mark.parametrize(("run_up_m", "kappa_per_m"), [(8.0, 0.45), (20.0, 0.45), (30.0, 0.5)])
+def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m, kappa_per_m):
+    """A straight run-up at full torque into a quarter turn (a raw search path's kink): the
+    profile drops to the arc's cap within one or two 0.25 m points, less than one 0.1 s
+    control step. The tracker must brake ahead for it and keep its steering within the
+    side-force limit: it reaches the goal within 0.3 m of the path, the lateral acceleration
+    of its own drive (v times the yaw rate, from its states) stays within the limit, and its
+    speed within 2 % of the caps of the points it passes."""
     terrain = plane(0.0, 120, 60)
-    xy = _arcs([(run_up_m, 0.0), (math.pi / 2 / 0.45, 0.45), (20.0, 0.0)])
+    xy = _arcs([(run_up_m, 0.0), (math.pi / 2 / kappa_per_m, kappa_per_m), (20.0, 0.0)])
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     yaw, kappa = headings(xy, 1), curvatures(xy)
     prof = speed_profile(xy, kappa, yaw, 1, terrain, V)
@@ -189,10 +190,13 @@ def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m):
                              (float(xy[-1, 0]), float(xy[-1, 1])))
     report = track([piece], problem)
     assert report.reached_goal, report.reason
-    assert report.max_cross_track_m < 0.5
+    assert report.max_cross_track_m < 0.3
     yaw_rate = np.diff(np.unwrap(report.yaw)) / np.diff(report.t)
     v_mid = 0.5 * (report.v[1:] + report.v[:-1])
     assert np.max(np.abs(v_mid * yaw_rate)) <= 1.02 * V.max_lateral_accel_m_s2()
+    nearest = [int(np.argmin(np.hypot(xy[:, 0] - x, xy[:, 1] - y)))
+               for x, y in zip(report.x, report.y, strict=True)]
+    assert np.all(np.abs(report.v) <= 1.02 * prof.cap_m_s[nearest])
 
 
 def test_a_piece_that_fails_only_at_its_tight_turns_is_smoothed_elsewhere():
@@ -253,7 +257,7 @@ def test_the_tracker_keeps_the_momentum_of_a_full_torque_climb():
     gx, gy = problem.goal[:2]
     assert math.hypot(tr.x[-1] - gx, tr.y[-1] - gy) <= problem.goal_tolerance_m + 1e-9
     for piece in traj.pieces:
-        drive = piece.limited_by == 2  # LIMITS[2]: "drive"
+        drive = piece.limited_by == LIMITS.index("drive")
         for x, y, v in zip(tr.x, tr.y, tr.v, strict=True):
             d = np.hypot(piece.xy[:, 0] - x, piece.xy[:, 1] - y)
             k = int(d.argmin())

@@ -15,8 +15,9 @@ Entries are a singly linked list per bucket in two ``int32`` pools (``node_of``,
 ``next_of``), 8 bytes per push. A cell improved twice is pushed twice (lazy deletion): the
 stale entry is skipped when popped because the cell is already final. The bucket array
 grows with the largest cost pushed, 4 bytes per bucket; the searches push no cost at or
-beyond ``MAX_COST_S`` (such cells stay unreached), which bounds that array whatever the map's
-speeds.
+beyond the queue's ``max_cost_s`` (such cells stay unreached): ``MAX_COST_S``, or less where
+that many buckets would take more than 16 bytes per cell (a fine map with fast ground), so
+the array stays within the pools' own size whatever the map's speeds.
 """
 
 from __future__ import annotations
@@ -35,6 +36,11 @@ MAX_COST_S = 1.0e6
 """Cost ceiling (s, 11.6 days of driving): the searches leave a cell that costs this much or
 more unreached (infinite), as the guidance grids' ``UNREACHABLE_GUIDANCE_S`` treats it."""
 
+BUCKETS_PER_CELL = 4
+"""At most this many buckets per cell (plus 1024): 16 bytes per cell, the pools' own size.
+With 0.2 s buckets (1 m cells, 5 m/s) a 1 km map's ceiling stays at 10⁶ s; a 200 x 200 map's
+is 3.2 x 10⁴ s, nine hours of driving."""
+
 
 class BucketQueue:
     """The queue's arrays: ``heads[k]`` the first entry of bucket k (-1: empty), the pools
@@ -50,6 +56,8 @@ class BucketQueue:
         if not width_s > 0.0:
             raise ValueError(f"bucket width must be > 0 s, got {width_s}")
         self.width_s = float(width_s)
+        self.max_cost_s = min(MAX_COST_S, (BUCKETS_PER_CELL * n_nodes + 1024) * self.width_s)
+        """Costs at or beyond this (s) are not pushed: the cell stays unreached."""
         self.heads = np.full(1024, -1, dtype=np.int32)
         self.node_of = np.empty(capacity, dtype=np.int32)
         self.next_of = np.empty(capacity, dtype=np.int32)
@@ -66,10 +74,11 @@ class BucketQueue:
 
 @njit(cache=True, inline="always")
 def bucket_push(heads: np.ndarray, node_of: np.ndarray, next_of: np.ndarray,
-                state: np.ndarray, inv_width: float, cost_s: float, node: int) -> np.ndarray:
-    """Queue ``node`` at ``cost_s`` (below ``MAX_COST_S``; never below the bucket being
-    scanned); returns ``heads``, reallocated when it had to grow."""
-    k = int(cost_s * inv_width)
+                state: np.ndarray, inv_width_per_s: float, cost_s: float, node: int
+                ) -> np.ndarray:
+    """Queue ``node`` at ``cost_s`` (below the queue's ``max_cost_s``; never below the
+    bucket being scanned); returns ``heads``, reallocated when it had to grow."""
+    k = int(cost_s * inv_width_per_s)
     if k < state[Q_BUCKET]:
         k = state[Q_BUCKET]  # (rounding at a bucket's edge: this bucket is still open)
     if k >= heads.size:

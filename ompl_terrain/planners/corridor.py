@@ -100,7 +100,12 @@ def coarse_route_times(terrain: TerrainMap, vehicle: VehicleParams,
         return None
     from_start = grid_costs(np.ascontiguousarray(-elevation), codes, res * factor, vehicle,
                             si, sj, EDGE_STEADY_SPEED, ground=ground)
-    return to_goal + from_start, float(best_s), factor
+    # With surface classes the search from the start times each step on the ground of the
+    # block it ends on (the backward search's convention: the block it starts from, seen
+    # the other way round), so the two fastest times differ by a few per cent; the larger
+    # keeps every block of both fastest routes in the band. (Equal without a layer.)
+    best_s = max(float(best_s), float(from_start[gi, gj]))
+    return to_goal + from_start, best_s, factor
 
 
 def corridor_mask(terrain: TerrainMap, blocks: np.ndarray, factor: int,
@@ -144,13 +149,14 @@ def corridors(terrain: TerrainMap, vehicle: VehicleParams, start_xy: tuple[float
     if found is not None:
         through_s, best_s, factor = found
         span_m = max(rows, cols) * terrain.resolution_m
-        width, share = half_width_m, margin
-        while width < span_m:
-            # (the start's and goal's blocks are in every band: through_s there is T*)
+        width_m, share = half_width_m, margin
+        while width_m < span_m:
+            # (the start's and goal's blocks are in every band: through_s there is at most
+            # best_s)
             band = through_s <= (1.0 + share) * best_s
-            mask = corridor_mask(terrain, band, factor, width, (start_xy, goal_xy))
+            mask = corridor_mask(terrain, band, factor, width_m, (start_xy, goal_xy))
             if mask.all():
                 break
-            yield width, mask
-            width, share = 2.0 * width, 2.0 * share
+            yield width_m, mask
+            width_m, share = 2.0 * width_m, 2.0 * share
     yield None, None

@@ -30,8 +30,9 @@ def _stop_if_asked(should_stop: Callable[[], bool] | None) -> None:
 
 def drain(batch: Callable[[int], int], size: int, should_stop: Callable[[], bool] | None
           ) -> None:
-    """Call ``batch(size) -> size`` until the heap is empty, checking ``should_stop`` in
-    between (OMPL's termination condition: the grid counts against the planner's limit)."""
+    """Call ``batch(size) -> size`` until the queue is empty (size 0), checking
+    ``should_stop`` in between (OMPL's termination condition: the grid counts against the
+    planner's limit)."""
     while size > 0:
         _stop_if_asked(should_stop)
         size = batch(size)

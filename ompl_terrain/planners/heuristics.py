@@ -44,7 +44,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from ompl_terrain.planners.bucket_queue import MAX_COST_S, BucketQueue, bucket_pop, bucket_push
+from ompl_terrain.planners.bucket_queue import BucketQueue, bucket_pop, bucket_push
 from ompl_terrain.planners.grid_search import (
     DI,
     DJ,
@@ -102,13 +102,14 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
                     vmax: float, p_drive: float, p_mg: float, ground: np.ndarray,
                     p_drag: float, max_climb_tan: float, p_mass: float, p: np.ndarray,
                     tilt_walls: bool, check: np.ndarray, di: np.ndarray, dj: np.ndarray,
-                    cost: np.ndarray, done: np.ndarray, inv_width: float, heads: np.ndarray,
-                    node_of: np.ndarray, next_of: np.ndarray, state: np.ndarray,
-                    max_pops: int) -> np.ndarray:
+                    cost: np.ndarray, done: np.ndarray, inv_width_per_s: float,
+                    max_cost_s: float, heads: np.ndarray, node_of: np.ndarray,
+                    next_of: np.ndarray, state: np.ndarray, max_pops: int) -> np.ndarray:
     """Up to ``max_pops`` steps of a backward Dijkstra, cost[c] = cheapest time from cell c
     to the goal cell; the state (``cost``, ``done``, the bucket queue ``heads``/``node_of``/
     ``next_of``/``state`` of :mod:`~ompl_terrain.planners.bucket_queue`, buckets
-    ``1 / inv_width`` s wide) is the caller's, so the search resumes where it stopped.
+    ``1 / inv_width_per_s`` s wide) is the caller's, so the search resumes where it stopped;
+    a cost of ``max_cost_s`` or more is not kept (the cell stays unreached).
     Returns ``heads`` (reallocated when the queue grew). ``passable[c]`` is 0 for a cell the
     search may not enter, else 1 + its surface class, whose row of ``ground`` is
     ``(c_rr, speed cap m/s)``: a step is timed on the ground of the cell it starts from.
@@ -143,9 +144,9 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
             t = _edge_time_s(model, dz, run, min(vmax, ground[k, 1]), p_drive, p_mg,
                              ground[k, 0], p_drag, max_climb_tan, p_mass)
             nf = f + t
-            if nf < cost[a, b] and nf < MAX_COST_S:
+            if nf < cost[a, b] and nf < max_cost_s:
                 cost[a, b] = nf
-                heads = bucket_push(heads, node_of, next_of, state, inv_width, nf,
+                heads = bucket_push(heads, node_of, next_of, state, inv_width_per_s, nf,
                                     a * ncols + b)
     return heads
 
@@ -180,9 +181,12 @@ def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
                walls_check: np.ndarray | None = None) -> np.ndarray:
     """Cheapest time (s) from every cell of a grid (``res`` m cells) to cell ``(gi, gj)``
     over ``passable`` cells, each 8-connected step timed by edge model ``model``
-    (``EDGE_*``): the backward Dijkstra every grid heuristic and the corridor's coarse route
-    run. ``passable`` is boolean, or ``uint8`` with the surface classes (0 impassable, else
-    1 + the row of ``ground``, :func:`ground_table`; None: the vehicle's own ground). The
+    (``EDGE_*``): the backward Dijkstra every grid heuristic and the corridor's coarse
+    searches run, on a bucket queue (:mod:`~ompl_terrain.planners.bucket_queue`; the same
+    costs as a heap), which leaves a cell costing its ``max_cost_s`` (10⁶ s, less on fine
+    maps) or more unreached (infinite). ``passable`` is boolean, or ``uint8`` with the
+    surface classes (0 impassable, else 1 + the row of ``ground``, :func:`ground_table`;
+    None: the vehicle's own ground). The
     admissible model takes the fastest class present everywhere (the least rolling
     resistance and no speed cap): a lower bound whatever a cell holds. ``walls_p`` (kernel
     parameters, :func:`~ompl_terrain.vehicle.surface.kernel_params`; None: no such walls)
@@ -215,7 +219,7 @@ def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
             vehicle.drag_kg_per_m, climb_tan, vehicle.mass_kg,
             vehicle.as_array() if walls_p is None else walls_p, walls_p is not None,
             np.zeros((1, 1), np.uint8) if walls_check is None else walls_check, DI, DJ,
-            cost, done, 1.0 / queue.width_s)
+            cost, done, 1.0 / queue.width_s, queue.max_cost_s)
 
     def batch(_pending: int) -> int:
         queue.heads = _dijkstra_batch(*args, queue.heads, queue.node_of, queue.next_of,

@@ -179,6 +179,13 @@ class TerrainMap:
         return float(queries.elevation_at(self.elevation_m, self.resolution_m,
                                           float(x_local), float(y_local)))
 
+    def elevations_at(self, x_local: np.ndarray, y_local: np.ndarray) -> np.ndarray:
+        """:meth:`elevation_at` (m) at each of the local points ``(x_local[k], y_local[k])``
+        (m), in one compiled loop."""
+        return queries.elevations_at(self.elevation_m, self.resolution_m,
+                                     np.ascontiguousarray(x_local, dtype=np.float64),
+                                     np.ascontiguousarray(y_local, dtype=np.float64))
+
     def gradient_at(self, x_local: float, y_local: float) -> tuple[float, float]:
         """Terrain gradient ``(dz/dx, dz/dy)`` (m/m) at a local point."""
         gx, gy = queries.gradient_at(self.elevation_m, self.resolution_m,

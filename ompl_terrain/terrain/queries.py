@@ -55,6 +55,16 @@ def elevation_at(elevation_m: np.ndarray, res: float, x: float, y: float) -> flo
     return (z00 * (1.0 - tx) + z01 * tx) * (1.0 - ty) + (z10 * (1.0 - tx) + z11 * tx) * ty
 
 
+@njit(cache=True)
+def elevations_at(elevation_m: np.ndarray, res: float, xs: np.ndarray, ys: np.ndarray
+                  ) -> np.ndarray:
+    """:func:`elevation_at` (m) at each local point ``(xs[k], ys[k])`` (m)."""
+    out = np.empty(xs.shape[0])
+    for k in range(xs.shape[0]):
+        out[k] = elevation_at(elevation_m, res, xs[k], ys[k])
+    return out
+
+
 @njit(cache=True, inline="always")
 def gradient_at(elevation_m: np.ndarray, res: float, x: float, y: float) -> tuple[float, float]:
     """Gradient ``(dz/dx, dz/dy)`` (m/m) of the bilinear surface at local ``(x, y)``.

@@ -201,7 +201,7 @@ def _assemble(pieces: list[TrajectoryPiece], terrain: Any, feasible: bool, reaso
     xy = cat(lambda pc: pc.xy) if pieces else np.empty((0, 2))
     xs = xy[:, 0] if len(xy) else np.empty(0)
     ys = xy[:, 1] if len(xy) else np.empty(0)
-    z = np.array([terrain.elevation_at(float(a), float(b)) for a, b in zip(xs, ys, strict=True)])
+    z = terrain.elevations_at(xs, ys)
     limited = [LIMITS[int(i)] for i in cat(lambda pc: pc.limited_by)]
     return Trajectory(
         t=np.concatenate(t_parts) if t_parts else np.empty(0), x=xs, y=ys, z=z,

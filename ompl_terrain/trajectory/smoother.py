@@ -13,7 +13,8 @@ Whittaker–Henderson smoother (Whittaker 1923; Eilers, "A perfect smoother", An
 obstacle term of Dolgov, Thrun, Montemerlo and Diebel's Hybrid-A* smoother ("Path planning
 for autonomous vehicles in unknown semi-structured environments", IJRR 29(5), 2010): where
 the clearance left beyond the body is small, the path is held close to the one the search
-checked. The normal equations are one sparse banded system (scipy's ``spsolve``).
+checked. The normal equations are one symmetric positive definite pentadiagonal system,
+solved for x and y at once by scipy's banded Cholesky (``scipy.linalg.solveh_banded``).
 
 A smoothed piece is accepted only if every point's curvature is within the steering's
 limit and the body fits at every point (the simulator's own exact footprint check). If not,
@@ -33,9 +34,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 from numba import njit
-from scipy.sparse.linalg import spsolve
+from scipy.linalg import solveh_banded
 
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, max_curvature_per_m
@@ -84,13 +84,14 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     fixed[[0, 1, -2, -1]] = True
     if hold is not None:
         fixed |= np.asarray(hold, bool)
-    d2 = sp.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n - 2, n))
-    penalty = (d2.T @ d2).tocsc()
+    penalty = _second_difference_gram(n)
 
     def attempt(lam: float, anchored: np.ndarray) -> tuple[Piece, np.ndarray, str]:
         w = np.where(anchored, _FIXED_WEIGHT, weights)
-        a = (sp.diags(w) + lam * penalty).tocsc()
-        xy = np.column_stack([spsolve(a, w * xy0[:, 0]), spsolve(a, w * xy0[:, 1])])
+        # diag(w) + λ DᵀD in the upper banded form solveh_banded takes.
+        banded = lam * penalty
+        banded[2] += w
+        xy = solveh_banded(banded, w[:, None] * xy0, check_finite=False)
         xy[anchored] = xy0[anchored]
         candidate = Piece(xy, piece.direction, piece.yaw_start_rad, piece.yaw_end_rad, None)
         return (candidate, *piece_violations(candidate, terrain, vehicle, _searched(anchored)))
@@ -133,6 +134,19 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
                 SmoothedPiece(piece, False, 0.0, f"{reason}; held on the search's path there, "
                                                  f"no smoother than it")
     return SmoothedPiece(piece, False, 0.0, reason)
+
+
+def _second_difference_gram(n: int) -> np.ndarray:
+    """DᵀD of the ``(n - 2) x n`` second-difference matrix D (rows ``[1, -2, 1]``), as the
+    ``(3, n)`` upper banded form of :func:`scipy.linalg.solveh_banded`: row 2 the diagonal,
+    row 1 the first superdiagonal (from column 1), row 0 the second (from column 2)."""
+    # Each row of D adds its outer product [1, -2, 1]ᵀ[1, -2, 1] on points (i, i+1, i+2).
+    rows = np.ones(n - 2)
+    ab = np.zeros((3, n))
+    ab[2] = np.convolve(rows, [1.0, 4.0, 1.0])
+    ab[1, 1:] = np.convolve(rows, [-2.0, -2.0])
+    ab[0, 2:] = rows
+    return ab
 
 
 def _searched(anchored: np.ndarray) -> np.ndarray:

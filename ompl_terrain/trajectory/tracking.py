@@ -36,7 +36,8 @@ _STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
 _WINDOW = 40  # points searched ahead for the nearest one (monotone progress)
 _SIDE_MARGIN = 0.9  # share of the side-force limit's curvature the steering may use
-_BRAKE_AHEAD = 0.8  # share of the brakes' deceleration planned for the caps ahead
+_BRAKE_AHEAD = 0.8  # share of the braking deceleration planned for the limits ahead
+_CAP_SHARE = 0.95  # full drive on a drive-bound stretch only below this share of the cap
 
 REACHED, SIMULATOR_STOPPED, LOST, TIMED_OUT = 0, 1, 2, 3
 DRIVE_LIMIT = LIMITS.index("drive")
@@ -102,7 +103,8 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
         dtype=np.bool_)
     code, status, n, arrival = _drive(
         elevation, obstacle, valid, res, kernel_params(vehicle, terrain), xy, cat("s_m"),
-        cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), full_drive, offsets, directions,
+        cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), cat("cap_m_s"), full_drive,
+        offsets, directions,
         np.asarray(problem.start, dtype=np.float64), goal, ctrl, out)
     arr = out[:n]
     t_end, x_end, y_end = arr[-1, 0], arr[-1, 1], arr[-1, 2]
@@ -169,7 +171,7 @@ def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: floa
 @njit(cache=True)
 def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
            p: np.ndarray, xy: np.ndarray, s: np.ndarray, speed: np.ndarray, accel: np.ndarray,
-           tanp: np.ndarray, full_drive: np.ndarray, offsets: np.ndarray,
+           tanp: np.ndarray, cap: np.ndarray, full_drive: np.ndarray, offsets: np.ndarray,
            directions: np.ndarray, start: np.ndarray,
            goal: np.ndarray, ctrl: np.ndarray, out: np.ndarray
            ) -> tuple[int, int, int, float]:
@@ -235,30 +237,37 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         v_ref = _interp(s, speed, lo, hi, idx, s_ref)
         v_here = _interp(s, speed, lo, hi, idx, s_here)
         a_ref = _interp(s, accel, lo, hi, idx, s_ref)
-        # Brake ahead for the caps within reach (the profile may drop to an arc's cap within
-        # one 0.25 m step, less than one control step of 0.1 s): the speed from which a
-        # braking of _BRAKE_AHEAD x the brakes' reaches each capped point ahead.
-        brake_ahead = _BRAKE_AHEAD * ctrl[K_BRAKE_DECEL]
-        reach_m = v * v / (2.0 * brake_ahead) + look
-        braking_ahead = False
-        ahead = idx + 1
-        while ahead < hi and s[ahead] <= s_here + reach_m:
-            if not full_drive[ahead]:
-                gap = max(s[ahead] - s_here, 0.05)
-                v_cap = speed[ahead]
-                allowed = math.sqrt(v_cap * v_cap + 2.0 * brake_ahead * gap)
-                if allowed < v_ref:
-                    v_ref = allowed
-                if abs(v) > allowed:
-                    braking_ahead = True
-                    a_ref = min(a_ref, -(v * v - v_cap * v_cap) / (2.0 * gap))
-            ahead += 1
         tan_t = _interp(s, tanp, lo, hi, idx, s_here)
         sec = math.sqrt(1.0 + tan_t * tan_t)
         # The rolling resistance of the ground under the vehicle (its surface class).
         c_rr = surface_at_xy(p, valid, res, x, y)[0] / p[P_WHEEL_RADIUS]
         slope_force = ctrl[K_MASS] * ctrl[K_G] * (tan_t + c_rr) / sec
         force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
+        # Braking deceleration on this slope (brakes, plus gravity and rolling resistance
+        # uphill; less downhill): braking later would overshoot a cusp, earlier stop short.
+        decel_m_s2 = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
+        stop_m = v * v / (2.0 * decel_m_s2)
+        # Brake ahead for the limits within reach (the profile may drop to an arc's cap
+        # within one 0.25 m point, less than one control step of 0.1 s): the speed from
+        # which _BRAKE_AHEAD of that deceleration reaches each point's limit ahead, the
+        # profile's speed where a cap or the brakes bind it, the cap itself where the drive
+        # does (a drive profile may be exceeded, its cap not).
+        brake_ahead_m_s2 = _BRAKE_AHEAD * decel_m_s2
+        reach_m = v * v / (2.0 * brake_ahead_m_s2) + look
+        braking_ahead = False
+        ahead = idx + 1
+        while ahead < hi and s[ahead] <= s_here + reach_m:
+            limit_m_s = cap[ahead] if full_drive[ahead] else speed[ahead]
+            gap_m = max(s[ahead] - s_here, 0.05)
+            allowed_m_s = math.sqrt(limit_m_s * limit_m_s + 2.0 * brake_ahead_m_s2 * gap_m)
+            if allowed_m_s < v_ref:
+                v_ref = allowed_m_s
+            if abs(v) > allowed_m_s:
+                braking_ahead = True
+                a_ref = min(a_ref, -(v * v - limit_m_s * limit_m_s) / (2.0 * gap_m))
+                force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
+            ahead += 1
+        cap_here = _interp(s, cap, lo, hi, idx, s_here)
         if not last:
             # Creep on to the cusp (the profile reaches rest exactly there, where rolling
             # resistance alone would stop the vehicle short of it).
@@ -266,18 +275,15 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         u = force / ctrl[K_DRIVE_N] if force >= 0.0 else force / ctrl[K_BRAKE_N]
         u += ctrl[K_GAIN] * (v_ref - abs(v))
         u_hold = slope_force / ctrl[K_DRIVE_N]  # the drive that holds the speed (no drag)
-        # Braking distance to rest on this slope (brakes, plus gravity and rolling
-        # resistance uphill): braking later would overshoot the cusp, earlier stop short.
-        decel = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
-        stop_m = v * v / (2.0 * decel)
         if full_drive[idx] and full_drive[idx + 1] and not braking_ahead \
-                and (last or remaining > stop_m + 0.5):
+                and abs(v) < _CAP_SHARE * cap_here and (last or remaining > stop_m + 0.5):
             # The profile here is the full-torque drive (momentum into a climb): anything
             # less arrives slower than planned, and on a climb the drive barely holds that
             # is a stall short of the crest (the 43 N·m hill stalled so at t = 316 s). Above
             # it, no brakes either: the climb takes the excess (the points where braking
-            # binds are the profile's "braking" ones). Not within half a metre of the braking
-            # distance to a cusp: the stop there is the cusp's own.
+            # binds are the profile's "braking" ones), but never within 5 % of the point's
+            # cap, nor within half a metre of the braking distance to a cusp (the stop
+            # there is the cusp's own).
             u = 1.0 if abs(v) <= v_here + 0.05 else max(u, 0.0)
         elif u_hold >= 1.0 and u < 1.0 and v_ref > 0.5 * abs(v):
             # A climb steeper than the full drive holds (the plan crosses it on momentum, at

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass, fields
 
@@ -392,7 +393,14 @@ class VehicleParams:
         return VehicleParams(**values)
 
     def as_array(self) -> np.ndarray:
-        """The float64 vector compiled kernels take; indices are the ``P_*`` constants."""
+        """The float64 vector compiled kernels take; indices are the ``P_*`` constants (a
+        fresh copy: callers may fill in a surface table)."""
+        return self._kernel_vector.copy()
+
+    @functools.cached_property
+    def _kernel_vector(self) -> np.ndarray:
+        # Built once per parameter set (the footprint polygon and the envelope's angles take
+        # a quarter of a millisecond, and a trajectory asks a dozen times).
         p = np.empty(N_PARAMS, dtype=np.float64)
         p[P_MASS] = self.mass_kg
         p[P_WHEELBASE] = self.wheelbase_m
@@ -432,6 +440,7 @@ class VehicleParams:
             p[P_FOOT_R_IN] = inscribed_radius_m(poly)
             p[P_FOOT_R_OUT] = float(np.max(np.hypot(poly[:, 0], poly[:, 1])))
             p[P_FOOT_XY:P_FOOT_XY + 2 * len(poly)] = poly.ravel()
+        p.setflags(write=False)
         return p
 
     # --- the envelope's derived limits -------------------------------------------------
