@@ -25,8 +25,9 @@ from ompl_terrain.trajectory.geometry import (
 )
 from ompl_terrain.trajectory.smoother import smooth_piece
 from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
-from ompl_terrain.trajectory.tracking import track
+from ompl_terrain.trajectory.tracking import side_accel_limit, track
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.surface import kernel_params
 
 V = VehicleParams()
 
@@ -197,6 +198,56 @@ def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m, kappa_per_m):
     nearest = [int(np.argmin(np.hypot(xy[:, 0] - x, xy[:, 1] - y)))
                for x, y in zip(report.x, report.y, strict=True)]
     assert np.all(np.abs(report.v) <= 1.02 * prof.cap_m_s[nearest])
+
+
+@pytest.mark.parametrize("slope_deg", [0.0, 10.0, 25.0])
+def test_the_trackers_side_limit_leaves_room_for_the_cross_slope(slope_deg):
+    """On a plane of slope φ: heading across it (rolled by φ) the turn may use 0.9 of the
+    grip μ g cos φ less gravity's sideways part g sin φ; heading up it (pitched, no roll) the
+    whole 0.9 μ g cos φ; never more than 0.9 of the side-force limit. Recomputed from the
+    plane's angle and the vehicle's parameters."""
+    phi = math.radians(slope_deg)
+    y = (np.arange(60) + 0.5)[:, None].repeat(80, axis=1)
+    terrain = TerrainMap(y * math.tan(phi), np.zeros((60, 80), bool), np.ones((60, 80), bool),
+                         1.0)
+    elevation, _obstacle, valid, res = terrain.grids()
+    p = kernel_params(V, terrain)
+    g, mu, a_lat = V.gravity_m_s2, V.friction_coeff, V.max_lateral_accel_m_s2()
+    across = side_accel_limit(elevation, valid, res, p, 40.0, 30.0, 0.0)
+    grip = 0.9 * mu * g * math.cos(phi)
+    assert across == pytest.approx(min(0.9 * a_lat, max(grip - g * math.sin(phi),
+                                                        0.1 * grip)), rel=1e-9)
+    up = side_accel_limit(elevation, valid, res, p, 40.0, 30.0, math.pi / 2)
+    assert up == pytest.approx(min(0.9 * a_lat, grip), rel=1e-9)
+
+
+@pytest.mark.parametrize("slope_deg", [0.0, 6.0])
+def test_the_tracker_stops_on_a_cusp_at_the_top_of_a_climb_and_backs_down(slope_deg):
+    """12 m up a plane to a cusp, then 3 m back down, each piece with its own profile. On
+    the 6° climb the profile's braking into the cusp (brakes plus gravity) brought the
+    tracker to rest 4 cm short; gravity then rolled it back, and it cycled brake, roll back,
+    drive until its time ran out. It must stop on the cusp and reach the goal, whose
+    distance from the drive's end is recomputed here."""
+    terrain = plane(slope_deg, 120, 60)
+    up = _arcs([(12.0, 0.0)])
+    down = up[::-1][:13]
+    pieces = []
+    for xy, direction in ((up, 1), (down, -1)):
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        yaw, kappa = headings(xy, direction), curvatures(xy)
+        prof = speed_profile(xy, kappa, yaw, direction, terrain, V, 0.0,
+                             0.0 if direction > 0 else None)
+        assert prof.feasible, prof.reason
+        pieces.append(TrajectoryPiece(xy, s, direction, kappa, yaw, prof.speed_m_s,
+                                      prof.accel_m_s2, prof.time_s, prof.tan_pitch,
+                                      prof.cap_m_s, prof.limited_by, False, ""))
+    goal = (float(down[-1, 0]), float(down[-1, 1]))
+    problem = TerrainProblem(terrain, V, (float(up[0, 0]), float(up[0, 1]), 0.0), goal)
+    report = track(pieces, problem)
+    assert report.reached_goal, report.reason
+    assert math.hypot(report.x[-1] - goal[0], report.y[-1] - goal[1]) <= \
+        problem.goal_tolerance_m + 1e-9
+    assert report.x.max() <= float(up[-1, 0]) + 0.3  # (it stopped at the cusp, not beyond)
 
 
 def test_a_piece_that_fails_only_at_its_tight_turns_is_smoothed_elsewhere():

@@ -27,10 +27,12 @@ from numba import njit
 from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.trajectory.speed_profile import LIMITS
 from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle.params import P_A_LAT_MAX, P_WHEEL_RADIUS
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
+_CREEP_M_S = 0.05  # ... and below this speed there it brakes to rest (not to crawl on)
 # ... and within this when it came to rest by stalling on a climb it cannot hold (see _drive)
 _STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
@@ -169,6 +171,27 @@ def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: floa
 
 
 @njit(cache=True)
+def side_accel_limit(elevation: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
+                     x: float, y: float, yaw: float) -> float:
+    """The turn's lateral acceleration v²κ (m/s²) the tracker allows itself at pose
+    ``(x, y, ψ)``: ``_SIDE_MARGIN`` of the side-force limit, and of the grip the slope
+    leaves (μ times the normal specific force, less gravity's sideways part from the body's
+    roll, which the turn may add to: a banked arc slid at 3.2 m/s under a flat cap of
+    3.7 m/s), but never below a tenth of that grip; inf when neither limit is on."""
+    a_side = _SIDE_MARGIN * p[P_A_LAT_MAX]
+    mu = surface_at_xy(p, valid, res, x, y)[1]
+    if mu < math.inf:
+        zfl, zfr, zrl, zrr = env.wheel_heights(elevation, res, p, x, y, math.cos(yaw),
+                                               math.sin(yaw))
+        tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+        f_z, g_lat = env.specific_forces(p, 1.0 / math.sqrt(1.0 + tan_pitch * tan_pitch),
+                                         tan_roll)
+        grip = _SIDE_MARGIN * mu * f_z
+        a_side = min(a_side, max(grip - abs(g_lat), 0.1 * grip))
+    return a_side
+
+
+@njit(cache=True)
 def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
            p: np.ndarray, xy: np.ndarray, s: np.ndarray, speed: np.ndarray, accel: np.ndarray,
            tanp: np.ndarray, cap: np.ndarray, full_drive: np.ndarray, offsets: np.ndarray,
@@ -227,9 +250,11 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
         # No tighter than the side-force limit allows at this speed (the arc's speed cap,
         # inverted): wide of the path for a moment rather than a side-force breach.
-        if p[P_A_LAT_MAX] < math.inf and abs(v) > 0.1:
-            kappa_side = _SIDE_MARGIN * p[P_A_LAT_MAX] / (v * v)
-            kappa_travel = max(-kappa_side, min(kappa_side, kappa_travel))
+        if abs(v) > 0.1:
+            a_side = side_accel_limit(elevation, valid, res, p, x, y, yaw)
+            if a_side < math.inf:
+                kappa_side = a_side / (v * v)
+                kappa_travel = max(-kappa_side, min(kappa_side, kappa_travel))
         steer = steering_for_curvature(ctrl[K_WHEELBASE], ctrl[K_LR], kappa_travel * d)
         steer = max(-ctrl[K_DELTA_MAX], min(ctrl[K_DELTA_MAX], steer))
         # Speed: the profile a little ahead (so a piece's start, at rest, asks to move).
@@ -268,6 +293,13 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
                 force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
             ahead += 1
         cap_here = _interp(s, cap, lo, hi, idx, s_here)
+        if not last and a_ref < 0.0 and abs(v) < v_ref and \
+                remaining < v_ref * v_ref / (2.0 * decel_m_s2) + 0.5:
+            # Slower than the profile's braking into a cusp: that braking is not this
+            # vehicle's (fed forward, it stopped RRT's quarry path half a metre short of a
+            # cusp on a climb, to crawl there until the time ran out).
+            a_ref = 0.0
+            force = slope_force + ctrl[K_DRAG] * v * v
         if not last:
             # Creep on to the cusp (the profile reaches rest exactly there, where rolling
             # resistance alone would stop the vehicle short of it).
@@ -295,7 +327,12 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             # Too little drive to keep rolling (it would stall under a drive command):
             # hold the speed if it is wanted, else brake for the slower one.
             u = u_hold + 0.05 if v_ref >= abs(v) else -0.2
-        at_cusp = not last and remaining <= stop_m + 0.02
+        # At the cusp when braking now stops on it, or when crawling within reach of it: a
+        # profile braking into a cusp on a climb (brakes plus gravity) brought the vehicle
+        # to rest a few centimetres short, gravity rolled it back, and it cycled brake, roll
+        # back, drive until its time ran out.
+        at_cusp = not last and (remaining <= stop_m + 0.02
+                                or (remaining < _AT_CUSP_M and abs(v) < _CREEP_M_S))
         if at_cusp and abs(v) > 0.0:
             # Brake to rest on the cusp, as the search stops: the simulator's own stop
             # (propagate would drive on in reverse once at rest under u = -1).
