@@ -186,9 +186,9 @@ def grid_costs(elevation_m: np.ndarray, passable: np.ndarray, res: float,
     costs as a heap), which leaves a cell costing its ``max_cost_s`` (10⁶ s, less on fine
     maps) or more unreached (infinite). ``passable`` is boolean, or ``uint8`` with the
     surface classes (0 impassable, else 1 + the row of ``ground``, :func:`ground_table`;
-    None: the vehicle's own ground). The
-    admissible model takes the fastest class present everywhere (the least rolling
-    resistance and no speed cap): a lower bound whatever a cell holds. ``walls_p`` (kernel
+    None: the vehicle's own ground). The admissible model takes the fastest class present
+    everywhere (the least rolling resistance and no speed cap): a lower bound whatever a
+    cell holds. ``walls_p`` (kernel
     parameters, :func:`~ompl_terrain.vehicle.surface.kernel_params`; None: no such walls)
     also walls off the steps its envelope forbids by tilt, step or side slip, on steps from
     the cells ``walls_check`` marks (:func:`~ompl_terrain.planners.step_tilt.cells_to_check`).

@@ -267,7 +267,6 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # The rolling resistance of the ground under the vehicle (its surface class).
         c_rr = surface_at_xy(p, valid, res, x, y)[0] / p[P_WHEEL_RADIUS]
         slope_force = ctrl[K_MASS] * ctrl[K_G] * (tan_t + c_rr) / sec
-        force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
         # Braking deceleration on this slope (brakes, plus gravity and rolling resistance
         # uphill; less downhill): braking later would overshoot a cusp, earlier stop short.
         decel_m_s2 = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
@@ -290,7 +289,6 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             if abs(v) > allowed_m_s:
                 braking_ahead = True
                 a_ref = min(a_ref, -(v * v - limit_m_s * limit_m_s) / (2.0 * gap_m))
-                force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
             ahead += 1
         cap_here = _interp(s, cap, lo, hi, idx, s_here)
         if not last and a_ref < 0.0 and abs(v) < v_ref and \
@@ -299,11 +297,12 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             # vehicle's (fed forward, it stopped RRT's quarry path half a metre short of a
             # cusp on a climb, to crawl there until the time ran out).
             a_ref = 0.0
-            force = slope_force + ctrl[K_DRAG] * v * v
         if not last:
             # Creep on to the cusp (the profile reaches rest exactly there, where rolling
             # resistance alone would stop the vehicle short of it).
             v_ref = max(v_ref, min(0.5, math.sqrt(max(remaining - 0.02, 0.0))))
+        # The feed-forward force of the acceleration asked for, the slope and drag.
+        force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
         u = force / ctrl[K_DRIVE_N] if force >= 0.0 else force / ctrl[K_BRAKE_N]
         u += ctrl[K_GAIN] * (v_ref - abs(v))
         u_hold = slope_force / ctrl[K_DRIVE_N]  # the drive that holds the speed (no drag)
