@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,13 @@ import ompl_terrain as ot
 from ompl_terrain.export import TRAJECTORY_CSV_COLUMNS, ros_path, write_trajectory_csv
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.trajectory import TrajectoryPiece, build_trajectory
+from ompl_terrain.trajectory import (
+    SAMPLE_SPACING_M,
+    SLOWER_SHARE,
+    SMOOTHING_LENGTHS_M,
+    TrajectoryPiece,
+    build_trajectory,
+)
 from ompl_terrain.trajectory.geometry import (
     Piece,
     curvatures,
@@ -290,18 +297,24 @@ def test_the_tracker_fails_loudly_on_an_infeasible_trajectory():
     assert report.x.max() < 40.0
 
 
-def test_the_tracker_keeps_the_momentum_of_a_full_torque_climb():
+@pytest.fixture(scope="module")
+def low_torque_hill():
+    """The 43 N·m hill's first path (a marginal climb in switchbacks), and its problem."""
+    scenario = ot.load_scenario("hill-torque-sweep")
+    problem = scenario.problem(scenario.case("low-torque"))
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
+                     planner_params={"heuristic": "terrain", "anytime": False})
+    assert result.status == "exact", result.reason
+    return problem, result
+
+
+def test_the_tracker_keeps_the_momentum_of_a_full_torque_climb(low_torque_hill):
     """The 43 N·m hill: the vehicle climbs at full torque all the way (every profile point is
     bound by the drive) and crosses the steep stretches on momentum. A tracker that eases
     off where it runs a little above the profile (its speed controller braking towards a
     profile that falls on the climb) stalled at t = 332 s; it must drive at full torque
     there, reach the goal, and never run more than 0.25 m/s below the profile."""
-    scenario = ot.load_scenario("hill-torque-sweep")
-    case = scenario.case("low-torque")
-    problem = scenario.problem(case)
-    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
-                     planner_params={"heuristic": "terrain", "anytime": False})
-    assert result.status == "exact", result.reason
+    problem, result = low_torque_hill
     traj = result.trajectory
     assert traj.passed, traj.reason or traj.tracking.reason
     tr = traj.tracking
@@ -314,6 +327,46 @@ def test_the_tracker_keeps_the_momentum_of_a_full_torque_climb():
             k = int(d.argmin())
             if d[k] < 0.5 and drive[k]:
                 assert abs(v) >= piece.speed_m_s[k] - 0.25, (x, y, v, piece.speed_m_s[k])
+
+
+HILL_SWITCHBACKS = Path(__file__).parent / "data" / "hill_low_torque_anytime_path.npz"
+"""A re-simulated path (x, y, ψ, v, steering per 0.1 s sample) of the 43 N·m hill: Hybrid-A*'s
+anytime result (``plan(problem, seed=1, time_limit_s=60, smooth=False)`` at commit
+f6365d2), 27 pieces of a marginal climb in switchbacks. Saved because the anytime search's
+result depends on how much CPU its time limit buys."""
+
+
+def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
+    """Straightening a marginal climb's switchbacks makes it steeper and slower; such a piece
+    is smoothed again over shorter lengths rather than kept raw. Every smoothed piece must
+    profile within ``SLOWER_SHARE`` of its searched geometry (recomputed here from the
+    path), some must have needed a shorter length than the first, and the whole still
+    passes the closed-loop check."""
+    scenario = ot.load_scenario("hill-torque-sweep")
+    problem = scenario.problem(scenario.case("low-torque"))
+    v = problem.vehicle
+    path = np.load(HILL_SWITCHBACKS)
+    traj = build_trajectory(problem, path["x"], path["y"], path["yaw"], path["v"],
+                            path["steer"])
+    assert traj.passed, traj.reason or traj.tracking.reason
+    assert traj.tracking.max_cross_track_m < 0.5
+    raw = split_pieces(path["x"], path["y"], path["yaw"], path["v"], SAMPLE_SPACING_M,
+                       path["steer"], v.wheelbase_m, v.rear_to_cg_m)
+    assert len(raw) == len(traj.pieces) == 27
+    lengths = []
+    for k, (searched, out) in enumerate(zip(raw, traj.pieces, strict=True)):
+        np.testing.assert_allclose(out.xy[[0, -1]], searched.xy[[0, -1]], atol=1e-9)
+        if not out.smoothed:
+            assert out.smoothing_length_m == 0.0
+            continue
+        lengths.append(out.smoothing_length_m)
+        prof = speed_profile(searched.xy, searched.kappa_per_m,
+                             headings(searched.xy, searched.direction), searched.direction,
+                             problem.terrain, v, 0.0, None if k == len(raw) - 1 else 0.0)
+        assert prof.feasible, (k, prof.reason)
+        assert out.time_s[-1] <= prof.time_s[-1] * (1.0 + SLOWER_SHARE) + 1e-9, k
+    assert min(lengths) < SMOOTHING_LENGTHS_M[0]
+    assert len(lengths) >= 15  # (6 of 27 when only the first length was tried)
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,11 @@ SAMPLE_SPACING_M = 0.25
 """Spacing of the trajectory's points along the ground (m): the simulator's substep."""
 SLOWER_SHARE = 0.01
 """A smoothed piece whose profiled time exceeds the search geometry's by more than this
-share keeps the search's geometry."""
+share is smoothed again over a shorter length, and keeps the search's geometry when even
+the shortest is too slow."""
+SMOOTHING_LENGTHS_M = (6.0, 3.0, 1.5, 0.75)
+"""The lengths over which a piece's curvature is averaged (m, :func:`.smooth_piece`), tried
+in turn: a marginal climb's switchbacks keep their speed only when smoothed lightly."""
 
 
 @dataclass
@@ -47,6 +51,9 @@ class TrajectoryPiece:
     limited_by: np.ndarray
     smoothed: bool
     fallback_reason: str
+    smoothing_length_m: float = 0.0
+    """The length its curvature was averaged over (m, one of :data:`SMOOTHING_LENGTHS_M`;
+    0 when it keeps the search's geometry)."""
 
 
 @dataclass
@@ -110,9 +117,12 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
         raw_out, raw_problem, _ = _profiled(piece, terrain, vehicle, False, "", last)
         piece_out, problem_text = None, ""
         if smooth:
-            piece_out, why = _smoothed_and_profiled(piece, terrain, vehicle, last)
-            if piece_out is not None and not raw_problem and \
-                    piece_out.time_s[-1] > raw_out.time_s[-1] * (1.0 + SLOWER_SHARE):
+            for length_m in SMOOTHING_LENGTHS_M:
+                piece_out, why = _smoothed_and_profiled(piece, terrain, vehicle, last,
+                                                        length_m)
+                if piece_out is None or raw_problem or \
+                        piece_out.time_s[-1] <= raw_out.time_s[-1] * (1.0 + SLOWER_SHARE):
+                    break
                 # Travel time is the plan's cost: a smoother line that drives slower (a
                 # climb straightened) is not a better trajectory.
                 why = (f"the smoothed piece takes {piece_out.time_s[-1]:.1f} s against the "
@@ -146,7 +156,7 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
 
 
 def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
-                           rounds: int = 8, hold_m: float = 4.0
+                           smoothing_length_m: float, rounds: int = 8, hold_m: float = 4.0
                            ) -> tuple[TrajectoryPiece | None, str]:
     """The smoothed piece with a feasible speed profile, or None and why not. Where the
     smoothed geometry's profile fails (a climb the new line makes steeper, a side force),
@@ -157,12 +167,13 @@ def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
     reach = hold_m
     why = ""
     for _ in range(rounds + 1):
-        result = smooth_piece(piece, terrain, vehicle, hold=hold)
+        result = smooth_piece(piece, terrain, vehicle, smoothing_length_m, hold=hold)
         if not result.smoothed:
             return None, result.reason if not why else f"{why}; then {result.reason}"
         out, problem_text, failed_at = _profiled(result.piece, terrain, vehicle, True, "",
                                                  last)
         if not problem_text:
+            out.smoothing_length_m = smoothing_length_m
             return out, why
         why = f"the smoothed piece's speed profile: {problem_text}"
         k = min(max(failed_at, 0), len(s0) - 1)
