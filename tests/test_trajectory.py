@@ -31,7 +31,7 @@ from ompl_terrain.trajectory.geometry import (
     split_pieces,
 )
 from ompl_terrain.trajectory.smoother import smooth_piece
-from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
+from ompl_terrain.trajectory.speed_profile import LIMITS, PLANNED_LATERAL_SHARE, speed_profile
 from ompl_terrain.trajectory.tracking import side_accel_limit, track
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.surface import kernel_params
@@ -74,9 +74,9 @@ def test_a_circle_gets_the_lateral_limit_speed():
     kappa = curvatures(xy)
     np.testing.assert_allclose(kappa[5:-5], 1.0 / radius, rtol=1e-3)
     prof = speed_profile(xy, kappa, headings(xy, 1), 1, terrain, V, 0.0, None)
-    # The arc's speed cap: the lateral acceleration limit, v² / R = a_lat,max (R the centre of
-    # gravity's radius, the path's).
-    v_lateral = math.sqrt(V.max_lateral_accel_m_s2() * radius)
+    # The arc's speed cap: the share of the lateral acceleration limit the profile plans
+    # with, v² / R = share · a_lat,max (R the centre of gravity's radius, the path's).
+    v_lateral = math.sqrt(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2() * radius)
     assert v_lateral < V.max_speed_m_s
     np.testing.assert_allclose(prof.cap_m_s[5:-5], v_lateral, rtol=1e-3)
     # Steady state on the circle, driven: the tyres' friction circle shared between the
@@ -88,10 +88,11 @@ def test_a_circle_gets_the_lateral_limit_speed():
     def excess(v: float) -> float:
         return math.hypot(v * v / radius, g * c_rr + b * v * v / m) - V.friction_coeff * g
 
-    v_steady = brentq(excess, 0.1, v_lateral)
+    v_steady = brentq(excess, 0.1, math.sqrt(V.max_lateral_accel_m_s2() * radius))
     last_half_lap = prof.speed_m_s[-len(xy) // 4:]
-    np.testing.assert_allclose(last_half_lap, v_steady, rtol=1e-3)
-    assert v_steady < v_lateral
+    # The planned share leaves the friction circle room: the cap binds, not the grip.
+    np.testing.assert_allclose(last_half_lap, min(v_steady, v_lateral), rtol=1e-3)
+    assert v_lateral < v_steady
 
 
 def _v_path(terrain, cusp=(60.0, 30.0)):
@@ -183,8 +184,10 @@ def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m, kappa_per_m):
     profile drops to the arc's cap within one or two 0.25 m points, less than one 0.1 s
     control step. The tracker must brake ahead for it and keep its steering within the
     side-force limit: it reaches the goal within 0.3 m of the path, the lateral acceleration
-    of its own drive (v times the yaw rate, from its states) stays within the limit, and its
-    speed within 2 % of the caps of the points it passes."""
+    of its own drive (v times the yaw rate, from its states) stays within the limit, its
+    speed within 2 % of the caps of the points it passes: the profile's, planned at a share
+    of the lateral limit (recomputed here from sqrt(a_lat,max / κ)), and so the physical
+    ones."""
     terrain = plane(0.0, 120, 60)
     xy = _arcs([(run_up_m, 0.0), (math.pi / 2 / kappa_per_m, kappa_per_m), (20.0, 0.0)])
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
@@ -204,7 +207,11 @@ def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m, kappa_per_m):
     assert np.max(np.abs(v_mid * yaw_rate)) <= 1.02 * V.max_lateral_accel_m_s2()
     nearest = [int(np.argmin(np.hypot(xy[:, 0] - x, xy[:, 1] - y)))
                for x, y in zip(report.x, report.y, strict=True)]
+    lateral = np.sqrt(V.max_lateral_accel_m_s2() / np.maximum(np.abs(kappa), 1e-9))
+    assert np.all(np.abs(report.v) <= 1.02 * np.minimum(lateral, V.max_speed_m_s)[nearest])
     assert np.all(np.abs(report.v) <= 1.02 * prof.cap_m_s[nearest])
+    np.testing.assert_allclose(prof.cap_m_s, np.minimum(
+        math.sqrt(PLANNED_LATERAL_SHARE) * lateral, V.max_speed_m_s), rtol=1e-6)
 
 
 @pytest.mark.parametrize("slope_deg", [0.0, 10.0, 25.0])
@@ -255,6 +262,38 @@ def test_the_tracker_stops_on_a_cusp_at_the_top_of_a_climb_and_backs_down(slope_
     assert math.hypot(report.x[-1] - goal[0], report.y[-1] - goal[1]) <= \
         problem.goal_tolerance_m + 1e-9
     assert report.x.max() <= float(up[-1, 0]) + 0.3  # (it stopped at the cusp, not beyond)
+
+
+@pytest.mark.parametrize("slope_deg", [3.0, 6.0, 10.0])
+def test_a_reverse_climb_to_a_cusp_does_not_run_away_forwards(slope_deg):
+    """6 m backwards up a plane to a cusp, then 3 m forwards down it, at 143 N·m. Braking
+    into the cusp, gravity rolls the vehicle forwards past rest; a tracker that then kept
+    "braking" (torque against the reverse piece's direction, now a drive the way it rolls)
+    ran away forwards to 5 m/s and lost the path (EST's hill path). It must reach the cusp
+    before it moves forwards, and the goal no faster than the forward piece's profile."""
+    vehicle = VehicleParams(drive_torque_nm=143.0)
+    terrain = plane(slope_deg, 120, 60)
+    up = _arcs([(6.0, 0.0)])
+    down = up[::-1][:13]
+    pieces = []
+    for xy, direction in ((up, -1), (down, 1)):
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        yaw, kappa = headings(xy, direction), curvatures(xy)
+        prof = speed_profile(xy, kappa, yaw, direction, terrain, vehicle, 0.0,
+                             0.0 if direction < 0 else None)
+        assert prof.feasible, prof.reason
+        pieces.append(TrajectoryPiece(xy, s, direction, kappa, yaw, prof.speed_m_s,
+                                      prof.accel_m_s2, prof.time_s, prof.tan_pitch,
+                                      prof.cap_m_s, prof.limited_by, False, ""))
+    goal = (float(down[-1, 0]), float(down[-1, 1]))
+    problem = TerrainProblem(terrain, vehicle, (float(up[0, 0]), float(up[0, 1]), math.pi),
+                             goal)
+    report = track(pieces, problem)
+    assert report.reached_goal, report.reason
+    cusp_x = float(up[-1, 0])
+    first_forward = int(np.argmax(report.v > 0.0))
+    assert report.x[first_forward] >= cusp_x - 0.3  # (at the cusp before it goes forwards)
+    assert np.abs(report.v).max() <= pieces[1].speed_m_s.max() + 0.1
 
 
 def test_a_piece_that_fails_only_at_its_tight_turns_is_smoothed_elsewhere():

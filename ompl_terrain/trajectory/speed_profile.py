@@ -30,6 +30,7 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import steering_for_curvature
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle import envelope as env
+from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.params import (
     ENV_EXACT_SLOPE,
     P_REAR_TO_CG,
@@ -37,6 +38,13 @@ from ompl_terrain.vehicle.params import (
     VehicleParams,
 )
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
+
+PLANNED_LATERAL_SHARE = 0.8
+"""The share of the side-force limit's lateral acceleration (a_lat,max) an arc's speed cap
+plans to use. The rest is the tracker's: its steering may use 0.9 of the limit
+(:mod:`.tracking`), and on an arc planned at the whole limit it could not turn tighter than
+the path to correct its line (KPIECE1's slalom on the 143 N·m hill went 0.9 m wide at
+3.3 m/s and slid)."""
 
 LIMITS = ("speed cap", "arc cap", "drive", "braking", "surface cap")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
@@ -213,13 +221,15 @@ def _ground_along(p: np.ndarray, valid: np.ndarray, res: float, xy: np.ndarray) 
 def _steering_and_arc_caps(p: np.ndarray, direction: int, kappa: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray]:
     """The steering angle (rad) of each point's curvature (1/m) and the arc's speed cap
-    (m/s) there."""
+    (m/s) there, at :data:`PLANNED_LATERAL_SHARE` of the lateral limit."""
     n = kappa.shape[0]
     steer = np.empty(n)
     caps = np.empty(n)
     for k in range(n):
         steer[k] = steering_for_curvature(p[P_WHEELBASE], p[P_REAR_TO_CG], kappa[k] * direction)
-        caps[k] = dynamics.arc_speed_cap_of(p, direction, steer[k])
+        # sqrt(share · a_lat,max / |κ|): the simulator's cap on a curvature 1/share tighter.
+        caps[k] = env.arc_speed_cap(p, direction, curvature_per_m(
+            p[P_WHEELBASE], p[P_REAR_TO_CG], steer[k]) / PLANNED_LATERAL_SHARE)
     return steer, caps
 
 

@@ -282,7 +282,10 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         ahead = idx + 1
         while ahead < hi and s[ahead] <= s_here + reach_m:
             limit_m_s = cap[ahead] if full_drive[ahead] else speed[ahead]
-            gap_m = max(s[ahead] - s_here, 0.05)
+            # Less the step about to be driven: the next decision comes that much closer,
+            # and deciding on the whole gap started the braking one 0.1 s step late (a
+            # 20 m run-up at 4 m/s entered its turn 7 % over the arc's cap).
+            gap_m = max(s[ahead] - s_here - abs(v) * dt, 0.05)
             allowed_m_s = math.sqrt(limit_m_s * limit_m_s + 2.0 * brake_ahead_m_s2 * gap_m)
             if allowed_m_s < v_ref:
                 v_ref = allowed_m_s
@@ -330,8 +333,11 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # profile braking into a cusp on a climb (brakes plus gravity) brought the vehicle
         # to rest a few centimetres short, gravity rolled it back, and it cycled brake, roll
         # back, drive until its time ran out.
+        # Rolling back within reach of it counts too: on a climb to a cusp, braking short of
+        # it and driving up again cycled so (EST's 143 N·m hill path, until its time ran out).
         at_cusp = not last and (remaining <= stop_m + 0.02
-                                or (remaining < _AT_CUSP_M and abs(v) < _CREEP_M_S))
+                                or (remaining < _AT_CUSP_M
+                                    and (abs(v) < _CREEP_M_S or v * d < 0.0)))
         if at_cusp and abs(v) > 0.0:
             # Brake to rest on the cusp, as the search stops: the simulator's own stop
             # (propagate would drive on in reverse once at rest under u = -1).
@@ -349,6 +355,11 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             u = 0.0
         elif abs(v) < 1e-9:
             u = 1.0  # from rest, as the profile's forward pass does: full torque
+        elif v * d < 0.0:
+            # Rolling against the piece's direction (gravity took a slow reverse climb past
+            # rest): drive along the piece, which brakes the roll. A "brake" of -1 here is a
+            # drive the wrong way: EST's 143 N·m hill path ran away so to 5 m/s.
+            u = 1.0
         elif u < 0.0:
             # Slow down, but not through rest into the other direction within the step.
             u = max(u, -0.9 * abs(v) / (dt * ctrl[K_BRAKE_DECEL]))
