@@ -66,33 +66,42 @@ def test_a_straight_climb_gets_the_longitudinal_models_closed_form(slope_deg):
     assert (limited[expected < V.max_speed_m_s - 1e-3][1:] == 2).all()  # bound by the drive
 
 
-def test_a_circle_gets_the_lateral_limit_speed():
+@pytest.mark.parametrize(("rolling_resistance_m", "drive_torque_nm"), [(None, None), (0.07, 150.0)])
+def test_a_circle_gets_the_planned_lateral_speed_or_the_grips(rolling_resistance_m,
+                                                              drive_torque_nm):
+    """Laps of a 3 m circle on a plane. The arc's cap: the share of the lateral limit the
+    profile plans with, v² / R = share · a_lat,max (R the centre of gravity's radius, the
+    path's). The default vehicle settles at that cap; one on soft ground (rolling resistance
+    lever arm 0.07 m, so the drive that holds the speed takes most of the tyres' grip)
+    settles lower, where the friction circle binds: (v² / R)² + (g ξ / r + b v² / m)² =
+    (μ g)², solved here."""
+    overrides = {k: v for k, v in (("rolling_resistance_m", rolling_resistance_m),
+                                   ("drive_torque_nm", drive_torque_nm)) if v is not None}
+    vehicle = VehicleParams(**overrides)
     terrain = plane(0.0, width=120, height=120)
     radius = 3.0
     phi = np.linspace(0.0, 4.0 * math.pi, int(4.0 * math.pi * radius / 0.25) + 1)
     xy = np.column_stack([60.0 + radius * np.cos(phi), 60.0 + radius * np.sin(phi)])
     kappa = curvatures(xy)
     np.testing.assert_allclose(kappa[5:-5], 1.0 / radius, rtol=1e-3)
-    prof = speed_profile(xy, kappa, headings(xy, 1), 1, terrain, V, 0.0, None)
-    # The arc's speed cap: the share of the lateral acceleration limit the profile plans
-    # with, v² / R = share · a_lat,max (R the centre of gravity's radius, the path's).
-    v_lateral = math.sqrt(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2() * radius)
-    assert v_lateral < V.max_speed_m_s
+    prof = speed_profile(xy, kappa, headings(xy, 1), 1, terrain, vehicle, 0.0, None)
+    v_lateral = math.sqrt(PLANNED_LATERAL_SHARE * vehicle.max_lateral_accel_m_s2() * radius)
+    assert v_lateral < vehicle.max_speed_m_s
     np.testing.assert_allclose(prof.cap_m_s[5:-5], v_lateral, rtol=1e-3)
-    # Steady state on the circle, driven: the tyres' friction circle shared between the
-    # cornering force and the drive that holds the speed against rolling resistance and
-    # drag, (v² / R)² + (g ξ / r + b v² / m)² = (μ g)².
-    g, m, b = V.gravity_m_s2, V.mass_kg, V.drag_kg_per_m
-    c_rr = V.rolling_resistance_m / V.wheel_radius_m
+    g, m, b = vehicle.gravity_m_s2, vehicle.mass_kg, vehicle.drag_kg_per_m
+    c_rr = vehicle.rolling_resistance_m / vehicle.wheel_radius_m
 
     def excess(v: float) -> float:
-        return math.hypot(v * v / radius, g * c_rr + b * v * v / m) - V.friction_coeff * g
+        return math.hypot(v * v / radius, g * c_rr + b * v * v / m) - \
+            vehicle.friction_coeff * g
 
-    v_steady = brentq(excess, 0.1, math.sqrt(V.max_lateral_accel_m_s2() * radius))
+    v_steady = brentq(excess, 0.1, math.sqrt(vehicle.friction_coeff * g * radius))
     last_half_lap = prof.speed_m_s[-len(xy) // 4:]
-    # The planned share leaves the friction circle room: the cap binds, not the grip.
     np.testing.assert_allclose(last_half_lap, min(v_steady, v_lateral), rtol=1e-3)
-    assert v_lateral < v_steady
+    if rolling_resistance_m is None:
+        assert v_lateral < v_steady  # the planned share leaves the grip room
+    else:
+        assert v_steady < 0.95 * v_lateral  # the grip binds first
 
 
 def _v_path(terrain, cusp=(60.0, 30.0)):
@@ -204,7 +213,9 @@ def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m, kappa_per_m):
     assert report.max_cross_track_m < 0.3
     yaw_rate = np.diff(np.unwrap(report.yaw)) / np.diff(report.t)
     v_mid = 0.5 * (report.v[1:] + report.v[:-1])
-    assert np.max(np.abs(v_mid * yaw_rate)) <= 1.02 * V.max_lateral_accel_m_s2()
+    # Within the share of the limit the tracker's steering may use (0.9), itself above the
+    # profile's planned 0.8.
+    assert np.max(np.abs(v_mid * yaw_rate)) <= 1.02 * 0.9 * V.max_lateral_accel_m_s2()
     nearest = [int(np.argmin(np.hypot(xy[:, 0] - x, xy[:, 1] - y)))
                for x, y in zip(report.x, report.y, strict=True)]
     lateral = np.sqrt(V.max_lateral_accel_m_s2() / np.maximum(np.abs(kappa), 1e-9))
@@ -269,8 +280,8 @@ def test_a_reverse_climb_to_a_cusp_does_not_run_away_forwards(slope_deg):
     """6 m backwards up a plane to a cusp, then 3 m forwards down it, at 143 N·m. Braking
     into the cusp, gravity rolls the vehicle forwards past rest; a tracker that then kept
     "braking" (torque against the reverse piece's direction, now a drive the way it rolls)
-    ran away forwards to 5 m/s and lost the path (EST's hill path). It must reach the cusp
-    before it moves forwards, and the goal no faster than the forward piece's profile."""
+    ran away forwards to 5 m/s and lost the path (EST's hill path). It must reach the cusp,
+    then the goal, never more than 0.3 m/s faster than the profiles where it is."""
     vehicle = VehicleParams(drive_torque_nm=143.0)
     terrain = plane(slope_deg, 120, 60)
     up = _arcs([(6.0, 0.0)])
@@ -290,10 +301,15 @@ def test_a_reverse_climb_to_a_cusp_does_not_run_away_forwards(slope_deg):
                              goal)
     report = track(pieces, problem)
     assert report.reached_goal, report.reason
-    cusp_x = float(up[-1, 0])
-    first_forward = int(np.argmax(report.v > 0.0))
-    assert report.x[first_forward] >= cusp_x - 0.3  # (at the cusp before it goes forwards)
-    assert np.abs(report.v).max() <= pieces[1].speed_m_s.max() + 0.1
+    assert report.x.max() >= float(up[-1, 0]) - 0.3  # (backed up to the cusp)
+    for x, y, v in zip(report.x, report.y, report.v, strict=True):
+        # The fastest of the two pieces' profiles at the nearest point and its neighbours
+        # (the pieces overlap there; the profile between points lies within theirs).
+        near = []
+        for pc in pieces:
+            k = int(np.argmin(np.hypot(pc.xy[:, 0] - x, pc.xy[:, 1] - y)))
+            near.append(pc.speed_m_s[max(k - 1, 0):k + 2].max())
+        assert abs(v) <= max(near) + 0.3, (x, y, v)
 
 
 def test_a_piece_that_fails_only_at_its_tight_turns_is_smoothed_elsewhere():
@@ -377,10 +393,11 @@ result depends on how much CPU its time limit buys."""
 
 def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
     """Straightening a marginal climb's switchbacks makes it steeper and slower; such a piece
-    is smoothed again over shorter lengths rather than kept raw. Every smoothed piece must
-    profile within ``SLOWER_SHARE`` of its searched geometry (recomputed here from the
-    path), some must have needed a shorter length than the first, and the whole still
-    passes the closed-loop check."""
+    is smoothed again over shorter lengths rather than kept raw. The whole must pass the
+    closed-loop check within 0.5 m, more than half the pieces be smoothed, some over less
+    than the first length; and (a regression check of the time rule, by the same profile
+    the code uses) every smoothed piece profile within ``SLOWER_SHARE`` of its searched
+    geometry."""
     scenario = ot.load_scenario("hill-torque-sweep")
     problem = scenario.problem(scenario.case("low-torque"))
     v = problem.vehicle

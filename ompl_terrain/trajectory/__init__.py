@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
-from ompl_terrain.trajectory.smoother import smooth_piece
+from ompl_terrain.trajectory.smoother import MIN_SMOOTHING_POINTS, smooth_piece
 from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
 from ompl_terrain.trajectory.tracking import TrackingReport, track
 
@@ -52,7 +52,8 @@ class TrajectoryPiece:
     smoothed: bool
     fallback_reason: str
     smoothing_length_m: float = 0.0
-    """The length its curvature was averaged over (m, one of :data:`SMOOTHING_LENGTHS_M`;
+    """The length its curvature was averaged over (m: the smoother's accepted weight,
+    λ = (length / spacing)⁴, at most the :data:`SMOOTHING_LENGTHS_M` entry it was asked for;
     0 when it keeps the search's geometry)."""
 
 
@@ -72,7 +73,8 @@ class Trajectory:
     a: np.ndarray
     """Signed acceleration along the heading (m/s²)."""
     cap_m_s: np.ndarray
-    """The speed caps at each point (the direction's and the arc's)."""
+    """The speed caps at each point (the direction's, the ground's and the arc's, planned at
+    :data:`.speed_profile.PLANNED_LATERAL_SHARE` of the lateral limit)."""
     limited_by: list[str]
     """What bounds the speed at each point (one of :data:`.speed_profile.LIMITS`)."""
     pieces: list[TrajectoryPiece] = field(repr=False)
@@ -103,8 +105,11 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     """The trajectory along a re-simulated path ``(x, y, ψ, v)`` of ``problem`` (``steer``:
     the steering per sample, which gives the unsmoothed path its exact curvature): smoothed
     (unless ``smooth`` is False), profiled, and tracked closed loop (unless ``check`` is
-    False). A piece whose smoothed form fails its checks, or whose speed profile is
-    infeasible, keeps the search's geometry."""
+    False). Each piece is smoothed over the first of :data:`SMOOTHING_LENGTHS_M` that drives
+    no more than :data:`SLOWER_SHARE` slower than the search's geometry (see
+    :func:`_best_smoothed`); a piece whose smoothing fails its checks or its profile, or is
+    slower at every length, keeps the search's geometry, with the reasons in its
+    ``fallback_reason``."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
     raw = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
@@ -117,17 +122,8 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
         raw_out, raw_problem, _ = _profiled(piece, terrain, vehicle, False, "", last)
         piece_out, problem_text = None, ""
         if smooth:
-            for length_m in SMOOTHING_LENGTHS_M:
-                piece_out, why = _smoothed_and_profiled(piece, terrain, vehicle, last,
-                                                        length_m)
-                if piece_out is None or raw_problem or \
-                        piece_out.time_s[-1] <= raw_out.time_s[-1] * (1.0 + SLOWER_SHARE):
-                    break
-                # Travel time is the plan's cost: a smoother line that drives slower (a
-                # climb straightened) is not a better trajectory.
-                why = (f"the smoothed piece takes {piece_out.time_s[-1]:.1f} s against the "
-                       f"search's {raw_out.time_s[-1]:.1f} s")
-                piece_out = None
+            piece_out, why = _best_smoothed(piece, terrain, vehicle, last, raw_out,
+                                            raw_problem)
             fallbacks += piece_out is None
         else:
             why = "smoothing off"
@@ -155,12 +151,41 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     return traj
 
 
+def _best_smoothed(piece: Piece, terrain: Any, vehicle: Any, last: bool,
+                   raw_out: TrajectoryPiece, raw_problem: str
+                   ) -> tuple[TrajectoryPiece | None, str]:
+    """The piece smoothed over the first of :data:`SMOOTHING_LENGTHS_M` that drives no more
+    than :data:`SLOWER_SHARE` slower than the search's geometry ``raw_out`` (any length when
+    that geometry's own profile is infeasible, ``raw_problem``), or None and why not.
+
+    A shorter length is tried only when the longer one drove too slowly, not when it failed
+    its checks or its profile: such a piece (a switchback at full lock on a marginal climb)
+    smoothed over 0.75 m passed its profile on the 43 N·m hill, but at the steering's limit
+    it left the tracker nothing to correct with, and the drive stalled on it."""
+    if len(piece.xy) < MIN_SMOOTHING_POINTS:
+        return None, "too short to smooth"
+    reasons = []
+    for length_m in SMOOTHING_LENGTHS_M:
+        out, why = _smoothed_and_profiled(piece, terrain, vehicle, last, length_m)
+        if out is None:
+            reasons.append(f"over {length_m:g} m, {why}")
+            break
+        if raw_problem or out.time_s[-1] <= raw_out.time_s[-1] * (1.0 + SLOWER_SHARE):
+            return out, ""
+        # Travel time is the plan's cost: a smoother line that drives slower (a climb
+        # straightened) is not a better trajectory.
+        reasons.append(f"over {length_m:g} m it takes {out.time_s[-1]:.1f} s against the "
+                       f"search's {raw_out.time_s[-1]:.1f} s")
+    return None, "; ".join(reasons)
+
+
 def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
                            smoothing_length_m: float, rounds: int = 8, hold_m: float = 4.0
                            ) -> tuple[TrajectoryPiece | None, str]:
-    """The smoothed piece with a feasible speed profile, or None and why not. Where the
-    smoothed geometry's profile fails (a climb the new line makes steeper, a side force),
-    the stretch within ``hold_m`` of the failure keeps the search's path and the piece is
+    """The piece smoothed over ``smoothing_length_m`` (:func:`.smooth_piece`, which may
+    shorten it) with a feasible speed profile, or None and why not. Where the smoothed
+    geometry's profile fails (a climb the new line makes steeper, a side force), the
+    stretch within ``hold_m`` of the failure keeps the search's path and the piece is
     smoothed again (up to ``rounds`` times), the stretch doubling each round."""
     s0 = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(piece.xy, axis=0).T))])
     hold = np.zeros(len(piece.xy), bool)
@@ -173,7 +198,9 @@ def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
         out, problem_text, failed_at = _profiled(result.piece, terrain, vehicle, True, "",
                                                  last)
         if not problem_text:
-            out.smoothing_length_m = smoothing_length_m
+            # The length the accepted λ = (length / spacing)⁴ stands for.
+            spacing_m = piece.length_m / (len(piece.xy) - 1)
+            out.smoothing_length_m = spacing_m * result.smoothing_weight ** 0.25
             return out, why
         why = f"the smoothed piece's speed profile: {problem_text}"
         k = min(max(failed_at, 0), len(s0) - 1)

@@ -43,6 +43,9 @@ from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.surface import kernel_params
 
+MIN_SMOOTHING_POINTS = 6
+"""A piece of fewer points is too short to smooth (its two fixed points at each end leave
+too few free)."""
 _FIXED_WEIGHT = 1e9
 _CURVATURE_SLACK = 1.02  # finite differences of a circle of the limit radius read up to ~1 % high
 _SPAN = 2  # the curvature estimate's half-width in points (geometry.curvatures' default)
@@ -75,7 +78,7 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     speed profile that failed there."""
     xy0 = piece.xy
     n = len(xy0)
-    if n < 6:
+    if n < MIN_SMOOTHING_POINTS:
         return SmoothedPiece(piece, False, 0.0, "too short to smooth")
     spacing = piece.length_m / (n - 1)
     lam0 = (smoothing_length_m / max(spacing, 1e-6)) ** 4

@@ -2,9 +2,10 @@
 
 Along a piece's points the speed is bounded by
 
-* the speed cap of the direction and the arc's speed cap at the point's curvature (the
-  simulator's own :func:`~ompl_terrain.vehicle.dynamics.arc_speed_cap_of`: side force within
-  traction and roll-over, when the envelope has them);
+* the speed cap of the direction and the arc's speed cap at the point's curvature: the
+  simulator's :func:`~ompl_terrain.vehicle.envelope.arc_speed_cap` (side force within
+  traction and roll-over, when the envelope has them) at :data:`PLANNED_LATERAL_SHARE` of
+  the lateral limit, while every step of the forward pass is checked against the whole;
 * forward, full torque, each step driven by the simulator itself
   (:func:`~ompl_terrain.vehicle.dynamics.simulate_arc`: drive force within traction, rolling
   resistance, gravity on the body's slope, drag, and the envelope's limits);
@@ -44,7 +45,10 @@ PLANNED_LATERAL_SHARE = 0.8
 plans to use. The rest is the tracker's: its steering may use 0.9 of the limit
 (:mod:`.tracking`), and on an arc planned at the whole limit it could not turn tighter than
 the path to correct its line (KPIECE1's slalom on the 143 N·m hill went 0.9 m wide at
-3.3 m/s and slid)."""
+3.3 m/s and slid). On level ground, that is: on a cross slope the tracker also leaves room
+for gravity's sideways part (:func:`.tracking.side_accel_limit`), which the flat cap does
+not see; there the forward pass's simulated steps lower the cap where the envelope refuses
+the speed."""
 
 LIMITS = ("speed cap", "arc cap", "drive", "braking", "surface cap")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
@@ -61,7 +65,8 @@ class SpeedProfile:
     """Rate of change of the speed magnitude over the step that starts at each point (the
     last point repeats the one before)."""
     cap_m_s: np.ndarray
-    """The speed caps (direction, arc and the ground's class) at each point."""
+    """The speed caps (direction, arc and the ground's class) at each point; the arc's at
+    :data:`PLANNED_LATERAL_SHARE` of the lateral limit."""
     limited_by: np.ndarray
     """Index into :data:`LIMITS` per point."""
     tan_pitch: np.ndarray
