@@ -46,8 +46,12 @@ def split_pieces(x: np.ndarray, y: np.ndarray, yaw: np.ndarray, v: np.ndarray,
     With ``steer`` (the steering that drove into each sample, rad) each piece also gets its
     exact curvature."""
     x, y, yaw, v = (np.asarray(a, float) for a in (x, y, yaw, v))
-    kappa_yaw = None if steer is None else np.array(
-        [curvature_per_m(wheelbase_m, rear_to_cg_m, float(d)) for d in steer])
+    kappa_yaw = None
+    if steer is not None:
+        # Per distinct steering angle (a search path has a handful: its primitives').
+        angles, which = np.unique(np.asarray(steer, float), return_inverse=True)
+        kappa_yaw = np.array([curvature_per_m(wheelbase_m, rear_to_cg_m, float(d))
+                              for d in angles])[which.ravel()]
     # The direction of each step: the sign of the speed it ends with, or of the motion along
     # the heading when that speed is zero (a brake to rest).
     step = np.hypot(np.diff(x), np.diff(y))
