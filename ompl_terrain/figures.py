@@ -199,9 +199,12 @@ def _speed_panel(ax: Axes, result: PlanResult, s: np.ndarray, rows: np.ndarray |
                             color=colours[k], alpha=0.15, lw=0, label=f"bound by {name}")
     traj = result.trajectory
     if traj is not None and len(traj.x) > 1:
+        from ompl_terrain.trajectory.speed_profile import PLANNED_LATERAL_SHARE
+
         s_traj = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(traj.x), np.diff(traj.y)))])
         ax.plot(s_traj, traj.v, color="tab:blue", lw=1.0,
-                label="trajectory: time-optimal profile on the smoothed path")
+                label=f"trajectory, smoothed (arcs at {PLANNED_LATERAL_SHARE:.0%} of the "
+                      f"lateral limit)")
     # black, over the fills: the line the speed crosses where the vehicle changes direction
     ax.axhline(0.0, color="k", lw=0.9)
     ax.set_ylabel("speed (m/s, < 0 reverse)")
