@@ -66,6 +66,38 @@ def test_a_straight_climb_gets_the_longitudinal_models_closed_form(slope_deg):
     assert (limited[expected < V.max_speed_m_s - 1e-3][1:] == 2).all()  # bound by the drive
 
 
+@pytest.mark.parametrize("length_m", [1.0, 1.5, 2.5, 4.0])
+def test_a_descent_steeper_than_the_brakes_hold_is_profiled_on_the_brakes(length_m):
+    """Backwards down a 30° plane from rest, where gravity beats the brakes: under full
+    brakes the vehicle still gathers a = g sin θ − b − g (ξ/r) cos θ (b the braking
+    deceleration, within the grip μ g cos θ), so a piece of ground length L passes the
+    reverse cap v_c from rest unless L ≤ v_c² / 2a (drag, which helps, left out as the
+    profile leaves it out of braking). Longer: infeasible, a runaway. Shorter: the profile
+    at each point is the fastest from which the brakes keep under the cap to the end,
+    v² = v_c² − 2 a (L − s). Full torque reaches the cap within a step there, where the
+    brakes cannot hold it; the profile once failed every such piece from its first step."""
+    theta = math.radians(30.0)
+    terrain = plane(-30.0, 120, 60)
+    run_m = length_m * math.cos(theta)
+    xy = np.column_stack([np.linspace(60.0, 60.0 + run_m, int(round(run_m / 0.25)) + 1),
+                          np.full(int(round(run_m / 0.25)) + 1, 30.5)])
+    prof = speed_profile(xy, np.zeros(len(xy)), headings(xy, -1), -1, terrain, V, 0.0, None)
+    g = V.gravity_m_s2
+    a = g * math.sin(theta) - min(V.braking_decel_m_s2, V.friction_coeff * g * math.cos(theta)) \
+        - g * V.rolling_resistance_m / V.wheel_radius_m * math.cos(theta)
+    v_cap = V.max_reverse_speed_m_s
+    assert a > 0.0
+    ground_m = (xy[-1, 0] - xy[0, 0]) / math.cos(theta)
+    if ground_m > v_cap ** 2 / (2.0 * a):
+        assert not prof.feasible
+        assert prof.reason.startswith("runaway"), prof.reason
+        return
+    assert prof.feasible, prof.reason
+    s = (xy[:, 0] - xy[0, 0]) / math.cos(theta)
+    expected = np.sqrt(v_cap ** 2 - 2.0 * a * (ground_m - s))
+    np.testing.assert_allclose(prof.speed_m_s[1:], expected[1:], rtol=1e-6)
+
+
 @pytest.mark.parametrize(("rolling_resistance_m", "drive_torque_nm"), [(None, None), (0.07, 150.0)])
 def test_a_circle_gets_the_planned_lateral_speed_or_the_grips(rolling_resistance_m,
                                                               drive_torque_nm):

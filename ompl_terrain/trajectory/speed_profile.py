@@ -155,8 +155,16 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     # Backward: the brakes, within traction, with gravity and rolling resistance.
     if v_end_m_s is not None:
         v[-1] = min(v[-1], v_end_m_s)
-    _backward_pass(v, limit, np.ascontiguousarray(mu), np.ascontiguousarray(c_rr), cos_t,
-                   sin_t, step, g, vehicle.braking_decel_m_s2)
+    runaway_at = _backward_pass(v, limit, np.ascontiguousarray(mu),
+                                np.ascontiguousarray(c_rr), cos_t, sin_t, step, g,
+                                vehicle.braking_decel_m_s2)
+    if runaway_at >= 0 and feasible:
+        # Gravity down the slope beats the brakes there, and even from rest the vehicle
+        # would pass the speed the rest of the piece allows.
+        feasible, failed_at = False, runaway_at
+        reason = (f"runaway: the brakes cannot keep the speed under the cap down the descent "
+                  f"from point {runaway_at} of {n} (slope "
+                  f"{math.degrees(math.atan(tan_t[runaway_at])):.1f} deg)")
     if v[0] > v_start_m_s + 1e-6 and feasible:
         feasible, reason, failed_at = False, "cannot brake from the start speed to what follows", 0
     # Times: each step at the mean of its end speeds. A piece of one step between two rests
@@ -180,21 +188,26 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
 @njit(cache=True)
 def _backward_pass(v: np.ndarray, limit: np.ndarray, mu: np.ndarray, c_rr: np.ndarray,
                    cos_t: np.ndarray, sin_t: np.ndarray, step: np.ndarray, g: float,
-                   braking_m_s2: float) -> None:
+                   braking_m_s2: float) -> int:
     """The backward pass, in place: each speed ``v[i]`` (m/s) lowered to the fastest from
     which the brakes (within the grip of the ground ahead, with gravity and rolling
     resistance) reach ``v[i + 1]`` over the step of ``step[i]`` m along the ground, and its
-    ``limit`` set to 3 (braking) where that binds."""
+    ``limit`` set to 3 (braking) where that binds. Returns the first point from which even
+    rest is too fast (a descent steeper than the brakes hold, ending above a cap), or -1."""
+    runaway_at = -1
     for i in range(v.shape[0] - 2, -1, -1):
         grip = mu[i + 1] * g * cos_t[i]
         brake = min(braking_m_s2, grip)
         decel = brake + g * (sin_t[i] + c_rr[i + 1] * cos_t[i])
         # The fastest speed at i from which braking over the step reaches v[i + 1].
         reach2 = v[i + 1] ** 2 + 2.0 * decel * step[i]
+        if reach2 < -1e-9:
+            runaway_at = i
         reach = math.sqrt(reach2) if reach2 > 0.0 else 0.0
         if reach < v[i] - 1e-9:
             v[i] = reach
             limit[i] = 3
+    return runaway_at
 
 
 @njit(cache=True)
@@ -258,6 +271,14 @@ def _forward_pass(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray
             st, _x, _y, _yaw, v1, _t, _c = dynamics.simulate_arc(
                 elevation, obstacle, valid, res, p, xy[i, 0], xy[i, 1], yaw[i], fwd[i],
                 direction, steer[i], run[i], run[i], dynamics.MODE_INTEGRATED)
+            if st == env.RUNAWAY:
+                # Full torque reaches the cap where the brakes cannot hold it (a steep
+                # descent): the step is driven below the cap instead, on the brakes, and
+                # whether they keep the speed under it all the way down is the backward
+                # pass's to find (a slower entry, or infeasible). Entering slower, as for a
+                # side force, only lowered this point's cap to rest.
+                st, v1 = dynamics.OK, cap[i + 1]
+                break
             if st == dynamics.OK or st == dynamics.STALL or fwd[i] <= 0.05:
                 break
             fwd[i] *= 0.85
