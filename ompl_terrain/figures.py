@@ -203,8 +203,8 @@ def _speed_panel(ax: Axes, result: PlanResult, s: np.ndarray, rows: np.ndarray |
 
         s_traj = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(traj.x), np.diff(traj.y)))])
         ax.plot(s_traj, traj.v, color="tab:blue", lw=1.0,
-                label=f"trajectory, smoothed (arcs at {PLANNED_LATERAL_SHARE:.0%} of the "
-                      f"lateral limit)")
+                label=f"trajectory (arc caps at {PLANNED_LATERAL_SHARE:.0%} of the lateral "
+                      f"limit)")
     # black, over the fills: the line the speed crosses where the vehicle changes direction
     ax.axhline(0.0, color="k", lw=0.9)
     ax.set_ylabel("speed (m/s, < 0 reverse)")

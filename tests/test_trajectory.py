@@ -90,12 +90,16 @@ def test_a_descent_steeper_than_the_brakes_hold_is_profiled_on_the_brakes(length
     ground_m = (xy[-1, 0] - xy[0, 0]) / math.cos(theta)
     if ground_m > v_cap ** 2 / (2.0 * a):
         assert not prof.feasible
-        assert prof.reason.startswith("runaway"), prof.reason
+        assert prof.reason.startswith("runaway: under full brakes"), prof.reason
+        assert prof.failed_at == 0
         return
     assert prof.feasible, prof.reason
     s = (xy[:, 0] - xy[0, 0]) / math.cos(theta)
     expected = np.sqrt(v_cap ** 2 - 2.0 * a * (ground_m - s))
     np.testing.assert_allclose(prof.speed_m_s[1:], expected[1:], rtol=1e-6)
+    limited = np.asarray(prof.limited_by)
+    assert (limited[1:-1] == LIMITS.index("braking")).all()
+    assert limited[-1] == LIMITS.index("speed cap")
 
 
 @pytest.mark.parametrize(("rolling_resistance_m", "drive_torque_nm"), [(None, None), (0.07, 150.0)])

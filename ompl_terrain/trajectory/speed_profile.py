@@ -10,7 +10,9 @@ Along a piece's points the speed is bounded by
   (:func:`~ompl_terrain.vehicle.dynamics.simulate_arc`: drive force within traction, rolling
   resistance, gravity on the body's slope, drag, and the envelope's limits);
 * backward, the brakes (``braking_decel_m_s2`` within traction, helped by gravity uphill and
-  rolling resistance, fought by gravity downhill).
+  rolling resistance, fought by gravity downhill; drag, and the grip a turn or a roll takes,
+  left out). Where gravity beats them and even rest is too fast for what follows (a cap, a
+  cusp), the profile is a runaway: infeasible.
 
 The forward pass accelerates as hard as the model allows from each point's speed, clipped to
 the cap; the backward pass lowers the speeds ahead of every place that must be slow (caps,
@@ -142,9 +144,16 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
 
     # Forward: each step driven at full torque by the simulator itself (its traction,
     # envelope and slope model), from the speed the step starts with.
+    # The full brakes' deceleration over each step along the ground (m/s², < 0 where
+    # gravity down the slope beats them): the brakes within the grip of the ground the step
+    # ends on, helped by rolling resistance and gravity uphill. Drag, which helps too, and
+    # the grip a turn or a roll takes are left out (the simulator has them).
+    brake_decel = np.minimum(vehicle.braking_decel_m_s2, mu[1:] * g * cos_t) + \
+        g * (sin_t + c_rr[1:] * cos_t)
     fwd, failed_at, fail_status = _forward_pass(
         elevation, obstacle, valid, res, p, np.ascontiguousarray(xy, dtype=np.float64),
-        np.ascontiguousarray(yaw, dtype=np.float64), steer, run, cap, float(v[0]), direction)
+        np.ascontiguousarray(yaw, dtype=np.float64), steer, run, cap, float(v[0]), direction,
+        brake_decel)
     if failed_at >= 0:
         feasible, reason = False, (
             f"{dynamics.STATUS_NAMES[fail_status]} at full torque over the step from point "
@@ -155,16 +164,15 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     # Backward: the brakes, within traction, with gravity and rolling resistance.
     if v_end_m_s is not None:
         v[-1] = min(v[-1], v_end_m_s)
-    runaway_at = _backward_pass(v, limit, np.ascontiguousarray(mu),
-                                np.ascontiguousarray(c_rr), cos_t, sin_t, step, g,
-                                vehicle.braking_decel_m_s2)
+    runaway_at = _backward_pass(v, limit, brake_decel, step)
     if runaway_at >= 0 and feasible:
         # Gravity down the slope beats the brakes there, and even from rest the vehicle
-        # would pass the speed the rest of the piece allows.
+        # would pass the speed the rest of the piece allows (a cap, or rest at a cusp).
         feasible, failed_at = False, runaway_at
-        reason = (f"runaway: the brakes cannot keep the speed under the cap down the descent "
-                  f"from point {runaway_at} of {n} (slope "
-                  f"{math.degrees(math.atan(tan_t[runaway_at])):.1f} deg)")
+        reason = (f"runaway: under full brakes (drag left out) the vehicle gathers speed down "
+                  f"the descent from point {runaway_at} of {n} (slope "
+                  f"{math.degrees(math.atan(tan_t[runaway_at])):.1f} deg) and passes the "
+                  f"speed allowed further on")
     if v[0] > v_start_m_s + 1e-6 and feasible:
         feasible, reason, failed_at = False, "cannot brake from the start speed to what follows", 0
     # Times: each step at the mean of its end speeds. A piece of one step between two rests
@@ -186,21 +194,17 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
 
 
 @njit(cache=True)
-def _backward_pass(v: np.ndarray, limit: np.ndarray, mu: np.ndarray, c_rr: np.ndarray,
-                   cos_t: np.ndarray, sin_t: np.ndarray, step: np.ndarray, g: float,
-                   braking_m_s2: float) -> int:
+def _backward_pass(v: np.ndarray, limit: np.ndarray, brake_decel: np.ndarray,
+                   step: np.ndarray) -> int:
     """The backward pass, in place: each speed ``v[i]`` (m/s) lowered to the fastest from
-    which the brakes (within the grip of the ground ahead, with gravity and rolling
-    resistance) reach ``v[i + 1]`` over the step of ``step[i]`` m along the ground, and its
-    ``limit`` set to 3 (braking) where that binds. Returns the first point from which even
-    rest is too fast (a descent steeper than the brakes hold, ending above a cap), or -1."""
+    which the full brakes (``brake_decel[i]``, m/s², over the step of ``step[i]`` m along the
+    ground) reach ``v[i + 1]``, and its ``limit`` set to 3 (braking) where that binds.
+    Returns the first point from which even rest is too fast for ``v[i + 1]`` (a descent
+    steeper than the brakes hold, ending above a cap or at a cusp), or -1."""
     runaway_at = -1
     for i in range(v.shape[0] - 2, -1, -1):
-        grip = mu[i + 1] * g * cos_t[i]
-        brake = min(braking_m_s2, grip)
-        decel = brake + g * (sin_t[i] + c_rr[i + 1] * cos_t[i])
         # The fastest speed at i from which braking over the step reaches v[i + 1].
-        reach2 = v[i + 1] ** 2 + 2.0 * decel * step[i]
+        reach2 = v[i + 1] ** 2 + 2.0 * brake_decel[i] * step[i]
         if reach2 < -1e-9:
             runaway_at = i
         reach = math.sqrt(reach2) if reach2 > 0.0 else 0.0
@@ -254,13 +258,15 @@ def _steering_and_arc_caps(p: np.ndarray, direction: int, kappa: np.ndarray
 @njit(cache=True)
 def _forward_pass(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
                   p: np.ndarray, xy: np.ndarray, yaw: np.ndarray, steer: np.ndarray,
-                  run: np.ndarray, cap: np.ndarray, v0: float, direction: int
-                  ) -> tuple[np.ndarray, int, int]:
+                  run: np.ndarray, cap: np.ndarray, v0: float, direction: int,
+                  brake_decel: np.ndarray) -> tuple[np.ndarray, int, int]:
     """The forward pass: each step driven at full torque by the simulator from the speed it
     starts with, clipped to the caps. Where an envelope limit refuses the entry speed (the
     side force on a banked or rolling arc, which the flat arc cap does not see) the step is
-    entered slower, and that point's cap lowered (in ``cap``) for the backward pass. Returns
-    the speeds, the first point whose step failed (-1: none) and its status."""
+    entered slower, and that point's cap lowered (in ``cap``) for the backward pass; but a
+    runaway on a descent steeper than the brakes hold (``brake_decel`` < 0, m/s² per step)
+    ends at the cap, for the backward pass to resolve. Returns the speeds, the first point
+    whose step failed (-1: none) and its status."""
     n = xy.shape[0]
     fwd = np.empty(n)
     fwd[0] = v0
@@ -271,12 +277,14 @@ def _forward_pass(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray
             st, _x, _y, _yaw, v1, _t, _c = dynamics.simulate_arc(
                 elevation, obstacle, valid, res, p, xy[i, 0], xy[i, 1], yaw[i], fwd[i],
                 direction, steer[i], run[i], run[i], dynamics.MODE_INTEGRATED)
-            if st == env.RUNAWAY:
-                # Full torque reaches the cap where the brakes cannot hold it (a steep
-                # descent): the step is driven below the cap instead, on the brakes, and
-                # whether they keep the speed under it all the way down is the backward
-                # pass's to find (a slower entry, or infeasible). Entering slower, as for a
-                # side force, only lowered this point's cap to rest.
+            if st == env.RUNAWAY and brake_decel[i] < 0.0:
+                # Full torque reaches the cap on a descent steeper than the brakes hold: no
+                # entry speed helps the step (entering slower, as for a side force, only
+                # lowered this point's cap to rest and failed the piece from its first
+                # step). Its end speed is taken as the cap, not simulated, and the backward
+                # pass finds the entry from which the brakes keep under it, or a runaway.
+                # Where that pass's model thinks the brakes hold (the grip a roll or a turn
+                # takes is the simulator's alone), the refusal stands, as before.
                 st, v1 = dynamics.OK, cap[i + 1]
                 break
             if st == dynamics.OK or st == dynamics.STALL or fwd[i] <= 0.05:
