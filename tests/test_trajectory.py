@@ -66,6 +66,26 @@ def test_a_straight_climb_gets_the_longitudinal_models_closed_form(slope_deg):
     assert (limited[expected < V.max_speed_m_s - 1e-3][1:] == 2).all()  # bound by the drive
 
 
+@pytest.mark.parametrize(("v_start_m_s", "feasible"), [(2.0, True), (5.0, False)])
+def test_a_start_too_fast_to_brake_for_what_follows_is_infeasible(v_start_m_s, feasible):
+    """A straight 0.75 m into a 3 m circle on a flat plane, started at speed: the circle's
+    planned cap is sqrt(share · a_lat,max · R) (3.76 m/s); from 5 m/s the brakes (b plus
+    rolling resistance g ξ / r) cannot get there in time, v² − v_cap² > 2 (b + g ξ / r) · L,
+    recomputed here; from 2 m/s nothing needs braking."""
+    terrain = plane(0.0, 120, 60)
+    xy = _arcs([(0.75, 0.0), (math.pi, 1.0 / 3.0)])
+    prof = speed_profile(xy, curvatures(xy), headings(xy, 1), 1, terrain, V, v_start_m_s,
+                         None)
+    v_cap = math.sqrt(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2() * 3.0)
+    decel = V.braking_decel_m_s2 + V.gravity_m_s2 * V.rolling_resistance_m / V.wheel_radius_m
+    assert (v_start_m_s ** 2 - v_cap ** 2 > 2.0 * decel * 0.75) == (not feasible)
+    assert prof.feasible == feasible, prof.reason
+    if feasible:
+        assert prof.speed_m_s[0] == v_start_m_s
+    else:
+        assert prof.reason.startswith("cannot brake from the start speed"), prof.reason
+
+
 @pytest.mark.parametrize("length_m", [1.0, 1.5, 2.5, 4.0])
 def test_a_descent_steeper_than_the_brakes_hold_is_profiled_on_the_brakes(length_m):
     """Backwards down a 30° plane from rest, where gravity beats the brakes: under full

@@ -173,8 +173,12 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
                   f"the descent from point {runaway_at} of {n} (slope "
                   f"{math.degrees(math.atan(tan_t[runaway_at])):.1f} deg) and passes the "
                   f"speed allowed further on")
-    if v[0] > v_start_m_s + 1e-6 and feasible:
-        feasible, reason, failed_at = False, "cannot brake from the start speed to what follows", 0
+    if v[0] < v_start_m_s - 1e-6 and feasible:
+        # The passes only lower speeds: a start slower than the one given is one the vehicle
+        # cannot have (above the first point's cap, or too fast to brake for what follows).
+        feasible, reason, failed_at = False, (
+            f"cannot brake from the start speed {v_start_m_s:.2f} m/s to what follows (at most "
+            f"{v[0]:.2f} m/s there)"), 0
     # Times: each step at the mean of its end speeds. A piece of one step between two rests
     # is a start-stop: its time with a gentle 0.5 m/s² each way.
     mean = 0.5 * (v[:-1] + v[1:])
