@@ -68,17 +68,22 @@ def test_a_straight_climb_gets_the_longitudinal_models_closed_form(slope_deg):
 
 @pytest.mark.parametrize(("v_start_m_s", "feasible"), [(2.0, True), (5.0, False)])
 def test_a_start_too_fast_to_brake_for_what_follows_is_infeasible(v_start_m_s, feasible):
-    """A straight 0.75 m into a 3 m circle on a flat plane, started at speed: the circle's
-    planned cap is sqrt(share · a_lat,max · R) (3.76 m/s); from 5 m/s the brakes (b plus
-    rolling resistance g ξ / r) cannot get there in time, v² − v_cap² > 2 (b + g ξ / r) · L,
-    recomputed here; from 2 m/s nothing needs braking."""
+    """A straight 0.5 m into a 2 m circle on a flat plane, started at speed: the circle's
+    planned cap is sqrt(share · a_lat,max · R) (3.07 m/s). The fastest start from which the
+    brakes (b plus rolling resistance, D = b + g ξ / r) and drag (k = drag / mass) get there,
+    v0² = (v_cap² + D/k) e^{2kL} − D/k, recomputed here with L the straight's length (the
+    curvature estimate's half-metre ramp into the circle leaves it below 5 m/s still): from
+    5 m/s the profile is infeasible, from 2 m/s nothing needs braking."""
     terrain = plane(0.0, 120, 60)
-    xy = _arcs([(0.75, 0.0), (math.pi, 1.0 / 3.0)])
+    xy = _arcs([(0.5, 0.0), (math.pi, 0.5)])
     prof = speed_profile(xy, curvatures(xy), headings(xy, 1), 1, terrain, V, v_start_m_s,
                          None)
-    v_cap = math.sqrt(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2() * 3.0)
+    v_cap = math.sqrt(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2() * 2.0)
     decel = V.braking_decel_m_s2 + V.gravity_m_s2 * V.rolling_resistance_m / V.wheel_radius_m
-    assert (v_start_m_s ** 2 - v_cap ** 2 > 2.0 * decel * 0.75) == (not feasible)
+    k = V.drag_kg_per_m / V.mass_kg
+    for length_m in (0.5, 1.0):  # the straight, and with the ramp
+        v0_max = math.sqrt((v_cap ** 2 + decel / k) * math.exp(2.0 * k * length_m) - decel / k)
+        assert (v_start_m_s > v0_max) == (not feasible)
     assert prof.feasible == feasible, prof.reason
     if feasible:
         assert prof.speed_m_s[0] == v_start_m_s
@@ -86,16 +91,16 @@ def test_a_start_too_fast_to_brake_for_what_follows_is_infeasible(v_start_m_s, f
         assert prof.reason.startswith("cannot brake from the start speed"), prof.reason
 
 
-@pytest.mark.parametrize("length_m", [1.0, 1.5, 2.5, 4.0])
+@pytest.mark.parametrize("length_m", [1.0, 1.5, 2.2, 2.6, 4.0])
 def test_a_descent_steeper_than_the_brakes_hold_is_profiled_on_the_brakes(length_m):
     """Backwards down a 30° plane from rest, where gravity beats the brakes: under full
-    brakes the vehicle still gathers a = g sin θ − b − g (ξ/r) cos θ (b the braking
-    deceleration, within the grip μ g cos θ), so a piece of ground length L passes the
-    reverse cap v_c from rest unless L ≤ v_c² / 2a (drag, which helps, left out as the
-    profile leaves it out of braking). Longer: infeasible, a runaway. Shorter: the profile
-    at each point is the fastest from which the brakes keep under the cap to the end,
-    v² = v_c² − 2 a (L − s). Full torque reaches the cap within a step there, where the
-    brakes cannot hold it; the profile once failed every such piece from its first step."""
+    brakes the vehicle still gathers a = g sin θ − b − g (ξ/r) cos θ less drag k v² (b the
+    braking deceleration, within the grip μ g cos θ; k = drag / mass), dv²/ds = 2a − 2k v².
+    Backwards from the reverse cap v_c at the end, v²(s) = a/k + (v_c² − a/k) e^{2k(L − s)};
+    a piece of ground length L beyond L* = ln((a/k) / (a/k − v_c²)) / 2k (2.38 m) passes the
+    cap even from rest: a runaway. Full torque reaches the cap within a step there, where
+    the brakes cannot hold it; the profile once failed every such piece from its first
+    step, and without drag put L* at v_c² / 2a (1.89 m)."""
     theta = math.radians(30.0)
     terrain = plane(-30.0, 120, 60)
     run_m = length_m * math.cos(theta)
@@ -105,17 +110,19 @@ def test_a_descent_steeper_than_the_brakes_hold_is_profiled_on_the_brakes(length
     g = V.gravity_m_s2
     a = g * math.sin(theta) - min(V.braking_decel_m_s2, V.friction_coeff * g * math.cos(theta)) \
         - g * V.rolling_resistance_m / V.wheel_radius_m * math.cos(theta)
+    k = V.drag_kg_per_m / V.mass_kg
     v_cap = V.max_reverse_speed_m_s
-    assert a > 0.0
+    assert a / k > v_cap ** 2  # (the terminal speed under brakes lies above the cap)
+    critical_m = math.log((a / k) / (a / k - v_cap ** 2)) / (2.0 * k)
     ground_m = (xy[-1, 0] - xy[0, 0]) / math.cos(theta)
-    if ground_m > v_cap ** 2 / (2.0 * a):
+    if ground_m > critical_m:
         assert not prof.feasible
         assert prof.reason.startswith("runaway: under full brakes"), prof.reason
         assert prof.failed_at == 0
         return
     assert prof.feasible, prof.reason
     s = (xy[:, 0] - xy[0, 0]) / math.cos(theta)
-    expected = np.sqrt(v_cap ** 2 - 2.0 * a * (ground_m - s))
+    expected = np.sqrt(a / k + (v_cap ** 2 - a / k) * np.exp(2.0 * k * (ground_m - s)))
     np.testing.assert_allclose(prof.speed_m_s[1:], expected[1:], rtol=1e-6)
     limited = np.asarray(prof.limited_by)
     assert (limited[1:-1] == LIMITS.index("braking")).all()

@@ -10,7 +10,7 @@ Along a piece's points the speed is bounded by
   (:func:`~ompl_terrain.vehicle.dynamics.simulate_arc`: drive force within traction, rolling
   resistance, gravity on the body's slope, drag, and the envelope's limits);
 * backward, the brakes (``braking_decel_m_s2`` within traction, helped by gravity uphill and
-  rolling resistance, fought by gravity downhill; drag, and the grip a turn or a roll takes,
+  rolling resistance and drag, fought by gravity downhill; the grip a turn or a roll takes
   left out). Where gravity beats them and even rest is too fast for what follows (a cap, a
   cusp), the profile is a runaway: infeasible.
 
@@ -145,9 +145,9 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     # Forward: each step driven at full torque by the simulator itself (its traction,
     # envelope and slope model), from the speed the step starts with.
     # The full brakes' deceleration over each step along the ground (m/s², < 0 where
-    # gravity down the slope beats them): the brakes within the grip of the ground the step
-    # ends on, helped by rolling resistance and gravity uphill. Drag, which helps too, and
-    # the grip a turn or a roll takes are left out (the simulator has them).
+    # gravity down the slope beats them), drag apart: the brakes within the grip of the
+    # ground the step ends on, helped by rolling resistance and gravity uphill. The grip a
+    # turn or a roll takes is left out (the simulator has it).
     brake_decel = np.minimum(vehicle.braking_decel_m_s2, mu[1:] * g * cos_t) + \
         g * (sin_t + c_rr[1:] * cos_t)
     fwd, failed_at, fail_status = _forward_pass(
@@ -164,13 +164,14 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     # Backward: the brakes, within traction, with gravity and rolling resistance.
     if v_end_m_s is not None:
         v[-1] = min(v[-1], v_end_m_s)
-    runaway_at = _backward_pass(v, limit, brake_decel, step)
+    runaway_at = _backward_pass(v, limit, brake_decel, step,
+                                vehicle.drag_kg_per_m / vehicle.mass_kg)
     if runaway_at >= 0 and feasible:
         # Gravity down the slope beats the brakes there, and even from rest the vehicle
         # would pass the speed the rest of the piece allows (a cap, or rest at a cusp).
         feasible, failed_at = False, runaway_at
-        reason = (f"runaway: under full brakes (drag left out) the vehicle gathers speed down "
-                  f"the descent from point {runaway_at} of {n} (slope "
+        reason = (f"runaway: under full brakes the vehicle gathers speed down the descent "
+                  f"from point {runaway_at} of {n} (slope "
                   f"{math.degrees(math.atan(tan_t[runaway_at])):.1f} deg) and passes the "
                   f"speed allowed further on")
     if v[0] < v_start_m_s - 1e-6 and feasible:
@@ -199,16 +200,24 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
 
 @njit(cache=True)
 def _backward_pass(v: np.ndarray, limit: np.ndarray, brake_decel: np.ndarray,
-                   step: np.ndarray) -> int:
+                   step: np.ndarray, drag_per_m: float) -> int:
     """The backward pass, in place: each speed ``v[i]`` (m/s) lowered to the fastest from
     which the full brakes (``brake_decel[i]``, m/s², over the step of ``step[i]`` m along the
-    ground) reach ``v[i + 1]``, and its ``limit`` set to 3 (braking) where that binds.
-    Returns the first point from which even rest is too fast for ``v[i + 1]`` (a descent
-    steeper than the brakes hold, ending above a cap or at a cusp), or -1."""
+    ground) and drag (``drag_per_m`` = b / m, 1/m) reach ``v[i + 1]``, and its ``limit`` set
+    to 3 (braking) where that binds. Returns the first point from which even rest is too
+    fast for ``v[i + 1]`` (a descent steeper than the brakes hold, ending above a cap or at a
+    cusp), or -1."""
     runaway_at = -1
+    k = drag_per_m
     for i in range(v.shape[0] - 2, -1, -1):
-        # The fastest speed at i from which braking over the step reaches v[i + 1].
-        reach2 = v[i + 1] ** 2 + 2.0 * brake_decel[i] * step[i]
+        # The fastest speed at i from which braking over the step reaches v[i + 1]: along
+        # the ground dv²/ds = -2 D - 2 k v², so v_i² = (v_{i+1}² + D/k) e^{2 k s} - D/k (the
+        # longitudinal model's closed form; without drag v_i² = v_{i+1}² + 2 D s).
+        d = brake_decel[i]
+        if k > 0.0:
+            reach2 = (v[i + 1] ** 2 + d / k) * math.exp(2.0 * k * step[i]) - d / k
+        else:
+            reach2 = v[i + 1] ** 2 + 2.0 * d * step[i]
         if reach2 < -1e-9:
             runaway_at = i
         reach = math.sqrt(reach2) if reach2 > 0.0 else 0.0
