@@ -142,14 +142,14 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     v[0] = min(v_start_m_s, cap[0])
     feasible, reason, failed_at = True, "", -1
 
-    # Forward: each step driven at full torque by the simulator itself (its traction,
-    # envelope and slope model), from the speed the step starts with.
     # The full brakes' deceleration over each step along the ground (m/s², < 0 where
     # gravity down the slope beats them), drag apart: the brakes within the grip of the
     # ground the step ends on, helped by rolling resistance and gravity uphill. The grip a
     # turn or a roll takes is left out (the simulator has it).
     brake_decel = np.minimum(vehicle.braking_decel_m_s2, mu[1:] * g * cos_t) + \
         g * (sin_t + c_rr[1:] * cos_t)
+    # Forward: each step driven at full torque by the simulator itself (its traction,
+    # envelope and slope model), from the speed the step starts with.
     fwd, failed_at, fail_status = _forward_pass(
         elevation, obstacle, valid, res, p, np.ascontiguousarray(xy, dtype=np.float64),
         np.ascontiguousarray(yaw, dtype=np.float64), steer, run, cap, float(v[0]), direction,
@@ -161,7 +161,7 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
             f"{fwd[failed_at]:.2f} m/s)")
     limit = np.where(fwd < cap - 1e-9, 2, limit)
     v = fwd.copy()
-    # Backward: the brakes, within traction, with gravity and rolling resistance.
+    # Backward: the brakes, within traction, with gravity, rolling resistance and drag.
     if v_end_m_s is not None:
         v[-1] = min(v[-1], v_end_m_s)
     runaway_at = _backward_pass(v, limit, brake_decel, step,
