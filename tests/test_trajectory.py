@@ -415,24 +415,18 @@ def test_the_tracker_fails_loudly_on_an_infeasible_trajectory():
     assert report.x.max() < 40.0
 
 
-@pytest.fixture(scope="module")
-def low_torque_hill():
-    """The 43 N·m hill's first path (a marginal climb in switchbacks), and its problem."""
-    scenario = ot.load_scenario("hill-torque-sweep")
-    problem = scenario.problem(scenario.case("low-torque"))
-    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
-                     planner_params={"heuristic": "terrain", "anytime": False})
-    assert result.status == "exact", result.reason
-    return problem, result
-
-
-def test_the_tracker_keeps_the_momentum_of_a_full_torque_climb(low_torque_hill):
+def test_the_tracker_keeps_the_momentum_of_a_full_torque_climb():
     """The 43 N·m hill: the vehicle climbs at full torque all the way (every profile point is
     bound by the drive) and crosses the steep stretches on momentum. A tracker that eases
     off where it runs a little above the profile (its speed controller braking towards a
     profile that falls on the climb) stalled at t = 332 s; it must drive at full torque
     there, reach the goal, and never run more than 0.25 m/s below the profile."""
-    problem, result = low_torque_hill
+    scenario = ot.load_scenario("hill-torque-sweep")
+    case = scenario.case("low-torque")
+    problem = scenario.problem(case)
+    result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
+                     planner_params={"heuristic": "terrain", "anytime": False})
+    assert result.status == "exact", result.reason
     traj = result.trajectory
     assert traj.passed, traj.reason or traj.tracking.reason
     tr = traj.tracking
