@@ -32,7 +32,8 @@ from ompl_terrain.trajectory.geometry import (
 )
 from ompl_terrain.trajectory.smoother import smooth_piece
 from ompl_terrain.trajectory.speed_profile import LIMITS, PLANNED_LATERAL_SHARE, speed_profile
-from ompl_terrain.trajectory.tracking import side_accel_limit, track
+from ompl_terrain.trajectory.speed_profile import lateral_allowance_m_s2
+from ompl_terrain.trajectory.tracking import track
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.surface import kernel_params
 
@@ -193,7 +194,8 @@ def test_a_cusp_stays_a_cusp():
     assert headings(smoothed[0].xy, 1)[-1] == pytest.approx(0.0, abs=1e-6)
     assert headings(smoothed[1].xy, -1)[0] == pytest.approx(-math.radians(30), abs=1e-6)
     problem = TerrainProblem(terrain, V, (20.0, 30.0, 0.0), (x[-1], y[-1]))
-    traj = build_trajectory(problem, x, y, yaw, v, check=False)
+    # Without the cusp shortcut, which finds this open plane faster without the cusp.
+    traj = build_trajectory(problem, x, y, yaw, v, check=False, shortcut=False)
     k = int(np.argmin(np.hypot(traj.x - 60.0, traj.y - 30.0)))
     assert traj.v[k] == 0.0 and (traj.v[:k] >= 0).all() and (traj.v[k + 1:] <= 0).all()
 
@@ -288,12 +290,16 @@ def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m, kappa_per_m):
         math.sqrt(PLANNED_LATERAL_SHARE) * lateral, V.max_speed_m_s), rtol=1e-6)
 
 
+@pytest.mark.parametrize("share", [0.8, 0.9])
 @pytest.mark.parametrize("slope_deg", [0.0, 10.0, 25.0])
-def test_the_trackers_side_limit_leaves_room_for_the_cross_slope(slope_deg):
-    """On a plane of slope φ: heading across it (rolled by φ) the turn may use 0.9 of the
-    grip μ g cos φ less gravity's sideways part g sin φ; heading up it (pitched, no roll) the
-    whole 0.9 μ g cos φ; never more than 0.9 of the side-force limit. Recomputed from the
-    plane's angle and the vehicle's parameters."""
+def test_the_lateral_allowance_leaves_room_for_the_cross_slope(slope_deg, share):
+    """On a plane rising to the north at φ: heading east, the left side is the high one and
+    gravity pulls the body to its right (downhill), so the tyres already push g sin φ to
+    the left. A left turn (its centripetal force also to the left) may use ``share`` of the
+    grip μ g cos φ less g sin φ, a right turn the grip plus g sin φ; heading up the plane
+    (pitched, no roll) either turn the whole ``share`` μ g cos φ; never more than ``share``
+    of the side-force limit, nor below a tenth of the grip. Recomputed from the plane's
+    angle and the vehicle's parameters."""
     phi = math.radians(slope_deg)
     y = (np.arange(60) + 0.5)[:, None].repeat(80, axis=1)
     terrain = TerrainMap(y * math.tan(phi), np.zeros((60, 80), bool), np.ones((60, 80), bool),
@@ -301,12 +307,13 @@ def test_the_trackers_side_limit_leaves_room_for_the_cross_slope(slope_deg):
     elevation, _obstacle, valid, res = terrain.grids()
     p = kernel_params(V, terrain)
     g, mu, a_lat = V.gravity_m_s2, V.friction_coeff, V.max_lateral_accel_m_s2()
-    across = side_accel_limit(elevation, valid, res, p, 40.0, 30.0, 0.0)
-    grip = 0.9 * mu * g * math.cos(phi)
-    assert across == pytest.approx(min(0.9 * a_lat, max(grip - g * math.sin(phi),
-                                                        0.1 * grip)), rel=1e-9)
-    up = side_accel_limit(elevation, valid, res, p, 40.0, 30.0, math.pi / 2)
-    assert up == pytest.approx(min(0.9 * a_lat, grip), rel=1e-9)
+    grip = share * mu * g * math.cos(phi)
+    left, right = lateral_allowance_m_s2(elevation, valid, res, p, 40.0, 30.0, 0.0, share)
+    assert left == pytest.approx(min(share * a_lat, max(grip - g * math.sin(phi), 0.1 * grip)),
+                                 rel=1e-9)
+    assert right == pytest.approx(min(share * a_lat, grip + g * math.sin(phi)), rel=1e-9)
+    up = lateral_allowance_m_s2(elevation, valid, res, p, 40.0, 30.0, math.pi / 2, share)
+    assert up == pytest.approx((min(share * a_lat, grip),) * 2, rel=1e-9)
 
 
 @pytest.mark.parametrize("slope_deg", [0.0, 6.0])

@@ -11,6 +11,7 @@ smoother (:mod:`.smoother`), computes the time-optimal speed along the result
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
+from ompl_terrain.trajectory.shortcut import shortcut_cusps
 from ompl_terrain.trajectory.smoother import MIN_SMOOTHING_POINTS, smooth_piece
 from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
 from ompl_terrain.trajectory.tracking import TrackingReport, track
@@ -101,19 +103,27 @@ class Trajectory:
 
 def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray,
                      v: np.ndarray, steer: np.ndarray | None = None, *, smooth: bool = True,
-                     check: bool = True, spacing_m: float = SAMPLE_SPACING_M) -> Trajectory:
+                     check: bool = True, shortcut: bool = True,
+                     spacing_m: float = SAMPLE_SPACING_M) -> Trajectory:
     """The trajectory along a re-simulated path ``(x, y, ψ, v)`` of ``problem`` (``steer``:
     the steering per sample, which gives the unsmoothed path its exact curvature): smoothed
     (unless ``smooth`` is False), profiled, and tracked closed loop (unless ``check`` is
-    False). Each piece is smoothed over the first of :data:`SMOOTHING_LENGTHS_M` that drives
+    False). Unless ``shortcut`` is False (or ``smooth``), stretches between cusps are first
+    replaced by Reeds–Shepp curves where that drops direction changes and drives no slower
+    (:mod:`.shortcut`). Each piece is smoothed over the first of :data:`SMOOTHING_LENGTHS_M` that drives
     no more than :data:`SLOWER_SHARE` slower than the search's geometry (see
     :func:`_best_smoothed`); a piece whose smoothing fails its checks or its profile, or is
     slower at every length, keeps the search's geometry, with the reasons in its
     ``fallback_reason``."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
-    raw = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
-                       vehicle.rear_to_cg_m)
+    searched = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
+                            vehicle.rear_to_cg_m)
+    raw, cusps_removed = searched, 0
+    if smooth and shortcut:
+        raw, cusps_removed = shortcut_cusps(
+            searched, terrain, vehicle,
+            lambda pc, last: _drive_time_s(pc, terrain, vehicle, last), spacing_m)
     plist: list[TrajectoryPiece] = []
     problems: list[str] = []  # why a piece's profile is infeasible
     fallbacks = 0
@@ -142,9 +152,10 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     # Both from the points by the same estimator (a piece kept unsmoothed profiles with the
     # search's exact steering, whose steps would not compare with the estimate).
     traj.stats = {
-        "pieces": len(plist), "smoothing_fallbacks": fallbacks,
+        "pieces": len(plist), "cusps_removed": cusps_removed,
+        "smoothing_fallbacks": fallbacks,
         "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
-        "mean_abs_dkappa_ds_raw": _mean_abs_dkds([curvatures(pc.xy) for pc in raw],
+        "mean_abs_dkappa_ds_raw": _mean_abs_dkds([curvatures(pc.xy) for pc in searched],
                                                  spacing_m),
         "mean_abs_dkappa_ds": _mean_abs_dkds([curvatures(pc.xy) for pc in plist], spacing_m),
     }
@@ -226,6 +237,12 @@ def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str
                          prof.speed_m_s, prof.accel_m_s2, prof.time_s, prof.tan_pitch,
                          prof.cap_m_s, prof.limited_by, smoothed, why)
     return tp, ("" if prof.feasible else prof.reason), prof.failed_at
+
+
+def _drive_time_s(piece: Piece, terrain: Any, vehicle: Any, last: bool) -> float:
+    """The piece's profiled time (s), ``math.inf`` when its profile is infeasible."""
+    out, problem_text, _ = _profiled(piece, terrain, vehicle, False, "", last)
+    return math.inf if problem_text else float(out.time_s[-1])
 
 
 def _assemble(pieces: list[TrajectoryPiece], terrain: Any, feasible: bool, reason: str

@@ -36,6 +36,7 @@ from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.params import (
     ENV_EXACT_SLOPE,
+    P_A_LAT_MAX,
     P_REAR_TO_CG,
     P_WHEELBASE,
     VehicleParams,
@@ -47,10 +48,10 @@ PLANNED_LATERAL_SHARE = 0.8
 plans to use. The rest is the tracker's: its steering may use 0.9 of the limit
 (:mod:`.tracking`), and on an arc planned at the whole limit it could not turn tighter than
 the path to correct its line (KPIECE1's slalom on the 143 N·m hill went 0.9 m wide at
-3.3 m/s and slid). On level ground, that is: on a cross slope the tracker also leaves room
-for gravity's sideways part (:func:`.tracking.side_accel_limit`), which the flat cap does
-not see; there the forward pass's simulated steps lower the cap where the envelope refuses
-the speed."""
+3.3 m/s and slid). The grip a rolled body leaves a turn (:func:`lateral_allowance_m_s2`)
+is planned whole: the 43 N·m hill's climbs need their speed through rolled turns at full
+lock (planned at 0.8 or 0.9 of that grip, its tracker lost the momentum and stalled). The
+forward pass's simulated steps check every step against the whole limits."""
 
 LIMITS = ("speed cap", "arc cap", "drive", "braking", "surface cap")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
@@ -110,7 +111,8 @@ def slope_along(terrain: TerrainMap, vehicle: VehicleParams, xy: np.ndarray,
 
 def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction: int,
                   terrain: TerrainMap, vehicle: VehicleParams, v_start_m_s: float = 0.0,
-                  v_end_m_s: float | None = 0.0) -> SpeedProfile:
+                  v_end_m_s: float | None = 0.0,
+                  lateral_share: float = PLANNED_LATERAL_SHARE) -> SpeedProfile:
     """The forward–backward profile along ``xy`` (local m) with curvatures ``kappa`` (1/m)
     and vehicle headings ``yaw`` (rad), starting at ``v_start_m_s`` and ending at
     ``v_end_m_s`` (None: as fast as it gets)."""
@@ -131,8 +133,10 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     step = run * sec  # along the ground
 
     v_dir = vehicle.max_speed_m_s if direction > 0 else vehicle.max_reverse_speed_m_s
-    steer, arc_cap = _steering_and_arc_caps(p, direction,
-                                            np.ascontiguousarray(kappa, dtype=np.float64))
+    steer, arc_cap = _steering_and_arc_caps(
+        elevation, valid, res, p, direction, np.ascontiguousarray(xy, dtype=np.float64),
+        np.ascontiguousarray(yaw, dtype=np.float64),
+        np.ascontiguousarray(kappa, dtype=np.float64), lateral_share)
     arc_cap = np.nan_to_num(arc_cap, nan=v_dir, posinf=v_dir)
     cap = np.minimum(v_dir, arc_cap)
     limit = np.where(arc_cap < v_dir, 1, 0)
@@ -253,18 +257,58 @@ def _ground_along(p: np.ndarray, valid: np.ndarray, res: float, xy: np.ndarray) 
 
 
 @njit(cache=True)
-def _steering_and_arc_caps(p: np.ndarray, direction: int, kappa: np.ndarray
-                           ) -> tuple[np.ndarray, np.ndarray]:
+def lateral_allowance_m_s2(elevation: np.ndarray, valid: np.ndarray, res: float,
+                           p: np.ndarray, x: float, y: float, yaw: float,
+                           share: float) -> tuple[float, float]:
+    """The turn's lateral acceleration v²|κ| (m/s²) that a share ``share`` of the vehicle's
+    limits leaves at pose ``(x, y, ψ)``, turning left and turning right: ``share`` of the
+    side-force limit, and of the grip less what gravity's sideways part on the rolled body
+    already asks of the tyres. The simulator's side force is |v²κ + g_lat| (its
+    ``_grip_motion``), so a turn towards the slope's high side has the grip plus g_lat, one
+    towards its low side the grip less it (a banked arc slid at 3.2 m/s under a flat cap of
+    3.7 m/s); never below a tenth of the grip; inf when neither limit is on. The profile
+    plans arcs within the whole grip (share 1) and :data:`PLANNED_LATERAL_SHARE` of the
+    side-force limit; the tracker steers within 0.9 of both."""
+    a_side = share * p[P_A_LAT_MAX]
+    mu = surface_at_xy(p, valid, res, x, y)[1]
+    if mu == math.inf:
+        return a_side, a_side
+    zfl, zfr, zrl, zrr = env.wheel_heights(elevation, res, p, x, y, math.cos(yaw),
+                                           math.sin(yaw))
+    tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+    f_z, g_lat = env.specific_forces(p, 1.0 / math.sqrt(1.0 + tan_pitch * tan_pitch),
+                                     tan_roll)
+    grip = share * mu * f_z
+    # g_lat is the leftward force per unit mass the tyres already give (specific_forces).
+    left = min(a_side, max(grip - g_lat, 0.1 * grip))
+    right = min(a_side, max(grip + g_lat, 0.1 * grip))
+    return left, right
+
+
+@njit(cache=True)
+def _steering_and_arc_caps(elevation: np.ndarray, valid: np.ndarray, res: float,
+                           p: np.ndarray, direction: int, xy: np.ndarray, yaw: np.ndarray,
+                           kappa: np.ndarray, share: float) -> tuple[np.ndarray, np.ndarray]:
     """The steering angle (rad) of each point's curvature (1/m) and the arc's speed cap
-    (m/s) there, at :data:`PLANNED_LATERAL_SHARE` of the lateral limit."""
+    (m/s) there: the direction's cap, and sqrt(a / |κ|) with ``a`` the lesser of ``share``
+    of the side-force limit and the grip the point's slope leaves a turn that way
+    (:func:`lateral_allowance_m_s2`). Without the grip, a flat cap let KPIECE1's shortcut
+    path on the 143 N·m hill into a rolled turn faster than the tracker would steer (it
+    slid wide)."""
     n = kappa.shape[0]
     steer = np.empty(n)
     caps = np.empty(n)
     for k in range(n):
         steer[k] = steering_for_curvature(p[P_WHEELBASE], p[P_REAR_TO_CG], kappa[k] * direction)
-        # sqrt(share · a_lat,max / |κ|): the simulator's cap on a curvature 1/share tighter.
-        caps[k] = env.arc_speed_cap(p, direction, curvature_per_m(
-            p[P_WHEELBASE], p[P_REAR_TO_CG], steer[k]) / PLANNED_LATERAL_SHARE)
+        caps[k] = env.arc_speed_cap(p, direction, 0.0)  # the direction's cap
+        # The yaw curvature of the steering (which saturates beyond its range).
+        k_yaw = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steer[k])
+        if k_yaw != 0.0:
+            left, right = lateral_allowance_m_s2(elevation, valid, res, p, xy[k, 0],
+                                                 xy[k, 1], yaw[k], 1.0)
+            a_side = min(share * p[P_A_LAT_MAX], left if k_yaw > 0.0 else right)
+            if a_side < math.inf:
+                caps[k] = min(caps[k], math.sqrt(a_side / abs(k_yaw)))
     return steer, caps
 
 

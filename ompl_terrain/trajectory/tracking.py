@@ -25,10 +25,9 @@ import numpy as np
 from numba import njit
 
 from ompl_terrain.trajectory.geometry import steering_for_curvature
-from ompl_terrain.trajectory.speed_profile import LIMITS
+from ompl_terrain.trajectory.speed_profile import LIMITS, lateral_allowance_m_s2
 from ompl_terrain.vehicle import dynamics
-from ompl_terrain.vehicle import envelope as env
-from ompl_terrain.vehicle.params import P_A_LAT_MAX, P_WHEEL_RADIUS
+from ompl_terrain.vehicle.params import P_WHEEL_RADIUS
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
@@ -37,7 +36,7 @@ _CREEP_M_S = 0.05  # ... and below this speed there it brakes to rest (not to cr
 _STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
 _WINDOW = 40  # points searched ahead for the nearest one (monotone progress)
-_SIDE_MARGIN = 0.9  # share of the side-force limit's curvature the steering may use
+_SIDE_MARGIN = 0.9  # share of the lateral limits (side force, grip) the steering may use
 _BRAKE_AHEAD = 0.8  # share of the braking deceleration planned for the limits ahead
 _CAP_SHARE = 0.95  # full drive on a drive-bound stretch only below this share of the cap
 
@@ -171,27 +170,6 @@ def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: floa
 
 
 @njit(cache=True)
-def side_accel_limit(elevation: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
-                     x: float, y: float, yaw: float) -> float:
-    """The turn's lateral acceleration v²κ (m/s²) the tracker allows itself at pose
-    ``(x, y, ψ)``: ``_SIDE_MARGIN`` of the side-force limit, and of the grip the slope
-    leaves (μ times the normal specific force, less gravity's sideways part from the body's
-    roll, which the turn may add to: a banked arc slid at 3.2 m/s under a flat cap of
-    3.7 m/s), but never below a tenth of that grip; inf when neither limit is on."""
-    a_side = _SIDE_MARGIN * p[P_A_LAT_MAX]
-    mu = surface_at_xy(p, valid, res, x, y)[1]
-    if mu < math.inf:
-        zfl, zfr, zrl, zrr = env.wheel_heights(elevation, res, p, x, y, math.cos(yaw),
-                                               math.sin(yaw))
-        tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
-        f_z, g_lat = env.specific_forces(p, 1.0 / math.sqrt(1.0 + tan_pitch * tan_pitch),
-                                         tan_roll)
-        grip = _SIDE_MARGIN * mu * f_z
-        a_side = min(a_side, max(grip - abs(g_lat), 0.1 * grip))
-    return a_side
-
-
-@njit(cache=True)
 def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
            p: np.ndarray, xy: np.ndarray, s: np.ndarray, speed: np.ndarray, accel: np.ndarray,
            tanp: np.ndarray, cap: np.ndarray, full_drive: np.ndarray, offsets: np.ndarray,
@@ -251,10 +229,13 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # No tighter than the side-force limit allows at this speed (the arc's speed cap,
         # inverted): wide of the path for a moment rather than a side-force breach.
         if abs(v) > 0.1:
-            a_side = side_accel_limit(elevation, valid, res, p, x, y, yaw)
-            if a_side < math.inf:
-                kappa_side = a_side / (v * v)
-                kappa_travel = max(-kappa_side, min(kappa_side, kappa_travel))
+            left, right = lateral_allowance_m_s2(elevation, valid, res, p, x, y, yaw,
+                                                 _SIDE_MARGIN)
+            # In the yaw's curvature (the travelled one times the direction): left > 0.
+            kappa_yaw = kappa_travel * d
+            if left < math.inf:
+                kappa_yaw = max(-right / (v * v), min(left / (v * v), kappa_yaw))
+            kappa_travel = kappa_yaw * d
         steer = steering_for_curvature(ctrl[K_WHEELBASE], ctrl[K_LR], kappa_travel * d)
         steer = max(-ctrl[K_DELTA_MAX], min(ctrl[K_DELTA_MAX], steer))
         # Speed: the profile a little ahead (so a piece's start, at rest, asks to move).

@@ -1,0 +1,167 @@
+"""Removing needless direction changes: Reeds–Shepp shortcuts between a path's cusps.
+
+A sampling planner's path (RRT, KPIECE1, EST) is a chain of random controls. It reverses
+every few metres, often for a few centimetres (RRT's quarry path: 115 pieces, 42 shorter than
+a metre), and every such cusp is a stop, a gear change and a place where a tracker a few
+degrees off its heading puts a wheel over an edge the plan cleared by centimetres. No
+smoother removes them: a cusp is a fixed point of the smoothing (:mod:`.smoother`).
+
+This is the standard shortcut step of path post-processing (Geraerts and Overmars,
+"Creating high-quality paths for motion planning", IJRR 26(8), 2007; OMPL's
+``PathSimplifier::shortcutPath`` in a Reeds–Shepp space) applied to the cusps: from each
+cusp, the farthest later cusp (within :data:`WINDOW_CUSPS`) that the shortest Reeds–Shepp
+curve at a turning radius :data:`RADIUS_FACTOR` times the steering's reaches with fewer
+direction changes, the body clear at every point and a speed profile no slower than the
+stretch it replaces, replaces that stretch. The paper's kinematics move the centre of
+gravity along circles tangent to the heading (:mod:`ompl_terrain.vehicle.kinematics`), so a
+Reeds–Shepp curve of radius ``r_N`` is exactly a path of the model. The curve's profile is
+the simulator's (via the caller's ``drive_time_s``), and the trajectory's closed-loop check
+drives the result like any other piece, so a shortcut is checked with the same dynamics as
+the plan.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ompl_terrain.planners import reeds_shepp
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.trajectory.geometry import Piece, max_curvature_per_m
+from ompl_terrain.trajectory.smoother import piece_violations
+from ompl_terrain.vehicle.params import VehicleParams
+
+RADIUS_FACTOR = 1.25
+"""The shortcut's turning radius over the steering's smallest: its arcs use 0.8 of the
+curvature the steering allows, so the tracker keeps steering to correct its line with."""
+WINDOW_CUSPS = 12
+"""How many cusps ahead a shortcut may reach (bounds the curves tried per cusp)."""
+_MIN_SEGMENT_M = 1e-6
+
+
+def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleParams,
+                   drive_time_s: Callable[[Piece, bool], float], spacing_m: float
+                   ) -> tuple[list[Piece], int]:
+    """``pieces`` (one direction of travel each, consecutive ones meeting at cusps) with
+    stretches between cusps replaced by Reeds–Shepp curves where that removes direction
+    changes (see the module doc), and how many cusps were removed. ``drive_time_s(piece,
+    last)`` is the piece's profiled time from rest to rest (to its end speed when ``last``),
+    ``math.inf`` when its profile is infeasible."""
+    m = len(pieces)
+    if m < 2:
+        return list(pieces), 0
+    radius_m = RADIUS_FACTOR / max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
+                                                   vehicle.max_steering_rad)
+    # The cusps' poses: anchor k starts piece k; anchor m ends the path.
+    anchors = [(*pc.xy[0], pc.yaw_start_rad) for pc in pieces]
+    anchors.append((*pieces[-1].xy[-1], pieces[-1].yaw_end_rad))
+    times = [drive_time_s(pc, k == m - 1) for k, pc in enumerate(pieces)]
+    out: list[Piece] = []
+    out_times: list[float] = []
+    i = 0
+    while i < m:
+        joined = None
+        for j in range(min(m, i + WINDOW_CUSPS + 1), i + 1, -1):
+            candidate = curve_pieces(anchors[i], anchors[j], radius_m, spacing_m)
+            # Fewer pieces than the stretch's j − i, so at least one cusp fewer.
+            if candidate is None or len(candidate) >= j - i:
+                continue
+            if any(len(piece_violations(pc, terrain, vehicle)[0]) for pc in candidate):
+                continue
+            # A curve that leaves or meets the path driving the same way joins the piece
+            # there: no stop, so the joined piece is what is timed (and must profile; a
+            # run-up that the stop had cut could also end in a stall).
+            left = bool(out) and out[-1].direction == candidate[0].direction
+            right = j < m and pieces[j].direction == candidate[-1].direction
+            seq = [out[-1]] if left else []
+            for pc in candidate:
+                _append(seq, pc)
+            timed = list(seq)
+            if right:
+                _append(timed, pieces[j])
+            ends_path = j == m or (right and j == m - 1)
+            new_time = sum(drive_time_s(pc, ends_path and k == len(timed) - 1)
+                           for k, pc in enumerate(timed))
+            old_time = (out_times[-1] if left else 0.0) + sum(times[i:j]) + \
+                (times[j] if right else 0.0)
+            if new_time < math.inf and new_time <= old_time:
+                joined = (left, seq, j)
+                break
+        if joined is None:
+            if out and out[-1].direction == pieces[i].direction:
+                # After a curve that was timed joined to this piece (``right`` above).
+                _append(out, pieces[i])
+                out_times[-1] = drive_time_s(out[-1], i == m - 1)
+            else:
+                out.append(pieces[i])
+                out_times.append(times[i])
+            i += 1
+            continue
+        left, seq, j = joined
+        if left:
+            out.pop()
+            out_times.pop()
+        out.extend(seq)
+        out_times.extend(drive_time_s(pc, j == m and k == len(seq) - 1)
+                         for k, pc in enumerate(seq))
+        i = j
+    # Consecutive pieces meet at cusps (same-direction neighbours are joined), so the
+    # pieces removed are the cusps removed.
+    return out, m - len(out)
+
+
+def curve_pieces(start: tuple[float, float, float], goal: tuple[float, float, float],
+                 radius_m: float, spacing_m: float) -> list[Piece] | None:
+    """The shortest Reeds–Shepp curve from ``start`` to ``goal`` (x, y m; ψ rad) at
+    ``radius_m``, sampled every ``spacing_m`` or less, as pieces of one direction each (with
+    their exact curvature), or None when it has no length."""
+    n, kinds, lengths, total = reeds_shepp.curve(*map(float, start), *map(float, goal),
+                                                 radius_m)
+    if total < _MIN_SEGMENT_M:
+        return None
+    x, y, yaw = map(float, start)
+    runs: list[tuple[int, list[np.ndarray], list[np.ndarray], float]] = []
+    for k in range(n):
+        length = float(lengths[k])
+        if abs(length) < _MIN_SEGMENT_M:
+            continue
+        direction = 1 if length > 0.0 else -1
+        kind = int(kinds[k])
+        steps = max(1, math.ceil(abs(length) / spacing_m))
+        s = np.linspace(0.0, length, steps + 1)[1:]
+        if kind == reeds_shepp.STRAIGHT:
+            px, py, pyaw = x + s * math.cos(yaw), y + s * math.sin(yaw), np.full(steps, yaw)
+        else:
+            pyaw = yaw + kind * s / radius_m
+            px = x + kind * radius_m * (np.sin(pyaw) - math.sin(yaw))
+            py = y - kind * radius_m * (np.cos(pyaw) - math.cos(yaw))
+        # The travelled curve's curvature: the yaw's per metre of arc, times the direction.
+        kappa = np.full(steps, kind * direction / radius_m)
+        if not runs or runs[-1][0] != direction:
+            runs.append((direction, [np.array([[x, y]])], [np.array([kappa[0]])], yaw))
+        runs[-1][1].append(np.column_stack([px, py]))
+        runs[-1][2].append(kappa)
+        x, y, yaw = float(px[-1]), float(py[-1]), float(pyaw[-1])
+        runs[-1] = (*runs[-1][:3], yaw)
+    out = []
+    yaw_start = float(start[2])
+    for direction, xys, kappas, yaw_end in runs:
+        out.append(Piece(np.concatenate(xys), direction, yaw_start, yaw_end,
+                         np.concatenate(kappas)))
+        yaw_start = yaw_end
+    return out
+
+
+def _append(out: list[Piece], piece: Piece) -> None:
+    """Append ``piece``, joined to the last one when both drive the same way (no cusp)."""
+    if not out or out[-1].direction != piece.direction:
+        out.append(piece)
+        return
+    last = out[-1]
+    kappa = None
+    if last.kappa_per_m is not None and piece.kappa_per_m is not None:
+        kappa = np.concatenate([last.kappa_per_m, piece.kappa_per_m[1:]])
+    out[-1] = Piece(np.concatenate([last.xy, piece.xy[1:]]), last.direction,
+                    last.yaw_start_rad, piece.yaw_end_rad, kappa)
