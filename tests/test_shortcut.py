@@ -1,0 +1,160 @@
+"""The trajectory's cusp shortcut (``ompl_terrain.trajectory.shortcut``): needless direction
+changes go, the body stays clear (rasterised independently), and the route only changes
+where a clear Reeds–Shepp curve drives no slower."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from footprint_check import blocked_cells_at
+
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.trajectory import build_trajectory
+from ompl_terrain.trajectory.geometry import (
+    curvatures,
+    headings,
+    max_curvature_per_m,
+    split_pieces,
+)
+from ompl_terrain.trajectory.shortcut import RADIUS_FACTOR, curve_pieces, shortcut_cusps
+from ompl_terrain.trajectory.speed_profile import speed_profile
+from ompl_terrain.vehicle.params import VehicleParams
+
+V = VehicleParams()
+TURN_RADIUS_M = 4.0
+
+
+def _flat(block: bool) -> TerrainMap:
+    """60 m x 60 m of level ground; with ``block``, an obstacle inside the path's corner."""
+    obstacle = np.zeros((60, 60), bool)
+    if block:
+        obstacle[13:33, 12:37] = True  # y 13..33, x 12..37
+    return TerrainMap(np.zeros((60, 60)), obstacle, np.ones((60, 60), bool), 1.0)
+
+
+def _wiggle_then_corner() -> tuple[np.ndarray, ...]:
+    """Samples (x, y, ψ, v) of a path east from (10, 10) to (30, 10), 0.3 m back (two cusps),
+    east again to (36, 10), a left quarter circle of 4 m radius to (40, 14) and north to
+    (40, 35): a planner's needless reverse before a corner."""
+    xs, ys, yaws, vs = [], [], [], []
+
+    def add(x, y, yaw, v):
+        xs.extend(x)
+        ys.extend(y)
+        yaws.extend(yaw)
+        vs.extend(v)
+
+    n = 81
+    add(np.linspace(10.0, 30.0, n), np.full(n, 10.0), np.zeros(n), np.r_[np.full(n - 1, 2.0), 0])
+    add(np.linspace(29.95, 29.7, 6), np.full(6, 10.0), np.zeros(6), np.r_[np.full(5, -0.5), 0])
+    add(np.linspace(29.75, 36.0, 26), np.full(26, 10.0), np.zeros(26), np.full(26, 2.0))
+    a = np.linspace(0.0, math.pi / 2, 26)[1:]
+    add(36.0 + TURN_RADIUS_M * np.sin(a), 14.0 - TURN_RADIUS_M * np.cos(a), a, np.full(25, 2.0))
+    y = np.linspace(14.0, 35.0, 85)[1:]
+    add(np.full(84, 40.0), y, np.full(84, math.pi / 2), np.full(84, 2.0))
+    return tuple(np.asarray(c, float) for c in (xs, ys, yaws, vs))
+
+
+def _problem(terrain: TerrainMap, x: np.ndarray, y: np.ndarray) -> TerrainProblem:
+    return TerrainProblem(terrain, V, (float(x[0]), float(y[0]), 0.0),
+                          (float(x[-1]), float(y[-1])), goal_tolerance_m=1.0)
+
+
+def _drive_time_s(terrain: TerrainMap):
+    """A piece's profiled time from rest (s), inf when its profile is infeasible."""
+    def drive_time(pc, last: bool) -> float:
+        kappa = pc.kappa_per_m if pc.kappa_per_m is not None else curvatures(pc.xy)
+        prof = speed_profile(pc.xy, kappa, headings(pc.xy, pc.direction),
+                             pc.direction, terrain, V, 0.0, None if last else 0.0)
+        return float(prof.time_s[-1]) if prof.feasible else math.inf
+    return drive_time
+
+
+def _body_clear(terrain: TerrainMap, traj) -> bool:
+    poses = []
+    for pc in traj.pieces:
+        yaw = headings(pc.xy, pc.direction)
+        poses += [(float(px), float(py), float(a)) for (px, py), a in zip(pc.xy, yaw,
+                                                                          strict=True)]
+    return blocked_cells_at(terrain, V, poses)["blocked_cells"] == 0
+
+
+def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Each point's distance (m) to the polyline ``line`` (its segments)."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    t = np.clip(np.einsum("ij,kj->ik", points, ab) - np.sum(a * ab, axis=1),
+                0.0, None) / np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+    t = np.clip(t, 0.0, 1.0)
+    nearest = a[None] + t[..., None] * ab[None]
+    return np.min(np.hypot(*(points[:, None] - nearest).transpose(2, 0, 1)), axis=1)
+
+
+def test_a_needless_reverse_goes_and_a_blocked_shortcut_is_not_taken():
+    """With a block inside the corner, the Reeds–Shepp curve from the start to the end cuts
+    through it, so the only shortcut is the straight one over the two cusps: the shortcut
+    path is the planner's line without its reverse (every point within a millimetre of it),
+    one piece; the trajectory (smoothed after) keeps the body clear of the block, and the
+    drive reaches the goal."""
+    x, y, yaw, v = _wiggle_then_corner()
+    terrain = _flat(block=True)
+    pieces, removed = shortcut_cusps(split_pieces(x, y, yaw, v, 0.25), terrain, V,
+                                     _drive_time_s(terrain), 0.25)
+    assert removed == 2 and [pc.direction for pc in pieces] == [1]
+    line = np.column_stack([x, y])
+    assert _distance_to_polyline(pieces[0].xy, line).max() < 1e-3
+    problem = _problem(terrain, x, y)
+    kept = build_trajectory(problem, x, y, yaw, v, shortcut=False)
+    assert [pc.direction for pc in kept.pieces] == [1, -1, 1]
+    traj = build_trajectory(problem, x, y, yaw, v)
+    assert traj.stats["cusps_removed"] == 2 and len(traj.pieces) == 1
+    assert _body_clear(terrain, traj)
+    assert traj.passed, (traj.reason, traj.tracking.reason)
+    # No stop and gear change: faster than the trajectory that keeps them.
+    assert traj.travel_time_s < kept.travel_time_s
+
+
+def test_without_the_block_the_shortcut_cuts_the_corner():
+    """On open ground the shortest Reeds–Shepp curve from the start to the end is clear and
+    shorter than the planner's line (40.7 m of it; the curve is at most the straight-line
+    distance plus a quarter turn at its radius): it replaces the whole path, which then
+    leaves the planner's line by metres."""
+    x, y, yaw, v = _wiggle_then_corner()
+    terrain = _flat(block=False)
+    traj = build_trajectory(_problem(terrain, x, y), x, y, yaw, v)
+    assert traj.stats["cusps_removed"] == 2 and len(traj.pieces) == 1
+    pc = traj.pieces[0]
+    planner_length = float(np.hypot(np.diff(x), np.diff(y)).sum())
+    radius = RADIUS_FACTOR / max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m,
+                                                 V.max_steering_rad)
+    assert pc.s_m[-1] < min(planner_length, math.hypot(30.0, 25.0) + radius * math.pi / 2)
+    assert _distance_to_polyline(pc.xy, np.column_stack([x, y])).max() > 2.0
+    assert _body_clear(terrain, traj)
+    assert traj.passed, (traj.reason, traj.tracking.reason)
+
+
+@pytest.mark.parametrize(("dx", "dy", "dyaw_deg"), [(10.0, 0.0, 0.0), (5.0, 5.0, 90.0),
+                                                   (-6.0, 2.0, 30.0), (0.5, 3.0, 180.0)])
+def test_the_curve_is_sampled_along_its_arcs_and_ends_on_the_goal_pose(dx, dy, dyaw_deg):
+    """The sampled curve: pieces alternate direction, consecutive points at most the spacing
+    apart, every point's curvature ±1/r or 0, and it ends on the goal pose (its last piece's
+    end heading, and the points' own heading there, recomputed from the last two points)."""
+    start = (20.0, 20.0, 0.3)
+    c, s = math.cos(start[2]), math.sin(start[2])
+    goal = (start[0] + c * dx - s * dy, start[1] + s * dx + c * dy,
+            start[2] + math.radians(dyaw_deg))
+    pieces = curve_pieces(start, goal, 3.0, 0.25)
+    assert pieces
+    assert all(a.direction != b.direction for a, b in zip(pieces, pieces[1:], strict=False))
+    np.testing.assert_allclose(pieces[0].xy[0], start[:2], atol=1e-12)
+    np.testing.assert_allclose(pieces[-1].xy[-1], goal[:2], atol=1e-6)
+    end_yaw = pieces[-1].yaw_end_rad - goal[2]
+    assert abs(math.remainder(end_yaw, 2.0 * math.pi)) < 1e-6
+    for a, b in zip(pieces, pieces[1:], strict=False):
+        np.testing.assert_allclose(a.xy[-1], b.xy[0], atol=1e-12)
+    for pc in pieces:
+        assert np.hypot(*np.diff(pc.xy, axis=0).T).max() <= 0.25 + 1e-9
+        assert np.all(np.isclose(np.abs(pc.kappa_per_m), 1.0 / 3.0) | (pc.kappa_per_m == 0.0))
