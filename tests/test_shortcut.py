@@ -140,8 +140,10 @@ def test_without_the_block_the_shortcut_cuts_the_corner():
                                                    (-6.0, 2.0, 30.0), (0.5, 3.0, 180.0)])
 def test_the_curve_is_sampled_along_its_arcs_and_ends_on_the_goal_pose(dx, dy, dyaw_deg):
     """The sampled curve: pieces alternate direction, consecutive points at most the spacing
-    apart, every point's curvature ±1/r or 0, and it ends on the goal pose (its last piece's
-    end heading, and the points' own heading there, recomputed from the last two points)."""
+    apart, every point's curvature ±1/r or 0 with the sign of the travelled curve's bend
+    (recomputed from the points, inside each arc), and it ends on the goal pose: the last
+    point on it, and the vehicle's heading there recomputed from the last two points (the
+    travel direction, turned by π in reverse) within the half step's turn, ds / 2r."""
     start = (20.0, 20.0, 0.3)
     c, s = math.cos(start[2]), math.sin(start[2])
     goal = (start[0] + c * dx - s * dy, start[1] + s * dx + c * dy,
@@ -155,6 +157,14 @@ def test_the_curve_is_sampled_along_its_arcs_and_ends_on_the_goal_pose(dx, dy, d
     assert abs(math.remainder(end_yaw, 2.0 * math.pi)) < 1e-6
     for a, b in zip(pieces, pieces[1:], strict=False):
         np.testing.assert_allclose(a.xy[-1], b.xy[0], atol=1e-12)
+    last = pieces[-1]
+    d = last.xy[-1] - last.xy[-2]
+    heading = math.atan2(d[1], d[0]) + (0.0 if last.direction > 0 else math.pi)
+    assert abs(math.remainder(heading - goal[2], 2.0 * math.pi)) <= 0.25 / (2 * 3.0) + 1e-9
     for pc in pieces:
         assert np.hypot(*np.diff(pc.xy, axis=0).T).max() <= 0.25 + 1e-9
-        assert np.all(np.isclose(np.abs(pc.kappa_per_m), 1.0 / 3.0) | (pc.kappa_per_m == 0.0))
+        k = pc.kappa_per_m
+        assert np.all(np.isclose(np.abs(k), 1.0 / 3.0) | (k == 0.0))
+        bend = curvatures(pc.xy)
+        inside = [i for i in range(2, len(k) - 2) if k[i] != 0.0 and np.all(k[i - 2:i + 3] == k[i])]
+        assert all(np.sign(bend[i]) == np.sign(k[i]) for i in inside)

@@ -31,9 +31,15 @@ from ompl_terrain.trajectory.geometry import (
     split_pieces,
 )
 from ompl_terrain.trajectory.smoother import smooth_piece
-from ompl_terrain.trajectory.speed_profile import LIMITS, PLANNED_LATERAL_SHARE, speed_profile
-from ompl_terrain.trajectory.speed_profile import lateral_allowance_m_s2
+from ompl_terrain.trajectory.speed_profile import (
+    LIMITS,
+    PLANNED_LATERAL_SHARE,
+    lateral_allowance_m_s2,
+    speed_profile,
+)
 from ompl_terrain.trajectory.tracking import track
+from ompl_terrain.vehicle import dynamics
+from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.surface import kernel_params
 
@@ -314,6 +320,34 @@ def test_the_lateral_allowance_leaves_room_for_the_cross_slope(slope_deg, share)
     assert right == pytest.approx(min(share * a_lat, grip + g * math.sin(phi)), rel=1e-9)
     up = lateral_allowance_m_s2(elevation, valid, res, p, 40.0, 30.0, math.pi / 2, share)
     assert up == pytest.approx((min(share * a_lat, grip),) * 2, rel=1e-9)
+
+
+@pytest.mark.parametrize("turn", [1, -1])
+def test_the_simulator_slides_where_the_whole_grip_allowance_ends(turn):
+    """The allowance's sign against the simulator: heading east on a 10° plane rising to the
+    north, the grip left for a left turn (uphill) is μ g cos φ − g sin φ, less than a right
+    turn's. A short full-lock step at 0.97 of the speed that allowance gives holds; at 1.03
+    the simulator reports a side force for the left turn, and not for the right one, whose
+    own allowance is larger."""
+    phi = math.radians(10.0)
+    y = (np.arange(60) + 0.5)[:, None].repeat(80, axis=1)
+    terrain = TerrainMap(y * math.tan(phi), np.zeros((60, 80), bool), np.ones((60, 80), bool),
+                         1.0)
+    elevation, obstacle, valid, res = terrain.grids()
+    p = kernel_params(V, terrain)
+    g, mu = V.gravity_m_s2, V.friction_coeff
+    kappa = max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m, V.max_steering_rad)
+    v_left = math.sqrt((mu * g * math.cos(phi) - g * math.sin(phi)) / kappa)
+    assert lateral_allowance_m_s2(elevation, valid, res, p, 40.0, 30.0, 0.0, 1.0)[0] == \
+        pytest.approx(v_left ** 2 * kappa, rel=1e-9)
+
+    def status(speed: float) -> int:
+        return dynamics.simulate_arc(elevation, obstacle, valid, res, p, 40.0, 30.0, 0.0, speed,
+                                     1, turn * V.max_steering_rad, 0.02, 0.02,
+                                     dynamics.MODE_INTEGRATED)[0]
+
+    assert status(0.97 * v_left) == dynamics.OK
+    assert status(1.03 * v_left) == (env.LATERAL if turn > 0 else dynamics.OK)
 
 
 @pytest.mark.parametrize("slope_deg", [0.0, 6.0])

@@ -2,8 +2,9 @@
 closed-loop check (issue 15).
 
 :func:`build_trajectory` takes a re-simulated path, splits it at its direction changes
-(:mod:`.geometry`), smooths each piece with a checked clearance-weighted least-squares
-smoother (:mod:`.smoother`), computes the time-optimal speed along the result
+(:mod:`.geometry`), replaces stretches between them by Reeds–Shepp curves where that drops
+needless cusps (:mod:`.shortcut`), smooths each piece with a checked clearance-weighted
+least-squares smoother (:mod:`.smoother`), computes the time-optimal speed along the result
 (:mod:`.speed_profile`) and drives it closed loop through the project's propagator
 (:mod:`.tracking`). The :class:`Trajectory` holds timed poses ``(t, x, y, z, ψ, κ, v, a)``
 (v signed: negative in reverse) and the tracking report.
@@ -75,8 +76,9 @@ class Trajectory:
     a: np.ndarray
     """Signed acceleration along the heading (m/s²)."""
     cap_m_s: np.ndarray
-    """The speed caps at each point (the direction's, the ground's and the arc's, planned at
-    :data:`.speed_profile.PLANNED_LATERAL_SHARE` of the lateral limit)."""
+    """The speed caps at each point (the direction's, the ground's and the arc's: within
+    :data:`.speed_profile.PLANNED_LATERAL_SHARE` of the side-force limit and the grip the
+    slope leaves the turn)."""
     limited_by: list[str]
     """What bounds the speed at each point (one of :data:`.speed_profile.LIMITS`)."""
     pieces: list[TrajectoryPiece] = field(repr=False)
@@ -108,11 +110,12 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     """The trajectory along a re-simulated path ``(x, y, ψ, v)`` of ``problem`` (``steer``:
     the steering per sample, which gives the unsmoothed path its exact curvature): smoothed
     (unless ``smooth`` is False), profiled, and tracked closed loop (unless ``check`` is
-    False). Unless ``shortcut`` is False (or ``smooth``), stretches between cusps are first
+    False). Unless ``shortcut`` or ``smooth`` is False, stretches between cusps are first
     replaced by Reeds–Shepp curves where that drops direction changes and drives no slower
-    (:mod:`.shortcut`). Each piece is smoothed over the first of :data:`SMOOTHING_LENGTHS_M` that drives
-    no more than :data:`SLOWER_SHARE` slower than the search's geometry (see
-    :func:`_best_smoothed`); a piece whose smoothing fails its checks or its profile, or is
+    (:mod:`.shortcut`). Each piece is smoothed over the first of
+    :data:`SMOOTHING_LENGTHS_M` that drives no more than :data:`SLOWER_SHARE` slower than
+    the search's geometry (see :func:`_best_smoothed`); a piece whose smoothing fails its
+    checks or its profile, or is
     slower at every length, keeps the search's geometry, with the reasons in its
     ``fallback_reason``."""
     terrain, vehicle = problem.terrain, problem.vehicle

@@ -8,16 +8,15 @@ smoother removes them: a cusp is a fixed point of the smoothing (:mod:`.smoother
 
 This is the standard shortcut step of path post-processing (Geraerts and Overmars,
 "Creating high-quality paths for motion planning", IJRR 26(8), 2007; OMPL's
-``PathSimplifier::shortcutPath`` in a Reeds–Shepp space) applied to the cusps: from each
-cusp, the farthest later cusp (within :data:`WINDOW_CUSPS`) that the shortest Reeds–Shepp
-curve at a turning radius :data:`RADIUS_FACTOR` times the steering's reaches with fewer
-direction changes, the body clear at every point and a speed profile no slower than the
-stretch it replaces, replaces that stretch. The paper's kinematics move the centre of
-gravity along circles tangent to the heading (:mod:`ompl_terrain.vehicle.kinematics`), so a
-Reeds–Shepp curve of radius ``r_N`` is exactly a path of the model. The curve's profile is
-the simulator's (via the caller's ``drive_time_s``), and the trajectory's closed-loop check
-drives the result like any other piece, so a shortcut is checked with the same dynamics as
-the plan.
+``PathSimplifier::shortcutPath`` in a Reeds–Shepp space) applied to the cusps: from each cusp, the
+farthest later cusp (:data:`WINDOW_CUSPS` pieces ahead at most) that the shortest Reeds–Shepp curve
+at a turning radius :data:`RADIUS_FACTOR` times the steering's reaches with fewer direction changes,
+the body clear at every point and a speed profile no slower than the stretch it replaces, replaces
+that stretch. The paper's kinematics move the centre of gravity along circles tangent to the heading
+(:mod:`ompl_terrain.vehicle.kinematics`), so a Reeds–Shepp curve of radius ``r_N`` is exactly a path
+of the model. The curve's profile is the simulator's (via the caller's ``drive_time_s``), and the
+trajectory's closed-loop check drives the result like any other piece, so a shortcut is checked with
+the same dynamics as the plan.
 """
 
 from __future__ import annotations
@@ -37,7 +36,8 @@ RADIUS_FACTOR = 1.25
 """The shortcut's turning radius over the steering's smallest: its arcs use 0.8 of the
 curvature the steering allows, so the tracker keeps steering to correct its line with."""
 WINDOW_CUSPS = 12
-"""How many cusps ahead a shortcut may reach (bounds the curves tried per cusp)."""
+"""How many pieces ahead a shortcut may reach, so at most 11 cusps in between (bounds the
+curves tried per cusp)."""
 _MIN_SEGMENT_M = 1e-6
 
 
@@ -61,9 +61,9 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
     out: list[Piece] = []
     out_times: list[float] = []
     i = 0
-    while i < m:
-        joined = None
-        for j in range(min(m, i + WINDOW_CUSPS + 1), i + 1, -1):
+    while i < m:  # out ends at anchor i, a cusp (or the start)
+        accepted = None
+        for j in range(min(m, i + WINDOW_CUSPS), i + 1, -1):
             candidate = curve_pieces(anchors[i], anchors[j], radius_m, spacing_m)
             # Fewer pieces than the stretch's j − i, so at least one cusp fewer.
             if candidate is None or len(candidate) >= j - i:
@@ -75,38 +75,29 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
             # run-up that the stop had cut could also end in a stall).
             left = bool(out) and out[-1].direction == candidate[0].direction
             right = j < m and pieces[j].direction == candidate[-1].direction
-            seq = [out[-1]] if left else []
+            joined = [out[-1]] if left else []
             for pc in candidate:
-                _append(seq, pc)
-            timed = list(seq)
+                _append(joined, pc)
             if right:
-                _append(timed, pieces[j])
-            ends_path = j == m or (right and j == m - 1)
-            new_time = sum(drive_time_s(pc, ends_path and k == len(timed) - 1)
-                           for k, pc in enumerate(timed))
-            old_time = (out_times[-1] if left else 0.0) + sum(times[i:j]) + \
-                (times[j] if right else 0.0)
-            if new_time < math.inf and new_time <= old_time:
-                joined = (left, seq, j)
+                _append(joined, pieces[j])
+            end = j + 1 if right else j  # the anchor the joined pieces end at
+            joined_times = [drive_time_s(pc, end == m and k == len(joined) - 1)
+                            for k, pc in enumerate(joined)]
+            old_time = (out_times[-1] if left else 0.0) + sum(times[i:end])
+            if sum(joined_times) < math.inf and sum(joined_times) <= old_time:
+                accepted = (left, joined, joined_times, end)
                 break
-        if joined is None:
-            if out and out[-1].direction == pieces[i].direction:
-                # After a curve that was timed joined to this piece (``right`` above).
-                _append(out, pieces[i])
-                out_times[-1] = drive_time_s(out[-1], i == m - 1)
-            else:
-                out.append(pieces[i])
-                out_times.append(times[i])
+        if accepted is None:
+            out.append(pieces[i])
+            out_times.append(times[i])
             i += 1
             continue
-        left, seq, j = joined
+        left, joined, joined_times, i = accepted
         if left:
             out.pop()
             out_times.pop()
-        out.extend(seq)
-        out_times.extend(drive_time_s(pc, j == m and k == len(seq) - 1)
-                         for k, pc in enumerate(seq))
-        i = j
+        out.extend(joined)
+        out_times.extend(joined_times)
     # Consecutive pieces meet at cusps (same-direction neighbours are joined), so the
     # pieces removed are the cusps removed.
     return out, m - len(out)

@@ -2,10 +2,10 @@
 
 Along a piece's points the speed is bounded by
 
-* the speed cap of the direction and the arc's speed cap at the point's curvature: the
-  simulator's :func:`~ompl_terrain.vehicle.envelope.arc_speed_cap` (side force within
-  traction and roll-over, when the envelope has them) at :data:`PLANNED_LATERAL_SHARE` of
-  the lateral limit, while every step of the forward pass is checked against the whole;
+* the speed cap of the direction and the arc's speed cap at the point's curvature: within
+  :data:`PLANNED_LATERAL_SHARE` of the side-force limit (when the envelope has it) and the
+  grip the slope leaves a turn that way (:func:`lateral_allowance_m_s2`), while every step
+  of the forward pass is checked against the simulator's whole limits;
 * forward, full torque, each step driven by the simulator itself
   (:func:`~ompl_terrain.vehicle.dynamics.simulate_arc`: drive force within traction, rolling
   resistance, gravity on the body's slope, drag, and the envelope's limits);
@@ -68,8 +68,8 @@ class SpeedProfile:
     """Rate of change of the speed magnitude over the step that starts at each point (the
     last point repeats the one before)."""
     cap_m_s: np.ndarray
-    """The speed caps (direction, arc and the ground's class) at each point; the arc's at
-    :data:`PLANNED_LATERAL_SHARE` of the lateral limit."""
+    """The speed caps (direction, arc and the ground's class) at each point; the arc's
+    within :data:`PLANNED_LATERAL_SHARE` of the side-force limit and the slope's grip."""
     limited_by: np.ndarray
     """Index into :data:`LIMITS` per point."""
     tan_pitch: np.ndarray
@@ -111,8 +111,7 @@ def slope_along(terrain: TerrainMap, vehicle: VehicleParams, xy: np.ndarray,
 
 def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction: int,
                   terrain: TerrainMap, vehicle: VehicleParams, v_start_m_s: float = 0.0,
-                  v_end_m_s: float | None = 0.0,
-                  lateral_share: float = PLANNED_LATERAL_SHARE) -> SpeedProfile:
+                  v_end_m_s: float | None = 0.0) -> SpeedProfile:
     """The forward–backward profile along ``xy`` (local m) with curvatures ``kappa`` (1/m)
     and vehicle headings ``yaw`` (rad), starting at ``v_start_m_s`` and ending at
     ``v_end_m_s`` (None: as fast as it gets)."""
@@ -136,7 +135,7 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     steer, arc_cap = _steering_and_arc_caps(
         elevation, valid, res, p, direction, np.ascontiguousarray(xy, dtype=np.float64),
         np.ascontiguousarray(yaw, dtype=np.float64),
-        np.ascontiguousarray(kappa, dtype=np.float64), lateral_share)
+        np.ascontiguousarray(kappa, dtype=np.float64))
     arc_cap = np.nan_to_num(arc_cap, nan=v_dir, posinf=v_dir)
     cap = np.minimum(v_dir, arc_cap)
     limit = np.where(arc_cap < v_dir, 1, 0)
@@ -264,9 +263,10 @@ def lateral_allowance_m_s2(elevation: np.ndarray, valid: np.ndarray, res: float,
     limits leaves at pose ``(x, y, ψ)``, turning left and turning right: ``share`` of the
     side-force limit, and of the grip less what gravity's sideways part on the rolled body
     already asks of the tyres. The simulator's side force is |v²κ + g_lat| (its
-    ``_grip_motion``), so a turn towards the slope's high side has the grip plus g_lat, one
-    towards its low side the grip less it (a banked arc slid at 3.2 m/s under a flat cap of
-    3.7 m/s); never below a tenth of the grip; inf when neither limit is on. The profile
+    ``_grip_motion``), so a turn towards the slope's low side has the grip plus g_lat, one
+    towards its high side (uphill, against gravity's pull) the grip less it (a banked arc
+    slid at 3.2 m/s under a flat cap of 3.7 m/s); never below a tenth of the grip; inf when
+    neither limit is on. The profile
     plans arcs within the whole grip (share 1) and :data:`PLANNED_LATERAL_SHARE` of the
     side-force limit; the tracker steers within 0.9 of both."""
     a_side = share * p[P_A_LAT_MAX]
@@ -288,12 +288,12 @@ def lateral_allowance_m_s2(elevation: np.ndarray, valid: np.ndarray, res: float,
 @njit(cache=True)
 def _steering_and_arc_caps(elevation: np.ndarray, valid: np.ndarray, res: float,
                            p: np.ndarray, direction: int, xy: np.ndarray, yaw: np.ndarray,
-                           kappa: np.ndarray, share: float) -> tuple[np.ndarray, np.ndarray]:
+                           kappa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The steering angle (rad) of each point's curvature (1/m) and the arc's speed cap
-    (m/s) there: the direction's cap, and sqrt(a / |κ|) with ``a`` the lesser of ``share``
-    of the side-force limit and the grip the point's slope leaves a turn that way
-    (:func:`lateral_allowance_m_s2`). Without the grip, a flat cap let KPIECE1's shortcut
-    path on the 143 N·m hill into a rolled turn faster than the tracker would steer (it
+    (m/s) there: the direction's cap, and sqrt(a / |κ|) with ``a`` the lesser of
+    :data:`PLANNED_LATERAL_SHARE` of the side-force limit and the grip the point's slope leaves a
+    turn that way (:func:`lateral_allowance_m_s2`). Without the grip, a flat cap let KPIECE1's
+    shortcut path on the 143 N·m hill into a rolled turn faster than the tracker would steer (it
     slid wide)."""
     n = kappa.shape[0]
     steer = np.empty(n)
@@ -306,7 +306,8 @@ def _steering_and_arc_caps(elevation: np.ndarray, valid: np.ndarray, res: float,
         if k_yaw != 0.0:
             left, right = lateral_allowance_m_s2(elevation, valid, res, p, xy[k, 0],
                                                  xy[k, 1], yaw[k], 1.0)
-            a_side = min(share * p[P_A_LAT_MAX], left if k_yaw > 0.0 else right)
+            a_side = min(PLANNED_LATERAL_SHARE * p[P_A_LAT_MAX],
+                         left if k_yaw > 0.0 else right)
             if a_side < math.inf:
                 caps[k] = min(caps[k], math.sqrt(a_side / abs(k_yaw)))
     return steer, caps

@@ -9,7 +9,8 @@ the profile is the drive's own (full torque, carrying momentum into a climb) the
 drives at full torque and does not brake; ahead of a capped point within braking reach (an
 arc's cap after a raw path's kink can come within one 0.25 m point) it brakes at 0.8 of the
 brakes' deceleration so as to arrive at the cap; its steering never asks for more curvature
-than the side-force limit allows at the speed it has; at a cusp it brakes to rest on it,
+than 0.9 of the side-force limit and of the grip the slope leaves that turn allow at the
+speed it has; at a cusp it brakes to rest on it,
 then drives the next piece. Every step goes through
 :func:`ompl_terrain.vehicle.dynamics.propagate`, the one simulator, with the map, the
 envelope and the body, so an obstacle, an envelope breach or a stall ends the drive with the
