@@ -12,7 +12,7 @@ from footprint_check import blocked_cells_at
 
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.trajectory import build_trajectory
+from ompl_terrain.trajectory import _drive_time_s, build_trajectory
 from ompl_terrain.trajectory.geometry import (
     curvatures,
     headings,
@@ -20,7 +20,6 @@ from ompl_terrain.trajectory.geometry import (
     split_pieces,
 )
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTOR, curve_pieces, shortcut_cusps
-from ompl_terrain.trajectory.speed_profile import speed_profile
 from ompl_terrain.vehicle.params import VehicleParams
 
 V = VehicleParams()
@@ -63,16 +62,6 @@ def _problem(terrain: TerrainMap, x: np.ndarray, y: np.ndarray) -> TerrainProble
                           (float(x[-1]), float(y[-1])), goal_tolerance_m=1.0)
 
 
-def _drive_time_s(terrain: TerrainMap):
-    """A piece's profiled time from rest (s), inf when its profile is infeasible."""
-    def drive_time(pc, last: bool) -> float:
-        kappa = pc.kappa_per_m if pc.kappa_per_m is not None else curvatures(pc.xy)
-        prof = speed_profile(pc.xy, kappa, headings(pc.xy, pc.direction),
-                             pc.direction, terrain, V, 0.0, None if last else 0.0)
-        return float(prof.time_s[-1]) if prof.feasible else math.inf
-    return drive_time
-
-
 def _body_clear(terrain: TerrainMap, traj) -> bool:
     poses = []
     for pc in traj.pieces:
@@ -102,7 +91,7 @@ def test_a_needless_reverse_goes_and_a_blocked_shortcut_is_not_taken():
     x, y, yaw, v = _wiggle_then_corner()
     terrain = _flat(block=True)
     pieces, removed = shortcut_cusps(split_pieces(x, y, yaw, v, 0.25), terrain, V,
-                                     _drive_time_s(terrain), 0.25)
+                                     lambda pc, last: _drive_time_s(pc, terrain, V, last), 0.25)
     assert removed == 2 and [pc.direction for pc in pieces] == [1]
     line = np.column_stack([x, y])
     assert _distance_to_polyline(pieces[0].xy, line).max() < 1e-3
