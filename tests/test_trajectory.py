@@ -29,6 +29,7 @@ from ompl_terrain.trajectory.geometry import (
     headings,
     max_curvature_per_m,
     split_pieces,
+    steering_for_curvature,
 )
 from ompl_terrain.trajectory.smoother import smooth_piece
 from ompl_terrain.trajectory.speed_profile import (
@@ -40,6 +41,7 @@ from ompl_terrain.trajectory.speed_profile import (
 from ompl_terrain.trajectory.tracking import track
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle import envelope as env
+from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.surface import kernel_params
 
@@ -521,6 +523,59 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
         assert out.time_s[-1] <= prof.time_s[-1] * (1.0 + SLOWER_SHARE) + 1e-9, k
     assert min(lengths) < SMOOTHING_LENGTHS_M[0]
     assert len(lengths) >= 15  # (6 of 27 when only the first length was tried)
+    # Its rolled full-lock climbs need their speed: driven with the arcs planned at
+    # PLANNED_GRIP_SHARE of the slope's grip the drive stalls, so the pieces are planned at
+    # the whole grip, and that drive is the one reported.
+    assert all(pc.grip_share == 1.0 for pc in traj.pieces)
+    at_margin = [TrajectoryPiece(pc.xy, pc.s_m, pc.direction, pc.kappa_per_m, pc.yaw_rad,
+                                 *_profile_fields(pc, problem, k == len(raw) - 1),
+                                 pc.smoothed, pc.fallback_reason)
+                 for k, pc in enumerate(traj.pieces)]
+    stalled = track(at_margin, problem)
+    assert not stalled.reached_goal and stalled.simulator_status == dynamics.STALL
+
+
+def _profile_fields(pc, problem, last):
+    """speed, accel, time, tan pitch, cap and limits of ``pc``'s geometry profiled at the
+    default shares."""
+    prof = speed_profile(pc.xy, pc.kappa_per_m, pc.yaw_rad, pc.direction, problem.terrain,
+                         problem.vehicle, 0.0, None if last else 0.0)
+    assert prof.feasible
+    return (prof.speed_m_s, prof.accel_m_s2, prof.time_s, prof.tan_pitch, prof.cap_m_s,
+            prof.limited_by)
+
+
+@pytest.mark.parametrize("turn", [1, -1])
+def test_a_rolled_arc_is_capped_within_the_planned_share_of_the_grip_it_leaves(turn):
+    """The arc cap on a 12° plane rising to the north, heading east on an arc of curvature
+    0.3 1/m to the left or the right: the cap is
+    sqrt(a / κ_yaw), a the lesser of 0.8 of the side-force limit and 0.9 μ g cos φ ∓ g sin φ
+    (less turning uphill, to the left; more turning downhill), the roll recomputed from
+    the plane's angle and the body's heading at the point."""
+    phi = math.radians(12.0)
+    y0 = (np.arange(60) + 0.5)[:, None].repeat(80, axis=1)
+    terrain = TerrainMap(y0 * math.tan(phi), np.zeros((60, 80), bool), np.ones((60, 80), bool),
+                         1.0)
+    kappa = 0.3 * turn
+    xy = _arcs([(2.0, kappa)])  # from (10, 10) heading east
+    xy = xy + np.array([30.0, 20.0])
+    prof = speed_profile(xy, np.full(len(xy), kappa), headings(xy, 1), 1, terrain, V, 0.0,
+                         None)
+    k = 4  # 1 m into the arc
+    yaw = headings(xy, 1)[k]
+    g, mu = V.gravity_m_s2, V.friction_coeff
+    # The plane's normal n = (0, -sin φ, cos φ); the body's pitch and roll on it.
+    tan_pitch = math.tan(phi) * math.sin(yaw)
+    tan_roll = math.tan(phi) * math.cos(yaw)
+    cos_pitch = 1.0 / math.sqrt(1.0 + tan_pitch ** 2)
+    sec_roll = math.sqrt(1.0 + tan_roll ** 2)
+    f_z, g_lat = g * cos_pitch / sec_roll, g * tan_roll / sec_roll
+    grip = 0.9 * mu * f_z
+    a = min(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2(),
+            grip - g_lat if turn > 0 else grip + g_lat)
+    k_yaw = abs(curvature_per_m(V.wheelbase_m, V.rear_to_cg_m,
+                                steering_for_curvature(V.wheelbase_m, V.rear_to_cg_m, kappa)))
+    assert prof.cap_m_s[k] == pytest.approx(math.sqrt(a / k_yaw), rel=0.02)
 
 
 @pytest.fixture(scope="module")

@@ -22,8 +22,9 @@ import numpy as np
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
 from ompl_terrain.trajectory.shortcut import shortcut_cusps
 from ompl_terrain.trajectory.smoother import MIN_SMOOTHING_POINTS, smooth_piece
-from ompl_terrain.trajectory.speed_profile import LIMITS, speed_profile
+from ompl_terrain.trajectory.speed_profile import LIMITS, PLANNED_GRIP_SHARE, speed_profile
 from ompl_terrain.trajectory.tracking import TrackingReport, track
+from ompl_terrain.vehicle.dynamics import STALL
 
 SAMPLE_SPACING_M = 0.25
 """Spacing of the trajectory's points along the ground (m): the simulator's substep."""
@@ -54,6 +55,10 @@ class TrajectoryPiece:
     limited_by: np.ndarray
     smoothed: bool
     fallback_reason: str
+    grip_share: float = PLANNED_GRIP_SHARE
+    """The share of the slope's grip its arcs' caps were planned at
+    (:data:`.speed_profile.PLANNED_GRIP_SHARE`, or 1 when the drive stalled at that share:
+    :func:`_tracked`)."""
     smoothing_length_m: float = 0.0
     """The length its curvature was averaged over (m: the smoother's accepted weight,
     λ = (length / spacing)⁴, at most the :data:`SMOOTHING_LENGTHS_M` entry it was asked for;
@@ -150,7 +155,7 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     traj = _assemble(plist, terrain, not problems and bool(plist),
                      "; ".join(problems) if plist else "the path has no motion")
     if check and plist:
-        traj.tracking = track(plist, problem)
+        traj = _tracked(traj, plist, problem)
     t_end = time.perf_counter()
     # Both from the points by the same estimator (a piece kept unsmoothed profiles with the
     # search's exact steering, whose steps would not compare with the estimate).
@@ -163,6 +168,34 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
         "mean_abs_dkappa_ds": _mean_abs_dkds([curvatures(pc.xy) for pc in plist], spacing_m),
     }
     return traj
+
+
+def _tracked(traj: Trajectory, plist: list[TrajectoryPiece], problem: Any) -> Trajectory:
+    """``traj`` driven closed loop. When the drive stalls, with arcs planned at
+    :data:`.speed_profile.PLANNED_GRIP_SHARE` of the slope's grip, the pieces are planned
+    again at the whole grip (the geometry kept) and driven again, and that trajectory is
+    reported if it reaches the goal: the margin the tracker is left on rolled turns can cost
+    a marginal climb its momentum (the 43 N·m hill's saved path stalled so at t = 275 s on
+    a full-lock reverse climb rolled 22°; planning only that piece at the whole grip did not
+    help, the pieces before it decide how the climb is entered)."""
+    terrain, vehicle = problem.terrain, problem.vehicle
+    traj.tracking = track(plist, problem)
+    rep = traj.tracking
+    if rep.reached_goal or rep.simulator_status != STALL or \
+            all(pc.grip_share >= 1.0 for pc in plist):
+        return traj
+    whole = []
+    for k, pc in enumerate(plist):
+        geometry = Piece(pc.xy, pc.direction, 0.0, 0.0, pc.kappa_per_m)
+        out, problem_text, _ = _profiled(geometry, terrain, vehicle, pc.smoothed,
+                                         pc.fallback_reason, k == len(plist) - 1, 1.0)
+        if problem_text:
+            return traj
+        out.smoothing_length_m = pc.smoothing_length_m
+        whole.append(out)
+    retimed = _assemble(whole, terrain, traj.feasible, traj.reason)
+    retimed.tracking = track(whole, problem)
+    return retimed if retimed.tracking.reached_goal else traj
 
 
 def _best_smoothed(piece: Piece, terrain: Any, vehicle: Any, last: bool,
@@ -227,18 +260,19 @@ def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
 
 
 def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str,
-              last: bool) -> tuple[TrajectoryPiece, str, int]:
+              last: bool, grip_share: float = PLANNED_GRIP_SHARE
+              ) -> tuple[TrajectoryPiece, str, int]:
     """The piece with its speed profile (at rest at its start, and at its end unless it is
     the last), "" or why that profile is infeasible, and the point where it failed (-1)."""
     xy = piece.xy
     kappa = piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(xy)
     yaw = headings(xy, piece.direction)
     prof = speed_profile(xy, kappa, yaw, piece.direction, terrain, vehicle, 0.0,
-                         None if last else 0.0)
+                         None if last else 0.0, grip_share)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     tp = TrajectoryPiece(xy, s, piece.direction, kappa, yaw,
                          prof.speed_m_s, prof.accel_m_s2, prof.time_s, prof.tan_pitch,
-                         prof.cap_m_s, prof.limited_by, smoothed, why)
+                         prof.cap_m_s, prof.limited_by, smoothed, why, grip_share)
     return tp, ("" if prof.feasible else prof.reason), prof.failed_at
 
 

@@ -48,10 +48,17 @@ PLANNED_LATERAL_SHARE = 0.8
 plans to use. The rest is the tracker's: its steering may use 0.9 of the limit
 (:mod:`.tracking`), and on an arc planned at the whole limit it could not turn tighter than
 the path to correct its line (KPIECE1's slalom on the 143 N·m hill went 0.9 m wide at
-3.3 m/s and slid). The grip a rolled body leaves a turn (:func:`lateral_allowance_m_s2`)
-is planned whole: the 43 N·m hill's climbs need their speed through rolled turns at full
-lock (planned at 0.8 or 0.9 of that grip, its tracker lost the momentum and stalled). The
-forward pass's simulated steps check every step against the whole limits."""
+3.3 m/s and slid). The forward pass's simulated steps check every step against the whole
+limits."""
+
+PLANNED_GRIP_SHARE = 0.9
+"""The share of the grip the slope leaves a turn (:func:`lateral_allowance_m_s2`) an arc's
+speed cap plans to use: the tracker steers within 0.9 of it (with a flat cap, or at the
+whole grip, the tracker could not follow a rolled turn at the planned speed and slid wide:
+KPIECE1's shortcut path on the 143 N·m hill). A piece whose closed-loop drive stalls at
+this share is planned at the whole grip and driven again
+(:func:`ompl_terrain.trajectory.build_trajectory`): the 43 N·m hill's climbs need their
+speed through rolled turns at full lock."""
 
 LIMITS = ("speed cap", "arc cap", "drive", "braking", "surface cap")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
@@ -111,10 +118,12 @@ def slope_along(terrain: TerrainMap, vehicle: VehicleParams, xy: np.ndarray,
 
 def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction: int,
                   terrain: TerrainMap, vehicle: VehicleParams, v_start_m_s: float = 0.0,
-                  v_end_m_s: float | None = 0.0) -> SpeedProfile:
+                  v_end_m_s: float | None = 0.0,
+                  grip_share: float = PLANNED_GRIP_SHARE) -> SpeedProfile:
     """The forward–backward profile along ``xy`` (local m) with curvatures ``kappa`` (1/m)
     and vehicle headings ``yaw`` (rad), starting at ``v_start_m_s`` and ending at
-    ``v_end_m_s`` (None: as fast as it gets)."""
+    ``v_end_m_s`` (None: as fast as it gets), its arcs within ``grip_share`` of the grip
+    the slope leaves each turn."""
     n = len(xy)
     p = kernel_params(vehicle, terrain)
     g = vehicle.gravity_m_s2
@@ -135,7 +144,7 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     steer, arc_cap = _steering_and_arc_caps(
         elevation, valid, res, p, direction, np.ascontiguousarray(xy, dtype=np.float64),
         np.ascontiguousarray(yaw, dtype=np.float64),
-        np.ascontiguousarray(kappa, dtype=np.float64))
+        np.ascontiguousarray(kappa, dtype=np.float64), grip_share)
     arc_cap = np.nan_to_num(arc_cap, nan=v_dir, posinf=v_dir)
     cap = np.minimum(v_dir, arc_cap)
     limit = np.where(arc_cap < v_dir, 1, 0)
@@ -266,9 +275,9 @@ def lateral_allowance_m_s2(elevation: np.ndarray, valid: np.ndarray, res: float,
     ``_grip_motion``), so a turn towards the slope's low side has the grip plus g_lat, one
     towards its high side (uphill, against gravity's pull) the grip less it (a banked arc
     slid at 3.2 m/s under a flat cap of 3.7 m/s); never below a tenth of the grip; inf when
-    neither limit is on. The profile
-    plans arcs within the whole grip (share 1) and :data:`PLANNED_LATERAL_SHARE` of the
-    side-force limit; the tracker steers within 0.9 of both."""
+    neither limit is on. The profile plans arcs within :data:`PLANNED_GRIP_SHARE` of the
+    grip and :data:`PLANNED_LATERAL_SHARE` of the side-force limit; the tracker steers
+    within 0.9 of both."""
     a_side = share * p[P_A_LAT_MAX]
     mu = surface_at_xy(p, valid, res, x, y)[1]
     if mu == math.inf:
@@ -288,13 +297,12 @@ def lateral_allowance_m_s2(elevation: np.ndarray, valid: np.ndarray, res: float,
 @njit(cache=True)
 def _steering_and_arc_caps(elevation: np.ndarray, valid: np.ndarray, res: float,
                            p: np.ndarray, direction: int, xy: np.ndarray, yaw: np.ndarray,
-                           kappa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                           kappa: np.ndarray, grip_share: float
+                           ) -> tuple[np.ndarray, np.ndarray]:
     """The steering angle (rad) of each point's curvature (1/m) and the arc's speed cap
     (m/s) there: the direction's cap, and sqrt(a / |κ|) with ``a`` the lesser of
-    :data:`PLANNED_LATERAL_SHARE` of the side-force limit and the grip the point's slope leaves a
-    turn that way (:func:`lateral_allowance_m_s2`). Without the grip, a flat cap let KPIECE1's
-    shortcut path on the 143 N·m hill into a rolled turn faster than the tracker would steer (it
-    slid wide)."""
+    :data:`PLANNED_LATERAL_SHARE` of the side-force limit and ``grip_share`` of the grip the
+    point's slope leaves a turn that way (:func:`lateral_allowance_m_s2`)."""
     n = kappa.shape[0]
     steer = np.empty(n)
     caps = np.empty(n)
@@ -305,7 +313,7 @@ def _steering_and_arc_caps(elevation: np.ndarray, valid: np.ndarray, res: float,
         k_yaw = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steer[k])
         if k_yaw != 0.0:
             left, right = lateral_allowance_m_s2(elevation, valid, res, p, xy[k, 0],
-                                                 xy[k, 1], yaw[k], 1.0)
+                                                 xy[k, 1], yaw[k], grip_share)
             a_side = min(PLANNED_LATERAL_SHARE * p[P_A_LAT_MAX],
                          left if k_yaw > 0.0 else right)
             if a_side < math.inf:
