@@ -127,17 +127,28 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     t0 = time.perf_counter()
     searched = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
                             vehicle.rear_to_cg_m)
+    # Each unsmoothed piece's profile, computed once: the shortcut times the pieces it keeps,
+    # and the loop below starts from the same profiles. The piece is kept in the value, so
+    # its id cannot be reused while it is cached.
+    profiles: dict[tuple[int, bool], tuple[Piece, tuple[TrajectoryPiece, str, int]]] = {}
+
+    def profiled_once(pc: Piece, last: bool) -> tuple[TrajectoryPiece, str, int]:
+        key = (id(pc), last)
+        if key not in profiles:
+            profiles[key] = (pc, _profiled(pc, terrain, vehicle, False, "", last))
+        return profiles[key][1]
+
     raw, cusps_removed = searched, 0
     if smooth and shortcut:
         raw, cusps_removed = shortcut_cusps(
             searched, terrain, vehicle,
-            lambda pc, last: _drive_time_s(pc, terrain, vehicle, last), spacing_m)
+            lambda pc, last: _time_s(profiled_once(pc, last)), spacing_m)
     plist: list[TrajectoryPiece] = []
     problems: list[str] = []  # why a piece's profile is infeasible
     fallbacks = 0
     for k, piece in enumerate(raw):
         last = k == len(raw) - 1
-        raw_out, raw_problem, _ = _profiled(piece, terrain, vehicle, False, "", last)
+        raw_out, raw_problem, _ = profiled_once(piece, last)
         piece_out, problem_text = None, ""
         if smooth:
             piece_out, why = _best_smoothed(piece, terrain, vehicle, last, raw_out,
@@ -278,7 +289,12 @@ def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str
 
 def _drive_time_s(piece: Piece, terrain: Any, vehicle: Any, last: bool) -> float:
     """The piece's profiled time (s), ``math.inf`` when its profile is infeasible."""
-    out, problem_text, _ = _profiled(piece, terrain, vehicle, False, "", last)
+    return _time_s(_profiled(piece, terrain, vehicle, False, "", last))
+
+
+def _time_s(profiled: tuple[TrajectoryPiece, str, int]) -> float:
+    """The time (s) of a :func:`_profiled` result, ``math.inf`` when it is infeasible."""
+    out, problem_text, _ = profiled
     return math.inf if problem_text else float(out.time_s[-1])
 
 
