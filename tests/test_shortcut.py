@@ -19,7 +19,7 @@ from ompl_terrain.trajectory.geometry import (
     max_curvature_per_m,
     split_pieces,
 )
-from ompl_terrain.trajectory.shortcut import RADIUS_FACTOR, curve_pieces, shortcut_cusps
+from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, curve_pieces, shortcut_cusps
 from ompl_terrain.vehicle.params import VehicleParams
 
 V = VehicleParams()
@@ -117,7 +117,7 @@ def test_without_the_block_the_shortcut_cuts_the_corner():
     assert traj.stats["cusps_removed"] == 2 and len(traj.pieces) == 1
     pc = traj.pieces[0]
     planner_length = float(np.hypot(np.diff(x), np.diff(y)).sum())
-    radius = RADIUS_FACTOR / max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m,
+    radius = max(RADIUS_FACTORS) / max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m,
                                                  V.max_steering_rad)
     assert pc.s_m[-1] < min(planner_length, math.hypot(30.0, 25.0) + radius * math.pi / 2)
     assert _distance_to_polyline(pc.xy, np.column_stack([x, y])).max() > 2.0

@@ -12,6 +12,7 @@ least-squares smoother (:mod:`.smoother`), computes the time-optimal speed along
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
-from ompl_terrain.trajectory.shortcut import shortcut_cusps
+from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, shortcut_cusps
 from ompl_terrain.trajectory.smoother import MIN_SMOOTHING_POINTS, smooth_piece
 from ompl_terrain.trajectory.speed_profile import LIMITS, PLANNED_GRIP_SHARE, speed_profile
 from ompl_terrain.trajectory.tracking import TrackingReport, track
@@ -32,6 +33,11 @@ SLOWER_SHARE = 0.01
 """A smoothed piece whose profiled time exceeds the search geometry's by more than this
 share is smoothed again over a shorter length, and keeps the search's geometry when even
 the shortest is too slow."""
+SHORTCUT_RADIUS_LADDER = (RADIUS_FACTORS, RADIUS_FACTORS[-1:])
+"""The cusp shortcuts' turning radii (in the steering's smallest) tried in turn: with the
+wider turns first, and, if that trajectory fails its closed-loop check, the tightest only
+(wider turns halve the curvature change, but on the quarry KPIECE1's path one of them made
+a reverse climb the tracker, 4° behind the plan's heading on a bench edge, stalled on)."""
 SMOOTHING_LENGTHS_M = (6.0, 3.0, 1.5, 0.75)
 """The lengths over which a piece's curvature is averaged (m, :func:`.smooth_piece`), tried
 in turn: a marginal climb's switchbacks keep their speed only when smoothed lightly."""
@@ -138,11 +144,33 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
             profiles[key] = (pc, _profiled(pc, terrain, vehicle, False, "", last))
         return profiles[key][1]
 
+    # The smoother shortcuts first (wider turns), the tightest ones if those do not drive.
+    ladder = SHORTCUT_RADIUS_LADDER if smooth and shortcut else (None,)
+    first = None
+    for factors in ladder:
+        traj = _from_pieces(searched, problem, smooth, check, factors, profiled_once,
+                            spacing_m)
+        traj.stats["smoothing_time_s"] += traj.stats.pop("t_start_s") - t0
+        if traj.passed or not check or traj.stats["cusps_removed"] == 0:
+            return traj
+        first = first or traj
+    return first
+
+
+def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
+                 radius_factors: tuple[float, ...] | None,
+                 profiled_once: Any, spacing_m: float) -> Trajectory:
+    """The trajectory of the search's pieces: their cusps shortcut at ``radius_factors``
+    (None: not), smoothed (unless ``smooth`` is False), profiled and tracked (unless
+    ``check`` is False). ``profiled_once(piece, last)``: a piece's :func:`_profiled`
+    result, cached."""
+    terrain, vehicle = problem.terrain, problem.vehicle
+    t0 = time.perf_counter()
     raw, cusps_removed = searched, 0
-    if smooth and shortcut:
+    if radius_factors is not None:
         raw, cusps_removed = shortcut_cusps(
             searched, terrain, vehicle,
-            lambda pc, last: _time_s(profiled_once(pc, last)), spacing_m)
+            lambda pc, last: _time_s(profiled_once(pc, last)), spacing_m, radius_factors)
     plist: list[TrajectoryPiece] = []
     problems: list[str] = []  # why a piece's profile is infeasible
     fallbacks = 0
@@ -157,7 +185,8 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
         else:
             why = "smoothing off"
         if piece_out is None:
-            raw_out.fallback_reason = why
+            # A copy: the cached profile is shared between attempts.
+            raw_out = dataclasses.replace(raw_out, fallback_reason=why)
             piece_out, problem_text = raw_out, raw_problem
         plist.append(piece_out)
         if problem_text:
@@ -172,7 +201,8 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     # search's exact steering, whose steps would not compare with the estimate).
     traj.stats = {
         "pieces": len(plist), "cusps_removed": cusps_removed,
-        "smoothing_fallbacks": fallbacks,
+        "shortcut_radius_factors": list(radius_factors or ()),
+        "smoothing_fallbacks": fallbacks, "t_start_s": t0,
         "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
         "mean_abs_dkappa_ds_raw": _mean_abs_dkds([curvatures(pc.xy) for pc in searched],
                                                  spacing_m),

@@ -6,17 +6,18 @@ a metre), and every such cusp is a stop, a gear change and a place where a track
 degrees off its heading puts a wheel over an edge the plan cleared by centimetres. No
 smoother removes them: a cusp is a fixed point of the smoothing (:mod:`.smoother`).
 
-This is the standard shortcut step of path post-processing (Geraerts and Overmars,
-"Creating high-quality paths for motion planning", IJRR 26(8), 2007; OMPL's
-``PathSimplifier::shortcutPath`` in a Reeds–Shepp space) applied to the cusps: from each cusp, the
-farthest later cusp (:data:`WINDOW_CUSPS` pieces ahead at most) that the shortest Reeds–Shepp curve
-at a turning radius :data:`RADIUS_FACTOR` times the steering's reaches with fewer direction changes,
-the body clear at every point and a speed profile no slower than the stretch it replaces, replaces
-that stretch. The paper's kinematics move the centre of gravity along circles tangent to the heading
-(:mod:`ompl_terrain.vehicle.kinematics`), so a Reeds–Shepp curve of radius ``r_N`` is exactly a path
-of the model. The curve's profile is the simulator's (via the caller's ``drive_time_s``), and the
-trajectory's closed-loop check drives the result like any other piece, so a shortcut is checked with
-the same dynamics as the plan.
+This is the standard shortcut step of path post-processing (Geraerts and Overmars, "Creating
+high-quality paths for motion planning", IJRR 26(8), 2007; OMPL's
+``PathSimplifier::shortcutPath`` in a Reeds–Shepp space) applied to the cusps: from each
+cusp, the farthest later cusp (:data:`WINDOW_CUSPS` pieces ahead at most) that the shortest
+Reeds–Shepp curve at a turning radius of :data:`RADIUS_FACTORS` times the steering's reaches
+with fewer direction changes, the body clear at every point and a speed profile no slower
+than the stretch it replaces, replaces that stretch. The paper's kinematics move the centre
+of gravity along circles tangent to the heading (:mod:`ompl_terrain.vehicle.kinematics`), so
+a Reeds–Shepp curve of radius ``r_N`` is exactly a path of the model. The curve's profile is
+the simulator's (via the caller's ``drive_time_s``), and the trajectory's closed-loop check
+drives the result like any other piece, so a shortcut is checked with the same dynamics as
+the plan.
 """
 
 from __future__ import annotations
@@ -32,9 +33,11 @@ from ompl_terrain.trajectory.geometry import Piece, max_curvature_per_m
 from ompl_terrain.trajectory.smoother import piece_violations
 from ompl_terrain.vehicle.params import VehicleParams
 
-RADIUS_FACTOR = 1.25
-"""The shortcut's turning radius over the steering's smallest: its arcs use 0.8 of the
-curvature the steering allows, so the tracker keeps steering to correct its line with."""
+RADIUS_FACTORS = (2.5, 1.25)
+"""The shortcut's turning radii over the steering's smallest, tried in turn for each later
+cusp: the wider first (half the curvature, so half the curvature change, and faster arcs),
+then 1.25, whose arcs still leave the tracker 0.2 of the curvature the steering allows to
+correct its line with."""
 WINDOW_CUSPS = 12
 """How many pieces ahead a shortcut may reach, so at most 11 cusps in between (bounds the
 curves tried per cusp)."""
@@ -42,18 +45,20 @@ _MIN_SEGMENT_M = 1e-6
 
 
 def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleParams,
-                   drive_time_s: Callable[[Piece, bool], float], spacing_m: float
+                   drive_time_s: Callable[[Piece, bool], float], spacing_m: float,
+                   radius_factors: tuple[float, ...] = RADIUS_FACTORS
                    ) -> tuple[list[Piece], int]:
     """``pieces`` (one direction of travel each, consecutive ones meeting at cusps) with
     stretches between cusps replaced by Reeds–Shepp curves where that removes direction
     changes (see the module doc), and how many cusps were removed. ``drive_time_s(piece,
     last)`` is the piece's profiled time from rest to rest (to its end speed when ``last``),
-    ``math.inf`` when its profile is infeasible."""
+    ``math.inf`` when its profile is infeasible. For each later cusp, the curves at
+    ``radius_factors`` times the steering's smallest radius are tried in turn."""
     m = len(pieces)
     if m < 2:
         return list(pieces), 0
-    radius_m = RADIUS_FACTOR / max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
-                                                   vehicle.max_steering_rad)
+    r_min = 1.0 / max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
+                                      vehicle.max_steering_rad)
     # The cusps' poses: anchor k starts piece k; anchor m ends the path.
     anchors = [(*pc.xy[0], pc.yaw_start_rad) for pc in pieces]
     anchors.append((*pieces[-1].xy[-1], pieces[-1].yaw_end_rad))
@@ -63,8 +68,9 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
     i = 0
     while i < m:  # out ends at anchor i, a cusp (or the start)
         accepted = None
-        for j in range(min(m, i + WINDOW_CUSPS), i + 1, -1):
-            candidate = curve_pieces(anchors[i], anchors[j], radius_m, spacing_m)
+        for j, factor in ((j, f) for j in range(min(m, i + WINDOW_CUSPS), i + 1, -1)
+                          for f in radius_factors):
+            candidate = curve_pieces(anchors[i], anchors[j], factor * r_min, spacing_m)
             # Fewer pieces than the stretch's j − i, so at least one cusp fewer.
             if candidate is None or len(candidate) >= j - i:
                 continue
