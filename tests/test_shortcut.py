@@ -4,6 +4,7 @@ where a clear Reeds–Shepp curve drives no slower."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -90,9 +91,10 @@ def test_a_needless_reverse_goes_and_a_blocked_shortcut_is_not_taken():
     drive reaches the goal."""
     x, y, yaw, v = _wiggle_then_corner()
     terrain = _flat(block=True)
-    pieces, removed = shortcut_cusps(split_pieces(x, y, yaw, v, 0.25), terrain, V,
-                                     lambda pc, last: _drive_time_s(pc, terrain, V, last), 0.25)
-    assert removed == 2 and [pc.direction for pc in pieces] == [1]
+    pieces, removed, factors = shortcut_cusps(
+        split_pieces(x, y, yaw, v, 0.25), terrain, V,
+        lambda pc, last: _drive_time_s(pc, terrain, V, last), 0.25)
+    assert removed == 2 and [pc.direction for pc in pieces] == [1] and len(factors) == 1
     line = np.column_stack([x, y])
     assert _distance_to_polyline(pieces[0].xy, line).max() < 1e-3
     problem = _problem(terrain, x, y)
@@ -115,10 +117,13 @@ def test_without_the_block_the_shortcut_cuts_the_corner():
     terrain = _flat(block=False)
     traj = build_trajectory(_problem(terrain, x, y), x, y, yaw, v)
     assert traj.stats["cusps_removed"] == 2 and len(traj.pieces) == 1
+    # One curve, at the wider radius, which the open ground leaves room for.
+    assert traj.stats["shortcut_radius_factors"] == [RADIUS_FACTORS[0]]
+    assert traj.stats["attempts"] == 1
     pc = traj.pieces[0]
     planner_length = float(np.hypot(np.diff(x), np.diff(y)).sum())
-    radius = max(RADIUS_FACTORS) / max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m,
-                                                 V.max_steering_rad)
+    radius = RADIUS_FACTORS[0] / max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m,
+                                                     V.max_steering_rad)
     assert pc.s_m[-1] < min(planner_length, math.hypot(30.0, 25.0) + radius * math.pi / 2)
     assert _distance_to_polyline(pc.xy, np.column_stack([x, y])).max() > 2.0
     assert _body_clear(terrain, traj)
@@ -157,3 +162,36 @@ def test_the_curve_is_sampled_along_its_arcs_and_ends_on_the_goal_pose(dx, dy, d
         bend = curvatures(pc.xy)
         inside = [i for i in range(2, len(k) - 2) if k[i] != 0.0 and np.all(k[i - 2:i + 3] == k[i])]
         assert all(np.sign(bend[i]) == np.sign(k[i]) for i in inside)
+
+
+@pytest.mark.parametrize("failing_drives", [1, 2])
+def test_a_failed_drive_after_wide_turns_is_built_again_with_the_tight_ones(monkeypatch,
+                                                                          failing_drives):
+    """The radius ladder: on open ground the first build shortcuts the corner with the
+    wider turn; when its closed-loop drive fails (here the tracker's report is replaced by
+    a wheel-step failure), the trajectory is built again with the tightest turns only, and
+    that one is returned if it passes; if it fails too, the first build is returned (the
+    one with the wider turn), and both count as attempts."""
+    import ompl_terrain.trajectory as trajectory_module
+    from ompl_terrain.vehicle import envelope
+
+    real_track = trajectory_module.track
+    calls = []
+
+    def track_failing_first(pieces, problem):
+        report = real_track(pieces, problem)
+        calls.append(report)
+        if len(calls) <= failing_drives:
+            return dataclasses.replace(report, reached_goal=False, reason="wheel step",
+                                       simulator_status=envelope.STEP)
+        return report
+
+    monkeypatch.setattr(trajectory_module, "track", track_failing_first)
+    x, y, yaw, v = _wiggle_then_corner()
+    terrain = _flat(block=False)
+    traj = build_trajectory(_problem(terrain, x, y), x, y, yaw, v)
+    assert len(calls) == 2 and traj.stats["attempts"] == 2
+    if failing_drives == 1:
+        assert traj.passed and traj.stats["shortcut_radius_factors"] == [RADIUS_FACTORS[-1]]
+    else:
+        assert not traj.passed and traj.stats["shortcut_radius_factors"] == [RADIUS_FACTORS[0]]

@@ -509,20 +509,6 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
     raw = split_pieces(path["x"], path["y"], path["yaw"], path["v"], SAMPLE_SPACING_M,
                        path["steer"], v.wheelbase_m, v.rear_to_cg_m)
     assert len(raw) == len(traj.pieces) == 27
-    lengths = []
-    for k, (searched, out) in enumerate(zip(raw, traj.pieces, strict=True)):
-        np.testing.assert_allclose(out.xy[[0, -1]], searched.xy[[0, -1]], atol=1e-9)
-        if not out.smoothed:
-            assert out.smoothing_length_m == 0.0
-            continue
-        lengths.append(out.smoothing_length_m)
-        prof = speed_profile(searched.xy, searched.kappa_per_m,
-                             headings(searched.xy, searched.direction), searched.direction,
-                             problem.terrain, v, 0.0, None if k == len(raw) - 1 else 0.0)
-        assert prof.feasible, (k, prof.reason)
-        assert out.time_s[-1] <= prof.time_s[-1] * (1.0 + SLOWER_SHARE) + 1e-9, k
-    assert min(lengths) < SMOOTHING_LENGTHS_M[0]
-    assert len(lengths) >= 15  # (6 of 27 when only the first length was tried)
     # Its rolled full-lock climbs need their speed: driven with the arcs planned at
     # PLANNED_GRIP_SHARE of the slope's grip the drive stalls, so the pieces are planned at
     # the whole grip, and that drive is the one reported.
@@ -533,6 +519,21 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
                  for k, pc in enumerate(traj.pieces)]
     stalled = track(at_margin, problem)
     assert not stalled.reached_goal and stalled.simulator_status == dynamics.STALL
+    lengths = []
+    for k, (searched, out) in enumerate(zip(raw, at_margin, strict=True)):
+        np.testing.assert_allclose(out.xy[[0, -1]], searched.xy[[0, -1]], atol=1e-9)
+        if not out.smoothed:
+            assert traj.pieces[k].smoothing_length_m == 0.0
+            continue
+        lengths.append(traj.pieces[k].smoothing_length_m)
+        # The smoothing chose by the default shares' profiles: both at those shares.
+        prof = speed_profile(searched.xy, searched.kappa_per_m,
+                             headings(searched.xy, searched.direction), searched.direction,
+                             problem.terrain, v, 0.0, None if k == len(raw) - 1 else 0.0)
+        assert prof.feasible, (k, prof.reason)
+        assert out.time_s[-1] <= prof.time_s[-1] * (1.0 + SLOWER_SHARE) + 1e-9, k
+    assert min(lengths) < SMOOTHING_LENGTHS_M[0]
+    assert len(lengths) >= 15  # (6 of 27 when only the first length was tried)
 
 
 def _profile_fields(pc, problem, last):
@@ -548,10 +549,10 @@ def _profile_fields(pc, problem, last):
 @pytest.mark.parametrize("turn", [1, -1])
 def test_a_rolled_arc_is_capped_within_the_planned_share_of_the_grip_it_leaves(turn):
     """The arc cap on a 12° plane rising to the north, heading east on an arc of curvature
-    0.3 1/m to the left or the right: the cap is
-    sqrt(a / κ_yaw), a the lesser of 0.8 of the side-force limit and 0.9 μ g cos φ ∓ g sin φ
-    (less turning uphill, to the left; more turning downhill), the roll recomputed from
-    the plane's angle and the body's heading at the point."""
+    0.3 1/m to the left or the right, the side-force limit off (so that the grip binds both
+    ways): the cap is sqrt(a / κ_yaw), a = 0.9 μ g cos θ cos φ ∓ g sin φ (less turning
+    uphill, to the left; more turning downhill), the pitch θ and roll φ recomputed from the
+    plane's angle and the body's heading at the point."""
     phi = math.radians(12.0)
     y0 = (np.arange(60) + 0.5)[:, None].repeat(80, axis=1)
     terrain = TerrainMap(y0 * math.tan(phi), np.zeros((60, 80), bool), np.ones((60, 80), bool),
@@ -559,8 +560,9 @@ def test_a_rolled_arc_is_capped_within_the_planned_share_of_the_grip_it_leaves(t
     kappa = 0.3 * turn
     xy = _arcs([(2.0, kappa)])  # from (10, 10) heading east
     xy = xy + np.array([30.0, 20.0])
-    prof = speed_profile(xy, np.full(len(xy), kappa), headings(xy, 1), 1, terrain, V, 0.0,
-                         None)
+    vehicle = V.replace(side_force_limit=False)
+    prof = speed_profile(xy, np.full(len(xy), kappa), headings(xy, 1), 1, terrain, vehicle,
+                         0.0, None)
     k = 4  # 1 m into the arc
     yaw = headings(xy, 1)[k]
     g, mu = V.gravity_m_s2, V.friction_coeff
@@ -571,8 +573,7 @@ def test_a_rolled_arc_is_capped_within_the_planned_share_of_the_grip_it_leaves(t
     sec_roll = math.sqrt(1.0 + tan_roll ** 2)
     f_z, g_lat = g * cos_pitch / sec_roll, g * tan_roll / sec_roll
     grip = 0.9 * mu * f_z
-    a = min(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2(),
-            grip - g_lat if turn > 0 else grip + g_lat)
+    a = grip - g_lat if turn > 0 else grip + g_lat
     k_yaw = abs(curvature_per_m(V.wheelbase_m, V.rear_to_cg_m,
                                 steering_for_curvature(V.wheelbase_m, V.rear_to_cg_m, kappa)))
     assert prof.cap_m_s[k] == pytest.approx(math.sqrt(a / k_yaw), rel=0.02)

@@ -35,9 +35,10 @@ share is smoothed again over a shorter length, and keeps the search's geometry w
 the shortest is too slow."""
 SHORTCUT_RADIUS_LADDER = (RADIUS_FACTORS, RADIUS_FACTORS[-1:])
 """The cusp shortcuts' turning radii (in the steering's smallest) tried in turn: with the
-wider turns first, and, if that trajectory fails its closed-loop check, the tightest only
-(wider turns halve the curvature change, but on the quarry KPIECE1's path one of them made
-a reverse climb the tracker, 4° behind the plan's heading on a bench edge, stalled on)."""
+wider turns first, and, if that trajectory is feasible, used a wider turn and fails its
+closed-loop check, the tightest only (wider turns halve the curvature change, but on the
+quarry KPIECE1's path one of them made a reverse climb the tracker, 4° behind the plan's
+heading on a bench edge, stalled on)."""
 SMOOTHING_LENGTHS_M = (6.0, 3.0, 1.5, 0.75)
 """The lengths over which a piece's curvature is averaged (m, :func:`.smooth_piece`), tried
 in turn: a marginal climb's switchbacks keep their speed only when smoothed lightly."""
@@ -88,8 +89,8 @@ class Trajectory:
     """Signed acceleration along the heading (m/s²)."""
     cap_m_s: np.ndarray
     """The speed caps at each point (the direction's, the ground's and the arc's: within
-    :data:`.speed_profile.PLANNED_LATERAL_SHARE` of the side-force limit and the grip the
-    slope leaves the turn)."""
+    :data:`.speed_profile.PLANNED_LATERAL_SHARE` of the side-force limit and
+    ``grip_share`` of the grip the slope leaves the turn)."""
     limited_by: list[str]
     """What bounds the speed at each point (one of :data:`.speed_profile.LIMITS`)."""
     pieces: list[TrajectoryPiece] = field(repr=False)
@@ -126,57 +127,81 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     (:mod:`.shortcut`). Each piece is smoothed over the first of
     :data:`SMOOTHING_LENGTHS_M` that drives no more than :data:`SLOWER_SHARE` slower than
     the search's geometry (see :func:`_best_smoothed`); a piece whose smoothing fails its
-    checks or its profile, or is
-    slower at every length, keeps the search's geometry, with the reasons in its
-    ``fallback_reason``."""
+    checks or its profile, or is slower at every length, keeps the search's geometry, with
+    the reasons in its ``fallback_reason``. Two fallbacks follow a failed closed-loop
+    check, in this order within each build: a drive that stalls is driven again with every
+    arc planned at the whole grip (:func:`_tracked`); and a feasible trajectory that used
+    the wider shortcut turns and still fails is built again with the tightest ones only
+    (:data:`SHORTCUT_RADIUS_LADDER`). The first trajectory that passes is returned, else
+    the first built; ``stats["attempts"]`` counts the builds, and the time stats are their
+    sums."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
     searched = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
                             vehicle.rear_to_cg_m)
-    # Each unsmoothed piece's profile, computed once: the shortcut times the pieces it keeps,
-    # and the loop below starts from the same profiles. The piece is kept in the value, so
-    # its id cannot be reused while it is cached.
-    profiles: dict[tuple[int, bool], tuple[Piece, tuple[TrajectoryPiece, str, int]]] = {}
-
-    def profiled_once(pc: Piece, last: bool) -> tuple[TrajectoryPiece, str, int]:
-        key = (id(pc), last)
-        if key not in profiles:
-            profiles[key] = (pc, _profiled(pc, terrain, vehicle, False, "", last))
-        return profiles[key][1]
-
-    # The smoother shortcuts first (wider turns), the tightest ones if those do not drive.
+    cache = _ProfileCache(terrain, vehicle)
     ladder = SHORTCUT_RADIUS_LADDER if smooth and shortcut else (None,)
-    first = None
+    built: list[Trajectory] = []
     for factors in ladder:
-        traj = _from_pieces(searched, problem, smooth, check, factors, profiled_once,
-                            spacing_m)
-        traj.stats["smoothing_time_s"] += traj.stats.pop("t_start_s") - t0
-        if traj.passed or not check or traj.stats["cusps_removed"] == 0:
-            return traj
-        first = first or traj
-    return first
+        traj = _from_pieces(searched, problem, smooth, check, factors, cache, spacing_m)
+        built.append(traj)
+        wider_used = any(f != ladder[-1][-1] for f in traj.stats["shortcut_radius_factors"]) \
+            if factors is not None else False
+        if traj.passed or not check or not traj.feasible or not wider_used:
+            break
+    out = next((t for t in built if t.passed), built[0])
+    out.stats["attempts"] = len(built)
+    out.stats["smoothing_time_s"] = sum(t.stats["smoothing_time_s"] for t in built) + \
+        (built[0].stats.pop("t_start_s") - t0)
+    out.stats["tracking_time_s"] = sum(t.stats["tracking_time_s"] for t in built)
+    out.stats.pop("t_start_s", None)
+    return out
+
+
+class _ProfileCache:
+    """Each unsmoothed piece's :func:`_profiled` result, computed once per build: the
+    shortcut times the pieces it keeps, and the smoothing starts from the same profiles.
+    The piece is kept with its result, so its ``id`` cannot be reused while it is cached."""
+
+    def __init__(self, terrain: Any, vehicle: Any) -> None:
+        self.terrain, self.vehicle = terrain, vehicle
+        self._cached: dict[tuple[int, bool], tuple[Piece, tuple[TrajectoryPiece, str, int]]] \
+            = {}
+
+    def get(self, piece: Piece, last: bool) -> tuple[TrajectoryPiece, str, int]:
+        key = (id(piece), last)
+        if key not in self._cached:
+            self._cached[key] = (piece, _profiled(piece, self.terrain, self.vehicle, False,
+                                                  "", last))
+        return self._cached[key][1]
+
+    def keep_only(self, *piece_lists: list[Piece]) -> None:
+        """Forget every piece but those of ``piece_lists`` (the shortcut's rejected
+        candidates)."""
+        keep = {id(pc) for pieces in piece_lists for pc in pieces}
+        self._cached = {k: v for k, v in self._cached.items() if k[0] in keep}
 
 
 def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
-                 radius_factors: tuple[float, ...] | None,
-                 profiled_once: Any, spacing_m: float) -> Trajectory:
+                 radius_factors: tuple[float, ...] | None, cache: _ProfileCache,
+                 spacing_m: float) -> Trajectory:
     """The trajectory of the search's pieces: their cusps shortcut at ``radius_factors``
     (None: not), smoothed (unless ``smooth`` is False), profiled and tracked (unless
-    ``check`` is False). ``profiled_once(piece, last)``: a piece's :func:`_profiled`
-    result, cached."""
+    ``check`` is False)."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
-    raw, cusps_removed = searched, 0
+    raw, cusps_removed, factors_used = searched, 0, []
     if radius_factors is not None:
-        raw, cusps_removed = shortcut_cusps(
-            searched, terrain, vehicle,
-            lambda pc, last: _time_s(profiled_once(pc, last)), spacing_m, radius_factors)
+        raw, cusps_removed, factors_used = shortcut_cusps(
+            searched, terrain, vehicle, lambda pc, last: _time_s(cache.get(pc, last)),
+            spacing_m, radius_factors)
+        cache.keep_only(searched, raw)
     plist: list[TrajectoryPiece] = []
     problems: list[str] = []  # why a piece's profile is infeasible
     fallbacks = 0
     for k, piece in enumerate(raw):
         last = k == len(raw) - 1
-        raw_out, raw_problem, _ = profiled_once(piece, last)
+        raw_out, raw_problem, _ = cache.get(piece, last)
         piece_out, problem_text = None, ""
         if smooth:
             piece_out, why = _best_smoothed(piece, terrain, vehicle, last, raw_out,
@@ -201,7 +226,7 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
     # search's exact steering, whose steps would not compare with the estimate).
     traj.stats = {
         "pieces": len(plist), "cusps_removed": cusps_removed,
-        "shortcut_radius_factors": list(radius_factors or ()),
+        "shortcut_radius_factors": factors_used,
         "smoothing_fallbacks": fallbacks, "t_start_s": t0,
         "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
         "mean_abs_dkappa_ds_raw": _mean_abs_dkds([curvatures(pc.xy) for pc in searched],
@@ -227,7 +252,8 @@ def _tracked(traj: Trajectory, plist: list[TrajectoryPiece], problem: Any) -> Tr
         return traj
     whole = []
     for k, pc in enumerate(plist):
-        geometry = Piece(pc.xy, pc.direction, 0.0, 0.0, pc.kappa_per_m)
+        geometry = Piece(pc.xy, pc.direction, float(pc.yaw_rad[0]), float(pc.yaw_rad[-1]),
+                         pc.kappa_per_m)
         out, problem_text, _ = _profiled(geometry, terrain, vehicle, pc.smoothed,
                                          pc.fallback_reason, k == len(plist) - 1, 1.0)
         if problem_text:

@@ -47,16 +47,17 @@ _MIN_SEGMENT_M = 1e-6
 def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleParams,
                    drive_time_s: Callable[[Piece, bool], float], spacing_m: float,
                    radius_factors: tuple[float, ...] = RADIUS_FACTORS
-                   ) -> tuple[list[Piece], int]:
+                   ) -> tuple[list[Piece], int, list[float]]:
     """``pieces`` (one direction of travel each, consecutive ones meeting at cusps) with
     stretches between cusps replaced by Reeds–Shepp curves where that removes direction
-    changes (see the module doc), and how many cusps were removed. ``drive_time_s(piece,
+    changes (see the module doc), how many cusps were removed, and the radius factors of
+    the curves put in (one entry per curve). ``drive_time_s(piece,
     last)`` is the piece's profiled time from rest to rest (to its end speed when ``last``),
     ``math.inf`` when its profile is infeasible. For each later cusp, the curves at
     ``radius_factors`` times the steering's smallest radius are tried in turn."""
     m = len(pieces)
     if m < 2:
-        return list(pieces), 0
+        return list(pieces), 0, []
     r_min = 1.0 / max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
                                       vehicle.max_steering_rad)
     # The cusps' poses: anchor k starts piece k; anchor m ends the path.
@@ -65,6 +66,7 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
     times = [drive_time_s(pc, k == m - 1) for k, pc in enumerate(pieces)]
     out: list[Piece] = []
     out_times: list[float] = []
+    factors_used: list[float] = []
     i = 0
     while i < m:  # out ends at anchor i, a cusp (or the start)
         accepted = None
@@ -92,6 +94,7 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
             old_time = (out_times[-1] if left else 0.0) + sum(times[i:end])
             if sum(joined_times) < math.inf and sum(joined_times) <= old_time:
                 accepted = (left, joined, joined_times, end)
+                factors_used.append(factor)
                 break
         if accepted is None:
             out.append(pieces[i])
@@ -106,7 +109,7 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
         out_times.extend(joined_times)
     # Consecutive pieces meet at cusps (same-direction neighbours are joined), so the
     # pieces removed are the cusps removed.
-    return out, m - len(out)
+    return out, m - len(out), factors_used
 
 
 def curve_pieces(start: tuple[float, float, float], goal: tuple[float, float, float],

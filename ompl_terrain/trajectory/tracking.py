@@ -63,8 +63,6 @@ class TrackingReport:
     simulator_status: int = 0
     """The simulator's status that ended the drive (``dynamics.STATUS_NAMES``; 0 when it
     did not stop it)."""
-    piece_index: int = -1
-    """The piece being driven when the drive ended."""
     t: np.ndarray = field(repr=False, default_factory=lambda: np.empty(0))
     x: np.ndarray = field(repr=False, default_factory=lambda: np.empty(0))
     y: np.ndarray = field(repr=False, default_factory=lambda: np.empty(0))
@@ -108,7 +106,7 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
     full_drive = np.ascontiguousarray(
         np.concatenate([np.asarray(pc.limited_by) == DRIVE_LIMIT for pc in pieces]),
         dtype=np.bool_)
-    code, status, n, arrival, piece_at_end = _drive(
+    code, status, n, arrival = _drive(
         elevation, obstacle, valid, res, kernel_params(vehicle, terrain), xy, cat("s_m"),
         cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), cat("cap_m_s"), full_drive,
         offsets, directions,
@@ -126,7 +124,7 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
     e = arr[:, 5]
     return TrackingReport(code == REACHED, reason, arrival if code == REACHED else math.nan,
                           float(e.max()), float(math.sqrt(np.mean(e * e))),
-                          int(status) if code == SIMULATOR_STOPPED else 0, int(piece_at_end),
+                          int(status) if code == SIMULATOR_STOPPED else 0,
                           arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3], arr[:, 4], e)
 
 
@@ -182,9 +180,9 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
            tanp: np.ndarray, cap: np.ndarray, full_drive: np.ndarray, offsets: np.ndarray,
            directions: np.ndarray, start: np.ndarray,
            goal: np.ndarray, ctrl: np.ndarray, out: np.ndarray
-           ) -> tuple[int, int, int, float, int]:
+           ) -> tuple[int, int, int, float]:
     """The drive: rows ``(t, x, y, ψ, v, cross-track)`` into ``out``; returns
-    ``(code, simulator status, rows, arrival time, the piece being driven at the end)``."""
+    ``(code, simulator status, rows, arrival time)``."""
     dt = ctrl[K_DT]
     x, y, yaw, v = start[0], start[1], start[2], start[3]
     t = 0.0
@@ -201,16 +199,16 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         idx, s_here, err = _nearest(xy, s, lo, hi, max(idx, lo), x, y)
         out[n - 1, 5] = err
         if last and _in_goal(goal, x, y, yaw):
-            return REACHED, 0, n, t, k
+            return REACHED, 0, n, t
         remaining = s[hi - 1] - s_here
         if not last and remaining < _AT_CUSP_M and abs(v) < 1e-3:
             k += 1
             idx = offsets[k]
             continue
         if err > _LOST_M:
-            return LOST, 0, n, t, k
+            return LOST, 0, n, t
         if t >= ctrl[K_T_MAX] or n >= out.shape[0] - 1:
-            return TIMED_OUT, 0, n, t, k
+            return TIMED_OUT, 0, n, t
         # Pure pursuit: the point a lookahead ahead (beyond the end, along its tangent).
         look = max(ctrl[K_LOOK_MIN], ctrl[K_LOOK_S] * abs(v))
         q = s_here + look
@@ -337,7 +335,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             out[n] = (t, x, y, yaw, v, err)
             n += 1
             if st != dynamics.OK:
-                return SIMULATOR_STOPPED, st, n, t, k
+                return SIMULATOR_STOPPED, st, n, t
             continue
         if at_cusp:
             u = 0.0
@@ -369,4 +367,4 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             idx = offsets[k]
             continue
         if failed:
-            return SIMULATOR_STOPPED, st, n, t, k
+            return SIMULATOR_STOPPED, st, n, t
