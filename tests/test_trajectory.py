@@ -3,6 +3,7 @@ analytic speeds, independent geometry and the bundled scenarios."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -34,6 +35,7 @@ from ompl_terrain.trajectory.geometry import (
 from ompl_terrain.trajectory.smoother import smooth_piece
 from ompl_terrain.trajectory.speed_profile import (
     LIMITS,
+    PLANNED_GRIP_SHARE,
     PLANNED_LATERAL_SHARE,
     lateral_allowance_m_s2,
     speed_profile,
@@ -509,26 +511,18 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
     raw = split_pieces(path["x"], path["y"], path["yaw"], path["v"], SAMPLE_SPACING_M,
                        path["steer"], v.wheelbase_m, v.rear_to_cg_m)
     assert len(raw) == len(traj.pieces) == 27
-    # Its rolled full-lock climbs need their speed: driven with the arcs planned at
-    # PLANNED_GRIP_SHARE of the slope's grip the drive stalls, so the pieces are planned at
-    # the whole grip, and that drive is the one reported.
-    assert all(pc.grip_share == 1.0 for pc in traj.pieces)
-    at_margin = [TrajectoryPiece(pc.xy, pc.s_m, pc.direction, pc.kappa_per_m, pc.yaw_rad,
-                                 *_profile_fields(pc, problem, k == len(raw) - 1),
-                                 pc.smoothed, pc.fallback_reason)
-                 for k, pc in enumerate(traj.pieces)]
-    stalled = track(at_margin, problem)
-    assert not stalled.reached_goal and stalled.simulator_status == dynamics.STALL
     lengths = []
-    for k, (searched, out) in enumerate(zip(raw, at_margin, strict=True)):
+    for k, (searched, out) in enumerate(zip(raw, traj.pieces, strict=True)):
         np.testing.assert_allclose(out.xy[[0, -1]], searched.xy[[0, -1]], atol=1e-9)
         if not out.smoothed:
-            assert traj.pieces[k].smoothing_length_m == 0.0
+            assert out.smoothing_length_m == 0.0
             continue
-        lengths.append(traj.pieces[k].smoothing_length_m)
-        # The smoothing chose by the default shares' profiles: both at those shares.
-        prof = speed_profile(searched.xy, searched.kappa_per_m,
-                             headings(searched.xy, searched.direction), searched.direction,
+        lengths.append(out.smoothing_length_m)
+        # At the shares and end headings the smoothing chose by.
+        assert out.grip_share == PLANNED_GRIP_SHARE
+        yaw = headings(searched.xy, searched.direction)
+        yaw[0], yaw[-1] = searched.yaw_start_rad, searched.yaw_end_rad
+        prof = speed_profile(searched.xy, searched.kappa_per_m, yaw, searched.direction,
                              problem.terrain, v, 0.0, None if k == len(raw) - 1 else 0.0)
         assert prof.feasible, (k, prof.reason)
         assert out.time_s[-1] <= prof.time_s[-1] * (1.0 + SLOWER_SHARE) + 1e-9, k
@@ -536,14 +530,46 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
     assert len(lengths) >= 15  # (6 of 27 when only the first length was tried)
 
 
-def _profile_fields(pc, problem, last):
-    """speed, accel, time, tan pitch, cap and limits of ``pc``'s geometry profiled at the
-    default shares."""
-    prof = speed_profile(pc.xy, pc.kappa_per_m, pc.yaw_rad, pc.direction, problem.terrain,
-                         problem.vehicle, 0.0, None if last else 0.0)
-    assert prof.feasible
-    return (prof.speed_m_s, prof.accel_m_s2, prof.time_s, prof.tan_pitch, prof.cap_m_s,
-            prof.limited_by)
+def test_a_drive_that_stalls_is_driven_again_with_the_arcs_at_the_whole_grip(monkeypatch):
+    """The grip fallback: when the closed-loop drive stalls (here the tracker's first report
+    is replaced by a stall), every piece is profiled again at the whole grip and driven
+    again, and that drive is returned when it reaches the goal; its arc caps are those of
+    the whole grip (never below the margin's). Any other failure is reported as it is."""
+    import ompl_terrain.trajectory as trajectory_module
+
+    real_track = trajectory_module.track
+    for status, retried in ((dynamics.STALL, True), (env.STEP, False)):
+        calls = []
+
+        def failing_once(pieces, problem, status=status, calls=calls):
+            report = real_track(pieces, problem)
+            calls.append([pc.grip_share for pc in pieces])
+            if len(calls) == 1:
+                return dataclasses.replace(report, reached_goal=False, reason="failed",
+                                           simulator_status=status)
+            return report
+
+        monkeypatch.setattr(trajectory_module, "track", failing_once)
+        # A plane rising 8° to the north; the path heads east and turns left, uphill, where
+        # the grip less gravity's sideways part binds the arc's cap.
+        phi = math.radians(8.0)
+        rows = (np.arange(60) + 0.5)[:, None].repeat(80, axis=1)
+        terrain = TerrainMap(rows * math.tan(phi), np.zeros((60, 80), bool),
+                             np.ones((60, 80), bool), 1.0)
+        xy = _arcs([(6.0, 0.0), (6.0, 0.45), (4.0, 0.0)]) + np.array([10.0, 10.0])
+        x, y = xy[:, 0], xy[:, 1]
+        yaw = np.unwrap(np.arctan2(np.gradient(y), np.gradient(x)))
+        problem = TerrainProblem(terrain, V, (float(x[0]), float(y[0]), 0.0),
+                                 (float(x[-1]), float(y[-1])), goal_tolerance_m=1.0)
+        traj = build_trajectory(problem, x, y, yaw, np.full(len(x), 2.0))
+        if retried:
+            assert calls == [[PLANNED_GRIP_SHARE], [1.0]] and traj.passed
+            assert traj.pieces[0].grip_share == 1.0
+            margin = build_trajectory(problem, x, y, yaw, np.full(len(x), 2.0), check=False)
+            assert np.all(traj.cap_m_s >= margin.cap_m_s - 1e-9)
+            assert np.any(traj.cap_m_s > margin.cap_m_s + 1e-3)
+        else:
+            assert calls == [[PLANNED_GRIP_SHARE]] and not traj.passed
 
 
 @pytest.mark.parametrize("turn", [1, -1])

@@ -242,8 +242,9 @@ def _tracked(traj: Trajectory, plist: list[TrajectoryPiece], problem: Any) -> Tr
     again at the whole grip (the geometry kept) and driven again, and that trajectory is
     reported if it reaches the goal: the margin the tracker is left on rolled turns can cost
     a marginal climb its momentum (the 43 N·m hill's saved path stalled so at t = 275 s on
-    a full-lock reverse climb rolled 22°; planning only that piece at the whole grip did not
-    help, the pieces before it decide how the climb is entered)."""
+    a full-lock reverse climb rolled 22°, until the profile took the pieces' own end
+    headings; planning only the stalled piece at the whole grip did not help, the pieces
+    before it decide how the climb is entered)."""
     terrain, vehicle = problem.terrain, problem.vehicle
     traj.tracking = track(plist, problem)
     rep = traj.tracking
@@ -334,6 +335,9 @@ def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str
     xy = piece.xy
     kappa = piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(xy)
     yaw = headings(xy, piece.direction)
+    # The ends' own headings (the plan's, or a shortcut curve's), not the one-sided
+    # differences, which are half a step's turn off them (3° on a 2.4 m arc).
+    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad
     prof = speed_profile(xy, kappa, yaw, piece.direction, terrain, vehicle, 0.0,
                          None if last else 0.0, grip_share)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
