@@ -139,22 +139,22 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     t0 = time.perf_counter()
     searched = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
                             vehicle.rear_to_cg_m)
+    split_time_s = time.perf_counter() - t0
     cache = _ProfileCache(terrain, vehicle)
     ladder = SHORTCUT_RADIUS_LADDER if smooth and shortcut else (None,)
     built: list[Trajectory] = []
     for factors in ladder:
         traj = _from_pieces(searched, problem, smooth, check, factors, cache, spacing_m)
         built.append(traj)
-        wider_used = any(f != ladder[-1][-1] for f in traj.stats["shortcut_radius_factors"]) \
-            if factors is not None else False
+        wider_used = factors is not None and any(
+            f != ladder[-1][-1] for f in traj.stats["shortcut_radius_factors"])
         if traj.passed or not check or not traj.feasible or not wider_used:
             break
     out = next((t for t in built if t.passed), built[0])
     out.stats["attempts"] = len(built)
-    out.stats["smoothing_time_s"] = sum(t.stats["smoothing_time_s"] for t in built) + \
-        (built[0].stats.pop("t_start_s") - t0)
+    out.stats["smoothing_time_s"] = split_time_s + sum(t.stats["smoothing_time_s"]
+                                                       for t in built)
     out.stats["tracking_time_s"] = sum(t.stats["tracking_time_s"] for t in built)
-    out.stats.pop("t_start_s", None)
     return out
 
 
@@ -227,7 +227,7 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
     traj.stats = {
         "pieces": len(plist), "cusps_removed": cusps_removed,
         "shortcut_radius_factors": factors_used,
-        "smoothing_fallbacks": fallbacks, "t_start_s": t0,
+        "smoothing_fallbacks": fallbacks,
         "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
         "mean_abs_dkappa_ds_raw": _mean_abs_dkds([curvatures(pc.xy) for pc in searched],
                                                  spacing_m),

@@ -231,8 +231,9 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         heading_error = math.atan2(py, px) - heading
         heading_error -= 2.0 * math.pi * math.floor((heading_error + math.pi) / (2.0 * math.pi))
         kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
-        # No tighter than the side-force limit allows at this speed (the arc's speed cap,
-        # inverted): wide of the path for a moment rather than a side-force breach.
+        # No tighter than the lateral limits allow at this speed (the side force and the
+        # slope's grip, that way: the arc's cap, inverted): wide of the path for a moment
+        # rather than a side-force breach.
         if abs(v) > 0.1:
             left, right = lateral_allowance_m_s2(elevation, valid, res, p, x, y, yaw,
                                                  _SIDE_MARGIN)
