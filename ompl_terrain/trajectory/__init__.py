@@ -20,10 +20,16 @@ from typing import Any
 
 import numpy as np
 
+from ompl_terrain.trajectory.detours import shortcut_detours
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, shortcut_cusps
 from ompl_terrain.trajectory.smoother import MIN_SMOOTHING_POINTS, smooth_piece
-from ompl_terrain.trajectory.speed_profile import LIMITS, PLANNED_GRIP_SHARE, speed_profile
+from ompl_terrain.trajectory.speed_profile import (
+    LIMITS,
+    PLANNED_GRIP_SHARE,
+    SpeedProfile,
+    piece_profile,
+)
 from ompl_terrain.trajectory.tracking import TrackingReport, track
 from ompl_terrain.vehicle.dynamics import STALL
 
@@ -165,15 +171,25 @@ class _ProfileCache:
 
     def __init__(self, terrain: Any, vehicle: Any) -> None:
         self.terrain, self.vehicle = terrain, vehicle
-        self._cached: dict[tuple[int, bool], tuple[Piece, tuple[TrajectoryPiece, str, int]]] \
-            = {}
+        self._cached: dict[tuple[int, bool],
+                           tuple[Piece, SpeedProfile, tuple[TrajectoryPiece, str, int]]] = {}
 
     def get(self, piece: Piece, last: bool) -> tuple[TrajectoryPiece, str, int]:
+        return self._entry(piece, last)[2]
+
+    def speed_profile(self, piece: Piece, last: bool) -> SpeedProfile:
+        """The piece's profile from rest (to rest unless ``last``)."""
+        return self._entry(piece, last)[1]
+
+    def _entry(self, piece: Piece, last: bool
+               ) -> tuple[Piece, SpeedProfile, tuple[TrajectoryPiece, str, int]]:
         key = (id(piece), last)
         if key not in self._cached:
-            self._cached[key] = (piece, _profiled(piece, self.terrain, self.vehicle, False,
-                                                  "", last))
-        return self._cached[key][1]
+            prof = piece_profile(piece, self.terrain, self.vehicle, 0.0,
+                                 None if last else 0.0)
+            self._cached[key] = (piece, prof, _profiled(piece, self.terrain, self.vehicle,
+                                                        False, "", last, prof=prof))
+        return self._cached[key]
 
     def keep_only(self, *piece_lists: list[Piece]) -> None:
         """Forget every piece but those of ``piece_lists`` (the shortcut's rejected
@@ -190,11 +206,17 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
     ``check`` is False)."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
-    raw, cusps_removed, factors_used = searched, 0, []
+    raw, cusps_removed, detours_removed, factors_used = searched, 0, 0, []
     if radius_factors is not None:
+        def drive_time_s(pc: Piece, last: bool) -> float:
+            return _time_s(cache.get(pc, last))
+
         raw, cusps_removed, factors_used = shortcut_cusps(
-            searched, terrain, vehicle, lambda pc, last: _time_s(cache.get(pc, last)),
-            spacing_m, radius_factors)
+            searched, terrain, vehicle, drive_time_s, spacing_m, radius_factors)
+        cache.keep_only(searched, raw)
+        raw, detours_removed, detour_factors = shortcut_detours(
+            raw, terrain, vehicle, spacing_m, radius_factors, cache.speed_profile)
+        factors_used = factors_used + detour_factors
         cache.keep_only(searched, raw)
     plist: list[TrajectoryPiece] = []
     problems: list[str] = []  # why a piece's profile is infeasible
@@ -226,6 +248,7 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
     # search's exact steering, whose steps would not compare with the estimate).
     traj.stats = {
         "pieces": len(plist), "cusps_removed": cusps_removed,
+        "detours_removed": detours_removed,
         "shortcut_radius_factors": factors_used,
         "smoothing_fallbacks": fallbacks,
         "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
@@ -328,18 +351,17 @@ def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
 
 
 def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str,
-              last: bool, grip_share: float = PLANNED_GRIP_SHARE
-              ) -> tuple[TrajectoryPiece, str, int]:
+              last: bool, grip_share: float = PLANNED_GRIP_SHARE,
+              prof: SpeedProfile | None = None) -> tuple[TrajectoryPiece, str, int]:
     """The piece with its speed profile (at rest at its start, and at its end unless it is
-    the last), "" or why that profile is infeasible, and the point where it failed (-1)."""
+    the last; ``prof`` when it is already computed), "" or why that profile is infeasible,
+    and the point where it failed (-1)."""
     xy = piece.xy
     kappa = piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(xy)
     yaw = headings(xy, piece.direction)
-    # The ends' own headings (the plan's, or a shortcut curve's), not the one-sided
-    # differences, which are half a step's turn off them (3° on a 2.4 m arc).
-    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad
-    prof = speed_profile(xy, kappa, yaw, piece.direction, terrain, vehicle, 0.0,
-                         None if last else 0.0, grip_share)
+    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad  # as piece_profile's
+    if prof is None:
+        prof = piece_profile(piece, terrain, vehicle, 0.0, None if last else 0.0, grip_share)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     tp = TrajectoryPiece(xy, s, piece.direction, kappa, yaw,
                          prof.speed_m_s, prof.accel_m_s2, prof.time_s, prof.tan_pitch,

@@ -1,0 +1,171 @@
+"""The trajectory's detour shortcut (``ompl_terrain.trajectory.detours``): a needless loop
+within a piece goes, a detour round an obstacle stays round it (the body rasterised
+independently), a curve no faster is never put in, and a piece stays one direction."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from footprint_check import blocked_cells_at
+
+from ompl_terrain.problem import TerrainProblem
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.trajectory import _drive_time_s, build_trajectory
+from ompl_terrain.trajectory.detours import shortcut_detours
+from ompl_terrain.trajectory.geometry import Piece, headings, split_pieces
+from ompl_terrain.trajectory.speed_profile import piece_profile
+from ompl_terrain.vehicle.params import VehicleParams
+
+V = VehicleParams()
+LOOP_RADIUS_M = 4.0
+
+
+def _flat(block: bool = False) -> TerrainMap:
+    """70 m x 60 m of level ground; with ``block``, an obstacle on the line y = 30 m."""
+    obstacle = np.zeros((60, 70), bool)
+    if block:
+        obstacle[27:34, 30:37] = True  # y 27..34, x 30..37
+    return TerrainMap(np.zeros((60, 70)), obstacle, np.ones((60, 70), bool), 1.0)
+
+
+def _samples(points: list[tuple[np.ndarray, np.ndarray, np.ndarray]], direction: int
+             ) -> tuple[np.ndarray, ...]:
+    """(x, y, ψ, v) of the travel-direction segments ``points`` (x, y, travel heading)
+    driven ``direction`` (+1 forward, -1 in reverse: the vehicle's heading is turned by π)
+    at 2 m/s, at rest at the end."""
+    x = np.concatenate([p[0] for p in points])
+    y = np.concatenate([p[1] for p in points])
+    travel = np.concatenate([p[2] for p in points])
+    yaw = travel if direction > 0 else travel + math.pi
+    v = np.full(len(x), 2.0 * direction)
+    v[-1] = 0.0
+    return x, y, yaw, v
+
+
+def _loop_path(direction: int = 1) -> tuple[np.ndarray, ...]:
+    """East along y = 30 m from x = 10 to 25, a full left circle of 4 m radius back to
+    (25, 30), and east to x = 50: a planner's needless loop on open ground (65.1 m; the
+    line without it is 40 m)."""
+    n = 61
+    a = np.linspace(0.0, 2.0 * math.pi, 101)[1:]
+    return _samples([
+        (np.linspace(10.0, 25.0, n), np.full(n, 30.0), np.zeros(n)),
+        (25.0 + LOOP_RADIUS_M * np.sin(a), 30.0 + LOOP_RADIUS_M * (1.0 - np.cos(a)), a),
+        (np.linspace(25.0, 50.0, 101)[1:], np.full(100, 30.0), np.zeros(100)),
+    ], direction)
+
+
+def _bump_path() -> tuple[np.ndarray, ...]:
+    """East along y = 30 m to x = 22, a half ellipse over the block (to y = 39.5 at its
+    top, x 22..45), and east to x = 55."""
+    n = 49
+    a = np.linspace(math.pi, 0.0, 161)[1:]
+    bx, by = 33.5 + 11.5 * np.cos(a), 30.0 + 9.5 * np.sin(a)
+    travel = np.arctan2(9.5 * np.cos(a), 11.5 * np.sin(a))  # d/dt of (−cos, sin) scaled
+    return _samples([
+        (np.linspace(10.0, 22.0, n), np.full(n, 30.0), np.zeros(n)),
+        (bx, by, travel),
+        (np.linspace(45.0, 55.0, 41)[1:], np.full(40, 30.0), np.zeros(40)),
+    ], 1)
+
+
+def _problem(terrain: TerrainMap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
+             ) -> TerrainProblem:
+    return TerrainProblem(terrain, V, (float(x[0]), float(y[0]), float(yaw[0])),
+                          (float(x[-1]), float(y[-1])), goal_tolerance_m=1.0)
+
+
+def _body_clear(terrain: TerrainMap, pieces) -> bool:
+    poses = []
+    for pc in pieces:
+        yaw = headings(pc.xy, pc.direction)
+        poses += [(float(px), float(py), float(a)) for (px, py), a in zip(pc.xy, yaw,
+                                                                          strict=True)]
+    return blocked_cells_at(terrain, V, poses)["blocked_cells"] == 0
+
+
+def _timed(terrain: TerrainMap):
+    return lambda pc, last: _drive_time_s(pc, terrain, V, last)
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_a_needless_loop_goes(direction):
+    """On open ground the loop is cut: the piece is the planner's line without it (every
+    point within 5 cm of y = 30 m, so the curve from the loop's start to its end is the
+    straight line between them), 40 m long instead of 65.1 m, still one piece driven the
+    same way, ending on the planner's end pose, and faster."""
+    x, y, yaw, v = _loop_path(direction)
+    terrain = _flat()
+    pieces = split_pieces(x, y, yaw, v, 0.25)
+    assert len(pieces) == 1 and pieces[0].length_m == pytest.approx(
+        40.0 + 2 * math.pi * LOOP_RADIUS_M, abs=0.05)
+    out, removed, factors = shortcut_detours(pieces, terrain, V, 0.25)
+    assert removed >= 1 and len(factors) == removed
+    assert len(out) == 1 and out[0].direction == direction
+    assert out[0].length_m == pytest.approx(40.0, abs=0.1)
+    assert np.abs(out[0].xy[:, 1] - 30.0).max() < 0.05
+    np.testing.assert_allclose(out[0].xy[[0, -1]], pieces[0].xy[[0, -1]], atol=1e-9)
+    assert (out[0].yaw_start_rad, out[0].yaw_end_rad) == (pieces[0].yaw_start_rad,
+                                                          pieces[0].yaw_end_rad)
+    time = _timed(terrain)
+    assert time(out[0], True) < time(pieces[0], True) < math.inf
+
+
+def test_the_trajectory_drives_without_the_loop():
+    """The whole build: the loop is gone from the trajectory (no point north of y = 31 m),
+    the body clear, and the closed-loop drive reaches the goal."""
+    x, y, yaw, v = _loop_path()
+    terrain = _flat()
+    traj = build_trajectory(_problem(terrain, x, y, yaw), x, y, yaw, v)
+    assert traj.stats["detours_removed"] >= 1
+    assert traj.y.max() < 31.0
+    assert _body_clear(terrain, traj.pieces)
+    assert traj.passed, (traj.reason, traj.tracking.reason)
+
+
+def test_a_detour_round_an_obstacle_stays_round_it():
+    """With a block on the straight line, no curve through it is put in: the body stays
+    clear of it at every point (rasterised independently), the path still passes north of
+    the block (above y = 34 m plus half the body's width), and it is no longer than the
+    planner's; the trajectory reaches the goal."""
+    x, y, yaw, v = _bump_path()
+    terrain = _flat(block=True)
+    pieces = split_pieces(x, y, yaw, v, 0.25)
+    assert _body_clear(terrain, pieces)
+    out, _, _ = shortcut_detours(pieces, terrain, V, 0.25)
+    assert len(out) == 1 and out[0].direction == 1
+    assert _body_clear(terrain, out)
+    over = out[0].xy[(out[0].xy[:, 0] > 30.0) & (out[0].xy[:, 0] < 37.0)]
+    assert len(over) and over[:, 1].min() > 34.0 + V.body_width_m / 2
+    assert out[0].length_m <= pieces[0].length_m + 1e-9
+    traj = build_trajectory(_problem(terrain, x, y, yaw), x, y, yaw, v)
+    assert _body_clear(terrain, traj.pieces)
+    assert traj.passed, (traj.reason, traj.tracking.reason)
+
+
+def _hill(height_m: float) -> TerrainMap:
+    """The open ground of :func:`_flat` with a round hill of ``height_m`` (Gaussian, σ 3 m)
+    where the bump path's straight line crosses it, at (33.5, 30): 50° at its steepest for
+    6 m, so the vehicle cannot climb it."""
+    yy, xx = np.mgrid[0:60, 0:70] + 0.5
+    z = height_m * np.exp(-((xx - 33.5) ** 2 + (yy - 30.0) ** 2) / (2 * 3.0 ** 2))
+    return TerrainMap(z, np.zeros(z.shape, bool), np.ones(z.shape, bool), 1.0)
+
+
+def test_a_detour_round_a_climb_too_steep_stays_round_it():
+    """Slopes are not obstacles; the time rule alone keeps the path off the hill. The
+    straight line over it is clear of obstacles but its profile is infeasible (recomputed
+    here), so no curve up the hill is put in: the path never rises 1 m (the hill is 6 m);
+    the same path over level ground is cut to a line within 1 m of y = 30 m."""
+    x, y, yaw, v = _bump_path()
+    hill = _hill(6.0)
+    pieces = split_pieces(x, y, yaw, v, 0.25)
+    straight = Piece(np.column_stack([np.linspace(22.0, 45.0, 93), np.full(93, 30.0)]), 1,
+                     0.0, 0.0, np.zeros(93))
+    assert not piece_profile(straight, hill, V, 0.0, None).feasible
+    out, _, _ = shortcut_detours(pieces, hill, V, 0.25)
+    assert hill.elevations_at(out[0].xy[:, 0], out[0].xy[:, 1]).max() < 1.0
+    level, _, _ = shortcut_detours(pieces, _hill(0.0), V, 0.25)
+    assert np.abs(level[0].xy[:, 1] - 30.0).max() < 1.0
