@@ -38,6 +38,7 @@ from ompl_terrain.trajectory.speed_profile import (
     PLANNED_GRIP_SHARE,
     PLANNED_LATERAL_SHARE,
     lateral_allowance_m_s2,
+    piece_profile,
     speed_profile,
 )
 from ompl_terrain.trajectory.tracking import track
@@ -300,6 +301,80 @@ def test_the_tracker_brakes_ahead_for_a_sharp_turn(run_up_m, kappa_per_m):
         math.sqrt(PLANNED_LATERAL_SHARE) * lateral, V.max_speed_m_s), rtol=1e-6)
 
 
+def _timed_piece(terrain, xy, kappa, direction, yaw_start=None, yaw_end=None,
+                 v_end_m_s=0.0) -> TrajectoryPiece:
+    """A trajectory piece along ``xy`` with the curvature ``kappa`` and its speed profile
+    (from rest; at ``v_end_m_s`` at its end, None: free)."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    yaw = headings(xy, direction)
+    if yaw_start is not None:
+        yaw[0], yaw[-1] = yaw_start, yaw_end
+    prof = speed_profile(xy, kappa, yaw, direction, terrain, V, 0.0, v_end_m_s)
+    assert prof.feasible, prof.reason
+    return TrajectoryPiece(xy, s, direction, kappa, yaw, prof.speed_m_s, prof.accel_m_s2,
+                           prof.time_s, prof.tan_pitch, prof.cap_m_s, prof.limited_by,
+                           False, "")
+
+
+def test_the_tracker_meets_a_tightening_turn_into_a_cusp_on_its_heading():
+    """A straight, then a turn tightening from 0.1 to 0.5 1/m a metre at a time, ending at
+    a cusp, then 10 m straight back in reverse. Pure pursuit alone asks for the mean bend
+    of its 1.5 m lookahead chord, less than the tightening turn's own, and stops at the cusp
+    10° short of its heading; with the path's curvature fed forward the tracker stops
+    within 3° of it (the analytic end heading, the sum of length times curvature, 1.5 rad)
+    and reaches the goal."""
+    terrain = plane(0.0, 120, 80)
+    segments = [(15.0, 0.0)] + [(1.0, k) for k in (0.1, 0.2, 0.3, 0.4, 0.5)]
+    xy = _arcs(segments)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    kappa = np.zeros(len(xy))
+    for start_m, (_, k) in zip(np.cumsum([0.0] + [seg[0] for seg in segments]), segments,
+                               strict=False):
+        kappa[s > start_m + 1e-9] = k
+    yaw_end = sum(length * k for length, k in segments)
+    assert yaw_end == pytest.approx(1.5)
+    turn = _timed_piece(terrain, xy, kappa, 1, 0.0, yaw_end)
+    back = xy[-1] - np.outer(np.arange(41) * 0.25, [math.cos(yaw_end), math.sin(yaw_end)])
+    reverse = _timed_piece(terrain, back, np.zeros(41), -1, yaw_end, yaw_end, None)
+    problem = TerrainProblem(terrain, V, (float(xy[0, 0]), float(xy[0, 1]), 0.0),
+                             (float(back[-1, 0]), float(back[-1, 1])))
+
+    def heading_error_at_the_cusp_deg(**settings) -> float:
+        report = track([turn, reverse], problem, **settings)
+        assert report.reached_goal, report.reason
+        stop = next(i for i in range(1, len(report.v)) if report.v[i] == 0.0)
+        assert math.hypot(report.x[stop] - xy[-1, 0], report.y[stop] - xy[-1, 1]) < 0.3
+        return math.degrees(math.remainder(report.yaw[stop] - yaw_end, 2 * math.pi))
+
+    assert abs(heading_error_at_the_cusp_deg()) < 3.0
+    assert heading_error_at_the_cusp_deg(curvature_feed_forward=0.0,
+                                         correction_share=0.0) < -6.0
+
+
+@pytest.mark.parametrize("offset_m", [0.3, 1.0])
+def test_the_trackers_corrections_stay_within_a_band_round_the_paths_curvature(offset_m):
+    """Started beside a straight path, the tracker turns back onto it within a quarter of
+    the steering's largest curvature (its drive's own: the yaw change per metre from its
+    states), where unbounded it steers up to full lock, and still ends on the path."""
+    terrain = plane(0.0, 120, 80)
+    xy = _arcs([(40.0, 0.0)])
+    piece = _timed_piece(terrain, xy, np.zeros(len(xy)), 1, v_end_m_s=None)
+    problem = TerrainProblem(terrain, V, (10.0, 10.0 + offset_m, 0.0),
+                             (float(xy[-1, 0]), float(xy[-1, 1])))
+    band = 0.25 * max_curvature_per_m(V.wheelbase_m, V.rear_to_cg_m, V.max_steering_rad)
+
+    def largest_curvature(**settings) -> float:
+        report = track([piece], problem, **settings)
+        assert report.reached_goal, report.reason
+        assert report.cross_track_m[-1] < 0.02
+        step = np.hypot(np.diff(report.x), np.diff(report.y))
+        turn = np.diff(np.unwrap(report.yaw))
+        return float(np.max(np.abs(turn[step > 1e-3] / step[step > 1e-3])))
+
+    assert largest_curvature() <= band * 1.01
+    assert largest_curvature(correction_share=0.0) > 2.0 * band
+
+
 @pytest.mark.parametrize("share", [0.8, 0.9])
 @pytest.mark.parametrize("slope_deg", [0.0, 10.0, 25.0])
 def test_the_lateral_allowance_leaves_room_for_the_cross_slope(slope_deg, share):
@@ -518,14 +593,15 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
             assert out.smoothing_length_m == 0.0
             continue
         lengths.append(out.smoothing_length_m)
-        # At the shares and end headings the smoothing chose by.
-        assert out.grip_share == PLANNED_GRIP_SHARE
-        yaw = headings(searched.xy, searched.direction)
-        yaw[0], yaw[-1] = searched.yaw_start_rad, searched.yaw_end_rad
-        prof = speed_profile(searched.xy, searched.kappa_per_m, yaw, searched.direction,
-                             problem.terrain, v, 0.0, None if k == len(raw) - 1 else 0.0)
-        assert prof.feasible, (k, prof.reason)
-        assert out.time_s[-1] <= prof.time_s[-1] * (1.0 + SLOWER_SHARE) + 1e-9, k
+        # Both at the share and end headings the smoothing chose by (the piece may have
+        # been profiled again at the whole grip, the stall fallback, after it was chosen).
+        end_speed = None if k == len(raw) - 1 else 0.0
+        prof = piece_profile(searched, problem.terrain, v, 0.0, end_speed)
+        chosen = piece_profile(Piece(out.xy, out.direction, float(out.yaw_rad[0]),
+                                     float(out.yaw_rad[-1]), out.kappa_per_m),
+                               problem.terrain, v, 0.0, end_speed)
+        assert prof.feasible and chosen.feasible, (k, prof.reason, chosen.reason)
+        assert chosen.time_s[-1] <= prof.time_s[-1] * (1.0 + SLOWER_SHARE) + 1e-9, k
     assert min(lengths) < SMOOTHING_LENGTHS_M[0]
     assert len(lengths) >= 15  # (6 of 27 when only the first length was tried)
 

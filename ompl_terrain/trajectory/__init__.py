@@ -3,7 +3,8 @@ closed-loop check (issue 15).
 
 :func:`build_trajectory` takes a re-simulated path, splits it at its direction changes
 (:mod:`.geometry`), replaces stretches between them by Reeds–Shepp curves where that drops
-needless cusps (:mod:`.shortcut`), smooths each piece with a checked clearance-weighted
+needless cusps (:mod:`.shortcut`) and detours within a piece by one-way ones where that
+drives no slower (:mod:`.detours`), smooths each piece with a checked clearance-weighted
 least-squares smoother (:mod:`.smoother`), computes the time-optimal speed along the result
 (:mod:`.speed_profile`) and drives it closed loop through the project's propagator
 (:mod:`.tracking`). The :class:`Trajectory` holds timed poses ``(t, x, y, z, ψ, κ, v, a)``
@@ -130,11 +131,12 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     (unless ``smooth`` is False), profiled, and tracked closed loop (unless ``check`` is
     False). Unless ``shortcut`` or ``smooth`` is False, stretches between cusps are first
     replaced by Reeds–Shepp curves where that drops direction changes and drives no slower
-    (:mod:`.shortcut`). Each piece is smoothed over the first of
-    :data:`SMOOTHING_LENGTHS_M` that drives no more than :data:`SLOWER_SHARE` slower than
-    the search's geometry (see :func:`_best_smoothed`); a piece whose smoothing fails its
-    checks or its profile, or is slower at every length, keeps the search's geometry, with
-    the reasons in its ``fallback_reason``. Two fallbacks follow a failed closed-loop
+    (:mod:`.shortcut`), then detours within each piece by one-way curves where that drives
+    no slower (:mod:`.detours`; ``stats["detours_removed"]``). Each piece is smoothed over
+    the first of :data:`SMOOTHING_LENGTHS_M` that drives no more than :data:`SLOWER_SHARE`
+    slower than the search's geometry (see :func:`_best_smoothed`); a piece whose smoothing
+    fails its checks or its profile, or is slower at every length, keeps the search's
+    geometry, with the reasons in its ``fallback_reason``. Two fallbacks follow a failed closed-loop
     check, in this order within each build: a drive that stalls is driven again with every
     arc planned at the whole grip (:func:`_tracked`); and a feasible trajectory that used
     the wider shortcut turns and still fails is built again with the tightest ones only

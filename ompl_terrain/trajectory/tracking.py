@@ -2,7 +2,14 @@
 
 Steering is pure pursuit (Coulter, "Implementation of the pure pursuit path tracking
 algorithm", CMU-RI-TR-92-01, 1992) on the piece being driven, with a lookahead that grows
-with speed; in reverse the same geometry is applied to the direction of travel. Speed is the
+with speed; in reverse the same geometry is applied to the direction of travel. Pure pursuit
+on the path itself asks for the mean bend of its lookahead chord, which lags a tightening
+turn (into a cusp); the path's own curvature is fed forward instead (the curvature the
+trajectory has there, less what pursuit asks for from the path itself, is added), so that
+on the path the command is the path's curvature and pursuit and a heading term correct only
+the errors, by at most a quarter of the steering's largest curvature (the plan's steering
+is the one its profile checked; a correction at full lock put a wheel over a crest's step
+the planned steering clears). Speed is the
 profile's, held by the model's feed-forward force (mass times the profile's acceleration,
 plus rolling resistance, gravity on the slope and drag) and a proportional correction; where
 the profile is the drive's own (full torque, carrying momentum into a climb) the tracker
@@ -25,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ompl_terrain.trajectory.geometry import steering_for_curvature
+from ompl_terrain.trajectory.geometry import max_curvature_per_m, steering_for_curvature
 from ompl_terrain.trajectory.speed_profile import LIMITS, lateral_allowance_m_s2
 from ompl_terrain.vehicle import dynamics
 from ompl_terrain.vehicle.params import P_WHEEL_RADIUS
@@ -46,7 +53,8 @@ DRIVE_LIMIT = LIMITS.index("drive")
 
 # Indices of the controller's settings vector.
 (K_DT, K_LOOK_MIN, K_LOOK_S, K_GAIN, K_T_MAX, K_DRIVE_N, K_BRAKE_N, K_MASS, K_G, K_DRAG,
- K_WHEELBASE, K_LR, K_DELTA_MAX, K_BRAKE_DECEL, K_HEADING_GAIN) = range(15)
+ K_WHEELBASE, K_LR, K_DELTA_MAX, K_BRAKE_DECEL, K_HEADING_GAIN, K_FEED_FORWARD,
+ K_CORRECTION) = range(17)
 
 
 @dataclass
@@ -77,10 +85,15 @@ class TrackingReport:
 
 def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
           lookahead_s: float = 0.4, speed_gain_per_m_s: float = 0.5,
-          heading_gain: float = 1.0) -> TrackingReport:
+          heading_gain: float = 1.0, curvature_feed_forward: float = 1.0,
+          correction_share: float = 0.25) -> TrackingReport:
     """Drive ``pieces`` (each with ``xy``, ``s_m``, ``direction``, ``speed_m_s``,
-    ``accel_m_s2``, ``tan_pitch``: :class:`ompl_terrain.trajectory.TrajectoryPiece`) from the
-    problem's start until the goal region, a failure, or 1.5x the trajectory's time + 20 s."""
+    ``accel_m_s2``, ``tan_pitch``, ``cap_m_s``, ``kappa_per_m``, ``limited_by``:
+    :class:`ompl_terrain.trajectory.TrajectoryPiece`) from the problem's start until the goal
+    region, a failure, or 1.5x the trajectory's time + 20 s. ``curvature_feed_forward``
+    (0 or 1) adds the path's curvature to pure pursuit's (module doc); ``correction_share``
+    bounds the steering's departure from the path's curvature, in the steering's largest
+    curvature (0: unbounded)."""
     terrain, vehicle = problem.terrain, problem.vehicle
     elevation, obstacle, valid, res = terrain.grids()
     total_s = sum(float(pc.time_s[-1]) for pc in pieces)
@@ -90,7 +103,10 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
                      vehicle.drive_force_n, m * vehicle.braking_decel_m_s2, m,
                      vehicle.gravity_m_s2, vehicle.drag_kg_per_m, vehicle.wheelbase_m,
                      vehicle.rear_to_cg_m, vehicle.max_steering_rad,
-                     vehicle.braking_decel_m_s2, heading_gain])
+                     vehicle.braking_decel_m_s2, heading_gain, curvature_feed_forward,
+                     correction_share * max_curvature_per_m(vehicle.wheelbase_m,
+                                                            vehicle.rear_to_cg_m,
+                                                            vehicle.max_steering_rad)])
     gx, gy, gyaw = problem.goal
     tol = problem.goal_heading_tolerance_rad
     goal = np.array([gx, gy, problem.goal_tolerance_m, gyaw if gyaw is not None else 0.0,
@@ -108,8 +124,8 @@ def track(pieces, problem, dt_s: float = 0.1, lookahead_min_m: float = 1.5,
         dtype=np.bool_)
     code, status, n, arrival = _drive(
         elevation, obstacle, valid, res, kernel_params(vehicle, terrain), xy, cat("s_m"),
-        cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), cat("cap_m_s"), full_drive,
-        offsets, directions,
+        cat("speed_m_s"), cat("accel_m_s2"), cat("tan_pitch"), cat("cap_m_s"),
+        cat("kappa_per_m"), full_drive, offsets, directions,
         np.asarray(problem.start, dtype=np.float64), goal, ctrl, out)
     arr = out[:n]
     t_end, x_end, y_end = arr[-1, 0], arr[-1, 1], arr[-1, 2]
@@ -177,7 +193,8 @@ def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: floa
 @njit(cache=True)
 def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
            p: np.ndarray, xy: np.ndarray, s: np.ndarray, speed: np.ndarray, accel: np.ndarray,
-           tanp: np.ndarray, cap: np.ndarray, full_drive: np.ndarray, offsets: np.ndarray,
+           tanp: np.ndarray, cap: np.ndarray, kappa: np.ndarray, full_drive: np.ndarray,
+           offsets: np.ndarray,
            directions: np.ndarray, start: np.ndarray,
            goal: np.ndarray, ctrl: np.ndarray, out: np.ndarray
            ) -> tuple[int, int, int, float]:
@@ -223,6 +240,18 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         heading = yaw if d > 0 else yaw + math.pi
         alpha = math.atan2(ty - y, tx - x) - heading
         kappa_travel = 2.0 * math.sin(alpha) / look
+        # Curvature feed-forward: on the path with no error, pure pursuit asks for the
+        # mean bend of the lookahead's chord, not the path's own curvature (less where the
+        # path tightens, as into a cusp: RRT's 143 N·m hill path reached one 6° behind its
+        # heading). The path's curvature less what pursuit asks for from the path itself
+        # is added, so that on the path the command is the path's; off it, pursuit and
+        # the heading term correct as before.
+        px0 = _interp(s, xy[:, 0], lo, hi, idx, s_here)
+        py0 = _interp(s, xy[:, 1], lo, hi, idx, s_here)
+        tangent = math.atan2(xy[idx + 1, 1] - xy[idx, 1], xy[idx + 1, 0] - xy[idx, 0])
+        alpha_path = math.atan2(ty - py0, tx - px0) - tangent
+        kappa_ref = _interp(s, kappa, lo, hi, idx, s_here + 0.5 * abs(v) * dt)
+        kappa_travel += ctrl[K_FEED_FORWARD] * (kappa_ref - 2.0 * math.sin(alpha_path) / look)
         # Plus a heading term (as Stanley's controller has; Hoffmann et al., ACC 2007): pure
         # pursuit alone lags the path's heading by a degree or two at the end of a piece,
         # and at a cusp with 10 cm of clearance that puts a corner of the body in a wall.
@@ -231,6 +260,11 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         heading_error = math.atan2(py, px) - heading
         heading_error -= 2.0 * math.pi * math.floor((heading_error + math.pi) / (2.0 * math.pi))
         kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
+        if ctrl[K_CORRECTION] > 0.0:
+            # Corrections within a band round the path's curvature: its profile checked
+            # the planned steering, not full lock the other way.
+            kappa_travel = max(kappa_ref - ctrl[K_CORRECTION],
+                               min(kappa_ref + ctrl[K_CORRECTION], kappa_travel))
         # No tighter than the lateral limits allow at this speed (the side force and the
         # slope's grip, that way: the arc's cap, inverted): wide of the path for a moment
         # rather than a side-force breach.
