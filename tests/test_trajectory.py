@@ -316,13 +316,15 @@ def _timed_piece(terrain, xy, kappa, direction, yaw_start=None, yaw_end=None,
                            False, "")
 
 
-def test_the_tracker_meets_a_tightening_turn_into_a_cusp_on_its_heading():
+@pytest.mark.parametrize("direction", [1, -1])
+def test_the_tracker_meets_a_tightening_turn_into_a_cusp_on_its_heading(direction):
     """A straight, then a turn tightening from 0.1 to 0.5 1/m a metre at a time, ending at
-    a cusp, then 10 m straight back in reverse. Pure pursuit alone asks for the mean bend
-    of its 1.5 m lookahead chord, less than the tightening turn's own, and stops at the cusp
-    10° short of its heading; with the path's curvature fed forward the tracker stops
-    within 3° of it (the analytic end heading, the sum of length times curvature, 1.5 rad)
-    and reaches the goal."""
+    a cusp, then 10 m straight out the other way; driven forward, or (the same ground
+    track) in reverse. Pure pursuit alone asks for the mean bend of its 1.5 m lookahead
+    chord, less than the tightening turn's own, and stops at the cusp more than 6° short of
+    its heading (10° forward); with the path's curvature fed forward the tracker stops
+    within 3° of it (the analytic end heading: the sum of length times curvature, 1.5 rad,
+    turned by π in reverse) and reaches the goal."""
     terrain = plane(0.0, 120, 80)
     segments = [(15.0, 0.0)] + [(1.0, k) for k in (0.1, 0.2, 0.3, 0.4, 0.5)]
     xy = _arcs(segments)
@@ -331,20 +333,24 @@ def test_the_tracker_meets_a_tightening_turn_into_a_cusp_on_its_heading():
     for start_m, (_, k) in zip(np.cumsum([0.0] + [seg[0] for seg in segments]), segments,
                                strict=False):
         kappa[s > start_m + 1e-9] = k
-    yaw_end = sum(length * k for length, k in segments)
-    assert yaw_end == pytest.approx(1.5)
-    turn = _timed_piece(terrain, xy, kappa, 1, 0.0, yaw_end)
-    back = xy[-1] - np.outer(np.arange(41) * 0.25, [math.cos(yaw_end), math.sin(yaw_end)])
-    reverse = _timed_piece(terrain, back, np.zeros(41), -1, yaw_end, yaw_end, None)
-    problem = TerrainProblem(terrain, V, (float(xy[0, 0]), float(xy[0, 1]), 0.0),
-                             (float(back[-1, 0]), float(back[-1, 1])))
+    travel_end = sum(length * k for length, k in segments)
+    assert travel_end == pytest.approx(1.5)
+    flip = 0.0 if direction > 0 else math.pi
+    turn = _timed_piece(terrain, xy, kappa, direction, flip, travel_end + flip)
+    out = xy[-1] - np.outer(np.arange(41) * 0.25, [math.cos(travel_end),
+                                                   math.sin(travel_end)])
+    away = _timed_piece(terrain, out, np.zeros(41), -direction, travel_end + flip,
+                        travel_end + flip, None)
+    problem = TerrainProblem(terrain, V, (float(xy[0, 0]), float(xy[0, 1]), flip),
+                             (float(out[-1, 0]), float(out[-1, 1])))
 
     def heading_error_at_the_cusp_deg(**settings) -> float:
-        report = track([turn, reverse], problem, **settings)
+        report = track([turn, away], problem, **settings)
         assert report.reached_goal, report.reason
-        stop = next(i for i in range(1, len(report.v)) if report.v[i] == 0.0)
+        stop = next(i for i in range(1, len(report.v)) if abs(report.v[i]) < 1e-9)
         assert math.hypot(report.x[stop] - xy[-1, 0], report.y[stop] - xy[-1, 1]) < 0.3
-        return math.degrees(math.remainder(report.yaw[stop] - yaw_end, 2 * math.pi))
+        return math.degrees(math.remainder(report.yaw[stop] - travel_end - flip,
+                                           2 * math.pi))
 
     assert abs(heading_error_at_the_cusp_deg()) < 3.0
     assert heading_error_at_the_cusp_deg(curvature_feed_forward=0.0,
@@ -574,7 +580,10 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
     closed-loop check within 0.5 m, more than half the pieces be smoothed, some over less
     than the first length; and (a regression check of the time rule, by the same profile
     the code uses) every smoothed piece profile within ``SLOWER_SHARE`` of its searched
-    geometry."""
+    geometry. (Since the tracker feeds the path's curvature forward its drive at 0.9 of the
+    grip stalls on this path, at t = 262 s in a reverse full-lock climb it enters slower
+    than planned, and the drive at the whole grip, the stall fallback, passes: every piece
+    is at one share or the other.)"""
     scenario = ot.load_scenario("hill-torque-sweep")
     problem = scenario.problem(scenario.case("low-torque"))
     v = problem.vehicle
@@ -586,6 +595,7 @@ def test_switchbacks_that_slow_when_smoothed_are_smoothed_more_lightly():
     raw = split_pieces(path["x"], path["y"], path["yaw"], path["v"], SAMPLE_SPACING_M,
                        path["steer"], v.wheelbase_m, v.rear_to_cg_m)
     assert len(raw) == len(traj.pieces) == 27
+    assert len({pc.grip_share for pc in traj.pieces}) == 1
     lengths = []
     for k, (searched, out) in enumerate(zip(raw, traj.pieces, strict=True)):
         np.testing.assert_allclose(out.xy[[0, -1]], searched.xy[[0, -1]], atol=1e-9)

@@ -216,9 +216,12 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
         raw, cusps_removed, factors_used = shortcut_cusps(
             searched, terrain, vehicle, drive_time_s, spacing_m, radius_factors)
         cache.keep_only(searched, raw)
-        raw, detours_removed, detour_factors = shortcut_detours(
-            raw, terrain, vehicle, spacing_m, radius_factors, cache.speed_profile)
-        factors_used = factors_used + detour_factors
+        # At the widest radius only, whatever the cusp shortcuts' ladder: a tight arc put
+        # in for a planner's gentle wander bends more than the smoother leaves of the
+        # wander (EST's 143 N·m hill path: a dκ/ds drop of 4.1x with the 1.25 curves, 5.5x
+        # without them).
+        raw, detours_removed, _ = shortcut_detours(
+            raw, terrain, vehicle, spacing_m, RADIUS_FACTORS[:1], cache.speed_profile)
         cache.keep_only(searched, raw)
     plist: list[TrajectoryPiece] = []
     problems: list[str] = []  # why a piece's profile is infeasible

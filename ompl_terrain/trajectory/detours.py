@@ -56,7 +56,7 @@ MAX_FAILED_TRIES = 8
 """Candidates profiled in a row without one put in, after which a piece is left as it is
 (OMPL's ``shortcutPath`` bounds its "empty steps" so): a route whose length is the price of
 its slope (round a pit, up a zig-zag) costs a few profiles, not one per candidate."""
-_WIDENINGS = 4  # a window side doubles at most this often (5 m -> 80 m)
+_WIDENINGS = 4  # window sides double at most this often in all (one side: 5 m -> 80 m)
 
 
 def shortcut_detours(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleParams,
@@ -89,13 +89,16 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
                            factors_used: list[float]) -> Piece:
     """One piece (whose profile is ``original_profile``) with its detours shortcut, best
     first (module doc); each curve put in appends its radius factor to ``factors_used``.
-    The result is profiled whole once more and returned only if that profile is feasible
-    and no slower than the piece's own (the local checks imply it; this makes sure)."""
+    A curve the local check accepts is put in only if the whole piece's profile with it is
+    feasible and no slower (the local check's argument assumes a forward pass that is
+    monotone in its start speed, and the simulator's is not quite); a piece whose own
+    profile is infeasible is returned changed only if its profile became feasible."""
     if piece.length_m < MIN_GAIN_M + ANCHOR_SPACING_M:
         return piece
     original, profile = piece, original_profile
     step = max(1, round(ANCHOR_SPACING_M / spacing_m))
-    rejected: set[tuple[float, ...]] = set()  # (anchor poses, radius) tried
+    blocked: set[tuple[float, ...]] = set()  # not one way, or the body not clear: for good
+    wanting: set[tuple[float, ...]] = set()  # profiled in vain: until the piece changes
     put_in: list[float] = []
     failures = 0  # candidates profiled in a row and found wanting
     while failures < MAX_FAILED_TRIES:
@@ -105,36 +108,42 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
         accepted = None
         for a, b, factor in _candidates(xy, s, yaw, step, piece.direction, radius_factors,
                                         r_min, failing):
-            key = (*np.round(xy[a], 6), *np.round(xy[b], 6), factor)
-            if key in rejected:
+            key = (*np.round(xy[a], 6), round(float(yaw[a]), 6), *np.round(xy[b], 6),
+                   round(float(yaw[b]), 6), factor)
+            if key in blocked or key in wanting:
                 continue
-            rejected.add(key)
             curve = curve_pieces((*xy[a], yaw[a]), (*xy[b], yaw[b]), factor * r_min,
                                  spacing_m)
             if curve is None or len(curve) != 1 or \
                     len(piece_violations(curve[0], terrain, vehicle)[0]):
+                blocked.add(key)
                 continue
             candidate = _spliced(piece, a, b, curve[0])
+            whole = None
             if failing is None:
-                better = _no_slower_locally(piece, profile, s, yaw, a, b, curve[0],
-                                            end_speed_m_s, terrain, vehicle)
+                if _no_slower_locally(piece, profile, s, yaw, a, b, curve[0], end_speed_m_s,
+                                      terrain, vehicle):
+                    whole = piece_profile(candidate, terrain, vehicle, 0.0, end_speed_m_s)
+                    if not whole.feasible or whole.time_s[-1] > profile.time_s[-1]:
+                        whole = None
             else:  # feasible, or failing only past the curve: the failure is behind it
                 whole = piece_profile(candidate, terrain, vehicle, 0.0, end_speed_m_s)
-                better = whole.feasible or whole.failed_at > a + len(curve[0].xy) - 1
-            if better:
-                accepted = (candidate, factor)
+                if not whole.feasible and whole.failed_at <= a + len(curve[0].xy) - 1:
+                    whole = None
+            if whole is not None:
+                accepted = (candidate, whole, factor)
                 break
+            wanting.add(key)
             failures += 1
             if failures >= MAX_FAILED_TRIES:
                 break
         if accepted is None:
             break
         failures = 0
-        piece, factor = accepted
+        wanting.clear()  # the speeds round every other candidate may have changed
+        piece, profile, factor = accepted
         put_in.append(factor)
-        profile = piece_profile(piece, terrain, vehicle, 0.0, end_speed_m_s)
-    if piece is original or not profile.feasible or (
-            original_profile.feasible and profile.time_s[-1] > original_profile.time_s[-1]):
+    if piece is original or not profile.feasible:
         return original
     factors_used.extend(put_in)
     return piece
@@ -149,6 +158,8 @@ def _candidates(xy: np.ndarray, s: np.ndarray, yaw: np.ndarray, step: int, direc
     each with the radius factors whose curve does, in the order given. Lazily: a stretch's
     curves are computed only when what the straight line would save ranks it next."""
     anchors = np.unique(np.append(np.arange(0, len(xy), step), len(xy) - 1))
+    # (−length saved or its bound, a, b, radius factors once computed); a pair is in the
+    # heap once at a time, so equal keys fall back to (a, b) and never compare factors.
     heap: list[tuple[float, int, int, tuple[float, ...] | None]] = []
     for k in range(1, len(anchors)):  # anchor pairs k apart, all at once
         a, b = anchors[:-k], anchors[k:]
@@ -188,10 +199,11 @@ def _no_slower_locally(piece: Piece, profile: SpeedProfile, s: np.ndarray, yaw: 
     feasibly, reaching that end speed, and in no more time than the piece takes there. The
     piece's own profile outside the window and this one inside it then join into a feasible
     profile of the new piece that is no slower, and the time-optimal one is no slower than
-    that. The window reaches :data:`LOCAL_MARGIN_M` beyond the curve on each side at first;
-    a side is doubled (up to the piece's end) while the window cannot brake from the start
-    speed (the curve needs a slower entry) or arrives slower than the end speed (a shorter
-    run-up)."""
+    that (were the simulator's forward pass monotone in its start speed; it nearly is, and
+    the caller profiles the whole piece before it takes the curve). The window reaches
+    :data:`LOCAL_MARGIN_M` beyond the curve on each side at first; a side is doubled (up
+    to the piece's end) while the window cannot brake from the start speed (the curve needs
+    a slower entry) or arrives slower than the end speed (a shorter run-up)."""
     n = len(s)
     back = ahead = LOCAL_MARGIN_M
     for _ in range(_WIDENINGS + 1):
