@@ -435,13 +435,15 @@ def test_the_simulator_slides_where_the_whole_grip_allowance_ends(turn):
     assert status(1.03 * v_left) == (env.LATERAL if turn > 0 else dynamics.OK)
 
 
-@pytest.mark.parametrize("slope_deg", [0.0, 6.0])
+@pytest.mark.parametrize("slope_deg", [0.0, 3.0, 6.0, 8.0])
 def test_the_tracker_stops_on_a_cusp_at_the_top_of_a_climb_and_backs_down(slope_deg):
     """12 m up a plane to a cusp, then 3 m back down, each piece with its own profile. On
     the 6° climb the profile's braking into the cusp (brakes plus gravity) brought the
     tracker to rest 4 cm short; gravity then rolled it back, and it cycled brake, roll back,
     drive until its time ran out. It must stop on the cusp and reach the goal, whose
-    distance from the drive's end is recomputed here."""
+    distance from the drive's end is recomputed here; and it must not roll back on the way
+    up (braking that ignored the slope's own deceleration rolled it back at 0.05 m/s on the
+    3° climb)."""
     terrain = plane(slope_deg, 120, 60)
     up = _arcs([(12.0, 0.0)])
     down = up[::-1][:13]
@@ -462,6 +464,9 @@ def test_the_tracker_stops_on_a_cusp_at_the_top_of_a_climb_and_backs_down(slope_
     assert math.hypot(report.x[-1] - goal[0], report.y[-1] - goal[1]) <= \
         problem.goal_tolerance_m + 1e-9
     assert report.x.max() <= float(up[-1, 0]) + 0.3  # (it stopped at the cusp, not beyond)
+    at_rest = next(i for i in range(1, len(report.v)) if abs(report.v[i]) < 1e-9)
+    assert report.v[:at_rest].min() >= 0.0
+    assert math.hypot(report.x[at_rest] - up[-1, 0], report.y[at_rest] - up[-1, 1]) < 0.15
 
 
 @pytest.mark.parametrize("slope_deg", [3.0, 6.0, 10.0])

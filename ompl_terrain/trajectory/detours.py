@@ -52,7 +52,7 @@ MIN_GAIN_SHARE = 0.2
 LOCAL_MARGIN_M = 5.0
 """The piece kept on each side of a candidate's stretch when it is timed (m): room to brake
 for the curve's arcs and to run up after it."""
-MAX_FAILED_TRIES = 8
+MAX_FAILED_TRIES = 4
 """Candidates profiled in a row without one put in, after which a piece is left as it is
 (OMPL's ``shortcutPath`` bounds its "empty steps" so): a route whose length is the price of
 its slope (round a pit, up a zig-zag) costs a few profiles, not one per candidate."""

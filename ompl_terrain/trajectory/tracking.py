@@ -382,8 +382,16 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             # drive the wrong way: EST's 143 N·m hill path ran away so to 5 m/s.
             u = 1.0
         elif u < 0.0:
-            # Slow down, but not through rest into the other direction within the step.
-            u = max(u, -0.9 * abs(v) / (dt * ctrl[K_BRAKE_DECEL]))
+            # Slow down, but not through rest into the other direction within the step,
+            # counting what the slope and rolling resistance already take (uphill) or give
+            # (downhill): braked on a climb to a cusp as on the level, RRT's 143 N·m hill
+            # path stopped 9 cm short of one and rolled back. When they alone would stop
+            # the vehicle within the step, a drive holds the slowing there.
+            room_m_s2 = 0.9 * abs(v) / dt - slope_force / ctrl[K_MASS]
+            if room_m_s2 >= 0.0:
+                u = max(u, -room_m_s2 / ctrl[K_BRAKE_DECEL])
+            else:
+                u = -room_m_s2 * ctrl[K_MASS] / ctrl[K_DRIVE_N]
         u = max(-1.0, min(1.0, u))
         torque = u * d
         st, x1, y1, yaw1, v1 = dynamics.propagate(elevation, obstacle, valid, res, p, x, y,
