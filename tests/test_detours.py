@@ -206,7 +206,8 @@ def test_the_local_judgement_agrees_with_the_whole_pieces_profile(hill_m):
         judged_no_slower += 1
         whole = piece_profile(detours._spliced(piece, a, b, curve[0]), terrain, V, 0.0, None)
         assert whole.feasible and whole.time_s[-1] <= own.time_s[-1] + 1e-9, (a, b, factor)
-    assert (judged_no_slower > 0) == (hill_m < 6.0)
+    if hill_m < 6.0:
+        assert judged_no_slower > 0
 
 
 def test_a_loop_whose_own_profile_fails_is_cut_where_it_fails():

@@ -466,7 +466,7 @@ def test_the_tracker_stops_on_a_cusp_at_the_top_of_a_climb_and_backs_down(slope_
     assert report.x.max() <= float(up[-1, 0]) + 0.3  # (it stopped at the cusp, not beyond)
     at_rest = next(i for i in range(1, len(report.v)) if abs(report.v[i]) < 1e-9)
     assert report.v[:at_rest].min() >= 0.0
-    assert math.hypot(report.x[at_rest] - up[-1, 0], report.y[at_rest] - up[-1, 1]) < 0.15
+    assert math.hypot(report.x[at_rest] - up[-1, 0], report.y[at_rest] - up[-1, 1]) < 0.1
 
 
 @pytest.mark.parametrize("slope_deg", [3.0, 6.0, 10.0])

@@ -136,11 +136,12 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     the first of :data:`SMOOTHING_LENGTHS_M` that drives no more than :data:`SLOWER_SHARE`
     slower than the search's geometry (see :func:`_best_smoothed`); a piece whose smoothing
     fails its checks or its profile, or is slower at every length, keeps the search's
-    geometry, with the reasons in its ``fallback_reason``. Two fallbacks follow a failed closed-loop
-    check, in this order within each build: a drive that stalls is driven again with every
-    arc planned at the whole grip (:func:`_tracked`); and a feasible trajectory that used
-    the wider shortcut turns and still fails is built again with the tightest ones only
-    (:data:`SHORTCUT_RADIUS_LADDER`). The first trajectory that passes is returned, else
+    geometry, with the reasons in its ``fallback_reason``. Two fallbacks follow a failed
+    closed-loop check, in this order within each build: a drive that stalls is driven again
+    with every arc planned at the whole grip (:func:`_tracked`); and a feasible trajectory
+    whose cusp shortcuts used the wider turns and still fails is built again with the
+    tightest ones only (:data:`SHORTCUT_RADIUS_LADDER`; the detours keep the widest radius
+    either way, with no fallback of their own). The first trajectory that passes is returned, else
     the first built; ``stats["attempts"]`` counts the builds, and the time stats are their
     sums."""
     terrain, vehicle = problem.terrain, problem.vehicle

@@ -14,15 +14,16 @@ poses at one of the given turning radii (the wider first) drives the piece's own
 throughout and is shorter than the stretch between them by :data:`MIN_GAIN_M` and by
 :data:`MIN_GAIN_SHARE` of it. Candidates are tried best first, the most length saved: one is
 put in when the body is clear at every point of its curve (the simulator's footprint check)
-and the piece drives no slower with it (:func:`_no_slower_locally`: a window round the curve
-profiled between the piece's own speeds; when the piece's own profile is infeasible, any
-piece whose failure it leaves behind is better, and only curves over the failing step are
-tried); then the candidates of the new piece are listed again. Only stretches longer than
-the straight line between their ends by the gain asked for are looked at (no curve is
-shorter than that line), so a path that already runs straight costs no curve at all; and
-after :data:`MAX_FAILED_TRIES` candidates profiled in a row in vain the piece is left as it
-is, so a route whose length is the price of its slope (round a pit, a zig-zag up a climb
-the vehicle cannot take straight) costs a few profiles.
+and the piece drives no slower with it: judged first on a window round the curve profiled
+between the piece's own speeds (:func:`_no_slower_locally`), then on the whole piece's
+profile. When the piece's own profile is infeasible, only curves over the failing step are
+tried, any piece whose failure they leave behind is better, and the piece is returned
+changed only if its profile ends up feasible; then the candidates of the new piece are
+listed again. Only stretches longer than the straight line between their ends by the gain
+asked for are looked at (no curve is shorter than that line), so a path that already runs
+straight costs no curve at all; and after :data:`MAX_FAILED_TRIES` candidates profiled in a
+row in vain the piece is left as it is, so a route whose length is the price of its slope
+(round a pit, a zig-zag up a climb the vehicle cannot take straight) costs a few profiles.
 """
 
 from __future__ import annotations

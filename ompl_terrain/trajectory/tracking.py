@@ -386,12 +386,10 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             # counting what the slope and rolling resistance already take (uphill) or give
             # (downhill): braked on a climb to a cusp as on the level, RRT's 143 N·m hill
             # path stopped 9 cm short of one and rolled back. When they alone would stop
-            # the vehicle within the step, a drive holds the slowing there.
+            # the vehicle within the step, it coasts (zero torque holds it at rest; a drive
+            # tuned to just keep it rolling could stall under torque, a failure).
             room_m_s2 = 0.9 * abs(v) / dt - slope_force / ctrl[K_MASS]
-            if room_m_s2 >= 0.0:
-                u = max(u, -room_m_s2 / ctrl[K_BRAKE_DECEL])
-            else:
-                u = -room_m_s2 * ctrl[K_MASS] / ctrl[K_DRIVE_N]
+            u = max(u, -max(room_m_s2, 0.0) / ctrl[K_BRAKE_DECEL])
         u = max(-1.0, min(1.0, u))
         torque = u * d
         st, x1, y1, yaw1, v1 = dynamics.propagate(elevation, obstacle, valid, res, p, x, y,
