@@ -32,7 +32,7 @@ from ompl_terrain.trajectory.geometry import (
     split_pieces,
     steering_for_curvature,
 )
-from ompl_terrain.trajectory.smoother import smooth_piece
+from ompl_terrain.trajectory.smoother import envelope_faults, smooth_piece
 from ompl_terrain.trajectory.speed_profile import (
     LIMITS,
     PLANNED_GRIP_SHARE,
@@ -243,6 +243,35 @@ def test_smoothing_that_cuts_through_the_block_falls_back_to_the_search_path():
     assert not out.smoothed
     assert "obstacle" in out.reason
     np.testing.assert_array_equal(out.piece.xy, piece.xy)
+
+
+@pytest.mark.parametrize("curb_m", [0.15, 1.0])
+def test_the_envelope_faults_are_where_a_wheel_crosses_a_curb(curb_m):
+    """A straight path east over a curb across the map (the ground 0 west of x = 30 m,
+    ``curb_m`` east of it; bilinear between cell centres, so the rise spans a metre). The
+    faults are exactly the points where some wheel's height (its contact recomputed here
+    from the wheelbase, the centre of gravity and the track, on the map's own bilinear
+    elevation) changed by more than ``max_step_m`` from the point before: none for a
+    0.15 m curb (under the 0.2 m limit), the front and then the rear wheels' crossings for
+    a 1 m one; none on the flat either side. (The body's pitch over the 1 m curb, 34° at
+    most, stays inside the tip-over limit, so only the step check can fire.)"""
+    elevation = np.zeros((40, 60))
+    elevation[:, 30:] = curb_m
+    terrain = TerrainMap(elevation, np.zeros((40, 60), bool), np.ones((40, 60), bool), 1.0)
+    xy = np.column_stack([np.arange(40, 201) * 0.25, np.full(161, 20.0)])  # x 10 .. 50 m
+    faults = envelope_faults(Piece(xy, 1, 0.0, 0.0), terrain, V)
+    front, rear = V.wheelbase_m - V.rear_to_cg_m, V.rear_to_cg_m
+    heights = np.column_stack([
+        terrain.elevations_at(xy[:, 0] + dx, xy[:, 1] + dy)
+        for dx in (front, -rear) for dy in (0.5 * V.track_width_m, -0.5 * V.track_width_m)])
+    expected = np.flatnonzero(np.abs(np.diff(heights, axis=0)).max(axis=1) > V.max_step_m) + 1
+    np.testing.assert_array_equal(faults, expected)
+    if curb_m < V.max_step_m:
+        assert len(faults) == 0
+    else:
+        crossing = xy[faults, 0]
+        assert len(faults) > 0 and np.all((crossing > 29.0 - front) & (crossing < 31.0 + rear))
+        assert crossing.min() < 30.0 - front + 1.0 and crossing.max() > 30.0 + rear - 1.0
 
 
 def _arcs(segments: list[tuple[float, float]], step_m: float = 0.25) -> np.ndarray:

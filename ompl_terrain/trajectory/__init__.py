@@ -24,7 +24,11 @@ import numpy as np
 from ompl_terrain.trajectory.detours import shortcut_detours
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, shortcut_cusps
-from ompl_terrain.trajectory.smoother import MIN_SMOOTHING_POINTS, smooth_piece
+from ompl_terrain.trajectory.smoother import (
+    MIN_SMOOTHING_POINTS,
+    envelope_faults,
+    smooth_piece,
+)
 from ompl_terrain.trajectory.speed_profile import (
     LIMITS,
     PLANNED_GRIP_SHARE,
@@ -330,7 +334,9 @@ def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
     shorten it) with a feasible speed profile, or None and why not. Where the smoothed
     geometry's profile fails (a climb the new line makes steeper, a side force), the
     stretch within ``hold_m`` of the failure keeps the search's path and the piece is
-    smoothed again (up to ``rounds`` times), the stretch doubling each round."""
+    smoothed again (up to ``rounds`` times), the stretch doubling each round. Points that
+    fail the envelope's geometry checks (:func:`.envelope_faults`) are held so, ``hold_m``
+    round each and all at once, before the profile is run."""
     s0 = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(piece.xy, axis=0).T))])
     hold = np.zeros(len(piece.xy), bool)
     reach = hold_m
@@ -339,6 +345,18 @@ def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
         result = smooth_piece(piece, terrain, vehicle, smoothing_length_m, hold=hold)
         if not result.smoothed:
             return None, result.reason if not why else f"{why}; then {result.reason}"
+        # The envelope's geometry (a wheel step, a tilt) first, all at once and without
+        # a profile: the profile finds one such point per run (three in turn on the two
+        # pits' path, a whole smoothing and profile each).
+        faults = envelope_faults(result.piece, terrain, vehicle)
+        faults = faults[~hold[faults]]  # held points are the search's own geometry
+        if len(faults):
+            k = int(faults[0])
+            why = (f"the smoothed piece's envelope (tilt or a wheel step) at "
+                   f"({result.piece.xy[k, 0]:.1f}, {result.piece.xy[k, 1]:.1f})")
+            for k in faults:
+                hold |= np.abs(s0 - s0[k]) <= hold_m
+            continue
         out, problem_text, failed_at = _profiled(result.piece, terrain, vehicle, True, "",
                                                  last)
         if not problem_text:

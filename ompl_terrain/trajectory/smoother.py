@@ -39,6 +39,7 @@ from scipy.linalg import solveh_banded
 
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, max_curvature_per_m
+from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.surface import kernel_params
@@ -226,4 +227,37 @@ def _blocked_poses(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.nd
     for k in range(xy.shape[0]):
         out[k] = footprint.body_status(obstacle, valid, res, hull, xy[k, 0], xy[k, 1],
                                        math.cos(yaw[k]), math.sin(yaw[k])) != 0
+    return out
+
+
+def envelope_faults(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams) -> np.ndarray:
+    """The indices of the piece's points where the simulator's geometric envelope checks
+    fail on the points themselves: the body plane past a static tip-over limit, or a wheel
+    rising or dropping more than ``max_step_m`` from the point before (points at most a
+    substep apart, as the simulator's). A quick look before the speed profile, which drives
+    the same checks step by step: it finds every such point at once."""
+    p = kernel_params(vehicle, terrain)
+    yaw = headings(piece.xy, piece.direction)
+    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad
+    return np.flatnonzero(_envelope_faults(terrain.elevation_m, terrain.resolution_m, p,
+                                           np.ascontiguousarray(piece.xy, dtype=np.float64),
+                                           np.ascontiguousarray(yaw, dtype=np.float64)))
+
+
+@njit(cache=True)
+def _envelope_faults(elevation: np.ndarray, res: float, p: np.ndarray, xy: np.ndarray,
+                     yaw: np.ndarray) -> np.ndarray:
+    """Whether the envelope's geometry check (:func:`envelope.geometry_status`) fails at
+    each point, its wheel heights against the point before's."""
+    n = xy.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    z0 = env.wheel_heights(elevation, res, p, xy[0, 0], xy[0, 1], math.cos(yaw[0]),
+                           math.sin(yaw[0]))
+    for k in range(1, n):
+        z = env.wheel_heights(elevation, res, p, xy[k, 0], xy[k, 1], math.cos(yaw[k]),
+                              math.sin(yaw[k]))
+        tan_pitch, tan_roll = env.plane_tilt(p, z[0], z[1], z[2], z[3])
+        out[k] = env.geometry_status(p, tan_pitch, tan_roll, z[0] - z0[0], z[1] - z0[1],
+                                     z[2] - z0[2], z[3] - z0[3]) != env.OK
+        z0 = z
     return out
