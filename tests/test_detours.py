@@ -10,6 +10,8 @@ import math
 import numpy as np
 import pytest
 from footprint_check import blocked_cells_at
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.terrain.map import TerrainMap
@@ -225,3 +227,40 @@ def test_a_loop_whose_own_profile_fails_is_cut_where_it_fails():
     assert _body_clear(terrain, out)
     assert piece_profile(out[0], terrain, V, 0.0, None).feasible
     assert np.abs(out[0].xy[:, 1] - 30.0).max() < 0.05
+
+
+@settings(max_examples=20, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(loop_at_m=st.floats(15.0, 45.0), radius_m=st.floats(2.2, 7.0),
+       side=st.sampled_from([1, -1]), direction=st.sampled_from([1, -1]),
+       block=st.tuples(st.integers(5, 60), st.integers(5, 50)))
+def test_detours_keep_the_piece_and_never_make_it_slower(loop_at_m, radius_m, side,
+                                                          direction, block):
+    """Any path east along y = 30 m with a full loop (either way round, 2.2–7 m radius,
+    within the steering's curvature) somewhere on it, driven either way, with a 4 m block
+    somewhere off it: after the detour shortcuts it is one piece driven the same way between
+    the same end points, no longer, its profile feasible and no slower than before, and the
+    body clear of the block at every point (rasterised independently)."""
+    n = max(2, int((loop_at_m - 8.0) / 0.25) + 1)
+    a = np.linspace(0.0, 2.0 * math.pi, int(2 * math.pi * radius_m / 0.25) + 1)[1:]
+    tail = np.linspace(loop_at_m, 62.0, int((62.0 - loop_at_m) / 0.25) + 1)[1:]
+    x, y, yaw, v = _samples([
+        (np.linspace(8.0, loop_at_m, n), np.full(n, 30.0), np.zeros(n)),
+        (loop_at_m + radius_m * np.sin(a), 30.0 + side * radius_m * (1.0 - np.cos(a)),
+         side * a),
+        (tail, np.full(len(tail), 30.0), np.zeros(len(tail))),
+    ], direction)
+    obstacle = np.zeros((60, 70), bool)
+    obstacle[block[1]:block[1] + 4, block[0]:block[0] + 4] = True
+    terrain = TerrainMap(np.zeros((60, 70)), obstacle, np.ones((60, 70), bool), 1.0)
+    pieces = split_pieces(x, y, yaw, v, 0.25)
+    assume(len(pieces) == 1 and _body_clear(terrain, pieces))
+    before = piece_profile(pieces[0], terrain, V, 0.0, None)
+    assume(before.feasible)
+    out, _, _ = shortcut_detours(pieces, terrain, V, 0.25)
+    assert len(out) == 1 and out[0].direction == direction
+    np.testing.assert_allclose(out[0].xy[[0, -1]], pieces[0].xy[[0, -1]], atol=1e-9)
+    assert out[0].length_m <= pieces[0].length_m + 1e-9
+    after = piece_profile(out[0], terrain, V, 0.0, None)
+    assert after.feasible and after.time_s[-1] <= before.time_s[-1] + 1e-9
+    assert _body_clear(terrain, out)
