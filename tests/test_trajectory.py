@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from footprint_check import blocked_cells_at
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 import ompl_terrain as ot
@@ -384,6 +386,40 @@ def test_the_tracker_meets_a_tightening_turn_into_a_cusp_on_its_heading(directio
     assert abs(heading_error_at_the_cusp_deg()) < 3.0
     assert heading_error_at_the_cusp_deg(curvature_feed_forward=0.0,
                                          correction_share=0.0) < -6.0
+
+
+@settings(max_examples=15, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.integers(8, 40).map(lambda n: 0.25 * n),  # whole points
+                          st.floats(-0.4, 0.4).map(lambda k: round(k, 3))),
+                min_size=2, max_size=6))
+def test_the_tracker_follows_any_chain_of_arcs_on_level_ground(arcs):
+    """Any chain of arcs (2–10 m each, curvature within ±0.4 1/m, steps between them
+    included) between two 5 m straights on level ground, driven at its profile: the tracker
+    reaches the goal, and every position it drives stays within 8 cm of the path (the
+    distance to the arcs sampled every centimetre, not the tracker's own estimate; pure
+    pursuit alone, without the curvature fed forward, strays 10 cm on these)."""
+    segments = [(5.0, 0.0), *arcs, (5.0, 0.0)]
+    dense = _arcs(segments, 0.01)
+    shift = 10.0 - dense.min(axis=0)
+    dense = dense + shift
+    xy = _arcs(segments) + shift
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    kappa = np.zeros(len(xy))
+    for start_m, (_, k) in zip(np.cumsum([0.0] + [seg[0] for seg in segments]), segments,
+                               strict=False):
+        kappa[s > start_m + 1e-9] = k
+    assume(math.dist(xy[0], xy[-1]) > 3.0)  # (a chain that comes back is no problem)
+    width, height = (dense.max(axis=0) + 12.0).astype(int)
+    terrain = plane(0.0, int(width), int(height))
+    piece = _timed_piece(terrain, xy, kappa, 1, v_end_m_s=None)
+    problem = TerrainProblem(terrain, V, (float(xy[0, 0]), float(xy[0, 1]), 0.0),
+                             (float(xy[-1, 0]), float(xy[-1, 1])))
+    report = track([piece], problem)
+    assert report.reached_goal, report.reason
+    off = [float(np.min(np.hypot(dense[:, 0] - x, dense[:, 1] - y)))
+           for x, y in zip(report.x, report.y, strict=True)]
+    assert max(off) < 0.08
 
 
 @pytest.mark.parametrize("offset_m", [0.3, 1.0])
