@@ -115,7 +115,7 @@ def test_a_needless_loop_goes(direction):
     pieces = split_pieces(x, y, yaw, v, 0.25)
     assert len(pieces) == 1 and pieces[0].length_m == pytest.approx(
         40.0 + 2 * math.pi * LOOP_RADIUS_M, abs=0.05)
-    out, removed, _ = shortcut_detours(pieces, terrain, V, 0.25)
+    out, removed = shortcut_detours(pieces, terrain, V, 0.25)
     assert removed >= 1
     assert len(out) == 1 and out[0].direction == direction
     assert out[0].length_m == pytest.approx(40.0, abs=0.1)
@@ -146,7 +146,7 @@ def test_a_detour_round_an_obstacle_stays_round_it():
     terrain = _flat(block=True)
     pieces = split_pieces(x, y, yaw, v, 0.25)
     assert _body_clear(terrain, pieces)
-    out, _, _ = shortcut_detours(pieces, terrain, V, 0.25)
+    out, _ = shortcut_detours(pieces, terrain, V, 0.25)
     assert len(out) == 1 and out[0].direction == 1
     assert _body_clear(terrain, out)
     over = out[0].xy[(out[0].xy[:, 0] > 30.0) & (out[0].xy[:, 0] < 37.0)]
@@ -176,9 +176,9 @@ def test_a_detour_round_a_climb_too_steep_stays_round_it():
     straight = Piece(np.column_stack([np.linspace(22.0, 45.0, 93), np.full(93, 30.0)]), 1,
                      0.0, 0.0, np.zeros(93))
     assert not piece_profile(straight, hill, V, 0.0, None).feasible
-    out, _, _ = shortcut_detours(pieces, hill, V, 0.25)
+    out, _ = shortcut_detours(pieces, hill, V, 0.25)
     assert hill.elevations_at(out[0].xy[:, 0], out[0].xy[:, 1]).max() < 1.0
-    level, _, _ = shortcut_detours(pieces, _hill(0.0), V, 0.25)
+    level, _ = shortcut_detours(pieces, _hill(0.0), V, 0.25)
     assert np.abs(level[0].xy[:, 1] - 30.0).max() < 1.0
 
 
@@ -222,7 +222,7 @@ def test_a_loop_whose_own_profile_fails_is_cut_where_it_fails():
     pieces = split_pieces(x, y, yaw, v, 0.25)
     assert not _body_clear(terrain, pieces)
     assert not piece_profile(pieces[0], terrain, V, 0.0, None).feasible
-    out, removed, _ = shortcut_detours(pieces, terrain, V, 0.25)
+    out, removed = shortcut_detours(pieces, terrain, V, 0.25)
     assert removed >= 1
     assert _body_clear(terrain, out)
     assert piece_profile(out[0], terrain, V, 0.0, None).feasible
@@ -257,7 +257,7 @@ def test_detours_keep_the_piece_and_never_make_it_slower(loop_at_m, radius_m, si
     assume(len(pieces) == 1 and _body_clear(terrain, pieces))
     before = piece_profile(pieces[0], terrain, V, 0.0, None)
     assume(before.feasible)
-    out, _, _ = shortcut_detours(pieces, terrain, V, 0.25)
+    out, _ = shortcut_detours(pieces, terrain, V, 0.25)
     assert len(out) == 1 and out[0].direction == direction
     np.testing.assert_allclose(out[0].xy[[0, -1]], pieces[0].xy[[0, -1]], atol=1e-9)
     assert out[0].length_m <= pieces[0].length_m + 1e-9

@@ -22,7 +22,13 @@ from typing import Any
 import numpy as np
 
 from ompl_terrain.trajectory.detours import shortcut_detours
-from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, split_pieces
+from ompl_terrain.trajectory.geometry import (
+    Piece,
+    curvatures,
+    piece_curvatures,
+    piece_headings,
+    split_pieces,
+)
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, shortcut_cusps
 from ompl_terrain.trajectory.smoother import (
     MIN_SMOOTHING_POINTS,
@@ -225,7 +231,7 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
         # in for a planner's gentle wander bends more than the smoother leaves of the
         # wander (EST's 143 N·m hill path: a dκ/ds drop of 4.1x with the 1.25 curves, 5.5x
         # without them).
-        raw, detours_removed, _ = shortcut_detours(
+        raw, detours_removed = shortcut_detours(
             raw, terrain, vehicle, spacing_m, RADIUS_FACTORS[:1], cache.speed_profile)
         cache.keep_only(searched, raw)
     plist: list[TrajectoryPiece] = []
@@ -381,9 +387,7 @@ def _profiled(piece: Piece, terrain: Any, vehicle: Any, smoothed: bool, why: str
     the last; ``prof`` when it is already computed), "" or why that profile is infeasible,
     and the point where it failed (-1)."""
     xy = piece.xy
-    kappa = piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(xy)
-    yaw = headings(xy, piece.direction)
-    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad  # as piece_profile's
+    kappa, yaw = piece_curvatures(piece), piece_headings(piece)  # as piece_profile's
     if prof is None:
         prof = piece_profile(piece, terrain, vehicle, 0.0, None if last else 0.0, grip_share)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])

@@ -36,7 +36,7 @@ import numpy as np
 
 from ompl_terrain.planners import reeds_shepp
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.trajectory.geometry import Piece, headings, max_curvature_per_m
+from ompl_terrain.trajectory.geometry import Piece, max_curvature_per_m, piece_headings
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, curve_pieces
 from ompl_terrain.trajectory.smoother import piece_violations
 from ompl_terrain.trajectory.speed_profile import SpeedProfile, piece_profile
@@ -63,44 +63,46 @@ _WIDENINGS = 4  # window sides double at most this often in all (one side: 5 m -
 def shortcut_detours(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleParams,
                      spacing_m: float, radius_factors: tuple[float, ...] = RADIUS_FACTORS,
                      profile_of: Callable[[Piece, bool], SpeedProfile] | None = None
-                     ) -> tuple[list[Piece], int, list[float]]:
+                     ) -> tuple[list[Piece], int]:
     """``pieces`` with detours within each piece replaced by one-way Reeds–Shepp curves
-    (module doc), how many were replaced, and the radius factor of each curve put in. Each
+    (module doc), and how many were replaced. Each
     piece is profiled from rest to rest (the last one to its end speed), as the trajectory
     profiles it; ``profile_of(piece, last)``, when given, is that profile of a piece passed
     in (a caller's cache)."""
     r_min = 1.0 / max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
                                       vehicle.max_steering_rad)
     out: list[Piece] = []
-    factors_used: list[float] = []
+    removed = 0
     for k, piece in enumerate(pieces):
         last = k == len(pieces) - 1
         end_speed = None if last else 0.0
         own = profile_of(piece, last) if profile_of is not None else \
             piece_profile(piece, terrain, vehicle, 0.0, end_speed)
-        out.append(_piece_without_detours(piece, own, end_speed, terrain, vehicle, spacing_m,
-                                          radius_factors, r_min, factors_used))
-    return out, len(factors_used), factors_used
+        shortened, n = _piece_without_detours(piece, own, end_speed, terrain, vehicle,
+                                              spacing_m, radius_factors, r_min)
+        out.append(shortened)
+        removed += n
+    return out, removed
 
 
 def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
                            end_speed_m_s: float | None, terrain: TerrainMap,
                            vehicle: VehicleParams, spacing_m: float,
-                           radius_factors: tuple[float, ...], r_min: float,
-                           factors_used: list[float]) -> Piece:
+                           radius_factors: tuple[float, ...], r_min: float
+                           ) -> tuple[Piece, int]:
     """One piece (whose profile is ``original_profile``) with its detours shortcut, best
-    first (module doc); each curve put in appends its radius factor to ``factors_used``.
+    first (module doc), and how many curves were put in.
     A curve the local check accepts is put in only if the whole piece's profile with it is
     feasible and no slower (the local check's argument assumes a forward pass that is
     monotone in its start speed, and the simulator's is not quite); a piece whose own
     profile is infeasible is returned changed only if its profile became feasible."""
     if piece.length_m < MIN_GAIN_M + ANCHOR_SPACING_M:
-        return piece
+        return piece, 0
     original, profile = piece, original_profile
     step = max(1, round(ANCHOR_SPACING_M / spacing_m))
     blocked: set[tuple[float, ...]] = set()  # not one way, or the body not clear: for good
     wanting: set[tuple[float, ...]] = set()  # profiled in vain: until the piece changes
-    put_in: list[float] = []
+    put_in = 0
     failures = 0  # candidates profiled in a row and found wanting
     while failures < MAX_FAILED_TRIES:
         xy, s, yaw = _poses(piece)
@@ -132,7 +134,7 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
                 if not whole.feasible and whole.failed_at <= a + len(curve[0].xy) - 1:
                     whole = None
             if whole is not None:
-                accepted = (candidate, whole, factor)
+                accepted = (candidate, whole)
                 break
             wanting.add(key)
             failures += 1
@@ -142,12 +144,11 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
             break
         failures = 0
         wanting.clear()  # the speeds round every other candidate may have changed
-        piece, profile, factor = accepted
-        put_in.append(factor)
+        piece, profile = accepted
+        put_in += 1
     if piece is original or not profile.feasible:
-        return original
-    factors_used.extend(put_in)
-    return piece
+        return original, 0
+    return piece, put_in
 
 
 def _candidates(xy: np.ndarray, s: np.ndarray, yaw: np.ndarray, step: int, direction: int,
@@ -232,9 +233,7 @@ def _poses(piece: Piece) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The piece's points, their arc length (m) and the vehicle's heading there (rad; the
     piece's own at its ends)."""
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(piece.xy, axis=0).T))])
-    yaw = headings(piece.xy, piece.direction)
-    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad
-    return piece.xy, s, yaw
+    return piece.xy, s, piece_headings(piece)
 
 
 def _one_way_length(xy_a: np.ndarray, yaw_a: float, xy_b: np.ndarray, yaw_b: float,

@@ -100,6 +100,21 @@ def headings(xy: np.ndarray, direction: int) -> np.ndarray:
     return travel if direction > 0 else np.arctan2(-d[:, 1], -d[:, 0])
 
 
+def piece_headings(piece: Piece) -> np.ndarray:
+    """The vehicle's heading (rad) at each of the piece's points: :func:`headings`, and at
+    its two ends the piece's own (the plan's, or a shortcut curve's), which one-sided
+    differences miss by half a step's turn (3° on a 2.4 m arc)."""
+    yaw = headings(piece.xy, piece.direction)
+    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad
+    return yaw
+
+
+def piece_curvatures(piece: Piece) -> np.ndarray:
+    """The travelled curve's curvature (1/m) at each of the piece's points: its own when it
+    has one (the search's steering, a shortcut curve's arcs), else :func:`curvatures`."""
+    return piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(piece.xy)
+
+
 def curvatures(xy: np.ndarray, span: int = 2) -> np.ndarray:
     """Signed curvature (1/m) of the travelled curve at each point: the circle through the
     points ``span`` before and after it (Menger curvature; ``span`` points of 0.25 m average

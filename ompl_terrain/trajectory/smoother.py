@@ -38,7 +38,13 @@ from numba import njit
 from scipy.linalg import solveh_banded
 
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.trajectory.geometry import Piece, curvatures, headings, max_curvature_per_m
+from ompl_terrain.trajectory.geometry import (
+    Piece,
+    curvatures,
+    headings,
+    max_curvature_per_m,
+    piece_headings,
+)
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.params import VehicleParams
@@ -237,8 +243,7 @@ def envelope_faults(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams) -
     substep apart, as the simulator's). A quick look before the speed profile, which drives
     the same checks step by step: it finds every such point at once."""
     p = kernel_params(vehicle, terrain)
-    yaw = headings(piece.xy, piece.direction)
-    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad
+    yaw = piece_headings(piece)
     return np.flatnonzero(_envelope_faults(terrain.elevation_m, terrain.resolution_m, p,
                                            np.ascontiguousarray(piece.xy, dtype=np.float64),
                                            np.ascontiguousarray(yaw, dtype=np.float64)))

@@ -32,8 +32,8 @@ from numba import njit
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import (
     Piece,
-    curvatures,
-    headings,
+    piece_curvatures,
+    piece_headings,
     steering_for_curvature,
 )
 from ompl_terrain.vehicle import dynamics
@@ -218,16 +218,11 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
 def piece_profile(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
                   v_start_m_s: float = 0.0, v_end_m_s: float | None = 0.0,
                   grip_share: float = PLANNED_GRIP_SHARE) -> SpeedProfile:
-    """:func:`speed_profile` along a piece: its own curvature (estimated from its points
-    when it has none), the headings of its points, and at its two ends its own (the plan's,
-    or a shortcut curve's), which one-sided differences miss by half a step's turn (3° on
-    a 2.4 m arc)."""
-    xy = piece.xy
-    kappa = piece.kappa_per_m if piece.kappa_per_m is not None else curvatures(xy)
-    yaw = headings(xy, piece.direction)
-    yaw[0], yaw[-1] = piece.yaw_start_rad, piece.yaw_end_rad
-    return speed_profile(xy, kappa, yaw, piece.direction, terrain, vehicle, v_start_m_s,
-                         v_end_m_s, grip_share)
+    """:func:`speed_profile` along a piece, with its curvature and headings
+    (:func:`.piece_curvatures`, :func:`.piece_headings`: its own end headings)."""
+    return speed_profile(piece.xy, piece_curvatures(piece), piece_headings(piece),
+                         piece.direction, terrain, vehicle, v_start_m_s, v_end_m_s,
+                         grip_share)
 
 
 @njit(cache=True)
