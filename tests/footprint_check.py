@@ -91,3 +91,16 @@ def blocked_cells_at(terrain, vehicle, poses) -> dict:
     first = tuple(float(v) for v in poses[bad[0]]) if len(bad) else None
     return {"poses": len(poses), "blocked_cells": int(hits_per_pose.sum()),
             "off_map": int(off.sum()), "first": first}
+
+
+def pieces_body_clear(terrain, vehicle, pieces) -> bool:
+    """Whether the body is clear of every blocked cell, and on the map, at every point of
+    ``pieces`` (each with ``xy`` and ``direction``), headed along the points' central
+    differences (the direction of travel, turned by π in reverse)."""
+    poses = []
+    for pc in pieces:
+        d = np.gradient(np.asarray(pc.xy, dtype=float), axis=0)
+        yaw = np.arctan2(d[:, 1], d[:, 0]) + (0.0 if pc.direction > 0 else math.pi)
+        poses += [(float(x), float(y), float(a)) for (x, y), a in zip(pc.xy, yaw, strict=True)]
+    counts = blocked_cells_at(terrain, vehicle, poses)
+    return counts["blocked_cells"] == 0 and counts["off_map"] == 0

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from footprint_check import blocked_cells_at
+from footprint_check import pieces_body_clear
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -19,7 +19,6 @@ from ompl_terrain.trajectory import _drive_time_s, build_trajectory, detours
 from ompl_terrain.trajectory.detours import shortcut_detours
 from ompl_terrain.trajectory.geometry import (
     Piece,
-    headings,
     max_curvature_per_m,
     split_pieces,
 )
@@ -89,15 +88,6 @@ def _problem(terrain: TerrainMap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
                           (float(x[-1]), float(y[-1])), goal_tolerance_m=1.0)
 
 
-def _body_clear(terrain: TerrainMap, pieces) -> bool:
-    poses = []
-    for pc in pieces:
-        yaw = headings(pc.xy, pc.direction)
-        poses += [(float(px), float(py), float(a)) for (px, py), a in zip(pc.xy, yaw,
-                                                                          strict=True)]
-    return blocked_cells_at(terrain, V, poses)["blocked_cells"] == 0
-
-
 def _timed(terrain: TerrainMap):
     return lambda pc, last: _drive_time_s(pc, terrain, V, last)
 
@@ -133,7 +123,7 @@ def test_the_trajectory_drives_without_the_loop():
     traj = build_trajectory(_problem(terrain, x, y, yaw), x, y, yaw, v)
     assert traj.stats["detours_removed"] >= 1
     assert traj.y.max() < 31.0
-    assert _body_clear(terrain, traj.pieces)
+    assert pieces_body_clear(terrain, V, traj.pieces)
     assert traj.passed, (traj.reason, traj.tracking.reason)
 
 
@@ -145,14 +135,14 @@ def test_a_detour_round_an_obstacle_stays_round_it():
     x, y, yaw, v = _bump_path()
     terrain = _flat(block=True)
     pieces = split_pieces(x, y, yaw, v, 0.25)
-    assert _body_clear(terrain, pieces)
+    assert pieces_body_clear(terrain, V, pieces)
     out, _ = shortcut_detours(pieces, terrain, V, 0.25)
     assert len(out) == 1 and out[0].direction == 1
-    assert _body_clear(terrain, out)
+    assert pieces_body_clear(terrain, V, out)
     over = out[0].xy[(out[0].xy[:, 0] > 30.0) & (out[0].xy[:, 0] < 37.0)]
     assert len(over) and over[:, 1].min() > 34.0 + V.body_width_m / 2
     traj = build_trajectory(_problem(terrain, x, y, yaw), x, y, yaw, v)
-    assert _body_clear(terrain, traj.pieces)
+    assert pieces_body_clear(terrain, V, traj.pieces)
     assert traj.passed, (traj.reason, traj.tracking.reason)
 
 
@@ -220,11 +210,11 @@ def test_a_loop_whose_own_profile_fails_is_cut_where_it_fails():
     x, y, yaw, v = _loop_path()
     terrain = _flat(loop_top=True)
     pieces = split_pieces(x, y, yaw, v, 0.25)
-    assert not _body_clear(terrain, pieces)
+    assert not pieces_body_clear(terrain, V, pieces)
     assert not piece_profile(pieces[0], terrain, V, 0.0, None).feasible
     out, removed = shortcut_detours(pieces, terrain, V, 0.25)
     assert removed >= 1
-    assert _body_clear(terrain, out)
+    assert pieces_body_clear(terrain, V, out)
     assert piece_profile(out[0], terrain, V, 0.0, None).feasible
     assert np.abs(out[0].xy[:, 1] - 30.0).max() < 0.05
 
@@ -254,7 +244,7 @@ def test_detours_keep_the_piece_and_never_make_it_slower(loop_at_m, radius_m, si
     obstacle[block[1]:block[1] + 4, block[0]:block[0] + 4] = True
     terrain = TerrainMap(np.zeros((60, 70)), obstacle, np.ones((60, 70), bool), 1.0)
     pieces = split_pieces(x, y, yaw, v, 0.25)
-    assume(len(pieces) == 1 and _body_clear(terrain, pieces))
+    assume(len(pieces) == 1 and pieces_body_clear(terrain, V, pieces))
     before = piece_profile(pieces[0], terrain, V, 0.0, None)
     assume(before.feasible)
     out, _ = shortcut_detours(pieces, terrain, V, 0.25)
@@ -263,4 +253,4 @@ def test_detours_keep_the_piece_and_never_make_it_slower(loop_at_m, radius_m, si
     assert out[0].length_m <= pieces[0].length_m + 1e-9
     after = piece_profile(out[0], terrain, V, 0.0, None)
     assert after.feasible and after.time_s[-1] <= before.time_s[-1] + 1e-9
-    assert _body_clear(terrain, out)
+    assert pieces_body_clear(terrain, V, out)

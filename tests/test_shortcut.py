@@ -9,14 +9,13 @@ import math
 
 import numpy as np
 import pytest
-from footprint_check import blocked_cells_at
+from footprint_check import pieces_body_clear
 
 from ompl_terrain.problem import TerrainProblem
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory import _drive_time_s, build_trajectory
 from ompl_terrain.trajectory.geometry import (
     curvatures,
-    headings,
     max_curvature_per_m,
     split_pieces,
 )
@@ -63,15 +62,6 @@ def _problem(terrain: TerrainMap, x: np.ndarray, y: np.ndarray) -> TerrainProble
                           (float(x[-1]), float(y[-1])), goal_tolerance_m=1.0)
 
 
-def _body_clear(terrain: TerrainMap, traj) -> bool:
-    poses = []
-    for pc in traj.pieces:
-        yaw = headings(pc.xy, pc.direction)
-        poses += [(float(px), float(py), float(a)) for (px, py), a in zip(pc.xy, yaw,
-                                                                          strict=True)]
-    return blocked_cells_at(terrain, V, poses)["blocked_cells"] == 0
-
-
 def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     """Each point's distance (m) to the polyline ``line`` (its segments)."""
     a, b = line[:-1], line[1:]
@@ -102,7 +92,7 @@ def test_a_needless_reverse_goes_and_a_blocked_shortcut_is_not_taken():
     assert [pc.direction for pc in kept.pieces] == [1, -1, 1]
     traj = build_trajectory(problem, x, y, yaw, v)
     assert traj.stats["cusps_removed"] == 2 and len(traj.pieces) == 1
-    assert _body_clear(terrain, traj)
+    assert pieces_body_clear(terrain, V, traj.pieces)
     assert traj.passed, (traj.reason, traj.tracking.reason)
     # No stop and gear change: faster than the trajectory that keeps them.
     assert traj.travel_time_s < kept.travel_time_s
@@ -126,7 +116,7 @@ def test_without_the_block_the_shortcut_cuts_the_corner():
                                                      V.max_steering_rad)
     assert pc.s_m[-1] < min(planner_length, math.hypot(30.0, 25.0) + radius * math.pi / 2)
     assert _distance_to_polyline(pc.xy, np.column_stack([x, y])).max() > 2.0
-    assert _body_clear(terrain, traj)
+    assert pieces_body_clear(terrain, V, traj.pieces)
     assert traj.passed, (traj.reason, traj.tracking.reason)
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from footprint_check import blocked_cells_at
+from footprint_check import blocked_cells_at, pieces_body_clear
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
@@ -232,9 +232,7 @@ def test_smoothing_keeps_the_body_clear_of_the_block_it_goes_round():
     out = smooth_piece(piece, terrain, V)
     assert out.smoothed, out.reason
     # Independently of the smoother's own check: the body rasterised at every point.
-    yaw = headings(out.piece.xy, 1)
-    poses = [(float(x), float(y), float(a)) for (x, y), a in zip(out.piece.xy, yaw, strict=True)]
-    assert blocked_cells_at(terrain, V, poses)["blocked_cells"] == 0
+    assert pieces_body_clear(terrain, V, [out.piece])
     # And it did smooth: the U's corners are rounded.
     assert np.abs(curvatures(out.piece.xy)).max() < 0.5 * np.abs(curvatures(piece.xy)).max()
 

@@ -248,6 +248,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # the heading term correct as before.
         px0 = _interp(s, xy[:, 0], lo, hi, idx, s_here)
         py0 = _interp(s, xy[:, 1], lo, hi, idx, s_here)
+        # The path's direction of travel at the nearest segment (also the heading term's).
         tangent = math.atan2(xy[idx + 1, 1] - xy[idx, 1], xy[idx + 1, 0] - xy[idx, 0])
         alpha_path = math.atan2(ty - py0, tx - px0) - tangent
         kappa_ref = _interp(s, kappa, lo, hi, idx, s_here + 0.5 * abs(v) * dt)
@@ -255,9 +256,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # Plus a heading term (as Stanley's controller has; Hoffmann et al., ACC 2007): pure
         # pursuit alone lags the path's heading by a degree or two at the end of a piece,
         # and at a cusp with 10 cm of clearance that puts a corner of the body in a wall.
-        px = xy[idx + 1, 0] - xy[idx, 0]
-        py = xy[idx + 1, 1] - xy[idx, 1]
-        heading_error = math.atan2(py, px) - heading
+        heading_error = tangent - heading
         heading_error -= 2.0 * math.pi * math.floor((heading_error + math.pi) / (2.0 * math.pi))
         kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
         if ctrl[K_CORRECTION] > 0.0:
