@@ -154,16 +154,10 @@ def test_the_curve_is_sampled_along_its_arcs_and_ends_on_the_goal_pose(dx, dy, d
         assert all(np.sign(bend[i]) == np.sign(k[i]) for i in inside)
 
 
-@pytest.mark.parametrize("failing_drives", [1, 2])
-def test_a_failed_drive_after_wide_turns_is_built_again_with_the_tight_ones(monkeypatch,
-                                                                          failing_drives):
-    """The radius ladder: on open ground the first build shortcuts the corner with the
-    wider turn; when its closed-loop drive fails (here the tracker's report is replaced by
-    a wheel-step failure), the trajectory is built again with the tightest turns only, and
-    that one is returned if it passes; if it fails too, the first build is returned (the
-    one with the wider turn), and both count as attempts."""
+def _failing_first(monkeypatch, failing_drives: int, status: int) -> list:
+    """Replace the tracker's report of the first ``failing_drives`` drives by a failure with
+    the simulator's ``status``; returns the list of reports the real tracker gave."""
     import ompl_terrain.trajectory as trajectory_module
-    from ompl_terrain.vehicle import envelope
 
     real_track = trajectory_module.track
     calls = []
@@ -172,16 +166,53 @@ def test_a_failed_drive_after_wide_turns_is_built_again_with_the_tight_ones(monk
         report = real_track(pieces, problem)
         calls.append(report)
         if len(calls) <= failing_drives:
-            return dataclasses.replace(report, reached_goal=False, reason="wheel step",
-                                       simulator_status=envelope.STEP)
+            return dataclasses.replace(report, reached_goal=False, reason="made to fail",
+                                       simulator_status=status)
         return report
 
     monkeypatch.setattr(trajectory_module, "track", track_failing_first)
+    return calls
+
+
+@pytest.mark.parametrize("failing_drives", [1, 2])
+def test_a_failed_drive_after_wide_turns_is_built_again_with_the_tight_ones(monkeypatch,
+                                                                          failing_drives):
+    """The radius ladder: on open ground the first build shortcuts the corner with the
+    wider turn; when its closed-loop drive fails (here the tracker's report is replaced by
+    a collision), the trajectory is built again with the tightest turns only, and that one
+    is returned if it passes; if it fails too, the first build is returned (the one with
+    the wider turn), and both count as attempts."""
+    from ompl_terrain.vehicle import dynamics
+
+    calls = _failing_first(monkeypatch, failing_drives, dynamics.OBSTACLE)
     x, y, yaw, v = _wiggle_then_corner()
     terrain = _flat(block=False)
     traj = build_trajectory(_problem(terrain, x, y), x, y, yaw, v)
     assert len(calls) == 2 and traj.stats["attempts"] == 2
+    assert traj.stats["step_share"] is None
     if failing_drives == 1:
         assert traj.passed and traj.stats["shortcut_radius_factors"] == [RADIUS_FACTORS[-1]]
     else:
         assert not traj.passed and traj.stats["shortcut_radius_factors"] == [RADIUS_FACTORS[0]]
+
+
+@pytest.mark.parametrize("failing_drives", [1, 2, 3])
+def test_a_wheel_step_in_the_drive_is_built_again_with_the_margin_then_the_tight_turns(
+        monkeypatch, failing_drives):
+    """A wheel-step failure in the closed loop: the same build again with the tracker's
+    margin to the step limit (:mod:`ompl_terrain.trajectory.margin`), then, if that fails
+    too, with the tightest turns as well; the first that passes is returned, else the first
+    built (the wider turn, no margin)."""
+    from ompl_terrain.trajectory.margin import STEP_SHARE
+    from ompl_terrain.vehicle import envelope
+
+    calls = _failing_first(monkeypatch, failing_drives, envelope.STEP)
+    x, y, yaw, v = _wiggle_then_corner()
+    traj = build_trajectory(_problem(_flat(block=False), x, y), x, y, yaw, v)
+    expected = {1: (2, STEP_SHARE, RADIUS_FACTORS[0]), 2: (3, STEP_SHARE, RADIUS_FACTORS[-1]),
+                3: (3, None, RADIUS_FACTORS[0])}[failing_drives]
+    attempts, share, factor = expected
+    assert len(calls) == attempts and traj.stats["attempts"] == attempts
+    assert traj.passed == (failing_drives < 3)
+    assert traj.stats["step_share"] == share
+    assert traj.stats["shortcut_radius_factors"] == [factor]

@@ -688,11 +688,12 @@ def test_a_drive_that_stalls_is_driven_again_with_the_arcs_at_the_whole_grip(mon
     """The grip fallback: when the closed-loop drive stalls (here the tracker's first report
     is replaced by a stall), every piece is profiled again at the whole grip and driven
     again, and that drive is returned when it reaches the goal; its arc caps are those of
-    the whole grip (never below the margin's). Any other failure is reported as it is."""
+    the whole grip (never below the margin's). Another failure (here a collision; a wheel
+    step has its own rebuild, ``test_margin``) is not driven again at the whole grip."""
     import ompl_terrain.trajectory as trajectory_module
 
     real_track = trajectory_module.track
-    for status, retried in ((dynamics.STALL, True), (env.STEP, False)):
+    for status, retried in ((dynamics.STALL, True), (dynamics.OBSTACLE, False)):
         calls = []
 
         def failing_once(pieces, problem, status=status, calls=calls):

@@ -7,8 +7,9 @@ needless cusps (:mod:`.shortcut`) and detours within a piece by one-way ones whe
 drives no slower (:mod:`.detours`), smooths each piece with a checked clearance-weighted
 least-squares smoother (:mod:`.smoother`), computes the time-optimal speed along the result
 (:mod:`.speed_profile`) and drives it closed loop through the project's propagator
-(:mod:`.tracking`). The :class:`Trajectory` holds timed poses ``(t, x, y, z, ψ, κ, v, a)``
-(v signed: negative in reverse) and the tracking report.
+(:mod:`.tracking`); a drive that meets the wheel step limit is built again with the
+tracker's margin to it (:mod:`.margin`). The :class:`Trajectory` holds timed poses
+``(t, x, y, z, ψ, κ, v, a)`` (v signed: negative in reverse) and the tracking report.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from ompl_terrain.trajectory.geometry import (
     piece_headings,
     split_pieces,
 )
+from ompl_terrain.trajectory.margin import STEP_SHARE
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, shortcut_cusps
 from ompl_terrain.trajectory.smoother import (
     MIN_SMOOTHING_POINTS,
@@ -43,6 +45,7 @@ from ompl_terrain.trajectory.speed_profile import (
 )
 from ompl_terrain.trajectory.tracking import TrackingReport, track
 from ompl_terrain.vehicle.dynamics import STALL
+from ompl_terrain.vehicle.envelope import STEP
 
 SAMPLE_SPACING_M = 0.25
 """Spacing of the trajectory's points along the ground (m): the simulator's substep."""
@@ -146,14 +149,16 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     the first of :data:`SMOOTHING_LENGTHS_M` that drives no more than :data:`SLOWER_SHARE`
     slower than the search's geometry (see :func:`_best_smoothed`); a piece whose smoothing
     fails its checks or its profile, or is slower at every length, keeps the search's
-    geometry, with the reasons in its ``fallback_reason``. Two fallbacks follow a failed
-    closed-loop check, in this order within each build: a drive that stalls is driven again
-    with every arc planned at the whole grip (:func:`_tracked`); and a feasible trajectory
-    whose cusp shortcuts used the wider turns and still fails is built again with the
-    tightest ones only (:data:`SHORTCUT_RADIUS_LADDER`; the detours keep the widest radius
-    either way, with no fallback of their own). The first trajectory that passes is returned, else
-    the first built; ``stats["attempts"]`` counts the builds, and the time stats are their
-    sums."""
+    geometry, with the reasons in its ``fallback_reason``. Three fallbacks follow a failed
+    closed-loop check: within each build, a drive that stalls is driven again with every arc
+    planned at the whole grip (:func:`_tracked`); a feasible trajectory whose drive meets
+    the wheel step limit is built again with the lines it puts in keeping the tracker's
+    margin to that limit (:mod:`.margin`; ``stats["step_share"]``); and one whose cusp
+    shortcuts used the wider turns and still fails is built again with the tightest ones
+    only (:data:`SHORTCUT_RADIUS_LADDER`, keeping the margin if it was taken; the detours
+    keep the widest radius either way, with no fallback of their own). The first trajectory
+    that passes is returned, else the first built; ``stats["attempts"]`` counts the builds,
+    and the time stats are their sums."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
     searched = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
@@ -161,14 +166,22 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     split_time_s = time.perf_counter() - t0
     cache = _ProfileCache(terrain, vehicle)
     ladder = SHORTCUT_RADIUS_LADDER if smooth and shortcut else (None,)
+    factors, step_share = ladder[0], None
     built: list[Trajectory] = []
-    for factors in ladder:
-        traj = _from_pieces(searched, problem, smooth, check, factors, cache, spacing_m)
+    while True:
+        traj = _from_pieces(searched, problem, smooth, check, factors, cache, spacing_m,
+                            step_share)
         built.append(traj)
+        if traj.passed or not check or not traj.feasible:
+            break
+        if smooth and step_share is None and traj.tracking.simulator_status == STEP:
+            step_share = STEP_SHARE  # the same again, the lines it puts in with room
+            continue
         wider_used = factors is not None and any(
             f != ladder[-1][-1] for f in traj.stats["shortcut_radius_factors"])
-        if traj.passed or not check or not traj.feasible or not wider_used:
+        if factors is ladder[-1] or not wider_used:
             break
+        factors = ladder[-1]
     out = next((t for t in built if t.passed), built[0])
     out.stats["attempts"] = len(built)
     out.stats["smoothing_time_s"] = split_time_s + sum(t.stats["smoothing_time_s"]
@@ -213,10 +226,11 @@ class _ProfileCache:
 
 def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
                  radius_factors: tuple[float, ...] | None, cache: _ProfileCache,
-                 spacing_m: float) -> Trajectory:
+                 spacing_m: float, step_share: float | None = None) -> Trajectory:
     """The trajectory of the search's pieces: their cusps shortcut at ``radius_factors``
     (None: not), smoothed (unless ``smooth`` is False), profiled and tracked (unless
-    ``check`` is False)."""
+    ``check`` is False); the lines put in keep ``step_share`` of the wheel step limit
+    (:mod:`.margin`; None: no margin)."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
     raw, cusps_removed, detours_removed, factors_used = searched, 0, 0, []
@@ -225,14 +239,15 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
             return _time_s(cache.get(pc, last))
 
         raw, cusps_removed, factors_used = shortcut_cusps(
-            searched, terrain, vehicle, drive_time_s, spacing_m, radius_factors)
+            searched, terrain, vehicle, drive_time_s, spacing_m, radius_factors, step_share)
         cache.keep_only(searched, raw)
         # At the widest radius only, whatever the cusp shortcuts' ladder: a tight arc put
         # in for a planner's gentle wander bends more than the smoother leaves of the
         # wander (EST's 143 N·m hill path: a dκ/ds drop of 4.1x with the 1.25 curves, 5.5x
         # without them).
         raw, detours_removed = shortcut_detours(
-            raw, terrain, vehicle, spacing_m, RADIUS_FACTORS[:1], cache.speed_profile)
+            raw, terrain, vehicle, spacing_m, RADIUS_FACTORS[:1], cache.speed_profile,
+            step_share)
         cache.keep_only(searched, raw)
     plist: list[TrajectoryPiece] = []
     problems: list[str] = []  # why a piece's profile is infeasible
@@ -243,7 +258,7 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
         piece_out, problem_text = None, ""
         if smooth:
             piece_out, why = _best_smoothed(piece, terrain, vehicle, last, raw_out,
-                                            raw_problem)
+                                            raw_problem, step_share)
             fallbacks += piece_out is None
         else:
             why = "smoothing off"
@@ -265,7 +280,7 @@ def _from_pieces(searched: list[Piece], problem: Any, smooth: bool, check: bool,
     traj.stats = {
         "pieces": len(plist), "cusps_removed": cusps_removed,
         "detours_removed": detours_removed,
-        "shortcut_radius_factors": factors_used,
+        "shortcut_radius_factors": factors_used, "step_share": step_share,
         "smoothing_fallbacks": fallbacks,
         "smoothing_time_s": t_smooth - t0, "tracking_time_s": t_end - t_smooth,
         "mean_abs_dkappa_ds_raw": _mean_abs_dkds([curvatures(pc.xy) for pc in searched],
@@ -306,7 +321,7 @@ def _tracked(traj: Trajectory, plist: list[TrajectoryPiece], problem: Any) -> Tr
 
 
 def _best_smoothed(piece: Piece, terrain: Any, vehicle: Any, last: bool,
-                   raw_out: TrajectoryPiece, raw_problem: str
+                   raw_out: TrajectoryPiece, raw_problem: str, step_share: float | None = None
                    ) -> tuple[TrajectoryPiece | None, str]:
     """The piece smoothed over the first of :data:`SMOOTHING_LENGTHS_M` that drives no more
     than :data:`SLOWER_SHARE` slower than the search's geometry ``raw_out`` (any length when
@@ -320,7 +335,8 @@ def _best_smoothed(piece: Piece, terrain: Any, vehicle: Any, last: bool,
         return None, "too short to smooth"
     reasons = []
     for length_m in SMOOTHING_LENGTHS_M:
-        out, why = _smoothed_and_profiled(piece, terrain, vehicle, last, length_m)
+        out, why = _smoothed_and_profiled(piece, terrain, vehicle, last, length_m,
+                                          step_share=step_share)
         if out is None:
             reasons.append(f"over {length_m:g} m, {why}")
             break
@@ -334,7 +350,8 @@ def _best_smoothed(piece: Piece, terrain: Any, vehicle: Any, last: bool,
 
 
 def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
-                           smoothing_length_m: float, rounds: int = 8, hold_m: float = 4.0
+                           smoothing_length_m: float, rounds: int = 8, hold_m: float = 4.0,
+                           step_share: float | None = None
                            ) -> tuple[TrajectoryPiece | None, str]:
     """The piece smoothed over ``smoothing_length_m`` (:func:`.smooth_piece`, which may
     shorten it) with a feasible speed profile, or None and why not. Where the smoothed
@@ -348,7 +365,8 @@ def _smoothed_and_profiled(piece: Piece, terrain: Any, vehicle: Any, last: bool,
     reach = hold_m
     why = ""
     for _ in range(rounds + 1):
-        result = smooth_piece(piece, terrain, vehicle, smoothing_length_m, hold=hold)
+        result = smooth_piece(piece, terrain, vehicle, smoothing_length_m, hold=hold,
+                              step_share=step_share)
         if not result.smoothed:
             return None, result.reason if not why else f"{why}; then {result.reason}"
         # The envelope's geometry (a wheel step, a tilt) first, all at once and without

@@ -37,6 +37,7 @@ import numpy as np
 from ompl_terrain.planners import reeds_shepp
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import Piece, max_curvature_per_m, piece_headings
+from ompl_terrain.trajectory.margin import piece_step_ratios, room
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, curve_pieces
 from ompl_terrain.trajectory.smoother import piece_violations
 from ompl_terrain.trajectory.speed_profile import SpeedProfile, piece_profile
@@ -62,13 +63,14 @@ _WIDENINGS = 4  # window sides double at most this often in all (one side: 5 m -
 
 def shortcut_detours(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleParams,
                      spacing_m: float, radius_factors: tuple[float, ...] = RADIUS_FACTORS,
-                     profile_of: Callable[[Piece, bool], SpeedProfile] | None = None
-                     ) -> tuple[list[Piece], int]:
+                     profile_of: Callable[[Piece, bool], SpeedProfile] | None = None,
+                     step_share: float | None = None) -> tuple[list[Piece], int]:
     """``pieces`` with detours within each piece replaced by one-way Reeds–Shepp curves
     (module doc), and how many were replaced. Each
     piece is profiled from rest to rest (the last one to its end speed), as the trajectory
     profiles it; ``profile_of(piece, last)``, when given, is that profile of a piece passed
-    in (a caller's cache)."""
+    in (a caller's cache). ``step_share``: the tracker's margin to the wheel step limit a
+    curve keeps (:func:`.margin.room`; None: none)."""
     r_min = 1.0 / max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
                                       vehicle.max_steering_rad)
     out: list[Piece] = []
@@ -79,7 +81,7 @@ def shortcut_detours(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleP
         own = profile_of(piece, last) if profile_of is not None else \
             piece_profile(piece, terrain, vehicle, 0.0, end_speed)
         shortened, n = _piece_without_detours(piece, own, end_speed, terrain, vehicle,
-                                              spacing_m, radius_factors, r_min)
+                                              spacing_m, radius_factors, r_min, step_share)
         out.append(shortened)
         removed += n
     return out, removed
@@ -88,8 +90,8 @@ def shortcut_detours(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleP
 def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
                            end_speed_m_s: float | None, terrain: TerrainMap,
                            vehicle: VehicleParams, spacing_m: float,
-                           radius_factors: tuple[float, ...], r_min: float
-                           ) -> tuple[Piece, int]:
+                           radius_factors: tuple[float, ...], r_min: float,
+                           step_share: float | None = None) -> tuple[Piece, int]:
     """One piece (whose profile is ``original_profile``) with its detours shortcut, best
     first (module doc), and how many curves were put in.
     A curve the local check accepts is put in only if the whole piece's profile with it is
@@ -106,6 +108,8 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
     failures = 0  # candidates profiled in a row and found wanting
     while failures < MAX_FAILED_TRIES:
         xy, s, yaw = _poses(piece)
+        steps = piece_step_ratios(piece, terrain, vehicle) if step_share is not None \
+            else np.zeros(len(xy))
         # An infeasible piece: a curve over the step where its profile fails, first.
         failing = None if profile.feasible else profile.failed_at
         accepted = None
@@ -117,8 +121,8 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
                 continue
             curve = curve_pieces((*xy[a], yaw[a]), (*xy[b], yaw[b]), factor * r_min,
                                  spacing_m)
-            if curve is None or len(curve) != 1 or \
-                    len(piece_violations(curve[0], terrain, vehicle)[0]):
+            if curve is None or len(curve) != 1 or len(piece_violations(
+                    curve[0], terrain, vehicle, step_room=room(steps[a + 1:b + 1], step_share))[0]):
                 blocked.add(key)
                 continue
             candidate = _spliced(piece, a, b, curve[0])

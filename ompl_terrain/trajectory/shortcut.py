@@ -11,8 +11,9 @@ high-quality paths for motion planning", IJRR 26(8), 2007; OMPL's
 ``PathSimplifier::shortcutPath`` in a Reeds–Shepp space) applied to the cusps: from each
 cusp, the farthest later cusp (:data:`WINDOW_CUSPS` pieces ahead at most) that the shortest
 Reeds–Shepp curve at a turning radius of :data:`RADIUS_FACTORS` times the steering's reaches
-with fewer direction changes, the body clear at every point and a speed profile no slower
-than the stretch it replaces, replaces that stretch. The paper's kinematics move the centre
+with fewer direction changes, the body clear at every point (and, when asked, the tracker's
+margin to the wheel step limit kept, :mod:`.margin`) and a speed profile no slower than the
+stretch it replaces, replaces that stretch. The paper's kinematics move the centre
 of gravity along circles tangent to the heading (:mod:`ompl_terrain.vehicle.kinematics`), so
 a Reeds–Shepp curve of radius ``r_N`` is exactly a path of the model. The curve's profile is
 the simulator's (via the caller's ``drive_time_s``), and the trajectory's closed-loop check
@@ -30,6 +31,7 @@ import numpy as np
 from ompl_terrain.planners import reeds_shepp
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import Piece, max_curvature_per_m
+from ompl_terrain.trajectory.margin import piece_step_ratios, room
 from ompl_terrain.trajectory.smoother import piece_violations
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -46,15 +48,17 @@ _MIN_SEGMENT_M = 1e-6
 
 def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehicleParams,
                    drive_time_s: Callable[[Piece, bool], float], spacing_m: float,
-                   radius_factors: tuple[float, ...] = RADIUS_FACTORS
-                   ) -> tuple[list[Piece], int, list[float]]:
+                   radius_factors: tuple[float, ...] = RADIUS_FACTORS,
+                   step_share: float | None = None) -> tuple[list[Piece], int, list[float]]:
     """``pieces`` (one direction of travel each, consecutive ones meeting at cusps) with
     stretches between cusps replaced by Reeds–Shepp curves where that removes direction
     changes (see the module doc), how many cusps were removed, and the radius factors of
     the curves put in (one entry per curve). ``drive_time_s(piece,
     last)`` is the piece's profiled time from rest to rest (to its end speed when ``last``),
     ``math.inf`` when its profile is infeasible. For each later cusp, the curves at
-    ``radius_factors`` times the steering's smallest radius are tried in turn."""
+    ``radius_factors`` times the steering's smallest radius are tried in turn.
+    ``step_share``: the tracker's margin to the wheel step limit a curve keeps
+    (:func:`.margin.room`; None: none)."""
     m = len(pieces)
     if m < 2:
         return list(pieces), 0, []
@@ -64,6 +68,8 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
     anchors = [(*pc.xy[0], pc.yaw_start_rad) for pc in pieces]
     anchors.append((*pieces[-1].xy[-1], pieces[-1].yaw_end_rad))
     times = [drive_time_s(pc, k == m - 1) for k, pc in enumerate(pieces)]
+    worst_steps = [float(piece_step_ratios(pc, terrain, vehicle).max()) for pc in pieces] \
+        if step_share is not None else [0.0] * m
     out: list[Piece] = []
     out_times: list[float] = []
     factors_used: list[float] = []
@@ -76,7 +82,9 @@ def shortcut_cusps(pieces: list[Piece], terrain: TerrainMap, vehicle: VehiclePar
             # Fewer pieces than the stretch's j − i, so at least one cusp fewer.
             if candidate is None or len(candidate) >= j - i:
                 continue
-            if any(len(piece_violations(pc, terrain, vehicle)[0]) for pc in candidate):
+            step_room = room(np.array(worst_steps[i:j]), step_share)
+            if any(len(piece_violations(pc, terrain, vehicle, step_room=step_room)[0])
+                   for pc in candidate):
                 continue
             # A curve that leaves or meets the path driving the same way joins the piece
             # there: no stop, so the joined piece is what is timed (and must profile; a

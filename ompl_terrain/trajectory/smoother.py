@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from scipy.linalg import solveh_banded
+from scipy.ndimage import maximum_filter1d
 
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import (
@@ -45,6 +46,7 @@ from ompl_terrain.trajectory.geometry import (
     max_curvature_per_m,
     piece_headings,
 )
+from ompl_terrain.trajectory.margin import piece_step_ratios, step_ratios
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.params import VehicleParams
@@ -76,13 +78,15 @@ class SmoothedPiece:
 
 def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
                  smoothing_length_m: float = 6.0, attempts: int = 3, anchor_rounds: int = 4,
-                 anchor_m: float = 1.0, hold: np.ndarray | None = None) -> SmoothedPiece:
+                 anchor_m: float = 1.0, hold: np.ndarray | None = None,
+                 step_share: float | None = None) -> SmoothedPiece:
     """Smooth ``piece`` (see the module doc). ``smoothing_length_m`` sets λ: about the length
     over which the path's curvature is averaged (λ = (length / spacing)⁴). ``attempts`` λs
     are tried (each a quarter of the last), then ``anchor_rounds`` rounds of anchoring, the
     first reaching ``anchor_m`` (m along the piece) round each failing point. ``hold`` (one
     bool per point) anchors points from the start: the caller's own reasons, such as a
-    speed profile that failed there."""
+    speed profile that failed there. ``step_share``: the tracker's margin to the wheel step
+    limit the smoothed line keeps (:mod:`.margin`; None: none)."""
     xy0 = piece.xy
     n = len(xy0)
     if n < MIN_SMOOTHING_POINTS:
@@ -95,6 +99,12 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     if hold is not None:
         fixed |= np.asarray(hold, bool)
     penalty = _second_difference_gram(n)
+    step_room = math.inf
+    if step_share is not None:
+        # The margin, or the search's own room where it has less (within two points: the
+        # smoothing slides points along the path too).
+        step_room = np.maximum(step_share, maximum_filter1d(
+            piece_step_ratios(piece, terrain, vehicle), 2 * _SPAN + 1))
 
     def attempt(lam: float, anchored: np.ndarray) -> tuple[Piece, np.ndarray, str]:
         w = np.where(anchored, _FIXED_WEIGHT, weights)
@@ -104,7 +114,8 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
         xy = solveh_banded(banded, w[:, None] * xy0, check_finite=False)
         xy[anchored] = xy0[anchored]
         candidate = Piece(xy, piece.direction, piece.yaw_start_rad, piece.yaw_end_rad, None)
-        return (candidate, *piece_violations(candidate, terrain, vehicle, _searched(anchored)))
+        return (candidate, *piece_violations(candidate, terrain, vehicle, _searched(anchored),
+                                             step_room))
 
     roughness0 = _roughness(xy0)
 
@@ -179,34 +190,43 @@ def _roughness(xy: np.ndarray) -> float:
 
 
 def piece_violations(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
-                     searched: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+                     searched: np.ndarray | None = None,
+                     step_room: float | np.ndarray = math.inf) -> tuple[np.ndarray, str]:
     """The indices of the piece's points that are not drivable geometrically (curvature
-    beyond the steering's limit, or the body not clear), and why the first one is not
+    beyond the steering's limit, the body not clear, or a wheel's gradient past
+    ``step_room``), and why the first one is not
     (``""`` when none). ``searched`` marks points whose curvature is the search's own (they
     and their estimator's neighbours lie on its path): the simulator drove that geometry
     with the exact steering, and the point estimate reads up to a tenth over the limit where
-    the steering switches between its extremes, so it is not held against them."""
+    the steering switches between its extremes, so it is not held against them; nor is
+    ``step_room``, the largest :func:`.margin.step_ratios` a line the trajectory puts in may
+    have (one value, or one per point; inf: no margin, the simulator's own limit alone)."""
     kappa_max = max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
                                     vehicle.max_steering_rad)
     kappa = np.abs(curvatures(piece.xy, _SPAN))
     too_tight = kappa > kappa_max * _CURVATURE_SLACK
-    if searched is not None:
-        too_tight &= ~searched
     elevation, obstacle, valid, res = terrain.grids()
     p = kernel_params(vehicle, terrain)
     yaw = headings(piece.xy, piece.direction)
+    steep = step_ratios(piece.xy, yaw, terrain, vehicle) > step_room
+    if searched is not None:
+        too_tight &= ~searched
+        steep &= ~searched
     blocked = _blocked_poses(obstacle, valid, res, p,
                              np.ascontiguousarray(piece.xy, dtype=np.float64),
                              np.ascontiguousarray(yaw, dtype=np.float64))
-    bad = np.flatnonzero(too_tight | blocked)
+    bad = np.flatnonzero(too_tight | blocked | steep)
     if not len(bad):
         return bad, ""
     k = int(bad[0])
+    at = f"({piece.xy[k, 0]:.1f}, {piece.xy[k, 1]:.1f})"
     if too_tight[k]:
         return bad, (f"curvature {kappa[k]:.3f} 1/m beyond the steering's {kappa_max:.3f} 1/m "
-                     f"at ({piece.xy[k, 0]:.1f}, {piece.xy[k, 1]:.1f})")
-    return bad, (f"the body meets an obstacle, invalid cell or the map edge at "
-                 f"({piece.xy[k, 0]:.1f}, {piece.xy[k, 1]:.1f})")
+                     f"at {at}")
+    if steep[k] and not blocked[k]:
+        return bad, (f"a wheel's height change per substep beyond the tracker's margin to "
+                     f"the step limit at {at}")
+    return bad, f"the body meets an obstacle, invalid cell or the map edge at {at}"
 
 
 def _clearance_weights(xy: np.ndarray, terrain: TerrainMap, vehicle: VehicleParams
