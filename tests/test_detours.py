@@ -172,6 +172,30 @@ def test_a_detour_round_a_climb_too_steep_stays_round_it():
     assert np.abs(level[0].xy[:, 1] - 30.0).max() < 1.0
 
 
+def test_a_detour_round_a_kerb_stays_round_it_judged_from_its_points(monkeypatch):
+    """A 1 m plateau where :func:`_flat`'s block is (no obstacle: a kerb no wheel may
+    mount, 0.2 m being the step limit): no curve over it is put in, and none reaches the
+    speed profile (the envelope's wheel-step check on the curve's points refuses it first):
+    every window and piece profiled keeps its centre of gravity off the plateau and its
+    ramps; the result stays on level ground."""
+    x, y, yaw, v = _bump_path()
+    z = np.zeros((60, 70))
+    z[27:34, 30:37] = 1.0
+    kerb = TerrainMap(z, np.zeros(z.shape, bool), np.ones(z.shape, bool), 1.0)
+    profiled = []
+
+    def recording_profile(piece, *args, **kwargs):
+        profiled.append(piece.xy)
+        return piece_profile(piece, *args, **kwargs)
+
+    monkeypatch.setattr(detours, "piece_profile", recording_profile)
+    pieces = split_pieces(x, y, yaw, v, 0.25)
+    out, _ = shortcut_detours(pieces, kerb, V, 0.25)
+    assert profiled  # the piece itself, at least
+    for xy in profiled + [out[0].xy]:
+        assert kerb.elevations_at(xy[:, 0], xy[:, 1]).max() == 0.0
+
+
 @pytest.mark.parametrize("hill_m", [0.0, 1.5, 6.0])
 def test_the_local_judgement_agrees_with_the_whole_pieces_profile(hill_m):
     """The time rule, checked against its reference: for the first 40 candidate curves of

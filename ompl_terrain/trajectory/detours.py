@@ -39,7 +39,7 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory.geometry import Piece, max_curvature_per_m, piece_headings
 from ompl_terrain.trajectory.margin import piece_step_ratios, room
 from ompl_terrain.trajectory.shortcut import RADIUS_FACTORS, curve_pieces
-from ompl_terrain.trajectory.smoother import piece_violations
+from ompl_terrain.trajectory.smoother import envelope_faults, piece_violations
 from ompl_terrain.trajectory.speed_profile import SpeedProfile, piece_profile
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -102,10 +102,10 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
         return piece, 0
     original, profile = piece, original_profile
     step = max(1, round(ANCHOR_SPACING_M / spacing_m))
-    blocked: set[tuple[float, ...]] = set()  # not one way, or the body not clear: for good
+    blocked: set[tuple[float, ...]] = set()  # not one way, the body or envelope: for good
     wanting: set[tuple[float, ...]] = set()  # profiled in vain: until the piece changes
     put_in = 0
-    failures = 0  # candidates profiled in a row and found wanting
+    failures = 0  # candidates in a row found wanting by the profile or the envelope
     while failures < MAX_FAILED_TRIES:
         xy, s, yaw = _poses(piece)
         steps = piece_step_ratios(piece, terrain, vehicle) if step_share is not None \
@@ -122,12 +122,19 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
             curve = curve_pieces((*xy[a], yaw[a]), (*xy[b], yaw[b]), factor * r_min,
                                  spacing_m)
             if curve is None or len(curve) != 1 or len(piece_violations(
-                    curve[0], terrain, vehicle, step_room=room(steps[a + 1:b + 1], step_share))[0]):
+                    curve[0], terrain, vehicle,
+                    step_room=room(steps[a + 1:b + 1], step_share))[0]):
                 blocked.add(key)
                 continue
+            # A tilt or a wheel step on the curve's own points: the profile would fail there
+            # (every candidate it refused on the two pits' path did, four a build and 40 %
+            # of the trajectory's time), so it counts as profiled in vain, without a profile.
+            faulty = len(envelope_faults(curve[0], terrain, vehicle)) > 0
             candidate = _spliced(piece, a, b, curve[0])
             whole = None
-            if failing is None:
+            if faulty:
+                pass  # found wanting for good: it is the curve's geometry
+            elif failing is None:
                 if _no_slower_locally(piece, profile, s, yaw, a, b, curve[0], end_speed_m_s,
                                       terrain, vehicle):
                     whole = piece_profile(candidate, terrain, vehicle, 0.0, end_speed_m_s)
@@ -140,7 +147,7 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
             if whole is not None:
                 accepted = (candidate, whole)
                 break
-            wanting.add(key)
+            (blocked if faulty else wanting).add(key)
             failures += 1
             if failures >= MAX_FAILED_TRIES:
                 break
