@@ -9,11 +9,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_detours import _bump_path
 
 import ompl_terrain as ot
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory import build_trajectory
-from ompl_terrain.trajectory.geometry import Piece
+from ompl_terrain.trajectory.detours import shortcut_detours
+from ompl_terrain.trajectory.geometry import Piece, split_pieces
 from ompl_terrain.trajectory.margin import STEP_SHARE, room, step_ratios
 from ompl_terrain.trajectory.smoother import piece_violations
 from ompl_terrain.vehicle.params import VehicleParams
@@ -109,3 +111,49 @@ def test_a_step_breach_in_the_closed_loop_is_built_again_with_the_margin():
     miss_m = math.hypot(traj.tracking.x[-1] - problem.goal[0],
                         traj.tracking.y[-1] - problem.goal[1])
     assert miss_m <= problem.goal_tolerance_m
+
+
+def _ridge(height_m: float = 0.68) -> TerrainMap:
+    """Level ground with a ridge across the line y = 30 m at x = 33.5 m (where
+    :func:`test_detours._bump_path`'s straight cut would cross it): ``height_m`` on one
+    column of cells, bilinear to 0 a metre either side (a gradient of ``height_m`` per
+    metre along x: 0.85 of the step limit for 0.68 m), over |y - 30| <= 2 m and tapering
+    to nothing at 4 m."""
+    yy, xx = np.mgrid[0:60, 0:70] + 0.5
+    z = height_m * np.clip(1.0 - np.abs(xx - 33.5), 0.0, None) * \
+        np.clip((4.0 - np.abs(yy - 30.0)) / 2.0, 0.0, 1.0)
+    return TerrainMap(z, np.zeros(z.shape, bool), np.ones(z.shape, bool), 1.0)
+
+
+def _worst_wheel_ratio(terrain: TerrainMap, xy: np.ndarray) -> float:
+    """The largest wheel height change per 0.25 m of travel over ``max_step_m`` along a line,
+    recomputed here: contacts from the wheelbase, the centre of gravity and the track, the
+    heading from the points' own differences, heights from the map's bilinear elevation."""
+    d = np.diff(xy, axis=0)
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    yaw = np.concatenate([yaw[:1], yaw])
+    c, s = np.cos(yaw), np.sin(yaw)
+    front, rear, half = V.wheelbase_m - V.rear_to_cg_m, V.rear_to_cg_m, 0.5 * V.track_width_m
+    heights = np.column_stack([
+        terrain.elevations_at(xy[:, 0] + lon * c - lat * s, xy[:, 1] + lon * s + lat * c)
+        for lon in (front, -rear) for lat in (half, -half)])
+    ds = np.hypot(d[:, 0], d[:, 1])
+    return float((np.abs(np.diff(heights, axis=0)).max(axis=1) / ds * SUBSTEP_M).max()
+                 / V.max_step_m)
+
+
+def test_detours_with_the_margin_keep_off_a_ridge_that_leaves_no_room():
+    """A detour round a ridge the step limit allows (0.85 of it along the straight cut):
+    without the margin the cut is taken over it; with it, no line put in has a wheel past
+    0.75 of the limit (recomputed here from the DTM), and the piece still gets shorter
+    where the ground leaves room."""
+    x, y, yaw, v = _bump_path()
+    terrain = _ridge()
+    pieces = split_pieces(x, y, yaw, v, 0.25)
+    assert _worst_wheel_ratio(terrain, pieces[0].xy) < 0.1  # the planner's line is level
+    free, removed = shortcut_detours(pieces, terrain, V, 0.25)
+    assert removed >= 1 and _worst_wheel_ratio(terrain, free[0].xy) > 0.8
+    held, removed = shortcut_detours(pieces, terrain, V, 0.25, step_share=STEP_SHARE)
+    assert len(held) == 1 and held[0].direction == 1
+    assert _worst_wheel_ratio(terrain, held[0].xy) <= STEP_SHARE + 0.02
+    assert removed >= 1 and held[0].length_m < pieces[0].length_m - 1.0

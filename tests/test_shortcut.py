@@ -201,7 +201,8 @@ def test_a_wheel_step_in_the_drive_is_built_again_with_the_margin_then_the_tight
         monkeypatch, failing_drives):
     """A wheel-step failure in the closed loop: the same build again with the tracker's
     margin to the step limit (:mod:`ompl_terrain.trajectory.margin`), then, if that fails
-    too, with the tightest turns as well; the first that passes is returned, else the first
+    too, with the tightest turns and no margin (the ladder as it was before the margin, so
+    no path that passed then fails now); the first that passes is returned, else the first
     built (the wider turn, no margin)."""
     from ompl_terrain.trajectory.margin import STEP_SHARE
     from ompl_terrain.vehicle import envelope
@@ -209,7 +210,7 @@ def test_a_wheel_step_in_the_drive_is_built_again_with_the_margin_then_the_tight
     calls = _failing_first(monkeypatch, failing_drives, envelope.STEP)
     x, y, yaw, v = _wiggle_then_corner()
     traj = build_trajectory(_problem(_flat(block=False), x, y), x, y, yaw, v)
-    expected = {1: (2, STEP_SHARE, RADIUS_FACTORS[0]), 2: (3, STEP_SHARE, RADIUS_FACTORS[-1]),
+    expected = {1: (2, STEP_SHARE, RADIUS_FACTORS[0]), 2: (3, None, RADIUS_FACTORS[-1]),
                 3: (3, None, RADIUS_FACTORS[0])}[failing_drives]
     attempts, share, factor = expected
     assert len(calls) == attempts and traj.stats["attempts"] == attempts

@@ -56,7 +56,8 @@ the shortest is too slow."""
 SHORTCUT_RADIUS_LADDER = (RADIUS_FACTORS, RADIUS_FACTORS[-1:])
 """The cusp shortcuts' turning radii (in the steering's smallest) tried in turn: with the
 wider turns first, and, if that trajectory is feasible, used a wider turn and fails its
-closed-loop check, the tightest only (wider turns halve the curvature change, but on the
+closed-loop check, the tightest only (after the margin's rebuild, :func:`build_trajectory`,
+when the failure was a wheel step; wider turns halve the curvature change, but on the
 quarry KPIECE1's path one of them made a reverse climb the tracker, 4° behind the plan's
 heading on a bench edge, stalled on)."""
 SMOOTHING_LENGTHS_M = (6.0, 3.0, 1.5, 0.75)
@@ -151,14 +152,14 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     fails its checks or its profile, or is slower at every length, keeps the search's
     geometry, with the reasons in its ``fallback_reason``. Three fallbacks follow a failed
     closed-loop check: within each build, a drive that stalls is driven again with every arc
-    planned at the whole grip (:func:`_tracked`); a feasible trajectory whose drive meets
-    the wheel step limit is built again with the lines it puts in keeping the tracker's
-    margin to that limit (:mod:`.margin`; ``stats["step_share"]``); and one whose cusp
-    shortcuts used the wider turns and still fails is built again with the tightest ones
-    only (:data:`SHORTCUT_RADIUS_LADDER`, keeping the margin if it was taken; the detours
-    keep the widest radius either way, with no fallback of their own). The first trajectory
-    that passes is returned, else the first built; ``stats["attempts"]`` counts the builds,
-    and the time stats are their sums."""
+    planned at the whole grip (:func:`_tracked`); then, when the first build is feasible and
+    fails, in this order until one passes: if its drive met the wheel step limit, the same
+    build with the lines it puts in keeping the tracker's margin to that limit
+    (:mod:`.margin`; ``stats["step_share"]``); and if its cusp shortcuts used a wider turn,
+    a build with the tightest ones only (:data:`SHORTCUT_RADIUS_LADDER`, no margin; the
+    detours keep the widest radius either way). The first trajectory that passes is
+    returned, else the first built; ``stats["attempts"]`` counts the builds, and the time
+    stats are their sums."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
     searched = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
@@ -166,22 +167,21 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     split_time_s = time.perf_counter() - t0
     cache = _ProfileCache(terrain, vehicle)
     ladder = SHORTCUT_RADIUS_LADDER if smooth and shortcut else (None,)
-    factors, step_share = ladder[0], None
-    built: list[Trajectory] = []
-    while True:
-        traj = _from_pieces(searched, problem, smooth, check, factors, cache, spacing_m,
-                            step_share)
-        built.append(traj)
-        if traj.passed or not check or not traj.feasible:
-            break
-        if smooth and step_share is None and traj.tracking.simulator_status == STEP:
-            step_share = STEP_SHARE  # the same again, the lines it puts in with room
-            continue
-        wider_used = factors is not None and any(
-            f != ladder[-1][-1] for f in traj.stats["shortcut_radius_factors"])
-        if factors is ladder[-1] or not wider_used:
-            break
-        factors = ladder[-1]
+    first = _from_pieces(searched, problem, smooth, check, ladder[0], cache, spacing_m)
+    built = [first]
+    if check and first.feasible and not first.passed:
+        retries: list[tuple[tuple[float, ...] | None, float | None]] = []
+        if smooth and first.tracking.simulator_status == STEP:
+            retries.append((ladder[0], STEP_SHARE))  # the same, the lines put in with room
+        wider_used = ladder[0] is not None and any(
+            f != ladder[-1][-1] for f in first.stats["shortcut_radius_factors"])
+        if len(ladder) > 1 and wider_used:
+            retries.append((ladder[-1], None))  # the tightest turns only
+        for factors, step_share in retries:
+            built.append(_from_pieces(searched, problem, smooth, check, factors, cache,
+                                      spacing_m, step_share))
+            if built[-1].passed:
+                break
     out = next((t for t in built if t.passed), built[0])
     out.stats["attempts"] = len(built)
     out.stats["smoothing_time_s"] = split_time_s + sum(t.stats["smoothing_time_s"]

@@ -11,9 +11,11 @@ onto the crest's edge (the wheels' gradient 0.9 of the limit where the planner's
 
 So when a closed-loop drive meets the step limit, the trajectory is built again with the
 points of every line it puts in keeping each wheel's gradient, scaled to a substep, within
-:data:`STEP_SHARE` of ``max_step_m``, or within what the stretch of the search's path they
-replace has where that is more (:func:`room`): the search's own path is the plan the
-simulator accepted and is not held to the margin, and a line that removes a planner's cusp
+:data:`STEP_SHARE` of ``max_step_m``, or within what the stretch they replace has where that
+is more (:func:`room`; a cusp shortcut's stretch is the pieces it replaces, a detour's the
+stretch between its two points, a smoothed point's the piece's own two points either side):
+the planner's path is the plan the simulator accepted and is not held to the margin, and a
+line that removes a planner's cusp
 on a bench edge (RRT's quarry path has one) must not be refused for having less than the
 margin when it has more than the plan. (A rebuild rather than the first
 build: with the margin first, RRT's quarry path failed where it passes without, its
@@ -60,14 +62,15 @@ def step_ratios(xy: np.ndarray, yaw_rad: np.ndarray, terrain: TerrainMap,
 
 def piece_step_ratios(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams
                       ) -> np.ndarray:
-    """:func:`step_ratios` of a piece's points, with the headings of its points (as the
-    trajectory's geometric checks take them, :func:`.geometry.headings`)."""
+    """:func:`step_ratios` of a piece's points, with the headings of the points'
+    differences (:func:`.geometry.headings`, as :func:`.smoother.piece_violations` takes
+    them; not the piece's own end headings)."""
     return step_ratios(piece.xy, headings(piece.xy, piece.direction), terrain, vehicle)
 
 
 def room(replaced_ratios: np.ndarray, share: float | None) -> float:
-    """The largest step ratio a line replacing a stretch of the search's path with these
-    :func:`step_ratios` may have: ``share`` (:data:`STEP_SHARE`), or the stretch's own worst
+    """The largest step ratio a line replacing a stretch with these :func:`step_ratios` may
+    have: ``share`` (:data:`STEP_SHARE`), or the stretch's own worst
     where that is higher; inf when ``share`` is None (no margin)."""
     if share is None:
         return math.inf

@@ -101,8 +101,8 @@ def smooth_piece(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     penalty = _second_difference_gram(n)
     step_room = math.inf
     if step_share is not None:
-        # The margin, or the search's own room where it has less (within two points: the
-        # smoothing slides points along the path too).
+        # The margin, or the piece's own ratio where that is higher (its worst within two
+        # points: the smoothing slides points along the path too).
         step_room = np.maximum(step_share, maximum_filter1d(
             piece_step_ratios(piece, terrain, vehicle), 2 * _SPAN + 1))
 

@@ -3,13 +3,17 @@
 route, for Hybrid-A* and each baseline that finds a path.
 
 Run: ``OMPL_TERRAIN_DATA=../shared/data python tests/benchmarks/bench_trajectory.py
-[--planners hybrid_astar,rrt,kpiece,est] [--limit 60]``. For each case and planner it plans
+[--planners hybrid_astar,rrt,kpiece,est] [--limit 60] [--seeds 1,2,3] [--cases smoke,hill]``.
+For each case, planner and seed it plans
 (``smooth=False``: planning alone), then builds the trajectory (smoothing, speed profile,
 closed-loop tracking) and prints one Markdown row: whether the tracker reached the goal, its
 maximum and RMS cross-track error, the trajectory's time against the planner's re-simulated
 travel time, how much the mean |dκ/ds| dropped, and the trajectory's CPU time against the
 planning's. Targets: reached; max < 0.5 m; RMS < 0.15 m; time within +5 %; dκ/ds ≥ 5x lower;
-< 20 % added to a typical bundled case's planning time.
+< 20 % added to a typical bundled case's planning time. The last lines count, per planner,
+the paths found and the trajectories that passed (a rate over the seeds where there are
+several: a sampling planner's path, and so its trajectory, depends on its seed and on how
+much CPU its wall-clock limit buys).
 """
 
 from __future__ import annotations
@@ -42,7 +46,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--planners", default="hybrid_astar,rrt,kpiece,est")
     parser.add_argument("--limit", type=float, default=60.0)
+    parser.add_argument("--seeds", default="1", help="comma-separated planner seeds")
+    parser.add_argument("--cases", default="",
+                        help="comma-separated substrings of the case labels to run (all)")
     args = parser.parse_args()
+    seeds = [int(v) for v in args.seeds.split(",")]
+    wanted = [c for c in args.cases.split(",") if c]
     import ompl_terrain as ot
     from ompl_terrain.problem import TerrainProblem
     from ompl_terrain.terrain.raster import load_geotiff
@@ -52,12 +61,16 @@ def main() -> None:
         else None
     ot.load_scenario("smoke").plan("hybrid_astar", smooth=True)  # warm-up (numba's cache)
     print(f"cpu: {cpu_model()}; limit {args.limit:g} s per plan", flush=True)
-    print("| case | planner | plan CPU (s) | trajectory CPU (s) | share | reached | max XTE (m) "
-          "| RMS XTE (m) | trajectory (s) | planner (s) | time | dκ/ds drop | pieces "
-          "(unsmoothed) | why not |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    print("| case | planner | seed | plan CPU (s) | trajectory CPU (s) | share | reached "
+          "| max XTE (m) | RMS XTE (m) | trajectory (s) | planner (s) | time | dκ/ds drop | pieces "
+          "(unsmoothed) | why not |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
           flush=True)
+    found: dict[str, int] = {}
+    passed: dict[str, int] = {}
     for label, scenario, variant in _problems(data):
-        for planner in args.planners.split(","):
+        if wanted and not any(w in label for w in wanted):
+            continue
+        for planner, seed in ((p, s) for p in args.planners.split(",") for s in seeds):
             if scenario is not None:
                 case = scenario.case(variant, planners=[planner])
                 problem = scenario.problem(case)
@@ -69,30 +82,35 @@ def main() -> None:
                 problem = TerrainProblem(terrain, None, (90.0, 260.0, 0.0), (405.0, 290.0))
                 params = {}
             t0 = time.process_time()
-            result = ot.plan(problem, planner, time_limit_s=args.limit, seed=1,
+            result = ot.plan(problem, planner, time_limit_s=args.limit, seed=seed,
                              planner_params=params, smooth=False)
             t_plan = time.process_time() - t0
             if result.status != "exact":
-                print(f"| {label} | {planner} | {t_plan:.2f} | | | no path ({result.status}) "
-                      f"| | | | | | | | |", flush=True)
+                print(f"| {label} | {planner} | {seed} | {t_plan:.2f} | | | no path "
+                      f"({result.status}) | | | | | | | | |", flush=True)
                 continue
             t0 = time.process_time()
             traj = build_trajectory(problem, result.x, result.y, result.yaw, result.v,
                                     result.steer)
             t_traj = time.process_time() - t0
+            found[planner] = found.get(planner, 0) + 1
+            passed[planner] = passed.get(planner, 0) + traj.passed
             tr = traj.tracking
             st = traj.stats
             drop = st["mean_abs_dkappa_ds_raw"] / max(st["mean_abs_dkappa_ds"], 1e-12)
             why = "" if traj.passed else (traj.reason or tr.reason)
             reached = "yes" if tr.reached_goal else "NO"
-            print(f"| {label} | {planner} | {t_plan:.2f} | {t_traj:.3f} | "
+            print(f"| {label} | {planner} | {seed} | {t_plan:.2f} | {t_traj:.3f} | "
                   f"{100 * t_traj / max(t_plan, 1e-9):.0f} % | {reached} "
                   f"| {tr.max_cross_track_m:.3f} | {tr.rms_cross_track_m:.3f} | "
                   f"{traj.travel_time_s:.1f} | {result.resim_travel_time_s:.1f} | "
                   f"{100 * (traj.travel_time_s / result.resim_travel_time_s - 1):+.1f} % | "
                   f"{drop:.1f}x | {st['pieces']} ({st['smoothing_fallbacks']}) | {why[:90]} |",
                   flush=True)
-
+    print()
+    for planner in args.planners.split(","):
+        print(f"{planner}: {found.get(planner, 0)} paths found, "
+              f"{passed.get(planner, 0)} trajectories passed")
 
 if __name__ == "__main__":
     main()
