@@ -176,8 +176,9 @@ def test_a_detour_round_a_kerb_stays_round_it_judged_from_its_points(monkeypatch
     """A 1 m plateau where :func:`_flat`'s block is (no obstacle: a kerb no wheel may
     mount, 0.2 m being the step limit): no curve over it is put in, and none reaches the
     speed profile (the envelope's wheel-step check on the curve's points refuses it first):
-    every window and piece profiled keeps its centre of gravity off the plateau and its
-    ramps; the result stays on level ground."""
+    every window and piece profiled keeps its four wheel contacts (placed here from the
+    wheelbase, the centre of gravity and the track, headings from the points) off the
+    plateau and its ramps; so does the result."""
     x, y, yaw, v = _bump_path()
     z = np.zeros((60, 70))
     z[27:34, 30:37] = 1.0
@@ -192,8 +193,15 @@ def test_a_detour_round_a_kerb_stays_round_it_judged_from_its_points(monkeypatch
     pieces = split_pieces(x, y, yaw, v, 0.25)
     out, _ = shortcut_detours(pieces, kerb, V, 0.25)
     assert profiled  # the piece itself, at least
+    front, rear, half = V.wheelbase_m - V.rear_to_cg_m, V.rear_to_cg_m, 0.5 * V.track_width_m
     for xy in profiled + [out[0].xy]:
-        assert kerb.elevations_at(xy[:, 0], xy[:, 1]).max() == 0.0
+        d = np.diff(xy, axis=0)
+        yaw = np.arctan2(d[:, 1], d[:, 0])
+        c, s = np.cos(yaw), np.sin(yaw)
+        for lon, lat in itertools.product((front, -rear), (half, -half)):
+            wx = xy[1:, 0] + lon * c - lat * s
+            wy = xy[1:, 1] + lon * s + lat * c
+            assert kerb.elevations_at(wx, wy).max() == 0.0
 
 
 @pytest.mark.parametrize("hill_m", [0.0, 1.5, 6.0])
