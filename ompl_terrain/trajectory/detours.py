@@ -16,17 +16,16 @@ throughout and is shorter than the stretch between them by :data:`MIN_GAIN_M` an
 put in when the body is clear at every point of its curve (the simulator's footprint check;
 on a rebuild, the tracker's margin to the wheel step limit too, :mod:`.margin`), its points
 pass the envelope's tilt and wheel-step checks, and the piece drives no slower with it:
-judged first on a window round the curve profiled
-between the piece's own speeds (:func:`_no_slower_locally`), then on the whole piece's
-profile. When the piece's own profile is infeasible, only curves over the failing step are
-tried, any piece whose failure they leave behind is better, and the piece is returned
-changed only if its profile ends up feasible; then the candidates of the new piece are
-listed again. Only stretches longer than the straight line between their ends by the gain
-asked for are looked at (no curve is shorter than that line), so a path that already runs
-straight costs no curve at all; and after :data:`MAX_FAILED_TRIES` candidates in a row found
-wanting by the profile or the envelope check the piece is left as it is, so a route whose
-length is the price of its slope (round a pit, a zig-zag up a climb the vehicle cannot take
-straight) costs a few profiles.
+judged first on a window round the curve profiled between the piece's own speeds
+(:func:`_no_slower_locally`), then on the whole piece's profile. When the piece's own
+profile is infeasible, only curves over the failing step are tried, any piece whose failure
+they leave behind is better, and the piece is returned changed only if its profile ends up
+feasible; then the candidates of the new piece are listed again. Only stretches longer than
+the straight line between their ends by the gain asked for are looked at (no curve is
+shorter than that line), so a path that already runs straight costs no curve at all; and
+after :data:`MAX_FAILED_TRIES` candidates in a row found wanting by the profile or the
+envelope check the piece is left as it is, so a route whose length is the price of its slope
+(round a pit, a zig-zag up a climb the vehicle cannot take straight) costs a few profiles.
 """
 
 from __future__ import annotations
@@ -60,9 +59,9 @@ for the curve's arcs and to run up after it."""
 MAX_FAILED_TRIES = 4
 """Candidates found wanting in a row (by the profile, or by the envelope's check on their
 points, which stands in for a profile that would fail) without one put in, after which a
-piece is left as it is
-(OMPL's ``shortcutPath`` bounds its "empty steps" so): a route whose length is the price of
-its slope (round a pit, up a zig-zag) costs a few profiles, not one per candidate."""
+piece is left as it is (OMPL's ``shortcutPath`` bounds its "empty steps" so): a route whose
+length is the price of its slope (round a pit, up a zig-zag) costs a few profiles, not one
+per candidate."""
 _WIDENINGS = 4  # window sides double at most this often in all (one side: 5 m -> 80 m)
 
 

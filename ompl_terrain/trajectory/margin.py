@@ -13,17 +13,16 @@ So when a closed-loop drive meets the step limit, the trajectory is built again 
 points of every line it puts in keeping each wheel's gradient, scaled to a substep, within
 :data:`STEP_SHARE` of ``max_step_m``, or within what the stretch they replace has where that
 is more (:func:`room`; a cusp shortcut's stretch is the pieces it replaces, a detour's the
-stretch between its two points, a smoothed point's the piece's own two points either side):
-the planner's path is the plan the simulator accepted and is not held to the margin, and a
-line that removes a planner's cusp
-on a bench edge (RRT's quarry path has one) must not be refused for having less than the
-margin when it has more than the plan. (A rebuild rather than the first
-build: with the margin first, RRT's quarry path failed where it passes without, its
-planner's kerb cusp kept, and so did the 43 N·m hill's switchbacks.) This is the
-planning-with-margin practice of path smoothers and trackers alike (Nav2's inflation layer
-keeps the path off the lethal cost by a band the controller may use), here on the one
-envelope limit that is a knife edge: tilt and side force change smoothly with the pose and
-the profile checks them with the simulator.
+stretch between its two points, a smoothed point's the piece's own two points either side).
+The planner's path is the plan the simulator accepted and is not held to the margin, and a
+line that removes a planner's cusp on a bench edge (RRT's quarry path has one) must not be
+refused for having less than the margin when it has more than the plan. (A rebuild rather
+than the first build: with the margin first, RRT's quarry path failed where it passes
+without, its planner's cusp on the bench edge kept, and so did the 43 N·m hill's
+switchbacks.) This is the planning-with-margin practice of path smoothers and trackers
+alike (Nav2's inflation layer keeps the path off the lethal cost by a band the controller
+may use), here on the one envelope limit that is a knife edge: tilt and side force change
+smoothly with the pose and the profile checks them with the simulator.
 """
 
 from __future__ import annotations
@@ -42,8 +41,8 @@ from ompl_terrain.vehicle.surface import kernel_params
 
 STEP_SHARE = 0.75
 """New geometry keeps each wheel's height change per substep within this share of
-``max_step_m`` (0.15 of 0.2 m by default): a tracker 2° off its heading on RRT's 143 N·m crest
-met 1.02 of the limit on a line that had 0.9."""
+``max_step_m`` (0.15 of 0.2 m by default): RRT's 143 N·m crest line had 0.9 by this measure,
+and the tracker 2° off it met the limit; a quarter is left for such errors."""
 
 
 def step_ratios(xy: np.ndarray, yaw_rad: np.ndarray, terrain: TerrainMap,

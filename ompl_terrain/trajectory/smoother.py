@@ -192,15 +192,15 @@ def _roughness(xy: np.ndarray) -> float:
 def piece_violations(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
                      searched: np.ndarray | None = None,
                      step_room: float | np.ndarray = math.inf) -> tuple[np.ndarray, str]:
-    """The indices of the piece's points that are not drivable geometrically (curvature
-    beyond the steering's limit, the body not clear, or a wheel's gradient past
-    ``step_room``), and why the first one is not
-    (``""`` when none). ``searched`` marks points whose curvature is the search's own (they
-    and their estimator's neighbours lie on its path): the simulator drove that geometry
-    with the exact steering, and the point estimate reads up to a tenth over the limit where
-    the steering switches between its extremes, so it is not held against them; nor is
-    ``step_room``, the largest :func:`.margin.step_ratios` a line the trajectory puts in may
-    have (one value, or one per point; inf: no margin, the simulator's own limit alone)."""
+    """The indices of the piece's points that are not drivable geometrically (curvature beyond
+    the steering's limit, the body not clear, or a wheel's gradient past ``step_room``), and
+    why the first one is not (``""`` when none). ``searched`` marks points whose curvature
+    is the search's own (they and their estimator's neighbours lie on its path): the
+    simulator drove that geometry with the exact steering, and the point estimate reads up
+    to a tenth over the limit where the steering switches between its extremes, so it is not
+    held against them; nor is ``step_room``, the largest :func:`.margin.step_ratios` a line
+    the trajectory puts in may have (one value, or one per point; inf: no margin, the
+    simulator's own limit alone)."""
     kappa_max = max_curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
                                     vehicle.max_steering_rad)
     kappa = np.abs(curvatures(piece.xy, _SPAN))
@@ -208,7 +208,9 @@ def piece_violations(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
     elevation, obstacle, valid, res = terrain.grids()
     p = kernel_params(vehicle, terrain)
     yaw = headings(piece.xy, piece.direction)
-    steep = step_ratios(piece.xy, yaw, terrain, vehicle) > step_room
+    steep = np.zeros(len(piece.xy), bool)
+    if np.any(np.isfinite(step_room)):  # the margin's rebuild only
+        steep = step_ratios(piece.xy, yaw, terrain, vehicle) > step_room
     if searched is not None:
         too_tight &= ~searched
         steep &= ~searched
