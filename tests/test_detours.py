@@ -177,8 +177,9 @@ def test_a_detour_round_a_kerb_stays_round_it_judged_from_its_points(monkeypatch
     mount, 0.2 m being the step limit): no curve over it is put in, and none reaches the
     speed profile (the envelope's wheel-step check on the curve's points refuses it first):
     every window and piece profiled keeps its four wheel contacts (placed here from the
-    wheelbase, the centre of gravity and the track, headings from the points) off the
-    plateau and its ramps; so does the result."""
+    wheelbase, the centre of gravity and the track, headings from the points) below 0.1 m,
+    on level ground or the foot of a ramp (a curve over the plateau puts wheels at 1 m), and
+    so does the result."""
     x, y, yaw, v = _bump_path()
     z = np.zeros((60, 70))
     z[27:34, 30:37] = 1.0
@@ -201,7 +202,7 @@ def test_a_detour_round_a_kerb_stays_round_it_judged_from_its_points(monkeypatch
         for lon, lat in itertools.product((front, -rear), (half, -half)):
             wx = xy[1:, 0] + lon * c - lat * s
             wy = xy[1:, 1] + lon * s + lat * c
-            assert kerb.elevations_at(wx, wy).max() == 0.0
+            assert kerb.elevations_at(wx, wy).max() < 0.1
 
 
 @pytest.mark.parametrize("hill_m", [0.0, 1.5, 6.0])

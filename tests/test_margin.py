@@ -118,7 +118,7 @@ def _ridge(height_m: float = 0.68) -> TerrainMap:
     :func:`test_detours._bump_path`'s straight cut would cross it): ``height_m`` on one
     column of cells, bilinear to 0 a metre either side (a gradient of ``height_m`` per
     metre along x: 0.85 of the step limit for 0.68 m), over |y - 30| <= 2 m and tapering
-    to nothing at 4 m."""
+    to nothing at 4 m from cell centre to cell centre (bilinear between them, so by 4.5 m)."""
     yy, xx = np.mgrid[0:60, 0:70] + 0.5
     z = height_m * np.clip(1.0 - np.abs(xx - 33.5), 0.0, None) * \
         np.clip((4.0 - np.abs(yy - 30.0)) / 2.0, 0.0, 1.0)

@@ -196,14 +196,14 @@ def test_a_failed_drive_after_wide_turns_is_built_again_with_the_tight_ones(monk
         assert not traj.passed and traj.stats["shortcut_radius_factors"] == [RADIUS_FACTORS[0]]
 
 
-@pytest.mark.parametrize("failing_drives", [1, 2, 3])
+@pytest.mark.parametrize("failing_drives", [1, 2, 3, 4])
 def test_a_wheel_step_in_the_drive_is_built_again_with_the_margin_then_the_tight_turns(
         monkeypatch, failing_drives):
     """A wheel-step failure in the closed loop: the same build again with the tracker's
     margin to the step limit (:mod:`ompl_terrain.trajectory.margin`), then, if that fails
-    too, with the tightest turns and no margin (the ladder as it was before the margin, so
-    no path that passed then fails now); the first that passes is returned, else the first
-    built (the wider turn, no margin)."""
+    too, with the tightest turns and no margin (the ladder as it was before the margin),
+    then the tightest turns with the margin; the first that passes is returned, else the
+    first built (the wider turn, no margin)."""
     from ompl_terrain.trajectory.margin import STEP_SHARE
     from ompl_terrain.vehicle import envelope
 
@@ -211,9 +211,37 @@ def test_a_wheel_step_in_the_drive_is_built_again_with_the_margin_then_the_tight
     x, y, yaw, v = _wiggle_then_corner()
     traj = build_trajectory(_problem(_flat(block=False), x, y), x, y, yaw, v)
     expected = {1: (2, STEP_SHARE, RADIUS_FACTORS[0]), 2: (3, None, RADIUS_FACTORS[-1]),
-                3: (3, None, RADIUS_FACTORS[0])}[failing_drives]
+                3: (4, STEP_SHARE, RADIUS_FACTORS[-1]),
+                4: (4, None, RADIUS_FACTORS[0])}[failing_drives]
     attempts, share, factor = expected
     assert len(calls) == attempts and traj.stats["attempts"] == attempts
-    assert traj.passed == (failing_drives < 3)
+    assert traj.passed == (failing_drives < 4)
     assert traj.stats["step_share"] == share
     assert traj.stats["shortcut_radius_factors"] == [factor]
+
+
+def test_an_infeasible_margin_build_still_leads_to_the_tight_turns(monkeypatch):
+    """The margin's rebuild can come out infeasible (its lines refused, a piece's own
+    profile failing); the tight-turn build is tried all the same, and returned when it
+    passes."""
+    import ompl_terrain.trajectory as trajectory_module
+    from ompl_terrain.vehicle import envelope
+
+    _failing_first(monkeypatch, 1, envelope.STEP)
+    real_from_pieces = trajectory_module._from_pieces
+    shares = []
+
+    def margin_infeasible(*args, **kwargs):
+        traj = real_from_pieces(*args, **kwargs)
+        shares.append(args[7] if len(args) > 7 else kwargs.get("step_share"))
+        if shares[-1] is not None:
+            traj.feasible = False
+            traj.tracking = dataclasses.replace(traj.tracking, reached_goal=False)
+        return traj
+
+    monkeypatch.setattr(trajectory_module, "_from_pieces", margin_infeasible)
+    x, y, yaw, v = _wiggle_then_corner()
+    traj = build_trajectory(_problem(_flat(block=False), x, y), x, y, yaw, v)
+    assert shares[:3] == [None, 0.75, None]
+    assert traj.passed and traj.stats["attempts"] == 3
+    assert traj.stats["shortcut_radius_factors"] == [RADIUS_FACTORS[-1]]

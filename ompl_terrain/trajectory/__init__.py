@@ -155,11 +155,12 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     planned at the whole grip (:func:`_tracked`); then, when the first build is feasible and
     fails, in this order until one passes: if its drive met the wheel step limit, the same
     build with the lines it puts in keeping the tracker's margin to that limit
-    (:mod:`.margin`; ``stats["step_share"]``); and if its cusp shortcuts used a wider turn,
-    a build with the tightest ones only (:data:`SHORTCUT_RADIUS_LADDER`, no margin; the
-    detours keep the widest radius either way). The first trajectory that passes is
-    returned, else the first built; ``stats["attempts"]`` counts the builds, and the time
-    stats are their sums."""
+    (:mod:`.margin`; ``stats["step_share"]``); if its cusp shortcuts used a wider turn, a
+    build with the tightest ones only (:data:`SHORTCUT_RADIUS_LADDER`, no margin; the
+    detours keep the widest radius either way); and after a wheel step, the tightest turns
+    with the margin. The first trajectory that passes is returned, else the first built;
+    ``stats["attempts"]`` counts the builds (four at most), and the time stats are their
+    sums."""
     terrain, vehicle = problem.terrain, problem.vehicle
     t0 = time.perf_counter()
     searched = split_pieces(x, y, yaw, v, spacing_m, steer, vehicle.wheelbase_m,
@@ -171,12 +172,15 @@ def build_trajectory(problem: Any, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
     built = [first]
     if check and first.feasible and not first.passed:
         retries: list[tuple[tuple[float, ...] | None, float | None]] = []
-        if smooth and first.tracking.simulator_status == STEP:
+        step = smooth and first.tracking.simulator_status == STEP
+        if step:
             retries.append((ladder[0], STEP_SHARE))  # the same, the lines put in with room
         wider_used = ladder[0] is not None and any(
             f != ladder[-1][-1] for f in first.stats["shortcut_radius_factors"])
         if len(ladder) > 1 and wider_used:
             retries.append((ladder[-1], None))  # the tightest turns only
+            if step:
+                retries.append((ladder[-1], STEP_SHARE))  # and both
         for factors, step_share in retries:
             built.append(_from_pieces(searched, problem, smooth, check, factors, cache,
                                       spacing_m, step_share))

@@ -11,9 +11,9 @@ maximum and RMS cross-track error, the trajectory's time against the planner's r
 travel time, how much the mean |dκ/ds| dropped, and the trajectory's CPU time against the
 planning's. Targets: reached; max < 0.5 m; RMS < 0.15 m; time within +5 %; dκ/ds ≥ 5x lower;
 < 20 % added to a typical bundled case's planning time. The last lines count, per planner,
-the paths found and the trajectories that passed (a rate over the seeds where there are
-several: a sampling planner's path, and so its trajectory, depends on its seed and on how
-much CPU its wall-clock limit buys).
+the paths found and the trajectories that passed, over the seeds where there are several (a
+sampling planner's path, and so its trajectory, depends on its seed and on how much CPU its
+wall-clock limit buys; Hybrid-A* is deterministic and runs the first seed only).
 """
 
 from __future__ import annotations
@@ -67,10 +67,14 @@ def main() -> None:
           flush=True)
     found: dict[str, int] = {}
     passed: dict[str, int] = {}
+    matched = False
     for label, scenario, variant in _problems(data):
         if wanted and not any(w in label for w in wanted):
             continue
-        for planner, seed in ((p, s) for p in args.planners.split(",") for s in seeds):
+        matched = True
+        runs = [(p, s) for p in args.planners.split(",")
+                for s in (seeds[:1] if p == "hybrid_astar" else seeds)]
+        for planner, seed in runs:
             if scenario is not None:
                 case = scenario.case(variant, planners=[planner])
                 problem = scenario.problem(case)
@@ -108,9 +112,12 @@ def main() -> None:
                   f"{drop:.1f}x | {st['pieces']} ({st['smoothing_fallbacks']}) | {why[:90]} |",
                   flush=True)
     print()
+    if not matched:
+        print(f"no case matches --cases {args.cases}")
     for planner in args.planners.split(","):
         print(f"{planner}: {found.get(planner, 0)} paths found, "
               f"{passed.get(planner, 0)} trajectories passed")
+
 
 if __name__ == "__main__":
     main()
