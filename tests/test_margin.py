@@ -26,17 +26,17 @@ SUBSTEP_M = 0.25
 RRT_CREST = Path(__file__).parent / "data" / "hill_high_torque_rrt_path.npz"
 """A re-simulated path (x, y, ψ, v, steering per 0.1 s sample) of the 143 N·m hill case:
 RRT's (seed 1, 30 s of wall time) from ``tests/benchmarks/bench_trajectory.py`` in December
-2026, 65 pieces. Its cusp shortcut near (192, 103) moves a cusp onto the crest's edge, where
+2026, 72 pieces. Its cusp shortcut near (192, 103) moves a cusp onto the crest's edge, where
 the tracker, stopped 2° off the line, put a wheel over the step limit restarting in reverse.
 Saved because a sampling planner's result depends on how much CPU its time limit buys."""
 
 
-def _plane(gradient: float, heading_rad: float = 0.0) -> TerrainMap:
-    """z = gradient · (distance along ``heading_rad``), on a 1 m grid (bilinear between cell
-    centres reproduces a plane exactly)."""
+def _plane(gradient: float) -> TerrainMap:
+    """z = gradient · x on a 1 m grid (bilinear between cell centres reproduces a plane
+    exactly)."""
     rows, cols = 60, 80
-    yc, xc = np.mgrid[0:rows, 0:cols] + 0.5
-    z = gradient * (xc * math.cos(heading_rad) + yc * math.sin(heading_rad))
+    _, xc = np.mgrid[0:rows, 0:cols] + 0.5
+    z = gradient * xc
     return TerrainMap(z, np.zeros((rows, cols), bool), np.ones((rows, cols), bool), 1.0)
 
 
