@@ -28,6 +28,7 @@ from ompl_terrain.ompl_space import (
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import footprint
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.planning_margin import PlanningMargin
 from ompl_terrain.vehicle.surface import kernel_params
 
 #: Default control durations, in propagation steps (0.1 s each on a 1 m map): 0.2 s to 3 s.
@@ -104,6 +105,13 @@ class TerrainProblem:
     ``min_control_steps``–``max_control_steps`` steps (default 2–30: 0.2–3 s).
     ``projection_cell_m`` is the cell width of the (x, y) projection KPIECE1 and EST grid the
     space with (default :func:`~ompl_terrain.ompl_space.default_projection_cell_m`).
+
+    ``planning_margin`` (a :class:`~ompl_terrain.vehicle.planning_margin.PlanningMargin`;
+    default None) makes the OMPL propagator and validity checker, and so RRT, KPIECE1 and
+    EST, plan with a vehicle whose body is grown by its clearance and whose wheel step limit
+    is scaled by its share; Hybrid-A* plans with the vehicle itself, and every path is
+    re-simulated with the vehicle itself. The start's body must then clear obstacles by the
+    margin too.
     """
 
     def __init__(
@@ -120,6 +128,7 @@ class TerrainProblem:
         min_control_steps: int = DEFAULT_MIN_CONTROL_STEPS,
         max_control_steps: int = DEFAULT_MAX_CONTROL_STEPS,
         projection_cell_m: float | None = None,
+        planning_margin: PlanningMargin | None = None,
     ) -> None:
         if not isinstance(terrain, TerrainMap):
             raise ProblemError(f"terrain must be a TerrainMap, got {type(terrain).__name__}")
@@ -133,6 +142,14 @@ class TerrainProblem:
         self.terrain = terrain
         self.vehicle = vehicle
         self.params = kernel_params(vehicle, terrain)
+        if planning_margin is not None and not isinstance(planning_margin, PlanningMargin):
+            raise ProblemError(f"planning_margin must be a PlanningMargin or None, got "
+                               f"{type(planning_margin).__name__}")
+        self.planning_margin = planning_margin
+        self.planning_params = self.params if planning_margin is None else \
+            kernel_params(planning_margin.tightened(vehicle), terrain)
+        """The kernel parameters the OMPL propagator and validity checker use (``params``
+        unless a planning margin is set)."""
         # Headings in [-π, π): OMPL's SO(2) bounds reject +π (math.remainder gives +π).
         self.start = (sx, sy, _heading(syaw), sv[0] if sv else 0.0)
         self.goal = (gx, gy, _heading(gyaw[0]) if gyaw else None)
@@ -155,7 +172,7 @@ class TerrainProblem:
                                f"min_control_steps ({self.min_control_steps})")
         self.validity_checker = TerrainValidityChecker(
             terrain, None if self.max_pose_slope_deg is None
-            else math.radians(self.max_pose_slope_deg), self.params)
+            else math.radians(self.max_pose_slope_deg), self.planning_params)
         self._check_start_goal()
         self._build_ompl()
         self.in_use = threading.Lock()
@@ -173,7 +190,7 @@ class TerrainProblem:
             max_pose_slope_deg=self.max_pose_slope_deg,
             propagation_step_s=self.propagation_step_s,
             min_control_steps=self.min_control_steps, max_control_steps=self.max_control_steps,
-            projection_cell_m=self.projection_cell_m)
+            projection_cell_m=self.projection_cell_m, planning_margin=self.planning_margin)
 
     # --- validation ------------------------------------------------------------------------
     @property
@@ -219,6 +236,15 @@ class TerrainProblem:
         self._where("goal", self.goal[0], self.goal[1])
         # (The goal is a region: a body that does not fit at its centre may fit elsewhere.)
         self._body_clear("start", sx, sy, syaw)
+        if self.planning_margin is not None:
+            elev, obst, valid, res = self.terrain.grids()
+            if footprint.pose_status(obst, valid, res, self.planning_params, sx, sy,
+                                     syaw) != footprint.OK:
+                raise ProblemError(
+                    f"start ({sx:.2f}, {sy:.2f}) m: the vehicle's body is closer than the "
+                    f"planning margin ({self.planning_margin.clearance_m:g} m) to an "
+                    f"obstacle, an invalid cell or the map edge; move the start, or plan "
+                    f"with a smaller planning_margin.clearance_m or none")
         slope = math.degrees(self.terrain.max_slope_rad(sx, sy))
         limit = self.start_slope_limit_deg
         if slope > limit:
@@ -237,7 +263,7 @@ class TerrainProblem:
         self.state_space = build_state_space(self.terrain, self.vehicle, self.projection_cell_m)
         self.control_space = build_control_space(self.state_space, self.vehicle)
         ss = oc.SimpleSetup(self.control_space)
-        self.propagator = TerrainPropagator(self.terrain, self.params)
+        self.propagator = TerrainPropagator(self.terrain, self.planning_params)
         ss.setStateValidityChecker(self.validity_checker)
         ss.setStatePropagator(self.propagator)
         si = ss.getSpaceInformation()
@@ -313,6 +339,9 @@ class TerrainProblem:
             "propagation_step_s": self.propagation_step_s,
             "min_control_steps": self.min_control_steps,
             "max_control_steps": self.max_control_steps,
+            "planning_margin": None if self.planning_margin is None else
+            {"clearance_m": self.planning_margin.clearance_m,
+             "step_share": self.planning_margin.step_share},
         }
 
     def __repr__(self) -> str:

@@ -3,7 +3,8 @@
 route, for Hybrid-A* and each baseline that finds a path.
 
 Run: ``OMPL_TERRAIN_DATA=../shared/data python tests/benchmarks/bench_trajectory.py
-[--planners hybrid_astar,rrt,kpiece,est] [--limit 60] [--seeds 1,2,3] [--cases smoke,hill]``.
+[--planners hybrid_astar,rrt,kpiece,est] [--limit 60] [--seeds 1,2,3] [--cases smoke,hill]
+[--planning-margin]``.
 For each case, planner and seed it plans
 (``smooth=False``: planning alone), then builds the trajectory (smoothing, speed profile,
 closed-loop tracking) and prints one Markdown row: whether the tracker reached the goal, its
@@ -49,6 +50,8 @@ def main() -> None:
     parser.add_argument("--seeds", default="1", help="comma-separated planner seeds")
     parser.add_argument("--cases", default="",
                         help="comma-separated substrings of the case labels to run (all)")
+    parser.add_argument("--planning-margin", action="store_true",
+                        help="plan with the default PlanningMargin (RRT, KPIECE1, EST)")
     args = parser.parse_args()
     seeds = [int(v) for v in args.seeds.split(",")]
     wanted = [c for c in args.cases.split(",") if c]
@@ -56,11 +59,14 @@ def main() -> None:
     from ompl_terrain.problem import TerrainProblem
     from ompl_terrain.terrain.raster import load_geotiff
     from ompl_terrain.trajectory import build_trajectory
+    from ompl_terrain.vehicle.planning_margin import PlanningMargin
 
     data = Path(os.environ["OMPL_TERRAIN_DATA"]) if os.environ.get("OMPL_TERRAIN_DATA") \
         else None
     ot.load_scenario("smoke").plan("hybrid_astar", smooth=True)  # warm-up (numba's cache)
-    print(f"cpu: {cpu_model()}; limit {args.limit:g} s per plan", flush=True)
+    margin = PlanningMargin() if args.planning_margin else None
+    print(f"cpu: {cpu_model()}; limit {args.limit:g} s per plan; planning margin {margin}",
+          flush=True)
     print("| case | planner | seed | plan CPU (s) | trajectory CPU (s) | share | reached "
           "| max XTE (m) | RMS XTE (m) | trajectory (s) | planner (s) | time | dκ/ds drop | pieces "
           "(unsmoothed) | why not |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -77,13 +83,14 @@ def main() -> None:
         for planner, seed in runs:
             if scenario is not None:
                 case = scenario.case(variant, planners=[planner])
-                problem = scenario.problem(case)
+                problem = scenario.problem(case, planning_margin=margin)
                 params = case.planners[0].params
             else:
                 d = data / "isprs"
                 terrain = load_geotiff(d / "isprs_samp53_dtm_1m.tif",
                                        d / "isprs_samp53_dsm_1m.tif")
-                problem = TerrainProblem(terrain, None, (90.0, 260.0, 0.0), (405.0, 290.0))
+                problem = TerrainProblem(terrain, None, (90.0, 260.0, 0.0), (405.0, 290.0),
+                                         planning_margin=margin)
                 params = {}
             t0 = time.process_time()
             result = ot.plan(problem, planner, time_limit_s=args.limit, seed=seed,
