@@ -46,7 +46,9 @@ class PlanningMargin:
     def tightened(self, vehicle: VehicleParams) -> VehicleParams:
         """``vehicle`` with the body grown by :attr:`clearance_m` on every side (a polygon
         footprint buffered with mitred corners, by shapely) and ``max_step_m`` scaled by
-        :attr:`step_share`."""
+        :attr:`step_share`. (A vehicle checked at its reference point alone,
+        ``footprint_check = False``, gets no clearance from it, and one with the step limit
+        off no step margin.)"""
         c = float(self.clearance_m)
         changes: dict = {"max_step_m": vehicle.max_step_m * self.step_share}
         if vehicle.footprint_polygon_m:
