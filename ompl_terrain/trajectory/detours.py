@@ -135,20 +135,19 @@ def _piece_without_detours(piece: Piece, original_profile: SpeedProfile,
             # build, about a fifth of the trajectory's time), so it counts as one profiled
             # in vain, without the profile.
             faulty = len(envelope_faults(curve[0], terrain, vehicle)) > 0
-            candidate = _spliced(piece, a, b, curve[0])
             whole = None
-            if faulty:
-                pass  # found wanting for good: it is the curve's geometry
-            elif failing is None:
-                if _no_slower_locally(piece, profile, s, yaw, a, b, curve[0], end_speed_m_s,
-                                      terrain, vehicle):
+            if not faulty:  # else found wanting for good: it is the curve's geometry
+                candidate = _spliced(piece, a, b, curve[0])
+                if failing is None:
+                    if _no_slower_locally(piece, profile, s, yaw, a, b, curve[0],
+                                          end_speed_m_s, terrain, vehicle):
+                        whole = piece_profile(candidate, terrain, vehicle, 0.0, end_speed_m_s)
+                        if not whole.feasible or whole.time_s[-1] > profile.time_s[-1]:
+                            whole = None
+                else:  # feasible, or failing only past the curve: the failure is behind it
                     whole = piece_profile(candidate, terrain, vehicle, 0.0, end_speed_m_s)
-                    if not whole.feasible or whole.time_s[-1] > profile.time_s[-1]:
+                    if not whole.feasible and whole.failed_at <= a + len(curve[0].xy) - 1:
                         whole = None
-            else:  # feasible, or failing only past the curve: the failure is behind it
-                whole = piece_profile(candidate, terrain, vehicle, 0.0, end_speed_m_s)
-                if not whole.feasible and whole.failed_at <= a + len(curve[0].xy) - 1:
-                    whole = None
             if whole is not None:
                 accepted = (candidate, whole)
                 break

@@ -69,8 +69,8 @@ def piece_step_ratios(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams
 
 def room(replaced_ratios: np.ndarray, share: float | None) -> float:
     """The largest step ratio a line replacing a stretch with these :func:`step_ratios` may
-    have: ``share`` (:data:`STEP_SHARE`), or the stretch's own worst
-    where that is higher; inf when ``share`` is None (no margin)."""
+    have: ``share`` (:data:`STEP_SHARE`), or the stretch's own worst where that is higher;
+    inf when ``share`` is None (no margin)."""
     if share is None:
         return math.inf
     worst = float(np.max(replaced_ratios)) if len(replaced_ratios) else 0.0
