@@ -125,7 +125,7 @@ def test_the_planner_parameter_table_matches_search_config():
 
 
 def test_the_outputs_page_lists_every_file_and_column():
-    from ompl_terrain.cli.main import PLAN_OUTPUTS
+    from ompl_terrain.cli.plan_files import PLAN_OUTPUTS
     from ompl_terrain.outputs.files import CSV_COLUMNS, TRAJECTORY_CSV_COLUMNS
 
     page = (DOCS / "guide" / "outputs.md").read_text()

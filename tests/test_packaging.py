@@ -145,15 +145,15 @@ def test_kernels_cached_tells_an_empty_cache(tmp_path):
 
 
 def test_a_plan_on_an_empty_cache_says_it_compiles_first(monkeypatch, capsys):
-    from ompl_terrain.cli import main as cli
     from ompl_terrain.cli.console import Console
+    from ompl_terrain.cli.options import announce_cold_cache
     from ompl_terrain.run import precompile
 
     monkeypatch.setattr(precompile, "kernels_cached", lambda: False)
-    cli._announce_cold_cache(Console(quiet=False, verbose=False))
+    announce_cold_cache(Console(quiet=False, verbose=False))
     err = capsys.readouterr().err
     assert "compiling the planning kernels, once, about" in err and err.count("\n") == 1
-    cli._announce_cold_cache(Console(quiet=True, verbose=False))
+    announce_cold_cache(Console(quiet=True, verbose=False))
     assert capsys.readouterr().err == ""
 
 

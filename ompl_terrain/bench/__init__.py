@@ -11,7 +11,8 @@ Modules: :mod:`~ompl_terrain.bench.campaign` (definitions, run specs, fingerprin
 :mod:`~ompl_terrain.bench.worker` (the task run in a worker), :mod:`~ompl_terrain.bench.runner`
 (Dask execution, retry-once, :func:`run_campaign`), :mod:`~ompl_terrain.bench.store`
 (``results.db``), :mod:`~ompl_terrain.bench.ompl_log` (OMPL logs, ``planner_arena.db``),
-:mod:`~ompl_terrain.bench.report` (HTML and Markdown), :mod:`~ompl_terrain.bench.cli`.
+:mod:`~ompl_terrain.bench.report` (HTML and Markdown); the ``bench`` and ``report``
+commands are :mod:`ompl_terrain.cli.bench`.
 """
 
 from __future__ import annotations

@@ -14,23 +14,24 @@ interrupted (the runs recorded so far stay; ``--resume`` completes the rest).
 from __future__ import annotations
 
 import argparse
-import math
-import shutil
 import signal
 import sys
-import time
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import TYPE_CHECKING, Any
 
 from ompl_terrain.bench.campaign import plural
+from ompl_terrain.cli.exit_codes import EXIT_INTERRUPTED, EXIT_OK, EXIT_RUN_ERRORS
 
-EXIT_OK = 0
-EXIT_RUN_ERRORS = 1
-EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
+if TYPE_CHECKING:
+    from ompl_terrain.bench.campaign import Campaign, CampaignPlan
+    from ompl_terrain.cli.console import Console, Update
+
+RunRecord = dict[str, Any]
+"""One run's row of ``results.db``, as a dict of column values."""
 
 
-def add_bench_commands(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
+def add_parsers(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     """Register ``bench`` and ``report``."""
     b = sub.add_parser(
         "bench", parents=[common],
@@ -48,7 +49,7 @@ def add_bench_commands(sub: argparse._SubParsersAction, common: argparse.Argumen
     b.add_argument("--runs", type=int, help="seeded runs per planner and variant")
     b.add_argument("--time-limit", dest="time_limit", type=float,
                    help="seconds per run, the same for every planner")
-    b.add_argument("--memory-limit", dest="memory_limit", type=float,
+    b.add_argument("--memory-limit", dest="run_memory_limit_mb", type=float,
                    help="MB per run above the worker's size at the start of the run "
                         "(default 4096; 0: none)")
     b.add_argument("--seed", type=int, help="base seed: run k uses seed + k (default: the "
@@ -70,30 +71,25 @@ def add_bench_commands(sub: argparse._SubParsersAction, common: argparse.Argumen
                    help="with --resume, also re-run the runs recorded as errors")
     b.add_argument("--no-report", dest="no_report", action="store_true",
                    help="skip the HTML/Markdown report (logs and databases are written)")
-    b.set_defaults(func=cmd_bench)
+    b.set_defaults(func=run_bench)
 
     r = sub.add_parser("report", parents=[common],
                        help="(re)write the report, OMPL logs and planner_arena.db of a "
                             "campaign folder")
     r.add_argument("dir", help="the campaign's output folder (holding results.db)")
-    r.set_defaults(func=cmd_report)
+    r.set_defaults(func=run_report)
 
 
-class _Progress:
-    """A progress bar on a terminal's stderr; a line per finished run with --verbose."""
+class _CampaignProgress:
+    """The campaign's progress on the console's live bar (rich, on a terminal); a line per
+    finished run with ``--verbose``."""
 
-    def __init__(self, con: Any, out: Path) -> None:
+    def __init__(self, con: Console, out: Path, update: Update) -> None:
         self.con = con
         self.out = out
-        self.tty = sys.stderr.isatty() and not con.quiet and not con.verbose
-        self.t0 = time.monotonic()
-        self.first = 0
-        self.total = 0
-        self._drawn = False
+        self.update = update
 
-    def start(self, plan: Any, already: int, to_run: int, backend: str) -> None:
-        self.first, self.total = already, plan.total
-        self.t0 = time.monotonic()
+    def start(self, plan: CampaignPlan, already: int, to_run: int, backend: str) -> None:
         where = f"on {backend}"
         self.con.out(f"campaign {plan.name}: {plan.describe()} -> {self.out}")
         if already:
@@ -101,50 +97,16 @@ class _Progress:
                          f"{to_run} to run {where}")
         else:
             self.con.out(f"running {plural(to_run, 'run')} {where}")
-        self._draw(already, "")
+        self.update(total=plan.total, completed=already,
+                    description=f"{already}/{plan.total} runs")
 
-    def record(self, rec: dict[str, Any], done: int, total: int) -> None:
+    def record(self, rec: RunRecord, done: int, total: int) -> None:
         label = run_label(rec)
-        if self.con.verbose and not self.con.quiet:
-            print(f"[{done}/{total}] {label}", flush=True)
-        self._draw(done, label)
-
-    def _draw(self, done: int, label: str) -> None:
-        if not self.tty:
-            return
-        ran = done - self.first
-        left = self.total - done
-        elapsed = time.monotonic() - self.t0
-        eta = _duration(elapsed / ran * left) if ran else "?"
-        width = shutil.get_terminal_size((100, 20)).columns
-        bar_w = 24
-        filled = int(bar_w * done / self.total) if self.total else bar_w
-        head = (f"[{'#' * filled}{'-' * (bar_w - filled)}] {done}/{self.total} "
-                f"{100 * done / max(self.total, 1):3.0f}% ETA {eta:>7s} ")
-        text = (head + label)[:max(width - 1, 20)]
-        sys.stderr.write("\r" + text.ljust(max(width - 1, 20)))
-        sys.stderr.flush()
-        self._drawn = True
-
-    def close(self) -> None:
-        if self._drawn:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-            self._drawn = False
+        self.con.detail(f"[{done}/{total}] {label}")
+        self.update(completed=done, description=f"{done}/{total} runs: {label}")
 
 
-def _duration(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "?"
-    s = int(round(seconds))
-    if s >= 3600:
-        return f"{s // 3600}h{s % 3600 // 60:02d}m"
-    if s >= 60:
-        return f"{s // 60}m{s % 60:02d}s"
-    return f"{s}s"
-
-
-def run_label(rec: dict[str, Any]) -> str:
+def run_label(rec: RunRecord) -> str:
     """One line for a finished run: ``smoke rrt #1 (seed 2): exact, travel 53.0 s ...``."""
     exp = rec["scenario"] if rec.get("variant") in (None, "default") else \
         f"{rec['scenario']}/{rec['variant']}"
@@ -172,7 +134,7 @@ def _split(text: str | None) -> list[str] | None:
     return items
 
 
-def build_campaign(args: argparse.Namespace) -> Any:
+def build_campaign(args: argparse.Namespace) -> Campaign:
     """The :class:`Campaign` the ``bench`` arguments describe (raises BenchError)."""
     from ompl_terrain.bench.campaign import BenchError, Campaign, resolve_campaign_path
 
@@ -180,8 +142,8 @@ def build_campaign(args: argparse.Namespace) -> Any:
         raise BenchError(f"--runs must be >= 1, got {args.runs}")
     if args.workers is not None and args.workers < 1:
         raise BenchError(f"--workers must be >= 1, got {args.workers}")
-    if args.memory_limit is not None and not args.memory_limit >= 0:
-        raise BenchError(f"--memory-limit must be >= 0 MB, got {args.memory_limit}")
+    if args.run_memory_limit_mb is not None and not args.run_memory_limit_mb >= 0:
+        raise BenchError(f"--memory-limit must be >= 0 MB, got {args.run_memory_limit_mb}")
     if args.connect_timeout is not None and not args.connect_timeout > 0:
         raise BenchError(f"--connect-timeout must be > 0 s, got {args.connect_timeout}")
     if args.retry_errors and not args.resume:
@@ -194,7 +156,7 @@ def build_campaign(args: argparse.Namespace) -> Any:
         raise BenchError("--variants is empty")
     campaign_files = [a for a in args.scenarios if resolve_campaign_path(a) is not None]
     overrides = {"planners": planners, "runs": args.runs, "time_limit_s": args.time_limit,
-                 "memory_limit_mb": args.memory_limit, "seed": args.seed,
+                 "memory_limit_mb": args.run_memory_limit_mb, "seed": args.seed,
                  "variants": variants, "smooth": False if args.no_smooth else None}
     if campaign_files:
         if len(args.scenarios) > 1:
@@ -204,17 +166,16 @@ def build_campaign(args: argparse.Namespace) -> Any:
     return Campaign(scenarios=list(args.scenarios)).with_overrides(**overrides)
 
 
-def cmd_bench(args: argparse.Namespace, con: Any) -> int:
+def run_bench(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.bench.report import headline_markdown, load_campaign
     from ompl_terrain.bench.runner import require_dask, run_campaign
 
     require_dask()
     plan = build_campaign(args).build()
     out = Path(args.out) if args.out else Path("out") / f"bench-{plan.name}"
-    progress = _Progress(con, out)
     previous = signal.getsignal(signal.SIGTERM)
 
-    def on_term(signum: int, frame: Any) -> None:
+    def on_term(signum: int, frame: FrameType | None) -> None:
         raise KeyboardInterrupt
 
     try:
@@ -222,13 +183,14 @@ def cmd_bench(args: argparse.Namespace, con: Any) -> int:
     except ValueError:  # not the main thread
         previous = None
     try:
-        outcome = run_campaign(plan, out, workers=args.workers, scheduler=args.scheduler,
-                               resume=args.resume, retry_errors=args.retry_errors,
-                               connect_timeout_s=args.connect_timeout,
-                               report=not args.no_report, on_start=progress.start,
-                               on_record=progress.record)
+        with con.live(f"campaign {plan.name}", None) as update:
+            progress = _CampaignProgress(con, out, update)
+            outcome = run_campaign(plan, out, workers=args.workers, scheduler=args.scheduler,
+                                   resume=args.resume, retry_errors=args.retry_errors,
+                                   connect_timeout_s=args.connect_timeout,
+                                   report=not args.no_report, on_start=progress.start,
+                                   on_record=progress.record)
     except KeyboardInterrupt:
-        progress.close()
         from ompl_terrain.bench.store import inspect_store
 
         stored = inspect_store(out)
@@ -238,7 +200,6 @@ def cmd_bench(args: argparse.Namespace, con: Any) -> int:
               file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
-        progress.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     if outcome.nothing_to_do:
@@ -257,7 +218,7 @@ def cmd_bench(args: argparse.Namespace, con: Any) -> int:
     return EXIT_RUN_ERRORS if outcome.errors else EXIT_OK
 
 
-def cmd_report(args: argparse.Namespace, con: Any) -> int:
+def run_report(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.bench.campaign import BenchError
     from ompl_terrain.bench.runner import finish_outputs
     from ompl_terrain.bench.store import inspect_store, writable_folder
