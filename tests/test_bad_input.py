@@ -383,13 +383,13 @@ def test_a_dsm_on_another_grid_names_the_resample_option_and_it_works(tmp_path, 
 
 # --- 8: bounds name file and key, are in the schema, leave no folder -------------------------
 def test_every_bound_is_in_the_schema_and_agrees_with_the_planner():
-    from ompl_terrain.run import plan as planning
+    from ompl_terrain.ompl_glue import limits as planning
     from ompl_terrain.scenario import files as scenario
 
     props = json.loads(scenario.SCHEMA_PATH.read_text())["properties"]
     assert props["planning"]["properties"]["time_limit_s"]["maximum"] == \
         planning.MAX_TIME_LIMIT_S == scenario.MAX_TIME_LIMIT_S
-    assert props["planning"]["properties"]["seed"]["maximum"] == planning._MAX_SEED == \
+    assert props["planning"]["properties"]["seed"]["maximum"] == planning.MAX_SEED == \
         scenario.MAX_SEED
     planner_limit = props["planners"]["additionalProperties"]["properties"]["time_limit_s"]
     assert planner_limit["maximum"] == planning.MAX_TIME_LIMIT_S

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 
 from ompl_terrain.ompl_glue.problem import TerrainProblem
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.trajectory import _drive_time_s, build_trajectory, detours
+from ompl_terrain.trajectory import build_trajectory, detours
+from ompl_terrain.trajectory.build import drive_time_s
 from ompl_terrain.trajectory.detours import shortcut_detours
 from ompl_terrain.trajectory.geometry import (
     Piece,
@@ -89,7 +90,7 @@ def _problem(terrain: TerrainMap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
 
 
 def _timed(terrain: TerrainMap):
-    return lambda pc, last: _drive_time_s(pc, terrain, V, last)
+    return lambda pc, last: drive_time_s(pc, terrain, V, last)
 
 
 @pytest.mark.parametrize("direction", [1, -1])

@@ -306,7 +306,7 @@ def _wall_map(res: float = 0.5) -> TerrainMap:
 
 def test_body_clearance_is_the_analytic_distance_to_a_wall():
     from ompl_terrain.ompl_glue.problem import TerrainProblem
-    from ompl_terrain.run.result import resimulate
+    from ompl_terrain.run.resimulate import resimulate
 
     terrain = _wall_map()
     vehicle = VehicleParams()

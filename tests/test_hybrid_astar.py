@@ -19,7 +19,8 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_glue.problem import TerrainProblem
 from ompl_terrain.planners import heuristics
 from ompl_terrain.run.plan import plan
-from ompl_terrain.run.result import PlanResult, resimulate
+from ompl_terrain.run.resimulate import resimulate
+from ompl_terrain.run.result import PlanResult
 from ompl_terrain.scenario.files import bundled_dir, load_scenario
 from ompl_terrain.terrain import synthetic
 from ompl_terrain.terrain.map import TerrainMap

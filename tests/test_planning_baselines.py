@@ -11,8 +11,9 @@ import pytest
 
 from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_glue.problem import TerrainProblem
+from ompl_terrain.ompl_glue.runtime import set_ompl_log_level
 from ompl_terrain.planners.registry import available_planners
-from ompl_terrain.run.plan import plan, set_ompl_log_level
+from ompl_terrain.run.plan import plan
 from ompl_terrain.run.result import PlanResult
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams

@@ -11,7 +11,7 @@ from ompl_terrain.errors import OmplTerrainError, ProblemError
 from ompl_terrain.ompl_glue.problem import TerrainProblem
 from ompl_terrain.ompl_glue.space import set_state, state_values
 from ompl_terrain.run.plan import plan
-from ompl_terrain.run.result import resimulate
+from ompl_terrain.run.resimulate import resimulate
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.propagate import propagate

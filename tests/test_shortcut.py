@@ -13,7 +13,8 @@ from footprint_check import pieces_body_clear
 
 from ompl_terrain.ompl_glue.problem import TerrainProblem
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.trajectory import _drive_time_s, build_trajectory
+from ompl_terrain.trajectory import build_trajectory
+from ompl_terrain.trajectory.build import drive_time_s
 from ompl_terrain.trajectory.geometry import (
     curvatures,
     max_curvature_per_m,
@@ -83,7 +84,7 @@ def test_a_needless_reverse_goes_and_a_blocked_shortcut_is_not_taken():
     terrain = _flat(block=True)
     pieces, removed, factors = shortcut_cusps(
         split_pieces(x, y, yaw, v, 0.25), terrain, V,
-        lambda pc, last: _drive_time_s(pc, terrain, V, last), 0.25)
+        lambda pc, last: drive_time_s(pc, terrain, V, last), 0.25)
     assert removed == 2 and [pc.direction for pc in pieces] == [1] and len(factors) == 1
     line = np.column_stack([x, y])
     assert _distance_to_polyline(pieces[0].xy, line).max() < 1e-3
@@ -157,7 +158,7 @@ def test_the_curve_is_sampled_along_its_arcs_and_ends_on_the_goal_pose(dx, dy, d
 def _failing_first(monkeypatch, failing_drives: int, status: int) -> list:
     """Replace the tracker's report of the first ``failing_drives`` drives by a failure with
     the simulator's ``status``; returns the list of reports the real tracker gave."""
-    import ompl_terrain.trajectory as trajectory_module
+    import ompl_terrain.trajectory.build as trajectory_module
 
     real_track = trajectory_module.track
     calls = []
@@ -224,7 +225,7 @@ def test_an_infeasible_margin_build_still_leads_to_the_tight_turns(monkeypatch):
     """The margin's rebuild can come out infeasible (its lines refused, a piece's own
     profile failing); the tight-turn build is tried all the same, and returned when it
     passes."""
-    import ompl_terrain.trajectory as trajectory_module
+    import ompl_terrain.trajectory.build as trajectory_module
     from ompl_terrain.vehicle.status import STEP
 
     _failing_first(monkeypatch, 1, STEP)

@@ -19,13 +19,8 @@ import ompl_terrain as ot
 from ompl_terrain.ompl_glue.problem import TerrainProblem
 from ompl_terrain.outputs.files import TRAJECTORY_CSV_COLUMNS, ros_path, write_trajectory_csv
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.trajectory import (
-    SAMPLE_SPACING_M,
-    SLOWER_SHARE,
-    SMOOTHING_LENGTHS_M,
-    TrajectoryPiece,
-    build_trajectory,
-)
+from ompl_terrain.trajectory import TrajectoryPiece, build_trajectory
+from ompl_terrain.trajectory.build import SAMPLE_SPACING_M, SLOWER_SHARE, SMOOTHING_LENGTHS_M
 from ompl_terrain.trajectory.geometry import (
     Piece,
     curvatures,
@@ -691,7 +686,7 @@ def test_a_drive_that_stalls_is_driven_again_with_the_arcs_at_the_whole_grip(mon
     again, and that drive is returned when it reaches the goal; its arc caps are those of
     the whole grip (never below the margin's). Another failure (here a collision; a wheel
     step has its own rebuild, ``test_margin``) is not driven again at the whole grip."""
-    import ompl_terrain.trajectory as trajectory_module
+    import ompl_terrain.trajectory.build as trajectory_module
 
     real_track = trajectory_module.track
     for status, retried in ((STALL, True), (OBSTACLE, False)):

@@ -141,8 +141,8 @@ def _planner_settings(problem: Any, planner: str, params: dict[str, Any],
         return _settings_cache[key]
     import dataclasses
 
+    from ompl_terrain.planners.params import apply_planner_params
     from ompl_terrain.planners.registry import make_planner
-    from ompl_terrain.run.plan import apply_planner_params
 
     out: dict[str, str] = {}
     try:

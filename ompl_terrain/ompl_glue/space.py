@@ -38,7 +38,7 @@ from ompl_terrain.vehicle.status import INVALID_CELL, OBSTACLE, OFF_MAP, OK
 SPEED_DISTANCE_WEIGHT = 0.2
 
 # OMPL is quiet by default (warnings and errors only); switch with
-# ompl_terrain.run.plan.set_ompl_log_level.
+# ompl_terrain.ompl_glue.runtime.set_ompl_log_level.
 ou.setLogLevel(ou.LOG_WARN)
 
 

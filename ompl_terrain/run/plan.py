@@ -3,9 +3,10 @@
 >>> result = plan(problem, "rrt", time_limit_s=10.0, seed=1)   # doctest: +SKIP
 >>> result.status, result.travel_time_s                       # doctest: +SKIP
 
-Every returned path is re-simulated (see :mod:`ompl_terrain.run.result`), so results from
+Every returned path is re-simulated (see :mod:`ompl_terrain.run.resimulate`), so results from
 different planners compare apples to apples. OMPL's console output is quiet (warnings and
-errors only) by default; switch it with :func:`set_ompl_log_level`.
+errors only) by default; switch it with
+:func:`ompl_terrain.ompl_glue.runtime.set_ompl_log_level`.
 """
 
 from __future__ import annotations
@@ -19,187 +20,20 @@ from typing import Any
 import numpy as np
 import ompl.base as ob
 import ompl.control as oc
-import ompl.util as ou
 
 from ompl_terrain.errors import ProblemError
+from ompl_terrain.ompl_glue.limits import MAX_SEED, check_seed, check_time_limit
 from ompl_terrain.ompl_glue.problem import TerrainProblem
+from ompl_terrain.ompl_glue.runtime import seed_ompl
 from ompl_terrain.ompl_glue.space import state_values
-from ompl_terrain.planners.registry import make_planner, require_available
+from ompl_terrain.planners.params import apply_planner_params
+from ompl_terrain.planners.registry import PlannerInfo, make_planner, require_available
 from ompl_terrain.run.progress import PlanProgress, ProgressFn, Throttle
-from ompl_terrain.run.result import PlanResult, resimulate
+from ompl_terrain.run.resimulate import resimulate
+from ompl_terrain.run.result import PlanResult
 from ompl_terrain.trajectory import build_trajectory
 
-_LOG_LEVELS = {
-    "debug": ou.LOG_DEBUG,
-    "info": ou.LOG_INFO,
-    "warn": ou.LOG_WARN,
-    "warning": ou.LOG_WARN,
-    "error": ou.LOG_ERROR,
-    "none": ou.LOG_NONE,
-    "off": ou.LOG_NONE,
-}
-_MAX_SEED = 2**32 - 2
 
-
-def set_ompl_log_level(level: str = "warn") -> None:
-    """Set OMPL's console log level: "debug", "info", "warn" (default), "error" or "none"."""
-    key = str(level).strip().lower()
-    if key not in _LOG_LEVELS:
-        raise ProblemError(f"unknown OMPL log level {level!r}; use one of "
-                           f"{', '.join(sorted(set(_LOG_LEVELS)))}")
-    ou.setLogLevel(_LOG_LEVELS[key])
-
-
-
-def seed_ompl(seed: int) -> None:
-    """Seed OMPL's global RNG seed generator (``ou.RNG.setSeed``), silently.
-
-    Every OMPL RNG created afterwards (planner, samplers) draws its seed from it, so seeding
-    right before allocating the planner makes a run reproducible. ``seed`` (any int in
-    ``[0, 2**32 - 2]``) maps to OMPL seed ``seed + 1`` because OMPL rejects 0. The wheel logs
-    an error when re-seeding after random numbers were drawn, although re-seeding works; that
-    message is suppressed.
-    """
-    level = ou.getLogLevel()
-    ou.setLogLevel(ou.LOG_NONE)
-    try:
-        ou.RNG.setSeed(int(seed) + 1)
-    finally:
-        ou.setLogLevel(level)
-
-
-def _check_seed(seed: Any) -> int | None:
-    if seed is None:
-        return None
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or \
-            not 0 <= seed <= _MAX_SEED:
-        raise ProblemError(f"seed must be None or an integer in [0, {_MAX_SEED}], got {seed!r}")
-    return int(seed)
-
-
-MAX_TIME_LIMIT_S = 1.0e8
-"""Longest time limit (s, about three years): OMPL's timed termination condition keeps the
-deadline in nanoseconds, and from about 9e9 s on it overflows into one already past."""
-
-
-def _check_time_limit(time_limit_s: Any) -> float:
-    if isinstance(time_limit_s, bool) or not isinstance(time_limit_s, (int, float, np.number)):
-        raise ProblemError(f"time_limit_s must be a number of seconds, got {time_limit_s!r}")
-    t = float(time_limit_s)
-    if not math.isfinite(t) or not 0.0 < t <= MAX_TIME_LIMIT_S:
-        raise ProblemError(f"time_limit_s must be in (0, {MAX_TIME_LIMIT_S:g}] s, "
-                           f"got {time_limit_s!r}")
-    return t
-
-
-# --- planner parameters ------------------------------------------------------------------------
-_BASE_SETTERS = {name for name in dir(ob.Planner) if name.startswith("set")}
-
-
-def _snake(camel: str) -> str:
-    out = []
-    for ch in camel:
-        if ch.isupper() and out:
-            out.append("_")
-        out.append(ch.lower())
-    return "".join(out)
-
-
-def _camel_setter(name: str) -> str:
-    return "set" + "".join(part[:1].upper() + part[1:] for part in name.split("_"))
-
-
-def _is_python_planner(planner: ob.Planner) -> bool:
-    return type(planner).__module__.split(".")[0] != "ompl"
-
-
-def _param_set(planner: ob.Planner):
-    try:
-        return planner.params()
-    except TypeError:  # the 2.0.1 wheel cannot convert ob::ParamSet
-        return None
-
-
-def _settable_params(planner: ob.Planner) -> list[str]:
-    names = {_snake(m[3:]) for m in dir(planner)
-             if m.startswith("set") and len(m) > 3 and m not in _BASE_SETTERS}
-    if _is_python_planner(planner):
-        names |= {k for k, v in vars(planner).items()
-                  if not k.startswith("_") and not callable(v)}
-    ps = _param_set(planner)
-    if ps is not None:
-        try:
-            names |= set(ps.getParamNames())
-        except Exception:
-            pass
-    return sorted(names)
-
-
-def _declared_params(planner: ob.Planner) -> list[str]:
-    try:
-        text = planner.printSettings()
-    except Exception:
-        return []
-    if not isinstance(text, str):
-        return []
-    return [line.split("=", 1)[0].strip() for line in text.splitlines() if "=" in line]
-
-
-def apply_planner_params(planner: ob.Planner, planner_params: Mapping[str, Any] | None,
-                         planner_name: str = "") -> dict[str, Any]:
-    """Set parameters on an allocated planner; unknown names raise, listing the allowed ones.
-
-    Routes, in order: OMPL's ``params().setParam(name, str(value))`` (not convertible in the
-    2.0.1 wheel); a Python planner's ``set_params(**{name: value})`` method; a bound setter
-    ``set<CamelCase>`` (e.g. ``goal_bias`` -> ``RRT.setGoalBias``); a public attribute of a
-    Python ``ob.Planner`` subclass.
-    """
-    if not planner_params:
-        return {}
-    if not isinstance(planner_params, Mapping):
-        raise ProblemError(f"planner_params must be a mapping name -> value, "
-                           f"got {type(planner_params).__name__}")
-    label = planner_name or planner.getName()
-    applied: dict[str, Any] = {}
-    ps = _param_set(planner)
-    for name, value in planner_params.items():
-        if not isinstance(name, str) or not name:
-            raise ProblemError(f"planner parameter names must be strings, got {name!r}")
-        if ps is not None and ps.hasParam(name):
-            if not ps.setParam(name, str(value)):
-                raise ProblemError(f"planner {label!r}: invalid value {value!r} for {name!r}")
-            applied[name] = value
-            continue
-        if _is_python_planner(planner) and callable(getattr(planner, "set_params", None)):
-            planner.set_params(**{name: value})  # raises its own error for unknown names
-            applied[name] = value
-            continue
-        setter = _camel_setter(name)
-        if setter not in _BASE_SETTERS and hasattr(planner, setter):
-            try:
-                getattr(planner, setter)(value)
-            except TypeError as exc:
-                raise ProblemError(f"planner {label!r}: invalid value {value!r} for "
-                                   f"{name!r}: {exc}") from exc
-            applied[name] = value
-            continue
-        if _is_python_planner(planner) and not name.startswith("_") and \
-                hasattr(planner, name) and not callable(getattr(planner, name)):
-            setattr(planner, name, value)
-            applied[name] = value
-            continue
-        allowed = _settable_params(planner)
-        declared = [d for d in _declared_params(planner) if d not in allowed]
-        msg = f"planner {label!r} has no settable parameter {name!r}; allowed: " + \
-            (", ".join(allowed) if allowed else "none")
-        if declared:
-            msg += (f" (declared in OMPL but not settable through this wheel's bindings: "
-                    f"{', '.join(declared)})")
-        raise ProblemError(msg)
-    return applied
-
-
-# --- planning ----------------------------------------------------------------------------------
 def _status_name(status) -> str:
     """OMPL's status text; the 2.0.1 wheel says "Unknown status" for INFEASIBLE, so fall back
     to the enum name then."""
@@ -284,14 +118,14 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
     """
     if not isinstance(problem, TerrainProblem):
         raise ProblemError(f"problem must be a TerrainProblem, got {type(problem).__name__}")
-    limit = _check_time_limit(time_limit_s)
-    seed = _check_seed(seed)
+    limit = check_time_limit(time_limit_s)
+    seed = check_seed(seed)
     info = require_available(planner)
     if planner_params is not None and not isinstance(planner_params, Mapping):
         raise ProblemError(f"planner_params must be a mapping name -> value, "
                            f"got {type(planner_params).__name__}")
     if seed is None:
-        seed = random.SystemRandom().randrange(0, _MAX_SEED + 1)
+        seed = random.SystemRandom().randrange(0, MAX_SEED + 1)
     # One OMPL SimpleSetup solved from two threads at once crashes the process (RRT and EST
     # segfaulted, KPIECE1 raised SIGFPE): a plan() that finds the problem busy plans on a
     # copy with OMPL objects of its own (the map, and its cached grids, are shared).
@@ -305,7 +139,7 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
         problem.in_use.release()
 
 
-def _plan(problem: TerrainProblem, info: Any, limit: float, seed: int,
+def _plan(problem: TerrainProblem, info: PlannerInfo, limit: float, seed: int,
           planner_params: Mapping[str, Any] | None, allow_approximate: bool,
           should_stop: Callable[[], bool] | None, smooth: bool,
           progress: ProgressFn | None) -> PlanResult:

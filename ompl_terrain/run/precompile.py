@@ -67,7 +67,7 @@ def _unit_propagation() -> None:
     """OMPL's propagator and validity checker (with the body test), and re-simulation of a
     control path with its envelope margins."""
     from ompl_terrain.ompl_glue.problem import TerrainProblem
-    from ompl_terrain.run.result import resimulate
+    from ompl_terrain.run.resimulate import resimulate
 
     terrain, start, goal = reversing_corridor()
     problem = TerrainProblem(terrain, VehicleParams(), start, goal,

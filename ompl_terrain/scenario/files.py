@@ -22,6 +22,7 @@ from typing import Any
 import jsonschema
 
 from ompl_terrain.errors import OmplTerrainError, ProblemError, ScenarioError
+from ompl_terrain.ompl_glue.limits import MAX_SEED, MAX_TIME_LIMIT_S
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -56,11 +57,6 @@ def bundled_file(name: str) -> Traversable | None:
 
 
 DEFAULT_PLANNERS = ("hybrid_astar", "rrt", "kpiece", "est")
-MAX_TIME_LIMIT_S = 1.0e8
-"""Largest time limit (s) of a run, as :data:`ompl_terrain.run.plan.MAX_TIME_LIMIT_S` and the
-schema's (a test checks the three agree)."""
-MAX_SEED = 2**32 - 2
-"""Largest seed of a run (OMPL's range), as the schema's and the planning module's."""
 SCHEMA_PATH = Path(__file__).resolve().parent.parent / "schemas" / "scenario.schema.json"
 """The JSON Schema every scenario file is validated against."""
 
@@ -264,8 +260,8 @@ class Scenario:
         a throw-away planner allocated for ``problem``, so an unknown or ill-typed parameter is
         a :class:`ScenarioError` naming the file and the table before anything is planned —
         also for tables of planners the run does not use. Unavailable planners are skipped."""
+        from ompl_terrain.planners.params import apply_planner_params
         from ompl_terrain.planners.registry import get_planner_info, make_planner
-        from ompl_terrain.run.plan import apply_planner_params
 
         overridden = {p for v in self.raw.get("variants", []) if v["name"] == case.variant
                       for p in v.get("planners", {})}

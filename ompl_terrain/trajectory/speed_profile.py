@@ -59,8 +59,8 @@ speed cap plans to use: the tracker steers within 0.9 of it (with a flat cap, or
 whole grip, the tracker could not follow a rolled turn at the planned speed and slid wide:
 KPIECE1's shortcut path on the 143 N·m hill). A trajectory whose closed-loop drive stalls
 at this share is planned at the whole grip and driven again
-(:func:`ompl_terrain.trajectory._tracked`): a marginal climb may need its speed through a
-rolled turn at full lock."""
+(:func:`ompl_terrain.trajectory.build.build_trajectory`): a marginal climb may need its
+speed through a rolled turn at full lock."""
 
 LIMITS = ("speed cap", "arc cap", "drive", "braking", "surface cap")
 """What bounds the speed at a point (``SpeedProfile.limited_by`` indexes this)."""
