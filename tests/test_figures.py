@@ -26,11 +26,11 @@ from ompl_terrain.outputs.figures import (
     profile_figure,
     reverse_segments,
 )
+from ompl_terrain.outputs.plot import plot_paths
 from ompl_terrain.planners.warmup import reversing_corridor
 from ompl_terrain.run.plan import plan
 from ompl_terrain.run.result import PlanResult
 from ompl_terrain.terrain import synthetic as S
-from ompl_terrain.terrain.plot import plot_paths
 from ompl_terrain.vehicle.params import VehicleParams
 
 # the corridor map rises 2 cm per metre east: z = 0.02 x (reversing_corridor's definition)

@@ -10,8 +10,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ompl_terrain.errors import OmplTerrainError
+from ompl_terrain.outputs.plot import hillshade, plot_paths, plot_terrain, save_figure
 from ompl_terrain.terrain import synthetic as S
-from ompl_terrain.terrain.plot import hillshade, plot_paths, plot_terrain, save_figure
 
 
 def png_size(path) -> tuple[int, int]:

@@ -274,8 +274,8 @@ def test_the_isprs_surfaces_example_classifies_its_labelled_points():
 def test_path_figure_shows_the_surface_classes(road_and_mud_plans, tmp_path):
     """path.png tints the classes present (not ground) and names them in the legend, and the
     tint's pixels lie where the layer holds them (mud's colour over the mud's cells)."""
+    from ompl_terrain.outputs import plot
     from ompl_terrain.outputs.figures import path_figure
-    from ompl_terrain.terrain import plot
 
     tm, chosen, _forced = road_and_mud_plans
     fig = path_figure(tm, [chosen], start=chosen.states[0][:3], goal=(180.0, 48.0),

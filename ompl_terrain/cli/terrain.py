@@ -45,8 +45,8 @@ def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser)
 
 def run(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.outputs.folder import check_output_file
+    from ompl_terrain.outputs.plot import plot_terrain, save_figure
     from ompl_terrain.terrain.loaders import load_terrain
-    from ompl_terrain.terrain.plot import plot_terrain, save_figure
     from ompl_terrain.terrain.raster import write_geotiff
 
     inputs = (args.source, args.dsm, args.surfaces)

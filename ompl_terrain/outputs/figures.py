@@ -1,7 +1,7 @@
 """Figures of plan results: paths over the hillshade, and speed/elevation profiles.
 
 Both figures show reversing the same way: stretches where the signed speed ``v`` is negative
-(a band of :data:`~ompl_terrain.terrain.plot.REVERSE_COLOUR`) and the direction changes
+(a band of :data:`~ompl_terrain.outputs.plot.REVERSE_COLOUR`) and the direction changes
 (cusps, :func:`direction_changes`).
 """
 
@@ -15,9 +15,9 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ompl_terrain.errors import ProblemError
+from ompl_terrain.outputs.plot import REVERSE_COLOUR, PathDrawing, plot_paths, save_figure
 from ompl_terrain.run.result import PlanResult
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.terrain.plot import REVERSE_COLOUR, plot_paths, save_figure
 from ompl_terrain.vehicle.footprint import body_polygon_m
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -87,7 +87,7 @@ def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
     """Hillshade, obstacles, start, goal and every result's path (coloured by speed when
     there is one path), plus the expanded nodes when given, with the elevation colour bar.
     Reverse stretches (signed speed ``v`` < 0) lie on a band of
-    :data:`~ompl_terrain.terrain.plot.REVERSE_COLOUR` and direction changes are marked
+    :data:`~ompl_terrain.outputs.plot.REVERSE_COLOUR` and direction changes are marked
     (:func:`direction_changes`); both get a legend entry only when some path reverses.
     Ticks read map coordinates when the map has a CRS. ``labels`` (one per result)
     replace the default legend entries ``"planner (status)"``. With ``vehicle`` and one
@@ -95,13 +95,13 @@ def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
     least 2 m apart) and, filled, where it comes closest to an obstacle."""
     if labels is not None and len(labels) != len(results):
         raise ValueError(f"{len(labels)} labels for {len(results)} results")
-    paths = []
+    paths: list[PathDrawing] = []
     for k, r in enumerate(results):
         if r.x is None:
             continue
         label = labels[k] if labels is not None else f"{r.planner} ({r.status})"
         v = _signed_speed(r)
-        entry = {"x": r.x, "y": r.y, "label": label,
+        entry: PathDrawing = {"x": r.x, "y": r.y, "label": label,
                  "speed": np.abs(v) if v is not None and colour_by_speed and len(results) == 1
                  else None}
         if v is not None and len(v) > 1:
@@ -127,7 +127,7 @@ def path_figure(terrain: TerrainMap, results: Sequence[PlanResult], *,
 def profile_figure(result: PlanResult, *, title: str | None = None,
                    path: str | os.PathLike[str] | None = None) -> Figure:
     """Three panels against distance along the path (m): signed speed (m/s, < 0 reversing,
-    reverse stretches filled in :data:`~ompl_terrain.terrain.plot.REVERSE_COLOUR` down to a
+    reverse stretches filled in :data:`~ompl_terrain.outputs.plot.REVERSE_COLOUR` down to a
     zero line) with the arc's speed cap, shaded by the limit that bounds the speed (drive
     torque, traction, speed cap, side force, braking) when the result carries envelope
     margins; elevation (m); the slope along travel (deg, uphill > 0 in the direction of

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import Required, TypedDict
 
 import numpy as np
 from matplotlib import colormaps, rcParams
@@ -27,6 +27,7 @@ from matplotlib.image import AxesImage
 from matplotlib.legend import Legend
 from matplotlib.patches import Patch
 from matplotlib.ticker import Formatter, MaxNLocator
+from numpy.typing import ArrayLike
 
 from ompl_terrain.errors import OmplTerrainError
 from ompl_terrain.terrain.map import TerrainMap
@@ -37,6 +38,29 @@ _NODATA_RGBA = colormaps["Greys"](0.5)  # as plot_terrain draws invalid cells (1
 REVERSE_COLOUR = "cyan"
 """Colour marking reverse travel (the band under a path, the fill in speed profiles): outside
 the ``plasma`` speed map and the ``terrain`` tint, so it cannot read as a speed or a height."""
+
+
+class PathDrawing(TypedDict, total=False):
+    """One path for :func:`plot_paths` (local metres): its points, and how to draw it."""
+
+    x: Required[ArrayLike]
+    y: Required[ArrayLike]
+    label: str
+    speed: ArrayLike | None
+    """m/s per point: colours the path by it (one shared colour bar)."""
+    style: str
+    lw: float
+    color: str | None
+    zorder: int
+    outlines: list[np.ndarray]
+    """``(n, 2)`` body polygons along the path."""
+    closest: np.ndarray
+    """The body polygon where it comes closest to an obstacle."""
+    closest_label: str
+    reverse: ArrayLike
+    """One bool per segment ``k -> k+1``: driven in reverse."""
+    cusps: ArrayLike
+    """Vertex indices of the direction changes."""
 
 
 def hillshade(elevation_m: np.ndarray, resolution_m: float, azimuth_deg: float = 315.0,
@@ -208,7 +232,7 @@ def _surface_classes_shown(terrain: TerrainMap) -> dict[str, tuple[int, tuple]]:
             for k in present if k != 0}
 
 
-def plot_paths(terrain: TerrainMap, paths: Sequence[dict[str, Any]] = (),
+def plot_paths(terrain: TerrainMap, paths: Sequence[PathDrawing] = (),
                start: Sequence[float] | None = None, goal: Sequence[float] | None = None,
                expanded_xy: np.ndarray | None = None, path: str | os.PathLike[str] | None = None,
                title: str | None = None, elevation_colorbar: bool = False) -> Figure:
@@ -275,7 +299,7 @@ def plot_paths(terrain: TerrainMap, paths: Sequence[dict[str, Any]] = (),
     return fig
 
 
-def _path_xy(p: dict[str, Any], k: int) -> tuple[np.ndarray, np.ndarray]:
+def _path_xy(p: PathDrawing, k: int) -> tuple[np.ndarray, np.ndarray]:
     """The ``x``, ``y`` arrays (local m) of ``paths[k]``, checked to match."""
     x = np.asarray(p["x"], dtype=np.float64).ravel()
     y = np.asarray(p["y"], dtype=np.float64).ravel()
@@ -285,7 +309,7 @@ def _path_xy(p: dict[str, Any], k: int) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def _speed_norm(paths: Sequence[dict[str, Any]]) -> Normalize | None:
+def _speed_norm(paths: Sequence[PathDrawing]) -> Normalize | None:
     """One colour scale, 0 to the fastest finite speed (m/s), shared by every coloured path."""
     speeds = [np.asarray(p["speed"], dtype=np.float64).ravel() for p in paths
               if p.get("speed") is not None]
@@ -297,7 +321,7 @@ def _speed_norm(paths: Sequence[dict[str, Any]]) -> Normalize | None:
     return Normalize(0.0, max(vmax, 1e-6))
 
 
-def _speed_line(ax: Axes, p: dict[str, Any], k: int, x: np.ndarray, y: np.ndarray,
+def _speed_line(ax: Axes, p: PathDrawing, k: int, x: np.ndarray, y: np.ndarray,
                 norm: Normalize | None, label: str) -> LineCollection:
     """``paths[k]`` as one LineCollection coloured by its ``speed`` (m/s, per vertex; each
     segment gets the mean of its ends)."""
@@ -313,7 +337,7 @@ def _speed_line(ax: Axes, p: dict[str, Any], k: int, x: np.ndarray, y: np.ndarra
     return lc
 
 
-def _segment_mask(mask: Any, n_points: int, k: int) -> np.ndarray:
+def _segment_mask(mask: ArrayLike, n_points: int, k: int) -> np.ndarray:
     """``paths[k]["reverse"]`` as bools, checked to hold one value per segment."""
     m = np.asarray(mask, dtype=bool).ravel()
     if m.size != max(n_points - 1, 0):
@@ -348,7 +372,7 @@ def _draw_reverse(ax: Axes, reverse_runs: list[np.ndarray], cusp_xy: list[np.nda
                 label="direction change", zorder=7)
 
 
-def _draw_bodies(ax: Axes, p: dict[str, Any]) -> None:
+def _draw_bodies(ax: Axes, p: PathDrawing) -> None:
     """A path's body outlines and its closest approach, when it carries them."""
     if p.get("outlines"):
         ax.add_collection(PolyCollection(p["outlines"], facecolors="none",
