@@ -31,9 +31,14 @@ import traceback
 from collections import OrderedDict
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ompl_terrain.resources import memory_limit, out_of_memory, peak_rss_mb, reset_peak_rss
+
+if TYPE_CHECKING:
+    from ompl_terrain.ompl_glue.problem import TerrainProblem
+    from ompl_terrain.run.result import PlanResult
+    from ompl_terrain.scenario.files import Scenario
 
 #: Status of a run that did not produce a planner result (exception, memory limit, worker
 #: lost twice).
@@ -50,7 +55,7 @@ _scenarios: OrderedDict[tuple[str, str], Any] = OrderedDict()
 _settings_cache: dict[tuple, dict[str, str]] = {}
 
 
-def scenario_from_text(text: str, path: str) -> Any:
+def scenario_from_text(text: str, path: str) -> Scenario:
     """The :class:`~ompl_terrain.scenario.files.Scenario` of file contents ``text`` originally at
     ``path`` (cached per process). Relative paths inside it resolve against ``path``; when
     ``path`` holds exactly ``text`` it is read directly, else ``text`` goes through a
@@ -77,7 +82,7 @@ def scenario_from_text(text: str, path: str) -> Any:
     return scenario
 
 
-def _load_text_beside(text: str, original: Path) -> Any:
+def _load_text_beside(text: str, original: Path) -> Scenario:
     """Load scenario ``text`` from a temporary file beside ``original`` (so its relative
     paths resolve as they did there; the name does not end in ``.toml``, so listing the
     folder's scenarios never sees it), else from a temporary folder."""
@@ -132,7 +137,7 @@ def _finite(v: Any) -> Any:
     return v
 
 
-def _planner_settings(problem: Any, planner: str, params: dict[str, Any],
+def _planner_settings(problem: TerrainProblem, planner: str, params: dict[str, Any],
                       key: tuple) -> dict[str, str]:
     """OMPL-style "common properties" of a planner: its declared parameters (printSettings),
     a Python planner's ``config`` fields, the applied parameters, and the space information's
@@ -241,7 +246,7 @@ def _trajectory_measures(summary: dict | None) -> dict[str, Any]:
             "rms_cross_track_m": tracking.get("rms_cross_track_m")}
 
 
-def _measures(result: Any, problem: Any) -> dict[str, Any]:
+def _measures(result: PlanResult, problem: TerrainProblem) -> dict[str, Any]:
     """The record fields of a :class:`~ompl_terrain.run.result.PlanResult`."""
     d = result.to_dict(include_path=False)
     stats = d.pop("stats", {}) or {}

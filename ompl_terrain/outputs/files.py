@@ -13,10 +13,13 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from ompl_terrain.run.result import PlanResult, jsonable
 from ompl_terrain.terrain.map import TerrainMap
+
+if TYPE_CHECKING:
+    from ompl_terrain.trajectory import Trajectory
 
 CSV_COLUMNS = ("t_s", "x_local_m", "y_local_m", "easting_m", "northing_m", "z_m", "yaw_rad",
                "v_m_s", "steer_rad", "drive_command")
@@ -119,7 +122,7 @@ def write_ros_path(result: PlanResult, terrain: TerrainMap, path: str | os.PathL
     return atomic_write(path, lambda fh: json.dump(data, fh))
 
 
-def _trajectory_of(result: PlanResult) -> Any:
+def _trajectory_of(result: PlanResult) -> Trajectory:
     if result.trajectory is None or len(result.trajectory.t) == 0:
         raise ValueError(f"{result.planner}: no trajectory to export (plan with smooth=True "
                          f"and a path: {result.reason})")

@@ -15,8 +15,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import ompl.base as ob
 import ompl.control as oc
 
@@ -33,6 +34,10 @@ from ompl_terrain.planners.heuristics import (
 from ompl_terrain.planners.momentum_grid import MOMENTUM_SPEED_NODES
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
 from ompl_terrain.planners.warmup import warm_up
+
+if TYPE_CHECKING:
+    from ompl_terrain.ompl_glue.problem import TerrainProblem
+    from ompl_terrain.terrain.map import TerrainMap
 
 MAX_EXPANDED_POINTS = 200_000
 """Expanded-node positions kept for plots (a regular subsample beyond this)."""
@@ -75,7 +80,7 @@ class HybridAStar(ob.Planner):
     """Each control is one whole primitive (or stop): re-simulation replays it in one
     propagation, in the same substeps the search integrated it with."""
 
-    def __init__(self, si: oc.SpaceInformation, problem: Any, **params: Any) -> None:
+    def __init__(self, si: oc.SpaceInformation, problem: TerrainProblem, **params: Any) -> None:
         super().__init__(si, "HybridAStar")
         self._si = si
         self._problem = problem
@@ -171,7 +176,7 @@ class HybridAStar(ob.Planner):
                                     else ob.PlannerStatus.INFEASIBLE)
         return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
 
-    def _first_path(self, config: SearchConfig, grid: Any,
+    def _first_path(self, config: SearchConfig, grid: np.ndarray | None,
                     ptc: ob.PlannerTerminationCondition) -> tuple[list[Segment] | None, str]:
         """The first search, and its fallback to the integrated model when the paper
         model's path does not replay over the real terrain (near a stall)."""
@@ -276,7 +281,7 @@ class HybridAStar(ob.Planner):
                        "improving": False, "suboptimality_bound": bound}
         return best
 
-    def _search_once(self, config: SearchConfig, grid: Any,
+    def _search_once(self, config: SearchConfig, grid: np.ndarray | None,
                      ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf
                      ) -> tuple[list[Segment] | None, str]:
         """One search and its re-timing: ``(segments, status)``, segments None on failure."""
@@ -363,14 +368,15 @@ class HybridAStar(ob.Planner):
         return out
 
 
-def _reaches(grid: Any, terrain: Any, x: float, y: float) -> bool:
+def _reaches(grid: np.ndarray, terrain: TerrainMap, x: float, y: float) -> bool:
     """Whether a corridor's grid connects the cell of ``(x, y)`` to the goal."""
     i, j = terrain.cell_of_local(x, y)
     value = grid[i, j] if grid.ndim == 2 else grid[i, j, 0]
     return bool(value < UNREACHABLE_GUIDANCE_S)
 
 
-def allocate(si: oc.SpaceInformation, problem: Any = None, **params: Any) -> HybridAStar:
+def allocate(si: oc.SpaceInformation, problem: TerrainProblem | None = None,
+             **params: Any) -> HybridAStar:
     """Registry allocator: Hybrid-A* needs the terrain problem, not only ``si``."""
     if problem is None:
         raise ProblemError("hybrid_astar needs the TerrainProblem: use plan(problem, "

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jsonschema
 
@@ -25,6 +25,10 @@ from ompl_terrain.errors import OmplTerrainError, ProblemError, ScenarioError
 from ompl_terrain.ompl_glue.limits import MAX_SEED, MAX_TIME_LIMIT_S
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
+
+if TYPE_CHECKING:
+    from ompl_terrain.ompl_glue.problem import TerrainProblem
+    from ompl_terrain.scenario.compare import Comparison, RunProgressFn
 
 SCENARIOS_ENV = "OMPL_TERRAIN_SCENARIOS"
 """The environment variable naming a folder of scenario files that replaces the bundled ones."""
@@ -223,7 +227,7 @@ class Scenario:
 
     def compare(self, *, planners: list[str] | None = None, runs: int | None = None,
                 time_limit_s: float | None = None, variants: list[str] | None = None,
-                smooth: bool = True, progress: Any = None):
+                smooth: bool = True, progress: RunProgressFn | None = None) -> Comparison:
         """Every planner on every variant, ``runs`` seeded runs each -> ``Comparison``;
         ``progress(done, total, label)`` is called after each run."""
         from ompl_terrain.scenario.compare import compare
@@ -255,7 +259,7 @@ class Scenario:
                     tables.setdefault(pname, {}).update(over)
         return tables
 
-    def check_planner_params(self, case: Case, problem: Any) -> None:
+    def check_planner_params(self, case: Case, problem: TerrainProblem) -> None:
         """Apply every ``[planners.NAME]`` table of ``case`` (with its variant's overrides) to
         a throw-away planner allocated for ``problem``, so an unknown or ill-typed parameter is
         a :class:`ScenarioError` naming the file and the table before anything is planned —
@@ -511,7 +515,7 @@ def _check_variants(raw: dict[str, Any], source: Path) -> None:
             raise ScenarioError(f"{source}: {where}.vehicle: {exc}") from exc
 
 
-def _check_goal_heading(source: Any, where: str, goal: dict) -> None:
+def _check_goal_heading(source: Path, where: str, goal: dict) -> None:
     """A goal heading alone used to be ignored (any heading was accepted): ask for the
     tolerance that makes it a constraint."""
     if "yaw_deg" in goal and "yaw_tolerance_deg" not in goal:

@@ -31,7 +31,8 @@ def _check_options(func: Callable[..., Any], options: dict[str, Any], source: Pa
                            f"{func.__name__}; allowed: {', '.join(allowed)}")
 
 
-def load_terrain(source: str | os.PathLike[str], *, dsm: Any = None,
+def load_terrain(source: str | os.PathLike[str], *,
+                 dsm: str | os.PathLike[str] | bool | None = None,
                  **options: Any) -> TerrainMap:
     """Load a terrain file as a :class:`TerrainMap`, choosing the loader by extension.
 

@@ -19,7 +19,7 @@ import secrets
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 import rasterio
@@ -36,18 +36,23 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
 from ompl_terrain.terrain.sanity import mark_implausible
 
+if TYPE_CHECKING:
+    from rasterio.io import DatasetReader
+
 MAP_TAG = "OMPL_TERRAIN_MAP"
 _EPS = 1e-9  # tolerance in pixel units when snapping window bounds to pixel edges
 PLACEHOLDER_CRS = CRS.from_epsg(3857)  # to resample between two CRS-less grids
 
 Bounds = tuple[float, float, float, float]
+Dataset: TypeAlias = "DatasetReader | WarpedVRT"
+"""An open raster: a file, or a warped view of one."""
 
 RESAMPLE_HINT = "Pass resample_dsm=True to resample the DSM onto the DTM grid"
 """The advice of a DSM that does not match its DTM (callers with other spellings of the
 option, such as the command line's ``--resample-dsm``, replace it)."""
 
 
-def check_crs(crs: Any, source: str) -> CRS | None:
+def check_crs(crs: CRS | None, source: str) -> CRS | None:
     """Return ``crs`` as a rasterio CRS after checking it is projected in metres.
 
     ``None`` is allowed with a warning (metres assumed). A geographic CRS (degrees) or a
@@ -75,7 +80,7 @@ def check_crs(crs: Any, source: str) -> CRS | None:
 
 
 @contextlib.contextmanager
-def open_raster(path: str | os.PathLike[str], label: str) -> Iterator[Any]:
+def open_raster(path: str | os.PathLike[str], label: str) -> Iterator[DatasetReader]:
     """Open a raster for reading, turning every failure into a TerrainError naming it."""
     path = Path(path)
     if not path.is_file():
@@ -90,7 +95,7 @@ def open_raster(path: str | os.PathLike[str], label: str) -> Iterator[Any]:
         yield ds
 
 
-def _check_transform(ds: Any, path: Path) -> None:
+def _check_transform(ds: Dataset, path: Path) -> None:
     """Refuse rotated/sheared, west-going and non-square pixel grids."""
     t: Affine = ds.transform
     if t.b != 0.0 or t.d != 0.0:
@@ -104,7 +109,8 @@ def _check_transform(ds: Any, path: Path) -> None:
                            "supported; resample to square pixels first")
 
 
-def _pixel_window(ds: Any, bounds: Bounds | None, pad: int, path: Path) -> tuple[Window, Window]:
+def _pixel_window(ds: Dataset, bounds: Bounds | None, pad: int,
+                  path: Path) -> tuple[Window, Window]:
     """``(padded, inner)`` pixel windows covering world ``bounds`` (whole pixels, clipped).
 
     ``inner`` covers every pixel that ``bounds`` touches; ``padded`` adds ``pad`` pixels
@@ -134,12 +140,12 @@ def _pixel_window(ds: Any, bounds: Bounds | None, pad: int, path: Path) -> tuple
     return Window(p0, q0, p1 - p0, q1 - q0), Window(c0 - p0, r0 - q0, c1 - c0, r1 - r0)
 
 
-def _window_transform(ds: Any, window: Window) -> Affine:
+def _window_transform(ds: Dataset, window: Window) -> Affine:
     """Affine transform of ``window`` (``rasterio``'s uses the deprecated ``*`` operator)."""
     return ds.transform @ Affine.translation(window.col_off, window.row_off)
 
 
-def _read_band(ds: Any, band: int, window: Window, masked: bool = False) -> np.ndarray:
+def _read_band(ds: Dataset, band: int, window: Window, masked: bool = False) -> np.ndarray:
     """``ds.read`` of one band, a failure (a truncated or damaged file: GDAL says only "Read
     failed") turned into a TerrainError naming the file and the band."""
     try:
@@ -154,7 +160,7 @@ def _read_band(ds: Any, band: int, window: Window, masked: bool = False) -> np.n
 METRE_UNITS = ("", "m", "metre", "meter", "metres", "meters")
 
 
-def vertical_scale(ds: Any, band: int = 1) -> tuple[float, float, str]:
+def vertical_scale(ds: Dataset, band: int = 1) -> tuple[float, float, str]:
     """``(scale, offset, unit)`` of band ``band``: the stored value ``v`` is the elevation
     ``v * scale + offset`` (GDAL's scale and offset, e.g. int16 decimetres with scale 0.1),
     in ``unit`` ("m" when the file names none). A unit other than metres, or a scale that
@@ -173,8 +179,8 @@ def vertical_scale(ds: Any, band: int = 1) -> tuple[float, float, str]:
     return scale, offset, "m"
 
 
-def _read(ds: Any, window: Window, band: int = 1,
-          scaled_as: Any = None) -> tuple[np.ndarray, np.ndarray]:
+def _read(ds: Dataset, window: Window, band: int = 1,
+          scaled_as: Dataset | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Band ``band`` in ``window`` as float64 metres (file orientation; the band's scale
     and offset applied, those of ``scaled_as`` when given: a warped view of a file keeps its
     raw values but not its scale) and its validity mask."""
@@ -188,7 +194,7 @@ def _read(ds: Any, window: Window, band: int = 1,
     return z, valid
 
 
-def _warn_whole_metres(ds: Any, path: Path) -> None:
+def _warn_whole_metres(ds: Dataset, path: Path) -> None:
     """An integer DTM in steps of a metre or more (int16 whole metres) turns every slope into
     stairs: the vehicle meets a 1 m step at each contour, and the search may exhaust its
     nodes and find no path. Say so at load time, when the cause is still visible."""
@@ -200,7 +206,7 @@ def _warn_whole_metres(ds: Any, path: Path) -> None:
                       TerrainWarning, stacklevel=3)
 
 
-def _grid_mismatch(dtm: Any, dsm: Any) -> list[str]:
+def _grid_mismatch(dtm: Dataset, dsm: Dataset) -> list[str]:
     """Human-readable differences between two raster grids (empty when they match)."""
     problems = []
     if dtm.crs != dsm.crs:
@@ -212,7 +218,7 @@ def _grid_mismatch(dtm: Any, dsm: Any) -> list[str]:
     return problems
 
 
-def _read_dsm(dtm: Any, dsm: Any, window: Window, resample: bool, dtm_path: Path,
+def _read_dsm(dtm: Dataset, dsm: Dataset, window: Window, resample: bool, dtm_path: Path,
               dsm_path: Path) -> np.ndarray:
     """DSM values (m, file orientation, NaN for nodata) on the DTM's ``window`` grid."""
     problems = _grid_mismatch(dtm, dsm)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from ompl_terrain.terrain.surface_layer import (
     SurfaceLayer,
     _code_of,
 )
+
+if TYPE_CHECKING:
+    from ompl_terrain.terrain.map import TerrainMap
 
 #: ASPRS LAS classification codes (LAS 1.4 R15, table 17) to default classes. Codes not
 #: listed (unclassified, buildings, noise, vegetation above the obstacle rule, ...) leave a
@@ -95,7 +98,7 @@ def class_shares_per_cell(x: np.ndarray, y: np.ndarray, asprs: np.ndarray,
     return out
 
 
-def surfaces_from_las(path: str | os.PathLike[str], terrain: Any, *,
+def surfaces_from_las(path: str | os.PathLike[str], terrain: TerrainMap, *,
                       mapping: Mapping[int, str] | None = None,
                       classes: Sequence[SurfaceClass] = DEFAULT_CLASSES
                       ) -> tuple[SurfaceLayer, np.ndarray]:
@@ -133,7 +136,7 @@ def surfaces_from_las(path: str | os.PathLike[str], terrain: Any, *,
     return _layer(codes, classes), water
 
 
-def surfaces_from_raster(path: str | os.PathLike[str], terrain: Any,
+def surfaces_from_raster(path: str | os.PathLike[str], terrain: TerrainMap,
                          mapping: Mapping[int, str], *,
                          classes: Sequence[SurfaceClass] = DEFAULT_CLASSES) -> SurfaceLayer:
     """The classes of ``terrain``'s cells from categorical land-cover raster ``path``,
@@ -187,7 +190,7 @@ def surfaces_from_raster(path: str | os.PathLike[str], terrain: Any,
     return _layer(codes, classes)
 
 
-def load_surfaces(source: str | os.PathLike[str], terrain: Any, *,
+def load_surfaces(source: str | os.PathLike[str], terrain: TerrainMap, *,
                   mapping: Mapping[int, str] | None = None, obstacle_tolerance_m: float = 0.5,
                   low_vegetation_m: float = 0.1) -> tuple[SurfaceLayer, np.ndarray]:
     """A layer for ``terrain`` from ``source``: ``"heights"`` (the DSM − DTM rule, on the
@@ -220,7 +223,7 @@ most of the map (another area, another CRS) would make it all ground without a w
 
 
 def _check_overlap(path: str | os.PathLike[str], what: str, covered: np.ndarray,
-                   terrain: Any) -> None:
+                   terrain: TerrainMap) -> None:
     valid = np.asarray(terrain.valid, bool)
     share = float(np.mean(covered[valid])) if valid.any() else 0.0
     if share < MIN_OVERLAP:
