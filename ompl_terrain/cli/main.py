@@ -19,6 +19,7 @@ from typing import Any
 from ompl_terrain import installed_version
 from ompl_terrain.cli.console import Console
 from ompl_terrain.errors import OmplTerrainError
+from ompl_terrain.outputs.formats import FORMAT_FILES, OutputChoice
 
 EXIT_OK = 0
 EXIT_NO_PATH = 1
@@ -66,8 +67,7 @@ def _out_path(arg: str | None, scenario_name: str, command: str) -> Path:
     return Path(arg) if arg else Path("out") / f"{scenario_name}-{command}"
 
 
-PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.gpkg", "path.csv", "profile.png",
-                "path.png", "trajectory.csv", "trajectory_ros.json", "scenario.toml")
+PLAN_OUTPUTS = ("summary.json", *FORMAT_FILES, "profile.png", "path.png", "scenario.toml")
 """The files ``plan`` writes: each run replaces the whole set (a run without a path leaves
 no path files of an earlier run behind)."""
 
@@ -121,7 +121,8 @@ def _trajectory_lines(result: Any) -> list[str]:
 
 
 def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any,
-                        scenario_text: str | None = None, figures: bool = True) -> list[Path]:
+                        scenario_text: str | None = None, figures: bool = True,
+                        formats: OutputChoice | None = None) -> list[Path]:
     """Write the run's outputs into a fresh folder inside ``out``, then replace ``out``'s
     previous set with them (:func:`ompl_terrain.outputs.folder.commit`): the folder never mixes
     two runs, and a failure leaves the previous set whole and no new summary."""
@@ -133,7 +134,7 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any,
     try:
         try:
             names = [p.name for p in _write_plan_files(staging, scenario, case, result,
-                                                       figures)]
+                                                       figures, formats)]
             if scenario_text is not None:  # the run's scenario, to repeat or edit it
                 from ompl_terrain.outputs.files import atomic_write
 
@@ -149,24 +150,14 @@ def _write_plan_outputs(out: Path, scenario: Any, case: Any, result: Any,
 
 
 def _write_plan_files(out: Path, scenario: Any, case: Any, result: Any,
-                      figures: bool = True) -> list[Path]:
-    from ompl_terrain.outputs import files
-    from ompl_terrain.outputs.gis import crs_summary, write_geojson, write_geopackage
+                      figures: bool = True, formats: OutputChoice | None = None
+                      ) -> list[Path]:
+    from ompl_terrain.outputs.formats import write_plan_files
 
     terrain = scenario.terrain()
-    written = [files.write_json({"scenario": scenario.name, "variant": case.variant,
-                                 "coordinates": crs_summary(terrain),
-                                 "result": result.to_dict(include_path=False)},
-                                out / "summary.json")]
-    if result.x is not None:
-        if terrain.crs is not None:  # RFC 7946 is WGS84: a map without a CRS has no place
-            written.append(write_geojson(result, terrain, out / "path.geojson"))
-        written.append(write_geopackage(result, terrain, out / "path.gpkg", case.start,
-                                        case.goal))
-        written.append(files.write_csv(result, terrain, out / "path.csv"))
-    if result.trajectory is not None and len(result.trajectory.t):
-        written.append(files.write_trajectory_csv(result, terrain, out / "trajectory.csv"))
-        written.append(files.write_ros_path(result, terrain, out / "trajectory_ros.json"))
+    written = write_plan_files(out, result, terrain, {"scenario": scenario.name, "variant":
+                               case.variant, "result": result.to_dict(include_path=False)},
+                               case.start, case.goal, formats or OutputChoice())
     if not figures:  # (matplotlib and the two PNGs are most of a small plan's process time)
         return written
     from ompl_terrain.outputs.figures import path_figure, profile_figure
@@ -280,6 +271,7 @@ def _plan(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.outputs.folder import output_folder
     from ompl_terrain.scenario.compare import plan_case
 
+    formats = OutputChoice.parse(args.formats, args.start_time)  # (bad input before planning)
     scenario, scenario_text = _plan_scenario(args)
     case = scenario.case(args.variant)
     planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
@@ -299,11 +291,13 @@ def _plan(args: argparse.Namespace, con: Console) -> int:
                                lambda: interrupt.requested() or watch.requested(),
                                smooth=not args.no_smooth, progress=con.plan_progress(update))
         written = _write_plan_outputs(out, scenario, case, result, scenario_text,
-                                      figures=not args.no_figures)
+                                      figures=not args.no_figures, formats=formats)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in _summary_lines(result):
         con.out(line)
     con.out(f"wrote          {', '.join(str(p) for p in written)}")
+    for line in formats.skipped(scenario.terrain()) if result.x is not None else ():
+        con.out(f"skipped        {line}")
     if interrupt.fired:
         return EXIT_INTERRUPTED
     return EXIT_OK if result.success else EXIT_NO_PATH
@@ -546,6 +540,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write no PNGs (path.png, profile.png): the fastest small plans")
     p.add_argument("--no-smooth", action="store_true",
                    help="skip the trajectory (smoothing, speed profile, closed-loop check)")
+    p.add_argument("--formats", metavar="NAME,...", help="the files to write: csv, gpkg, "
+                   "geojson, ros, mcap (the [ros] extra), gpx, kml (default: all but mcap)")
+    p.add_argument("--start-time", metavar="ISO8601", help="the calendar time of the "
+                   "plan's start, for GPX, GeoPackage and ROS stamps (default: now, UTC)")
     p.set_defaults(func=cmd_plan)
 
     c = sub.add_parser("compare", parents=[common],

@@ -1,5 +1,6 @@
-"""Writing plan results: CSV, the ROS-shaped trajectory and the JSON summary (the GIS
-formats are in :mod:`ompl_terrain.outputs.gis`).
+"""Writing plan results: CSV and the JSON summary (the GIS formats are in
+:mod:`ompl_terrain.outputs.gis`, the ROS ones in :mod:`ompl_terrain.outputs.ros` and
+:mod:`ompl_terrain.outputs.mcap`, GPX and KML in :mod:`ompl_terrain.outputs.field`).
 
 Nothing half-written: every file goes to a temporary name beside its target and is renamed
 into place once complete.
@@ -9,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -82,41 +82,6 @@ def write_trajectory_csv(result: PlanResult, terrain: TerrainMap,
                         f"{traj.a[k]:.4f}", f"{traj.cap_m_s[k]:.4f}", traj.limited_by[k]])
 
     return atomic_write(path, write)
-
-
-def ros_path(result: PlanResult, terrain: TerrainMap, frame_id: str = "map"
-             ) -> dict[str, Any]:
-    """The trajectory shaped as a ROS ``nav_msgs/Path`` message (as JSON: ``header`` and
-    stamped ``poses``, each a position in the map's CRS and a quaternion about z; stamps
-    are the trajectory's times from 0). A file format only: no ROS dependency."""
-    traj = _trajectory_of(result)
-
-    def stamp(t: float) -> dict[str, int]:
-        sec = int(math.floor(t))
-        return {"sec": sec, "nanosec": int(round((t - sec) * 1e9)) % 1_000_000_000}
-
-    poses = []
-    for k in range(len(traj.t)):
-        half = 0.5 * float(traj.yaw[k])
-        poses.append({
-            "header": {"stamp": stamp(float(traj.t[k])), "frame_id": frame_id},
-            "pose": {"position": {"x": float(traj.x[k] + terrain.origin_x_m),
-                                  "y": float(traj.y[k] + terrain.origin_y_m),
-                                  "z": float(traj.z[k])},
-                     "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(half),
-                                     "w": math.cos(half)}}})
-    epsg = terrain.epsg
-    return {"header": {"stamp": stamp(0.0), "frame_id": frame_id}, "poses": poses,
-            "ompl_terrain": {"crs": f"EPSG:{epsg}" if epsg else (
-                str(terrain.crs) if terrain.crs is not None else None),
-                "speed_m_s": [float(v) for v in traj.v]}}
-
-
-def write_ros_path(result: PlanResult, terrain: TerrainMap, path: str | os.PathLike[str],
-                   frame_id: str = "map") -> Path:
-    """Write :func:`ros_path` to ``path``."""
-    data = ros_path(result, terrain, frame_id)
-    return atomic_write(path, lambda fh: json.dump(data, fh))
 
 
 def _trajectory_of(result: PlanResult) -> Any:
