@@ -100,6 +100,9 @@ def test_plan_smoke_exit_and_summary(smoke_plan):
     for name in PLAN_FILES:
         assert (out / name).is_file(), f"{name} not written"
         assert name in text
+    # No CRS: the WGS84 formats are skipped, on one line that says why.
+    (skipped,) = [line for line in lines if line.startswith("skipped")]
+    assert "path.geojson, path.gpx, path.kml" in skipped and "no CRS" in skipped
 
 
 def test_plan_smoke_geopackage_in_the_local_frame(smoke_plan):
@@ -112,7 +115,8 @@ def test_plan_smoke_geopackage_in_the_local_frame(smoke_plan):
     # No CRS: no RFC 7946 GeoJSON (it would be read as degrees near 0 N, 0 E).
     assert not (out / "path.geojson").exists()
     layers = dict(pyogrio.list_layers(out / "path.gpkg"))
-    assert layers == {"path": "LineString Z", "trajectory": "Point Z", "start_goal": "Point Z"}
+    assert layers == {"path": "LineString Z", "trajectory": "Point Z", "start_goal": "Point Z",
+                      "trajectory_line": "LineString Z", "layer_styles": None}
     info = pyogrio.read_info(out / "path.gpkg", layer="path")
     assert "LOCAL_CS" in info["crs"] or "ENGCRS" in info["crs"], info["crs"]
     meta, _, geometry, fields = pyogrio.raw.read(out / "path.gpkg", layer="path")
@@ -248,17 +252,19 @@ def test_plan_outputs_in_map_crs_place_the_path_on_the_dtm(tmp_path, capsys):
     assert np.all((49.2 < lonlat[:, 1]) & (lonlat[:, 1] < 49.4))
     to_utm = Transformer.from_crs("EPSG:4326", "EPSG:32633", always_xy=True)
     e, n = to_utm.transform(lonlat[:, 0], lonlat[:, 1])
-    assert e[0] == pytest.approx(X0 + 10.0, abs=1e-3) and n[0] == pytest.approx(Y0 + 30.0,
-                                                                                abs=1e-3)
-    assert np.hypot(e[-1] - (X0 + 50.0), n[-1] - (Y0 + 30.0)) <= 2.0 + 1e-3
-    assert lonlat[:, 2] == pytest.approx(_dtm_bilinear(tif, e, n), abs=0.01)
+    cm = 0.01  # the GeoJSON's degrees are rounded to 1e-7 (7 mm of longitude here)
+    assert e[0] == pytest.approx(X0 + 10.0, abs=cm) and n[0] == pytest.approx(Y0 + 30.0,
+                                                                              abs=cm)
+    assert np.hypot(e[-1] - (X0 + 50.0), n[-1] - (Y0 + 30.0)) <= 2.0 + cm
+    assert lonlat.shape[1] == 2  # no RFC 7946 (ellipsoidal) height: the DTM's is in z_m
     props = path["properties"]
+    assert props["z_m"] == pytest.approx(_dtm_bilinear(tif, e, n), abs=0.01)
     n_vertices = len(lonlat)
     for key in ("t_s", "v_m_s", "direction", "z_m", "yaw_deg", "steer_deg", "drive_command"):
         assert len(props[key]) == n_vertices, key
     assert set(props["direction"]) <= {-1, 0, 1}
     arr = np.loadtxt(out / "path.csv", delimiter=",", skiprows=1)
-    assert arr[:, 3] == pytest.approx(e, abs=1e-3) and arr[:, 4] == pytest.approx(n, abs=1e-3)
+    assert arr[:, 3] == pytest.approx(e, abs=cm) and arr[:, 4] == pytest.approx(n, abs=cm)
     assert arr[:, 1:3] + [X0, Y0] == pytest.approx(arr[:, 3:5])
     # The GeoPackage, in the map's own CRS.
     assert pyogrio.read_info(out / "path.gpkg", layer="path")["crs"] == "EPSG:32633"

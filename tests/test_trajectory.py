@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,8 @@ from scipy.optimize import brentq
 
 import ompl_terrain as ot
 from ompl_terrain.ompl_glue.problem import TerrainProblem
-from ompl_terrain.outputs.files import TRAJECTORY_CSV_COLUMNS, ros_path, write_trajectory_csv
+from ompl_terrain.outputs.files import TRAJECTORY_CSV_COLUMNS, write_trajectory_csv
+from ompl_terrain.outputs.ros import path_message
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.trajectory import (
     SAMPLE_SPACING_M,
@@ -792,7 +794,7 @@ def test_trajectory_exports_carry_map_coordinates_and_quaternions(quarry_result,
     lines = path.read_text().splitlines()
     assert tuple(lines[0].split(",")) == TRAJECTORY_CSV_COLUMNS
     assert len(lines) == len(result.trajectory.t) + 1
-    msg = ros_path(result, terrain)
+    msg = path_message(result.trajectory, terrain, datetime.now(UTC))
     assert msg["header"]["frame_id"] == "map" and len(msg["poses"]) == len(result.trajectory.t)
     for pose, yaw in zip(msg["poses"][::50], result.trajectory.yaw[::50], strict=True):
         q = pose["pose"]["orientation"]

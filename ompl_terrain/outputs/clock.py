@@ -37,8 +37,9 @@ def stamps_ns(start: datetime, t_s: np.ndarray) -> np.ndarray:
 
 
 def utc_times(start: datetime, t_s: np.ndarray) -> np.ndarray:
-    """``start + t_s`` as numpy ``datetime64[ms]`` (UTC; numpy keeps no zone)."""
-    return (stamps_ns(start, t_s) // 1_000_000).astype("datetime64[ms]")
+    """``start + t_s`` as numpy ``datetime64[ms]`` (UTC; numpy keeps no zone), to the
+    nearest millisecond."""
+    return ((stamps_ns(start, t_s) + 500_000) // 1_000_000).astype("datetime64[ms]")
 
 
 def iso_times(start: datetime, t_s: np.ndarray) -> list[str]:
