@@ -19,7 +19,8 @@ from typing import Any
 from ompl_terrain import installed_version
 from ompl_terrain.cli.console import Console
 from ompl_terrain.errors import OmplTerrainError
-from ompl_terrain.outputs.formats import FORMAT_FILES, OutputChoice
+from ompl_terrain.outputs import formats as outputs
+from ompl_terrain.outputs.formats import OutputChoice
 
 EXIT_OK = 0
 EXIT_NO_PATH = 1
@@ -67,7 +68,7 @@ def _out_path(arg: str | None, scenario_name: str, command: str) -> Path:
     return Path(arg) if arg else Path("out") / f"{scenario_name}-{command}"
 
 
-PLAN_OUTPUTS = ("summary.json", *FORMAT_FILES, "profile.png", "path.png", "scenario.toml")
+PLAN_OUTPUTS = ("summary.json", *outputs.FORMAT_FILES, "profile.png", "path.png", "scenario.toml")
 """The files ``plan`` writes: each run replaces the whole set (a run without a path leaves
 no path files of an earlier run behind)."""
 
@@ -540,10 +541,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write no PNGs (path.png, profile.png): the fastest small plans")
     p.add_argument("--no-smooth", action="store_true",
                    help="skip the trajectory (smoothing, speed profile, closed-loop check)")
-    p.add_argument("--formats", metavar="NAME,...", help="the files to write: csv, gpkg, "
-                   "geojson, ros, mcap (the [ros] extra), gpx, kml (default: all but mcap)")
-    p.add_argument("--start-time", metavar="ISO8601", help="the calendar time of the "
-                   "plan's start, for GPX, GeoPackage and ROS stamps (default: now, UTC)")
+    p.add_argument("--formats", metavar="NAME,...", help=outputs.FORMATS_HELP)
+    p.add_argument("--start-time", metavar="ISO8601", help=outputs.START_TIME_HELP)
     p.set_defaults(func=cmd_plan)
 
     c = sub.add_parser("compare", parents=[common],

@@ -35,6 +35,10 @@ NEEDS_CRS = ("geojson", "gpx", "kml")
 """Formats in WGS84: a map without a CRS has no place on Earth."""
 FORMAT_FILES = tuple(name for files in FORMATS.values() for name in files)
 SUMMARY_FILE = "summary.json"
+FORMATS_HELP = (f"the files to write, of {', '.join(FORMATS)} (mcap needs the [ros] extra; "
+                f"default: {','.join(DEFAULT_FORMATS)})")
+START_TIME_HELP = ("the calendar time of the plan's start (ISO 8601; default: now, UTC): "
+                   "GPX, GeoPackage and GeoJSON times and ROS stamps count from it")
 
 
 def parse_formats(text: str | None, option: str = "--formats") -> tuple[str, ...]:
