@@ -13,6 +13,7 @@ from ompl_terrain.cli.exit_codes import EXIT_INTERRUPTED, EXIT_NO_PATH, EXIT_OK
 from ompl_terrain.cli.guards import add_guard_options
 from ompl_terrain.cli.options import announce_cold_cache, apply_vehicle, key_values, out_path
 from ompl_terrain.errors import OmplTerrainError
+from ompl_terrain.outputs.formats import FORMATS_HELP, START_TIME_HELP, OutputChoice
 
 if TYPE_CHECKING:
     from ompl_terrain.cli.console import Console
@@ -55,6 +56,8 @@ def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser)
                    help="write no PNGs (path.png, profile.png): the fastest small plans")
     p.add_argument("--no-smooth", action="store_true",
                    help="skip the trajectory (smoothing, speed profile, closed-loop check)")
+    p.add_argument("--formats", metavar="NAME,...", help=FORMATS_HELP)
+    p.add_argument("--start-time", metavar="ISO8601", help=START_TIME_HELP)
     p.set_defaults(func=run)
 
 
@@ -77,6 +80,7 @@ def _plan(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.outputs.folder import output_folder
     from ompl_terrain.scenario.compare import plan_case
 
+    formats = OutputChoice.parse(args.formats, args.start_time)  # (bad input before planning)
     scenario, scenario_text = _plan_scenario(args)
     case = scenario.case(args.variant)
     planner = args.planner or (case.planners[0].name if case.planners else "hybrid_astar")
@@ -96,11 +100,13 @@ def _plan(args: argparse.Namespace, con: Console) -> int:
                                lambda: interrupt.requested() or watch.requested(),
                                smooth=not args.no_smooth, progress=con.plan_progress(update))
         written = write_plan_outputs(out, scenario, case, result, scenario_text,
-                                     figures=not args.no_figures)
+                                     figures=not args.no_figures, formats=formats)
     con.out(f"scenario       {scenario.name} [{case.variant}]")
     for line in summary_lines(result):
         con.out(line)
     con.out(f"wrote          {', '.join(str(p) for p in written)}")
+    for line in formats.skipped(scenario.terrain()) if result.x is not None else ():
+        con.out(f"skipped        {line}")
     if interrupt.fired:
         return EXIT_INTERRUPTED
     return EXIT_OK if result.success else EXIT_NO_PATH

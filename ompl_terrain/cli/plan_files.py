@@ -8,17 +8,18 @@ from pathlib import Path
 
 from ompl_terrain.errors import OmplTerrainError
 from ompl_terrain.outputs.folder import commit, staging_folder
+from ompl_terrain.outputs.formats import FORMAT_FILES, OutputChoice, write_formats
 from ompl_terrain.run.result import PlanResult
 from ompl_terrain.scenario.files import Case, Scenario
 
-PLAN_OUTPUTS = ("summary.json", "path.geojson", "path.gpkg", "path.csv", "profile.png",
-                "path.png", "trajectory.csv", "trajectory_ros.json", "scenario.toml")
+PLAN_OUTPUTS = ("summary.json", *FORMAT_FILES, "profile.png", "path.png", "scenario.toml")
 """The files ``plan`` writes: each run replaces the whole set (a run without a path leaves
 no path files of an earlier run behind)."""
 
 
 def write_plan_outputs(out: Path, scenario: Scenario, case: Case, result: PlanResult,
-                       scenario_text: str | None = None, figures: bool = True) -> list[Path]:
+                       scenario_text: str | None = None, figures: bool = True,
+                       formats: OutputChoice | None = None) -> list[Path]:
     """Write the run's outputs into a fresh folder inside ``out``, then replace ``out``'s
     previous set with them (:func:`ompl_terrain.outputs.folder.commit`): the folder never mixes
     two runs, and a failure leaves the previous set whole and no new summary."""
@@ -26,7 +27,7 @@ def write_plan_outputs(out: Path, scenario: Scenario, case: Case, result: PlanRe
     try:
         try:
             names = [p.name for p in write_plan_files(staging, scenario, case, result,
-                                                      figures)]
+                                                      figures, formats)]
             if scenario_text is not None:  # the run's scenario, to repeat or edit it
                 from ompl_terrain.outputs.files import atomic_write
 
@@ -42,25 +43,15 @@ def write_plan_outputs(out: Path, scenario: Scenario, case: Case, result: PlanRe
 
 
 def write_plan_files(out: Path, scenario: Scenario, case: Case, result: PlanResult,
-                     figures: bool = True) -> list[Path]:
-    """Write the plan's files straight into ``out``; the paths written."""
-    from ompl_terrain.outputs import files
-    from ompl_terrain.outputs.gis import crs_summary, write_geojson, write_geopackage
-
+                     figures: bool = True, formats: OutputChoice | None = None) -> list[Path]:
+    """Write the plan's files straight into ``out``: ``summary.json``, the ``formats``
+    (default: :data:`~ompl_terrain.outputs.formats.DEFAULT_FORMATS`) and the figures; the
+    paths written."""
     terrain = scenario.terrain()
-    written = [files.write_json({"scenario": scenario.name, "variant": case.variant,
-                                 "coordinates": crs_summary(terrain),
-                                 "result": result.to_dict(include_path=False)},
-                                out / "summary.json")]
-    if result.x is not None:
-        if terrain.crs is not None:  # RFC 7946 is WGS84: a map without a CRS has no place
-            written.append(write_geojson(result, terrain, out / "path.geojson"))
-        written.append(write_geopackage(result, terrain, out / "path.gpkg", case.start,
-                                        case.goal))
-        written.append(files.write_csv(result, terrain, out / "path.csv"))
-    if result.trajectory is not None and len(result.trajectory.t):
-        written.append(files.write_trajectory_csv(result, terrain, out / "trajectory.csv"))
-        written.append(files.write_ros_path(result, terrain, out / "trajectory_ros.json"))
+    written = write_formats(out, result, terrain,
+                            {"scenario": scenario.name, "variant": case.variant,
+                             "result": result.to_dict(include_path=False)},
+                            case.start, case.goal, formats or OutputChoice())
     if not figures:  # (matplotlib and the two PNGs are most of a small plan's process time)
         return written
     from ompl_terrain.outputs.figures import path_figure, profile_figure
