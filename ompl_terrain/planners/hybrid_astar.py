@@ -90,8 +90,13 @@ class HybridAStar(ob.Planner):
         self._search: HybridAStarSearch | None = None
         self.solutions: list[dict[str, Any]] = []
         """The anytime mode's paths so far, as they are found during ``solve``: each
-        ``{"elapsed_s", "cpu_s", "travel_time_s", "heuristic", "weight"}`` (wall and process
-        CPU seconds since ``solve`` began), travel times decreasing."""
+        ``{"elapsed_s", "cpu_s", "travel_time_s", "heuristic", "weight",
+        "suboptimality_bound"}`` (wall and process CPU seconds since ``solve`` began; the
+        bound proven so far, or None), travel times decreasing."""
+        self.steps: list[dict[str, Any]] = []
+        """Every search of the anytime mode, the first included, whether or not it improved:
+        ``{"heuristic", "weight", "status", "cpu_s", "travel_time_s" (its path's, or None),
+        "best_travel_time_s", "suboptimality_bound"}`` (the bound proven after it)."""
         self._cpu0 = 0.0
         self._expanded_done = 0  # nodes expanded by this solve's finished searches
         self._running: HybridAStarSearch | None = None  # the search under way, if any
@@ -123,6 +128,7 @@ class HybridAStar(ob.Planner):
         self._cpu0 = time.process_time()
         self._search = None
         self.solutions = []
+        self.steps = []
         self._expanded_done = 0
         self._stats = {"heuristic": self.config.heuristic,
                        "weight": self.config.weight,
@@ -177,40 +183,52 @@ class HybridAStar(ob.Planner):
         return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
 
     def _first_path(self, config: SearchConfig, grid: np.ndarray | None,
-                    ptc: ob.PlannerTerminationCondition) -> tuple[list[Segment] | None, str]:
-        """The first search, and its fallback to the integrated model when the paper
-        model's path does not replay over the real terrain (near a stall)."""
-        segments, status = self._search_once(config, grid, ptc)
+                    ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf
+                    ) -> tuple[list[Segment] | None, str]:
+        """One search (the first, or an anytime step), and its fallback to the integrated
+        model when the paper model's path does not replay over the real terrain (near a
+        stall)."""
+        segments, status = self._search_once(config, grid, ptc, memory_limit_mb)
         if segments is None and status == "retime failed" and config.dynamics == "paper" \
                 and config.fallback_integrated and not ptc():
             self._stats["fallback"] = "integrated"
             first = dict(self._stats)
             segments, status = self._search_once(
-                dataclasses.replace(config, dynamics="integrated"), grid, ptc)
+                dataclasses.replace(config, dynamics="integrated"), grid, ptc, memory_limit_mb)
             self._stats["paper_attempt"] = {k: v for k, v in first.items()
                                             if not k.startswith("_")}
         return segments, status
+
+    def _record_step(self, heuristic: str, weight: float, status: str,
+                     travel_time_s: float | None, best_s: float, bound: float | None) -> None:
+        """One anytime step in ``self.steps``: what it searched, how it ended, what it found
+        (s), the best travel time (s) and the proven bound after it."""
+        self.steps.append({"heuristic": heuristic, "weight": weight, "status": status,
+                           "cpu_s": time.process_time() - self._cpu0,
+                           "travel_time_s": travel_time_s, "best_travel_time_s": best_s,
+                           "suboptimality_bound": bound})
 
     def _improve(self, segments: list[Segment], t_start: float,
                  ptc: ob.PlannerTerminationCondition) -> list[Segment]:
         """Anytime mode: re-search with ``anytime_heuristic`` at each of ``anytime_weights``
         while time remains, each search capped at ``anytime_memory_mb``; keep the fastest path
-        (ARA*-style restarts, no tree reuse), over the whole map whatever corridor the first
-        path came from. Each solution's ``elapsed_s`` counts from ``t_start``, the start of
-        ``solve``."""
+        (ARA*-style restarts from the first path's inflated weight down: the heuristic grids
+        are reused from the map's cache, the trees are not), over the whole map whatever
+        corridor the first path came from. Each solution's ``elapsed_s`` counts from
+        ``t_start``, the start of ``solve``."""
         problem = self._problem
         config = self.config
         best = segments
         best_time = sum(g.duration_s for g in segments)
+        # The first search's weight is a proven bound when its heuristic is admissible.
+        bound = config.weight if config.heuristic in ADMISSIBLE_HEURISTICS else None
         solutions = self.solutions
         solutions.append({"elapsed_s": time.perf_counter() - t_start,
                           "cpu_s": time.process_time() - self._cpu0,
                           "travel_time_s": best_time, "heuristic": config.heuristic,
-                          "weight": config.weight})
+                          "weight": config.weight, "suboptimality_bound": bound})
+        self._record_step(config.heuristic, config.weight, "exact", best_time, best_time, bound)
         first_stats = dict(self._stats)
-        # The dynamics that produced a drivable path (the paper model's fallback, if it was
-        # needed, is needed again on the same terrain).
-        dynamics = first_stats.get("dynamics", config.dynamics)
         rows, cols = problem.terrain.shape
         speed_nodes = MOMENTUM_SPEED_NODES if config.anytime_heuristic == "momentum" else 1
         grid_mb = rows * cols * speed_nodes * 8 / 1e6
@@ -233,56 +251,53 @@ class HybridAStar(ob.Planner):
             grid = None  # no time or memory left to improve: the first path stands
             first_stats["anytime_stopped"] = str(exc)
         completed = []  # weights whose search ran to its end (not cut by the PTC or memory)
-        proven = []  # ... and found a drivable path: the optimum is within that factor
         capped = []  # weights whose search reached the memory cap
-        expanded_total = int(first_stats.get("expanded_nodes", 0) or 0)
+        # The paper model first at each step, as the first search: a weighted first path's
+        # need of the integrated fallback says little about the paths near the optimum (two
+        # pits at weight 3 needed it, at weights 2 and 1 not). Once an improvement needed it,
+        # the later ones, closer still to the same optimum, start integrated.
+        dynamics = config.dynamics
         for weight in config.anytime_weights:
             if (config.anytime_heuristic, weight) == (config.heuristic, config.weight):
                 # The first search again: its answer is already the incumbent.
                 completed.append(weight)
-                if config.heuristic in ADMISSIBLE_HEURISTICS:
-                    proven.append(weight)
                 continue
             if grid is None or ptc():
                 break
             stage = dataclasses.replace(config, heuristic=config.anytime_heuristic,
-                                        weight=weight, anytime=False, dynamics=dynamics,
-                                        fallback_integrated=False)
-            found, status = self._search_once(stage, grid, ptc,
-                                              memory_limit_mb=config.anytime_memory_mb)
-            expanded_total += int(self._stats.get("expanded_nodes", 0) or 0)
+                                        weight=weight, anytime=False, dynamics=dynamics)
+            found, status = self._first_path(stage, grid, ptc,
+                                             memory_limit_mb=config.anytime_memory_mb)
+            if self._stats.get("dynamics") == "integrated":
+                dynamics = "integrated"
             if status == "memory":
                 capped.append(weight)
             elif status != "timeout":
                 completed.append(weight)
-            if status == "exact":
-                proven.append(weight)
-            if found is None:
-                continue
-            t = sum(g.duration_s for g in found)
-            if t < best_time:
+            if status == "exact" and config.anytime_heuristic in ADMISSIBLE_HEURISTICS:
+                # A completed admissible search at weight w: its path, and so the incumbent
+                # that is no slower, is within w of the optimum.
+                bound = weight if bound is None else min(bound, weight)
+            t = None if found is None else sum(g.duration_s for g in found)
+            if t is not None and t < best_time:
                 best, best_time = found, t
                 solutions.append({"elapsed_s": time.perf_counter() - t_start,
                                   "cpu_s": time.process_time() - self._cpu0,
                                   "travel_time_s": t, "heuristic": config.anytime_heuristic,
-                                  "weight": weight})
-        # The bound proven: the smallest weight whose admissible search ran to its end (its
-        # path, or none better than the incumbent, is within that factor of the optimum).
-        if config.anytime_heuristic in ADMISSIBLE_HEURISTICS and proven:
-            bound = min(proven)
-        else:
-            bound = config.weight if config.heuristic in ADMISSIBLE_HEURISTICS else None
+                                  "weight": weight, "suboptimality_bound": bound})
+            self._record_step(config.anytime_heuristic, weight, status, t, best_time, bound)
         self._stats = {**first_stats, "solutions": list(solutions),
+                       "anytime_steps": list(self.steps),
                        "anytime_final_weight": solutions[-1]["weight"],
                        "anytime_final_heuristic": solutions[-1]["heuristic"],
                        "anytime_complete": len(completed) == len(config.anytime_weights),
                        "anytime_memory_capped": capped,
-                       "anytime_expanded_nodes": expanded_total,
+                       "anytime_expanded_nodes": self._expanded_done,
                        "improving": False, "suboptimality_bound": bound}
         return best
 
     def _search_once(self, config: SearchConfig, grid: np.ndarray | None,
-                     ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf
+                     ptc: ob.PlannerTerminationCondition, memory_limit_mb: float
                      ) -> tuple[list[Segment] | None, str]:
         """One search and its re-timing: ``(segments, status)``, segments None on failure."""
         problem = self._problem
