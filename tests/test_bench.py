@@ -258,6 +258,7 @@ def test_hybrid_astar_parameters_reach_planner_arena(smoke_dir: Path, tmp_path: 
 
     from ompl.tools import readBenchmarkLog
 
+    from ompl_terrain.planners.hybrid_astar import default_config
     from ompl_terrain.planners.search import SearchConfig
 
     db = tmp_path / "arena.db"
@@ -272,8 +273,9 @@ def test_hybrid_astar_parameters_reach_planner_arena(smoke_dir: Path, tmp_path: 
     settings = configs[name]
     lines = {line.lstrip(";").split(" = ")[0]: line.lstrip(";").split(" = ", 1)[1]
              for line in settings.splitlines() if " = " in line}
+    defaults = default_config()  # the planner's: SearchConfig's, its first search's weight
     for f in dataclasses.fields(SearchConfig):
-        assert lines.get(f.name) == str(getattr(SearchConfig(), f.name)), (f.name, settings)
+        assert lines.get(f.name) == str(getattr(defaults, f.name)), (f.name, settings)
 
 
 def test_resume_of_a_finished_campaign_does_nothing(smoke_dir: Path) -> None:

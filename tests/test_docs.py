@@ -6,7 +6,6 @@ and plans. Blocks and examples that read ``$OMPL_TERRAIN_DATA`` skip cleanly wit
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import re
 import subprocess
@@ -106,11 +105,12 @@ def test_the_scenario_key_table_is_the_schemas():
 
 
 def test_the_planner_parameter_table_matches_search_config():
-    from ompl_terrain.planners.search import SearchConfig
+    from ompl_terrain.planners.hybrid_astar import declared_params
 
     page = (DOCS / "reference" / "planner-parameters.md").read_text()
     rows = {r[0].strip("`"): r[1] for r in table_rows(page, "| parameter | default |")}
-    fields = {f.name: f.default for f in dataclasses.fields(SearchConfig)}
+    # The planner's defaults: SearchConfig's fields, the first search's weight its own.
+    fields = {name: default for name, (default, _) in declared_params().items()}
     assert set(rows) == set(fields)
     for name, default in fields.items():
         shown = rows[name].strip("`").replace(",", "")

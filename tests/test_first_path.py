@@ -9,8 +9,7 @@ import ompl.base as ob
 import pytest
 
 from ompl_terrain.ompl_glue.problem import TerrainProblem
-from ompl_terrain.planners.hybrid_astar import HybridAStar
-from ompl_terrain.planners.search import SearchConfig
+from ompl_terrain.planners.hybrid_astar import FIRST_SEARCH_WEIGHT, HybridAStar
 from ompl_terrain.run.plan import plan
 from ompl_terrain.terrain import synthetic
 
@@ -35,7 +34,7 @@ def _plan(problem: TerrainProblem, **params):
 
 
 def test_the_default_first_search_is_weighted_and_within_its_weight(wall_problem):
-    weight = SearchConfig().weight
+    weight = FIRST_SEARCH_WEIGHT
     assert weight > 1.0  # the default first search is inflated
     first = _plan(wall_problem, heuristic="admissible", anytime=False)
     unweighted = _plan(wall_problem, heuristic="admissible", anytime=False, weight=1.0)
@@ -51,7 +50,7 @@ def test_anytime_steps_go_down_to_weight_one_and_never_raise_the_travel_time(wal
     weights = [2.0, 1.5, 1.0]
     result = _plan(wall_problem, heuristic="admissible", anytime_heuristic="admissible",
                    anytime_weights=weights)
-    first_weight = SearchConfig().weight
+    first_weight = FIRST_SEARCH_WEIGHT
     steps = result.stats["anytime_steps"]
     assert [s["weight"] for s in steps] == [first_weight, *weights]
     assert all(s["status"] == "exact" for s in steps)
@@ -82,7 +81,7 @@ def test_a_guided_first_search_proves_nothing_until_an_admissible_step_completes
     result = _plan(wall_problem, anytime_heuristic="admissible", anytime_weights=[1.0])
     steps = result.stats["anytime_steps"]
     assert [(s["heuristic"], s["weight"]) for s in steps] == [
-        ("terrain", SearchConfig().weight), ("admissible", 1.0)]
+        ("terrain", FIRST_SEARCH_WEIGHT), ("admissible", 1.0)]
     assert [s["suboptimality_bound"] for s in steps] == [None, 1.0]
     assert result.stats["suboptimality_bound"] == 1.0
     # The default scheme's guidance grids prove no bound at any step.
@@ -106,6 +105,6 @@ def test_a_stop_between_steps_reports_the_bound_of_the_completed_ones(wall_probl
     del ptc
     assert status == ob.PlannerStatus.EXACT_SOLUTION
     stats = planner.search_statistics()
-    assert [s["weight"] for s in stats["anytime_steps"]] == [SearchConfig().weight, 2.0]
+    assert [s["weight"] for s in stats["anytime_steps"]] == [FIRST_SEARCH_WEIGHT, 2.0]
     assert stats["anytime_complete"] is False
     assert stats["suboptimality_bound"] == 2.0

@@ -42,14 +42,24 @@ if TYPE_CHECKING:
 MAX_EXPANDED_POINTS = 200_000
 """Expanded-node positions kept for plots (a regular subsample beyond this)."""
 
+FIRST_SEARCH_WEIGHT = 3.0
+"""The planner's default ``weight``: its first search's, inflated for a fast first path
+(``SearchConfig``'s own default is 1, the plain search that the kernel benchmarks and the
+paper-profile record run). The choice is measured in ``docs/benchmarks/first-path.md``."""
+
+
+def default_config() -> SearchConfig:
+    """The planner's default parameters: ``SearchConfig``'s, the first search's weight
+    ``FIRST_SEARCH_WEIGHT``."""
+    return SearchConfig(weight=FIRST_SEARCH_WEIGHT)
+
 
 def declared_params() -> dict[str, tuple[Any, str]]:
-    """Every Hybrid-A* parameter: name -> (default, description with unit)."""
-    out = {}
-    for f in dataclasses.fields(SearchConfig):
-        out[f.name] = (f.default, "")
+    """Every Hybrid-A* parameter: name -> (the planner's default, description with unit)."""
+    defaults = default_config()
     docs = _field_docs()
-    return {k: (v[0], docs.get(k, "")) for k, v in out.items()}
+    return {f.name: (getattr(defaults, f.name), docs.get(f.name, ""))
+            for f in dataclasses.fields(SearchConfig)}
 
 
 def _field_docs() -> dict[str, str]:
@@ -84,7 +94,7 @@ class HybridAStar(ob.Planner):
         super().__init__(si, "HybridAStar")
         self._si = si
         self._problem = problem
-        self.config = SearchConfig()
+        self.config = default_config()
         self.set_params(**params)
         self._stats: dict[str, Any] = {}
         self._search: HybridAStarSearch | None = None

@@ -60,11 +60,13 @@ class SearchConfig:
     """Collision-check spacing along a primitive, and the integration substep in integrated
     mode (m). The default is the propagator's substep, so integrated-mode paths replay
     exactly; a quarter cell on a 1 m map, so a primitive cannot clip a cell corner unseen."""
-    weight: float = 3.0
-    """Heuristic weight w (f = g + w h) of the first search; with an admissible heuristic its
-    path is at most w times the optimum. Inflated by default so that a first path comes
-    fast; the anytime mode then searches again at ``anytime_weights`` down to 1. With
-    ``anytime = false`` this is the only search: set 1 for the unweighted one."""
+    weight: float = 1.0
+    """Heuristic weight w (f = g + w h); with an admissible heuristic the path is then at most
+    w times the optimum. The search's default is 1 (the paper's plain algorithm); the
+    Hybrid-A* planner's is 3 (``hybrid_astar.FIRST_SEARCH_WEIGHT``): its first search is
+    inflated for a fast first path, which the anytime mode then improves at
+    ``anytime_weights`` down to 1. With ``anytime = false`` it is the planner's only
+    search: set 1 there for the unweighted one."""
     direction_change_penalty_s: float = 0.0
     """Extra time (s) added at each change of direction, beyond the simulated stop."""
     reverse_multiplier: float = 1.0
