@@ -211,6 +211,8 @@ def main() -> int:
     parser.add_argument("old", nargs="?", type=Path, help="checkout of the code to compare")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--cases", default="bundled,examples,slovenia,pythonrobotics")
+    parser.add_argument("--skip", default="", help="comma-separated parts of case names to "
+                        "leave out (hill-torque-sweep/low-torque: 20-40 s of CPU a side)")
     parser.add_argument("--pythonrobotics", type=Path, help="a PythonRobotics checkout")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -226,7 +228,8 @@ def main() -> int:
     if args.old is None:
         parser.error("give the old checkout")
     sides = {"old": args.old.resolve(), "new": NEW}
-    cases = _cases(args.cases.split(","), data)
+    skip = [part for part in args.skip.split(",") if part]
+    cases = [c for c in _cases(args.cases.split(","), data) if not any(p in c for p in skip)]
     print(f"cpu: {cpu_model()}; {args.rounds} interleaved rounds; load {os.getloadavg()}",
           flush=True)
     rows: dict[tuple[str, str], list[dict]] = {}
