@@ -56,8 +56,9 @@ def run_case(name: str, variant: str, time_limit_s: float = 300.0,
     if vehicle == "paper":
         case = dataclasses.replace(case, vehicle=paper_vehicle(case.vehicle))
     # The Hybrid-A*'s defaults when the reference was recorded (the momentum guidance, one
-    # search), under the scenario's own settings.
-    params = {"heuristic": "momentum", "anytime": False, **case.planners[0].params}
+    # unweighted search), under the scenario's own settings.
+    params = {"heuristic": "momentum", "anytime": False, "weight": 1.0,
+              **case.planners[0].params}
     result = ot.plan(scenario.problem(case), "hybrid_astar", time_limit_s=time_limit_s,
                      seed=1, planner_params=params)
     path = result.path_array()
