@@ -36,7 +36,7 @@ def _plan(problem: TerrainProblem, **params):
 def test_the_default_first_search_is_weighted_and_within_its_weight(wall_problem):
     weight = FIRST_SEARCH_WEIGHT
     assert weight > 1.0  # the default first search is inflated
-    first = _plan(wall_problem, heuristic="admissible", anytime=False)
+    first = _plan(wall_problem, heuristic="admissible", anytime=False, weight=weight)
     unweighted = _plan(wall_problem, heuristic="admissible", anytime=False, weight=1.0)
     # Weighted A* with an admissible heuristic: within w of the optimum, so of the
     # unweighted search's path (no faster than the optimum).
@@ -108,3 +108,21 @@ def test_a_stop_between_steps_reports_the_bound_of_the_completed_ones(wall_probl
     assert [s["weight"] for s in stats["anytime_steps"]] == [FIRST_SEARCH_WEIGHT, 2.0]
     assert stats["anytime_complete"] is False
     assert stats["suboptimality_bound"] == 2.0
+
+
+def test_the_default_weight_is_inflated_only_when_improvements_follow(wall_problem):
+    """Anytime (the default): the first search at FIRST_SEARCH_WEIGHT. One search alone
+    (``anytime = false``) is the answer: weight 1 unless set. A weight set holds either way,
+    whichever parameter comes first."""
+    from ompl_terrain.planners.hybrid_astar import HybridAStar
+
+    si = wall_problem.space_information
+    assert HybridAStar(si, wall_problem).config.weight == FIRST_SEARCH_WEIGHT
+    assert HybridAStar(si, wall_problem, anytime=False).config.weight == 1.0
+    assert HybridAStar(si, wall_problem, anytime=False, weight=2.0).config.weight == 2.0
+    planner = HybridAStar(si, wall_problem, weight=2.0)
+    planner.set_params(anytime=False)
+    assert planner.config.weight == 2.0
+    planner = HybridAStar(si, wall_problem, anytime=False)
+    planner.set_params(anytime=True)
+    assert planner.config.weight == FIRST_SEARCH_WEIGHT

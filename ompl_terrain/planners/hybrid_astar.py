@@ -43,9 +43,11 @@ MAX_EXPANDED_POINTS = 200_000
 """Expanded-node positions kept for plots (a regular subsample beyond this)."""
 
 FIRST_SEARCH_WEIGHT = 3.0
-"""The planner's default ``weight``: its first search's, inflated for a fast first path
-(``SearchConfig``'s own default is 1, the plain search that the kernel benchmarks and the
-paper-profile record run). The choice is measured in ``docs/benchmarks/first-path.md``."""
+"""The planner's default ``weight`` in the anytime mode: its first search's, inflated for a
+fast first path that the improvements then bring down to weight 1. With ``anytime = false``
+the one search is the answer, and the default is 1 (``SearchConfig``'s own default, the
+plain search the kernel benchmarks and the paper-profile record run). The choice is measured
+in ``docs/benchmarks/first-path.md``."""
 
 
 def default_config() -> SearchConfig:
@@ -95,6 +97,7 @@ class HybridAStar(ob.Planner):
         self._si = si
         self._problem = problem
         self.config = default_config()
+        self._weight_given = False  # (until a user sets it, the weight follows ``anytime``)
         self.set_params(**params)
         self._stats: dict[str, Any] = {}
         self._search: HybridAStarSearch | None = None
@@ -118,7 +121,12 @@ class HybridAStar(ob.Planner):
         if unknown:
             raise ProblemError(f"unknown hybrid_astar parameter(s) {unknown}; allowed: "
                                f"{', '.join(sorted(allowed))}")
-        self.config = dataclasses.replace(self.config, **params)
+        config = dataclasses.replace(self.config, **params)
+        self._weight_given = self._weight_given or "weight" in params
+        if not self._weight_given:  # the default: inflated only when improvements follow
+            config = dataclasses.replace(
+                config, weight=FIRST_SEARCH_WEIGHT if config.anytime else 1.0)
+        self.config = config
 
     def setup(self) -> None:
         """OMPL's setup (outside the time limit): compile the search's kernels here, so that a
