@@ -30,8 +30,13 @@ def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser)
     p.add_argument("scenario", nargs="?",
                    help="scenario file, or the name of a bundled scenario (or use --dtm)")
     p.add_argument("--dtm", help="terrain file: a GeoTIFF DTM or a point file "
-                                 "(.xyz/.txt/.csv/.las/.laz), instead of a scenario")
-    p.add_argument("--dsm", help="GeoTIFF DSM for obstacles (with --dtm)")
+                                 "(.xyz/.txt/.csv/.las/.laz), or a mosaic of GeoTIFF tiles "
+                                 "(a .vrt, a directory, a quoted glob, a .gpkg tile index), "
+                                 "instead of a scenario")
+    p.add_argument("--dsm", help="GeoTIFF DSM (or mosaic) for obstacles (with --dtm)")
+    p.add_argument("--crop", metavar="XMIN,YMIN,XMAX,YMAX",
+                   help="read only this window of a raster --dtm (m, the map's CRS): what a "
+                        "mosaic larger than the memory budget needs")
     p.add_argument("--start", metavar="X,Y[,YAW_DEG]", help="start pose (with --dtm)")
     p.add_argument("--goal", metavar="X,Y", help="goal centre (with --dtm)")
     p.add_argument("--resample-dsm", action="store_true",
@@ -110,11 +115,12 @@ def _plan_scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
     """The scenario ``plan`` runs, and the text of its scenario file when it was built from
     ``--dtm`` and the pose options (None for a scenario file)."""
     from ompl_terrain.scenario.files import load_scenario, scenario_from_dict
-    from ompl_terrain.scenario.from_rasters import parse_pose, scenario_tables, scenario_toml
+    from ompl_terrain.scenario.from_rasters import (parse_crop, parse_pose, scenario_tables,
+                                                    scenario_toml)
 
     file_options = {"--dsm": args.dsm, "--start": args.start, "--goal": args.goal,
                     "--frame": args.frame, "--goal-tolerance": args.goal_tolerance,
-                    "--resample-dsm": args.resample_dsm or None}
+                    "--resample-dsm": args.resample_dsm or None, "--crop": args.crop}
     if args.dtm is None:
         given = [name for name, value in file_options.items() if value is not None]
         if args.scenario is None:
@@ -141,7 +147,8 @@ def _plan_scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
         frame=args.frame or "crs", goal_tolerance_m=args.goal_tolerance,
         vehicle=key_values(args.vehicle), planner=args.planner or "hybrid_astar",
         planner_params=key_values(args.planner_param, "--planner-param"),
-        time_limit_s=args.time_limit, resample_dsm=args.resample_dsm)
+        time_limit_s=args.time_limit, resample_dsm=args.resample_dsm,
+        crop=None if args.crop is None else parse_crop(args.crop))
     scenario = scenario_from_dict(raw, _dtm_source(args))
     scenario.cases()  # every value checked now, before any loading or planning
     return scenario, scenario_toml(raw)

@@ -19,8 +19,12 @@ if TYPE_CHECKING:
 def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     t = sub.add_parser("terrain", parents=[common],
                        help="convert points or rasters into a map; print its statistics")
-    t.add_argument("source", help="GeoTIFF DTM, or a point file (.xyz/.txt/.csv/.las/.laz)")
-    t.add_argument("--dsm", help="GeoTIFF DSM for obstacles")
+    t.add_argument("source", help="GeoTIFF DTM, a mosaic of GeoTIFF tiles (a .vrt, a "
+                                  "directory, a quoted glob, a .gpkg tile index), or a point "
+                                  "file (.xyz/.txt/.csv/.las/.laz)")
+    t.add_argument("--dsm", help="GeoTIFF DSM (or mosaic) for obstacles")
+    t.add_argument("--crop", metavar="XMIN,YMIN,XMAX,YMAX",
+                   help="read only this window of a raster source (m, its CRS)")
     t.add_argument("--out", metavar="FILE.tif",
                    help="write the map as a GeoTIFF, and a hillshade PNG beside it (folders "
                         "are created; without --out nothing is written)")
@@ -47,6 +51,7 @@ def run(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.outputs.folder import check_output_file
     from ompl_terrain.outputs.plot import plot_terrain, save_figure
     from ompl_terrain.terrain.loaders import load_terrain
+    from ompl_terrain.terrain.mosaic import is_mosaic_source
     from ompl_terrain.terrain.raster import write_geotiff
 
     inputs = (args.source, args.dsm, args.surfaces)
@@ -55,8 +60,12 @@ def run(args: argparse.Namespace, con: Console) -> int:
         target = check_output_file(args.out, "--out", inputs, overwrite=args.overwrite)
         png = check_output_file(target.with_suffix(".png"), "--out's hillshade", inputs,
                                 overwrite=True)
-    options: dict[str, float | bool] = {"obstacle_tolerance_m": args.obstacle_tolerance,
-                                        "inflation_radius_m": args.inflation}
+    options: dict[str, float | bool | tuple[float, ...]] = {
+        "obstacle_tolerance_m": args.obstacle_tolerance, "inflation_radius_m": args.inflation}
+    if args.crop is not None:
+        from ompl_terrain.scenario.from_rasters import parse_crop
+
+        options["window"] = parse_crop(args.crop)
     if args.resolution is not None:
         options["resolution_m"] = args.resolution
     if args.resample_dsm:
@@ -67,7 +76,7 @@ def run(args: argparse.Namespace, con: Console) -> int:
         raise OmplTerrainError(str(exc).replace("Pass resample_dsm=True",
                                                 "Pass --resample-dsm")) from exc
     stats = terrain.statistics()
-    if Path(args.source).suffix.lower() in (".tif", ".tiff"):
+    if Path(args.source).suffix.lower() in (".tif", ".tiff") or is_mosaic_source(args.source):
         from ompl_terrain.terrain.raster import raster_info
 
         info = raster_info(args.source)

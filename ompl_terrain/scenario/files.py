@@ -23,6 +23,7 @@ import jsonschema
 
 from ompl_terrain.errors import OmplTerrainError, ProblemError, ScenarioError
 from ompl_terrain.ompl_glue.limits import MAX_SEED, MAX_TIME_LIMIT_S
+from ompl_terrain.terrain.budget import CellBudgetError
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -108,8 +109,10 @@ class Scenario:
     def terrain(self) -> TerrainMap:
         """The scenario's map (built on first call, then kept)."""
         if self._terrain is None:
+            near = tuple((float(self.raw[k]["x"]), float(self.raw[k]["y"]))
+                         for k in ("start", "goal") if k in self.raw)
             terrain = _build_terrain(self.raw["terrain"], self.source,
-                                     self.raw.get("frame", "local"))
+                                     self.raw.get("frame", "local"), near)
             if "surfaces" in self.raw:
                 terrain = _apply_surfaces(terrain, self.raw["surfaces"], self.raw["terrain"],
                                           self.source)
@@ -350,13 +353,36 @@ def _check_terrain(cfg: dict[str, Any], source: Path, frame: str) -> None:
         if not (xmin < xmax and ymin < ymax):
             raise ScenarioError(f"{source}: terrain.crop = {cfg['crop']!r} must be "
                                 "[xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax")
+    from ompl_terrain.terrain.mosaic import source_exists
+
     for key in ("dtm", "dsm", "points"):
-        if key in cfg and not _expand(cfg[key], source, f"terrain.{key}").is_file():
-            raise ScenarioError(f"{source}: terrain.{key}: no such file "
-                                f"{_expand(cfg[key], source)}")
+        if key not in cfg:
+            continue
+        path = _expand(cfg[key], source, f"terrain.{key}")
+        # (a raster may be a mosaic: a directory or a glob of tiles)
+        if not (path.is_file() if key == "points" else source_exists(path)):
+            raise ScenarioError(f"{source}: terrain.{key}: no such file {path}")
 
 
-def _build_terrain(cfg: dict[str, Any], source: Path, frame: str) -> TerrainMap:
+CROP_MARGIN_M = 500.0
+"""The margin (m) around the start and goal of the crop a too-large mosaic's error suggests
+(at least; a quarter of their distance when that is more)."""
+
+
+def _suggested_crop(near: tuple[tuple[float, float], ...]) -> str:
+    """``terrain.crop = [...]``: the box of ``near`` (map coordinates, m) widened by
+    :data:`CROP_MARGIN_M` or a quarter of its diagonal, in whole metres."""
+    xs, ys = [p[0] for p in near], [p[1] for p in near]
+    margin = max(CROP_MARGIN_M, 0.25 * math.hypot(max(xs) - min(xs), max(ys) - min(ys)))
+    box = (math.floor(min(xs) - margin), math.floor(min(ys) - margin),
+           math.ceil(max(xs) + margin), math.ceil(max(ys) + margin))
+    return f"terrain.crop = [{', '.join(str(v) for v in box)}]"
+
+
+def _build_terrain(cfg: dict[str, Any], source: Path, frame: str,
+                   near: tuple[tuple[float, float], ...] = ()) -> TerrainMap:
+    """The scenario's map; ``near`` are the start and goal (map coordinates, frame crs), for
+    the crop a map beyond the cell budget's error suggests."""
     _check_terrain(cfg, source, frame)
     common = {k: cfg[k] for k in _TERRAIN_COMMON if k in cfg}
     try:
@@ -381,6 +407,10 @@ def _build_terrain(cfg: dict[str, Any], source: Path, frame: str) -> TerrainMap:
                            resolution_m=cfg.get("resolution_m", 1.0), **common)
     except ScenarioError:
         raise
+    except CellBudgetError as exc:
+        hint = f"; e.g. {_suggested_crop(near)} around the start and goal" \
+            if near and "crop" not in cfg and frame == "crs" else ""
+        raise ScenarioError(f"{source}: terrain: {exc}{hint}") from exc
     except OmplTerrainError as exc:
         raise ScenarioError(f"{source}: terrain: {exc}") from exc
     except TypeError as exc:

@@ -49,14 +49,24 @@ def default_cell_budget() -> int:
     return max(available_memory_bytes() // 2 // BYTES_PER_CELL, 4)
 
 
-def check_cells(source: object, rows: int, cols: int, max_cells: int | None = None) -> None:
-    """Raise :class:`TerrainError` naming ``source`` when ``rows x cols`` exceeds the budget
-    (``max_cells``, default :func:`default_cell_budget`)."""
+class CellBudgetError(TerrainError):
+    """A map would have more cells than the budget allows (raised before any is read)."""
+
+
+WINDOW_HINT = "read a window (terrain.crop)"
+"""The advice of :func:`check_cells` on reading less (a mosaic's loader names its extent)."""
+
+
+def check_cells(source: object, rows: int, cols: int, max_cells: int | None = None,
+                window_hint: str = WINDOW_HINT) -> None:
+    """Raise :class:`CellBudgetError` naming ``source`` when ``rows x cols`` exceeds the
+    budget (``max_cells``, default :func:`default_cell_budget`); ``window_hint`` is the
+    advice on reading a window."""
     budget = default_cell_budget() if max_cells is None else int(max_cells)
     cells = int(rows) * int(cols)
     if cells > budget:
-        raise TerrainError(
+        raise CellBudgetError(
             f"{source}: the map would have {rows:,} x {cols:,} = {cells:,} cells, beyond the "
             f"budget of {budget:,} (about {BYTES_PER_CELL} B per cell against the memory "
-            f"available); read a window (terrain.crop), use a coarser resolution, or raise "
+            f"available); {window_hint}, use a coarser resolution, or raise "
             f"the budget with max_cells or ${CELL_BUDGET_ENV}")

@@ -1,7 +1,8 @@
 """One entry point for every terrain file: dispatch on the extension.
 
-``.tif``/``.tiff`` go to :func:`~ompl_terrain.terrain.raster.load_geotiff` (``dsm`` is an
-optional DSM raster path); ``.xyz``/``.txt``/``.csv``/``.las``/``.laz`` go to
+``.tif``/``.tiff`` and mosaics (a ``.vrt``, a directory or glob of tiles, a ``.gpkg`` tile
+index: :mod:`~ompl_terrain.terrain.mosaic`) go to
+:func:`~ompl_terrain.terrain.raster.load_geotiff` (``dsm`` is an optional DSM raster path); ``.xyz``/``.txt``/``.csv``/``.las``/``.laz`` go to
 :func:`~ompl_terrain.terrain.points.load_points` (``dsm`` is a bool: build the DSM from
 the points, default True).
 """
@@ -16,6 +17,7 @@ from typing import Any
 
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.terrain.mosaic import MOSAIC_SUFFIXES, is_mosaic_source
 
 RASTER_EXTENSIONS = (".tif", ".tiff")
 POINT_EXTENSIONS = (".xyz", ".txt", ".csv", ".las", ".laz")
@@ -46,7 +48,7 @@ def load_terrain(source: str | os.PathLike[str], *,
                            f"{type(source).__name__} {source!r}")
     path = Path(source)
     ext = path.suffix.lower()
-    if ext in RASTER_EXTENSIONS:
+    if ext in RASTER_EXTENSIONS or is_mosaic_source(path):
         from ompl_terrain.terrain.raster import load_geotiff
 
         _check_options(load_geotiff, options, path)
@@ -59,4 +61,5 @@ def load_terrain(source: str | os.PathLike[str], *,
         _check_options(load_points, options, path)
         return load_points(path, dsm=True if dsm is None else dsm, **options)
     raise TerrainError(f"{path}: unknown terrain file extension {ext or '(none)'!r}; expected "
-                       f"one of {', '.join(RASTER_EXTENSIONS + POINT_EXTENSIONS)}")
+                       f"one of {', '.join(RASTER_EXTENSIONS + MOSAIC_SUFFIXES + POINT_EXTENSIONS)}, "
+                       "or a directory of tiles")

@@ -31,8 +31,9 @@ from rasterio.vrt import WarpedVRT
 from rasterio.windows import Window
 
 from ompl_terrain.errors import TerrainError, TerrainWarning
-from ompl_terrain.terrain.budget import check_cells
+from ompl_terrain.terrain.budget import WINDOW_HINT, check_cells
 from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.terrain.mosaic import is_mosaic_source, open_mosaic, source_name
 from ompl_terrain.terrain.obstacles import classify_obstacles
 from ompl_terrain.terrain.sanity import mark_implausible
 
@@ -81,7 +82,13 @@ def check_crs(crs: CRS | None, source: str) -> CRS | None:
 
 @contextlib.contextmanager
 def open_raster(path: str | os.PathLike[str], label: str) -> Iterator[DatasetReader]:
-    """Open a raster for reading, turning every failure into a TerrainError naming it."""
+    """Open a raster for reading, turning every failure into a TerrainError naming it. A
+    mosaic (a VRT, a directory or glob of tiles, a tile index) opens as one raster whose
+    reads touch only the tiles they need (:mod:`ompl_terrain.terrain.mosaic`)."""
+    if is_mosaic_source(path):
+        with open_mosaic(path, label).open() as ds:
+            yield ds
+        return
     path = Path(path)
     if not path.is_file():
         raise TerrainError(f"{label} file {path} does not exist or is not a file")
@@ -138,6 +145,16 @@ def _pixel_window(ds: Dataset, bounds: Bounds | None, pad: int,
     p0, q0 = max(c0 - pad, 0), max(r0 - pad, 0)
     p1, q1 = min(c1 + pad, ds.width), min(r1 + pad, ds.height)
     return Window(p0, q0, p1 - p0, q1 - q0), Window(c0 - p0, r0 - q0, c1 - c0, r1 - r0)
+
+
+def _window_hint(ds: Dataset, path: Path) -> str:
+    """The budget's advice for a source read whole: for a mosaic, the window to read."""
+    if not is_mosaic_source(path):
+        return WINDOW_HINT
+    xmin, ymin, xmax, ymax = ds.bounds
+    return (f"the mosaic spans x [{xmin:.0f}, {xmax:.0f}], y [{ymin:.0f}, {ymax:.0f}] (m): "
+            f"read only the window planning needs (terrain.crop = [xmin, ymin, xmax, ymax] "
+            f"in its CRS; --crop XMIN,YMIN,XMAX,YMAX on the command line)")
 
 
 def _window_transform(ds: Dataset, window: Window) -> Affine:
@@ -297,7 +314,8 @@ def load_geotiff(
         radius = float(inflation_radius_m)
         pad = 0 if cached or not math.isfinite(radius) else math.ceil(max(radius, 0.0) / res)
         padded, inner = _pixel_window(dtm, window, pad, dtm_path)
-        check_cells(dtm_path, int(padded.height), int(padded.width), max_cells)
+        check_cells(dtm_path, int(padded.height), int(padded.width), max_cells,
+                    _window_hint(dtm, dtm_path) if window is None else WINDOW_HINT)
         z, valid = _read(dtm, padded)
         if not cached:  # (a map this package wrote was checked when it was made)
             _warn_whole_metres(dtm, dtm_path)
@@ -342,7 +360,7 @@ def load_geotiff(
             ox, oy = float(tags["OMPL_ORIGIN_X_M"]), float(tags["OMPL_ORIGIN_Y_M"])
             if abs(ox - origin_x) < 1e-6 * res and abs(oy - origin_y) < 1e-6 * res:
                 origin_x, origin_y = ox, oy
-    name = tags.get("OMPL_NAME", dtm_path.stem) if cached else dtm_path.stem
+    name = tags.get("OMPL_NAME", dtm_path.stem) if cached else source_name(dtm_path)
     valid_s = south_up(valid)
     if not valid_s.any():
         raise TerrainError(f"{dtm_path}: no valid elevation in the window")
