@@ -115,8 +115,12 @@ def _plan_scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
     """The scenario ``plan`` runs, and the text of its scenario file when it was built from
     ``--dtm`` and the pose options (None for a scenario file)."""
     from ompl_terrain.scenario.files import load_scenario, scenario_from_dict
-    from ompl_terrain.scenario.from_rasters import (parse_crop, parse_pose, scenario_tables,
-                                                    scenario_toml)
+    from ompl_terrain.scenario.from_rasters import (
+        parse_crop,
+        parse_pose,
+        scenario_tables,
+        scenario_toml,
+    )
 
     file_options = {"--dsm": args.dsm, "--start": args.start, "--goal": args.goal,
                     "--frame": args.frame, "--goal-tolerance": args.goal_tolerance,

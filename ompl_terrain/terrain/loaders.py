@@ -2,7 +2,8 @@
 
 ``.tif``/``.tiff`` and mosaics (a ``.vrt``, a directory or glob of tiles, a ``.gpkg`` tile
 index: :mod:`~ompl_terrain.terrain.mosaic`) go to
-:func:`~ompl_terrain.terrain.raster.load_geotiff` (``dsm`` is an optional DSM raster path); ``.xyz``/``.txt``/``.csv``/``.las``/``.laz`` go to
+:func:`~ompl_terrain.terrain.raster.load_geotiff` (``dsm`` is an optional DSM raster path);
+``.xyz``/``.txt``/``.csv``/``.las``/``.laz`` go to
 :func:`~ompl_terrain.terrain.points.load_points` (``dsm`` is a bool: build the DSM from
 the points, default True).
 """
@@ -60,6 +61,6 @@ def load_terrain(source: str | os.PathLike[str], *,
                                f"not {dsm!r}")
         _check_options(load_points, options, path)
         return load_points(path, dsm=True if dsm is None else dsm, **options)
+    known = RASTER_EXTENSIONS + MOSAIC_SUFFIXES + POINT_EXTENSIONS
     raise TerrainError(f"{path}: unknown terrain file extension {ext or '(none)'!r}; expected "
-                       f"one of {', '.join(RASTER_EXTENSIONS + MOSAIC_SUFFIXES + POINT_EXTENSIONS)}, "
-                       "or a directory of tiles")
+                       f"one of {', '.join(known)}, or a directory of tiles")

@@ -209,7 +209,7 @@ def _vrt_sources(path: Path, label: str) -> list[Path]:
 def _index_locations(path: Path, label: str) -> list[Path]:
     """The tiles a tile index (GeoPackage) names in its ``location`` field."""
     import pyogrio
-    from pyogrio.errors import DataSourceError, DataLayerError
+    from pyogrio.errors import DataLayerError, DataSourceError
 
     try:
         fields = [str(f) for f in pyogrio.read_info(path)["fields"]]
