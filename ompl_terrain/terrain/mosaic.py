@@ -23,6 +23,7 @@ import glob
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +34,7 @@ from affine import Affine
 from rasterio.crs import CRS
 from rasterio.errors import RasterioError
 from rasterio.io import DatasetReader
-from rasterio.windows import Window, from_bounds
+from rasterio.windows import Window
 
 from ompl_terrain.errors import TerrainError
 
@@ -141,9 +142,11 @@ class Mosaic:
 
     def tiles_in(self, bounds: tuple[float, float, float, float]) -> list[Tile]:
         """The tiles that ``bounds = (xmin, ymin, xmax, ymax)`` (m) overlaps."""
-        win = from_bounds(*bounds, transform=self.transform)
-        c0, r0 = win.col_off, win.row_off
-        c1, r1 = c0 + win.width, r0 + win.height
+        # (rasterio.windows.from_bounds would do, but warns of Affine's deprecated `*`)
+        t = self.transform
+        xmin, ymin, xmax, ymax = bounds
+        c0, c1 = (xmin - t.c) / t.a, (xmax - t.c) / t.a
+        r0, r1 = (ymax - t.f) / t.e, (ymin - t.f) / t.e
         return [t for t in self.tiles if t.col_off < c1 and t.col_off + t.width > c0
                 and t.row_off < r1 and t.row_off + t.height > r0]
 
@@ -262,6 +265,18 @@ def _header(path: Path, label: str) -> _Header:
         raise TerrainError(f"{label} tile {path} is not a readable raster: {exc}") from exc
 
 
+def _reference(headers: list[_Header]) -> _Header:
+    """The tile whose CRS, resolution, pixel-grid phase and scale most tiles share: the odd
+    tile out is the one an error names, whatever its name's place in the order."""
+    def key(h: _Header) -> tuple[object, ...]:
+        res = h.transform.a
+        return (str(h.crs), round(res, 9), round(h.transform.c % res, 6),
+                round(h.transform.f % res, 6), h.scale, h.offset, h.unit)
+
+    common, _count = Counter(key(h) for h in headers).most_common(1)[0]
+    return next(h for h in headers if key(h) == common)
+
+
 def _check_grid(h: _Header, first: _Header, label: str) -> None:
     """Refuse a tile that cannot sit on the first tile's grid, naming it."""
     t, t0 = h.transform, first.transform
@@ -347,7 +362,7 @@ def open_mosaic(source: str | os.PathLike[str], label: str = "raster") -> Mosaic
     headers = [_header(p, label) for p in tile_paths(source, label)]
     is_vrt = path.suffix.lower() == ".vrt" and not is_glob(source)
     # A VRT keeps its own grid (its extent, type, nodata); the tiles must lie on it.
-    first = _header(path, label) if is_vrt else headers[0]
+    first = _header(path, label) if is_vrt else _reference(headers)
     for h in headers:
         _check_grid(h, first, label)
     res = first.transform.a

@@ -283,16 +283,17 @@ class _Job:
         assert self.dsm is not None
         t = self.dsm.transform
         west, _south, _east, north = tile_bounds(self.dtm, self.tile)
-        window = Window(round((west - t.c) / t.a), round((north - t.f) / t.e),
-                        self.tile.width, self.tile.height)
-        with self.dsm.open() as ds:
-            try:
-                data = ds.read(1, window=window, masked=True, boundless=True,
-                               fill_value=ds.nodata if ds.nodata is not None else 0)
-            except RasterioError as exc:
-                raise TerrainError(f"DSM {self.dsm.source}: cannot read it: {exc}") from exc
-            scale, offset, _unit = vertical_scale(ds)
-        surface = np.ma.filled(data.astype(np.float64), np.nan) * scale + offset
+        col, row = round((west - t.c) / t.a), round((north - t.f) / t.e)
+        h, w = self.tile.height, self.tile.width
+        # The DSM's cells over the tile, NaN where the DSM mosaic ends (a boundless read
+        # would do, but warns of Affine's deprecated `*` in rasterio 1.4).
+        r0, c0 = max(row, 0), max(col, 0)
+        r1, c1 = min(row + h, self.dsm.height), min(col + w, self.dsm.width)
+        surface = np.full((h, w), np.nan)
+        if r1 > r0 and c1 > c0:
+            with self.dsm.open() as ds:
+                part = _read_metres(ds, Window(c0, r0, c1 - c0, r1 - r0))
+            surface[r0 - row:r1 - row, c0 - col:c1 - col] = part
         with np.errstate(invalid="ignore"):
             return (surface - z) > self.obstacle_tolerance_m
 
