@@ -4,7 +4,7 @@ the file named."""
 
 from __future__ import annotations
 
-import shutil
+import json
 
 import numpy as np
 import pytest
@@ -177,7 +177,6 @@ def test_missing_and_empty_sources_are_named(tiled, tmp_path):
         load_geotiff(empty)
     with pytest.raises(TerrainError, match=r"pattern .*nothing_\*\.tif matches no file"):
         load_geotiff(str(tmp_path / "nothing_*.tif"))
-    shutil.rmtree(folder)
 
 
 def test_budget_error_of_a_mosaic_suggests_a_crop(tiled, tmp_path, monkeypatch):
@@ -199,3 +198,18 @@ def test_budget_error_of_a_mosaic_suggests_a_crop(tiled, tmp_path, monkeypatch):
     assert "--crop 511520,5402450,512580,5403480" in option_message(str(err.value), source)
     raw["terrain"]["crop"] = list(window)
     assert scenario_from_dict(raw, source).terrain().shape == (15, 10)
+
+
+def test_cli_terrain_reads_a_window_of_a_mosaic(tiled, capsys):
+    from ompl_terrain.cli import main as cli
+
+    whole, folder = tiled
+    crop = f"{X0 + 10},{Y0 - 40},{X0 + 30},{Y0 - 10}"
+    assert cli.main(["terrain", str(folder / "*.tif"), "--crop", crop]) == 0
+    text = capsys.readouterr().out
+    stats = json.loads(text[text.index("{"):text.rindex("}") + 1])
+    reference = load_geotiff(whole, window=(X0 + 10, Y0 - 40, X0 + 30, Y0 - 10))
+    assert (stats["rows"], stats["cols"]) == reference.shape == (15, 10)
+    assert stats["elevation_max_m"] == pytest.approx(float(reference.elevation_m.max()))
+    assert cli.main(["terrain", str(folder), "--crop", "1,2,3"]) == 2
+    assert "--crop expects XMIN,YMIN,XMAX,YMAX" in capsys.readouterr().err
