@@ -213,3 +213,16 @@ def test_cli_terrain_reads_a_window_of_a_mosaic(tiled, capsys):
     assert stats["elevation_max_m"] == pytest.approx(float(reference.elevation_m.max()))
     assert cli.main(["terrain", str(folder), "--crop", "1,2,3"]) == 2
     assert "--crop expects XMIN,YMIN,XMAX,YMAX" in capsys.readouterr().err
+
+
+def test_cli_plan_on_a_mosaic_beyond_the_budget_names_a_crop(tiled, tmp_path, monkeypatch,
+                                                              capsys):
+    from ompl_terrain.cli import main as cli
+
+    _whole, folder = tiled
+    monkeypatch.setenv("OMPL_TERRAIN_MAX_CELLS", str(ROWS * COLS - 1))
+    assert cli.main(["plan", "--dtm", str(folder), "--start", f"{X0 + 20},{Y0 - 20}",
+                     "--goal", f"{X0 + 80},{Y0 - 50}", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "e.g. --crop 511520,5402450,512580,5403480 around the start and goal" in err
+    assert not (tmp_path / "out").exists()
