@@ -11,8 +11,10 @@ CPU time and peak RSS (``wait4``) are reported:
 
 * **open**: the mosaic's tiles' headers checked (``open_mosaic``) and the planner's loader asked
   for the whole mosaic, which the cell budget refuses (its message suggests ``terrain.crop``);
-* **window**: ``load_geotiff(window=...)`` of 2 x 2 km and 5 x 5 km windows across tile seams
-  (a 2 km route's corridor box, and the size of the whole-map planner's largest map so far);
+* **read** and **map**: a 2 x 2 km and a 5 x 5 km window across tile seams (a 2 km route's
+  corridor box, and the size of the whole-map planner's largest map so far), read from the
+  mosaic's VRT alone, and loaded as a planning map (``load_geotiff(window=...)``: the read, the
+  implausible-cell check, the south-up arrays);
 * **view**: ``decimated_view`` at 8 m (the corridor's coarse cell), cold (empty cache) and warm
   (every tile from the cache), from block statistics, and on the copy with overviews.
 
@@ -60,6 +62,14 @@ STEPS = {
         x0, y0 = xmin + 500.0, ymax - 500.0 - SIDE   # across the seams of the tiles
         m = load_geotiff(SRC, window=(x0, y0, x0 + SIDE, y0 + SIDE))
         NOTE = f"{m.shape[0]} x {m.shape[1]} cells"
+    """),
+    "read": textwrap.dedent("""
+        from rasterio.windows import Window
+        from ompl_terrain.terrain.mosaic import open_mosaic
+        m = open_mosaic(SRC)
+        with m.open() as ds:
+            a = ds.read(1, window=Window(500, 500, int(SIDE), int(SIDE)), masked=True)
+        NOTE = f"{a.shape[0]} x {a.shape[1]} cells, {a.nbytes / 1e6:.0f} MB"
     """),
     "view": textwrap.dedent("""
         from ompl_terrain.terrain.overview import decimated_view
@@ -155,7 +165,9 @@ def main() -> None:
             if not overviews:
                 rows.append(("open", measure("open", SRC=str(folder))))
                 for side in (2000.0, 5000.0):
-                    rows.append((f"window {side / 1000:g} km",
+                    rows.append((f"read {side / 1000:g} km",
+                                 measure("read", SRC=str(folder), SIDE=side)))
+                    rows.append((f"map {side / 1000:g} km",
                                  measure("window", SRC=str(folder), SIDE=side)))
             rows.append(("view, cold", measure("view", SRC=str(folder), CACHE=str(cache))))
             rows.append(("view, warm", measure("view", SRC=str(folder), CACHE=str(cache))))
