@@ -289,7 +289,10 @@ def load_geotiff(
     window: Bounds | None = None,
     max_cells: int | None = None,
 ) -> TerrainMap:
-    """Load a DTM GeoTIFF (and optional DSM) as a :class:`TerrainMap`.
+    """Load a DTM GeoTIFF (and optional DSM) as a :class:`TerrainMap`. Either may be a
+    mosaic (a VRT, a directory or glob of tiles, a tile index; see
+    :mod:`~ompl_terrain.terrain.mosaic`), read through a VRT: pass ``window`` to read only
+    the tiles it touches.
 
     Obstacles are cells where DSM − DTM exceeds ``obstacle_tolerance_m`` (m), see
     :func:`~ompl_terrain.terrain.obstacles.classify_obstacles`; without a DSM there are
