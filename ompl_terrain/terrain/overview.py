@@ -392,32 +392,30 @@ def decimated_view(dtm: str | os.PathLike[str], *, dsm: str | os.PathLike[str] |
 
 def _finish(mosaic: Mosaic, factor: int, acc: dict[str, np.ndarray], overviews: np.ndarray,
             computed: int) -> DecimatedView:
-    """Means and shares from the summed partial statistics, flipped south-up."""
-    n = acc.pop("n_valid")
-    has = n > 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(has, acc.pop("sum_z") / n, np.nan)
-        n_slope = acc.pop("n_slope")
-        slope = np.where(n_slope > 0, acc.pop("sum_slope") / n_slope, np.nan)
-        obstacle = np.where(has, acc.pop("n_obstacle") / n, np.nan)
-    # Fine cells of each coarse cell inside the mosaic (the last row and column may be
-    # partial); gaps between tiles count, as invalid.
-    rows, cols = n.shape
-    in_rows = np.minimum(mosaic.height - factor * np.arange(rows), factor)
-    in_cols = np.minimum(mosaic.width - factor * np.arange(cols), factor)
-    valid_share = n / np.outer(in_rows, in_cols)
-
+    """Means and shares from the summed partial statistics, flipped south-up; each sum is
+    dropped as soon as its output is made (on 20 km at 8 m, every array is 6.25 M cells)."""
     def south_up(a: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(a[::-1].astype(np.float32, copy=False))
 
-    lo = np.where(has, acc["min_z"], np.nan)
-    hi = np.where(has, acc["max_z"], np.nan)
+    def ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+        out = np.full(num.shape, np.nan)
+        return south_up(np.divide(num, den, out=out, where=den > 0))
+
+    n = acc.pop("n_valid")
+    rows, cols = n.shape
+    # Fine cells of each coarse cell inside the mosaic (the last row and column may be
+    # partial); gaps between tiles count, as invalid.
+    in_rows = np.minimum(mosaic.height - factor * np.arange(rows), factor)
+    in_cols = np.minimum(mosaic.width - factor * np.arange(cols), factor)
     cell = factor * mosaic.resolution_m
     t = mosaic.transform
     return DecimatedView(
         cell_m=cell, factor=factor, origin_x_m=float(t.c), origin_y_m=float(t.f - rows * cell),
-        crs=mosaic.crs, elevation_m=south_up(mean), elevation_min_m=south_up(lo),
-        elevation_max_m=south_up(hi), slope_mean_deg=south_up(slope),
-        obstacle_share=south_up(obstacle), valid_share=south_up(valid_share),
+        crs=mosaic.crs, elevation_m=ratio(acc.pop("sum_z"), n),
+        elevation_min_m=south_up(np.where(n > 0, acc.pop("min_z"), np.nan)),
+        elevation_max_m=south_up(np.where(n > 0, acc.pop("max_z"), np.nan)),
+        slope_mean_deg=ratio(acc.pop("sum_slope"), acc.pop("n_slope")),
+        obstacle_share=ratio(acc.pop("n_obstacle"), n),
+        valid_share=ratio(n, np.outer(in_rows, in_cols)),
         from_overviews=np.ascontiguousarray(overviews[::-1]), tiles_computed=computed,
         tiles_cached=len(mosaic.tiles) - computed)
