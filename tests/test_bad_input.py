@@ -469,8 +469,10 @@ def test_empty_or_folder_terrain_options_are_named(tmp_path, capsys):
     dtm = write_tif(tmp_path / "dtm.tif", ground(ROWS, COLS))
     assert cli.main(plan_args(dtm, "--dsm", "")) == 2
     assert "--dsm is empty" in capsys.readouterr().err
-    assert cli.main(plan_args(tmp_path)) == 2
-    assert f"--dtm {tmp_path} is a folder" in capsys.readouterr().err
+    empty = tmp_path / "empty"  # (a folder is a mosaic of its tiles: an empty one has none)
+    empty.mkdir()
+    assert cli.main(plan_args(empty)) == 2
+    assert f"--dtm: DTM directory {empty} holds no GeoTIFF tile" in capsys.readouterr().err
 
 
 def test_terrain_warnings_print_as_one_line(tmp_path):
