@@ -226,3 +226,19 @@ def test_cli_plan_on_a_mosaic_beyond_the_budget_names_a_crop(tiled, tmp_path, mo
     err = capsys.readouterr().err
     assert "e.g. --crop 511520,5402450,512580,5403480 around the start and goal" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_window_read_opens_only_the_tiles_it_touches(tiled):
+    import rasterio
+    from rasterio.errors import RasterioIOError
+    from rasterio.windows import Window
+
+    whole, folder = tiled
+    mosaic = open_mosaic(folder)
+    with mosaic.open() as ds, rasterio.open(whole) as ref:
+        (folder / "tile_1_2.tif").write_bytes(b"not a GeoTIFF")  # the south-east tile
+        north_west = Window(0, 0, 40, 20)  # tiles (0, 0) and (0, 1) only
+        np.testing.assert_array_equal(ds.read(1, window=north_west),
+                                      ref.read(1, window=north_west))
+        with pytest.raises(RasterioIOError):
+            ds.read(1, window=Window(40, 20, 13, 17))
