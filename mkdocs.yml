@@ -73,6 +73,7 @@ nav:
       - About the figures: benchmarks/index.md
       - The search kernel: benchmarks/kernel.md
       - Real maps at scale: benchmarks/scale.md
+      - Mosaics: benchmarks/mosaics.md
       - The envelope: benchmarks/envelope.md
       - The footprint: benchmarks/footprint.md
       - Surface layers: benchmarks/surfaces.md
