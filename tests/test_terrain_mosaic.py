@@ -5,6 +5,7 @@ the file named."""
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -242,3 +243,19 @@ def test_a_window_read_opens_only_the_tiles_it_touches(tiled):
                                       ref.read(1, window=north_west))
         with pytest.raises(RasterioIOError):
             ds.read(1, window=Window(40, 20, 13, 17))
+
+
+def test_a_scenario_file_names_a_relative_glob_and_a_file_with_brackets_is_a_file(tiled,
+                                                                                  tmp_path):
+    from ompl_terrain.scenario.files import load_scenario
+
+    whole, folder = tiled
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(
+        'name = "s"\nframe = "crs"\n[terrain]\ndtm = "tiles/tile_*.tif"\n'
+        f"crop = [{X0 + 10}, {Y0 - 40}, {X0 + 30}, {Y0 - 10}]\n"
+        f"[start]\nx = {X0 + 15}\ny = {Y0 - 15}\n[goal]\nx = {X0 + 25}\ny = {Y0 - 35}\n")
+    window = (X0 + 10, Y0 - 40, X0 + 30, Y0 - 10)
+    assert_same_map(load_scenario(scenario).terrain(), load_geotiff(whole, window=window))
+    odd = shutil.copy(whole, tmp_path / "dtm[1].tif")  # a glob's syntax, but a file
+    assert_same_map(load_geotiff(odd), load_geotiff(whole))

@@ -54,8 +54,9 @@ GLOB_CHARS = frozenset("*?[")
 
 
 def is_glob(source: str | os.PathLike[str]) -> bool:
-    """Whether ``source`` is a glob pattern (it holds ``*``, ``?`` or ``[``)."""
-    return bool(GLOB_CHARS & set(str(source)))
+    """Whether ``source`` is a glob pattern: it holds ``*``, ``?`` or ``[`` and names no
+    existing file or folder (``dtm[1].tif`` is a file's name when that file exists)."""
+    return bool(GLOB_CHARS & set(str(source))) and not Path(source).exists()
 
 
 def is_mosaic_source(source: str | os.PathLike[str]) -> bool:
