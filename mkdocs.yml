@@ -74,6 +74,7 @@ nav:
       - The search kernel: benchmarks/kernel.md
       - Real maps at scale: benchmarks/scale.md
       - A first path first: benchmarks/first-path.md
+      - Mosaics: benchmarks/mosaics.md
       - The envelope: benchmarks/envelope.md
       - The footprint: benchmarks/footprint.md
       - Surface layers: benchmarks/surfaces.md
