@@ -163,7 +163,8 @@ def test_ompl_logs_load_with_readBenchmarkLog(smoke_dir: Path, tmp_path: Path) -
             assert {"time", "memory", "status", "solved", "graph_states", "travel_time",
                     "path_length_2d", "path_length_3d", "max_pitch_up", "max_pitch_down",
                     "max_roll", "max_lateral_accel", "min_traction_margin", "min_wheel_load",
-                    "resim_valid", "expanded_nodes", "seed"} <= cols
+                    "resim_valid", "expanded_nodes", "seed", "found", "drivable",
+                    "trajectory_time", "tracking_passed"} <= cols
             exp = conn.execute("SELECT name, timelimit, runcount, scenario, campaign_id "
                                "FROM experiments").fetchone()
             assert exp[:4] == ("smoke", 2.0, 2, "smoke")
@@ -427,5 +428,10 @@ def test_runs_record_their_trajectory_and_no_smooth_is_another_campaign(
         assert r["trajectory_travel_time_s"] is not None and r["trajectory_travel_time_s"] > 0
         assert r["tracking_passed"] in (0, 1)
         assert r["max_cross_track_m"] is not None
+    for r in rows(smoke_dir):  # success is drivable: found and through the closed loop
+        assert r["found"] == (r["status"] == "exact")
+        assert r["drivable"] == (r["found"] and r["tracking_passed"] == 1)
+        assert r["success"] == r["drivable"]
+        assert (r["drivable_reason"] is None) == bool(r["drivable"])
     rc, out, err = bench(*SMOKE, "--out", str(smoke_dir), "--resume", "--no-smooth")
     assert rc == 2 and "trajectories" in err and len(err.strip().splitlines()) == 1

@@ -64,7 +64,14 @@ def test_report_has_the_tables(campaign_dir: Path) -> None:
         assert f"<th>{head}</th>" in table
     for planner in PLANNERS:
         assert f"<td>{planner}</td>" in table
-    assert "100% (2/2)" in table  # both planners solve the smoke field
+    # Both planners solve the smoke field and their trajectories drive it: success (drivable)
+    # and found, each 2 of 2 with the 95 % Wilson interval, here by its formula:
+    # p̂ = 1, z = 1.96: low = n / (n + z²) = 2 / 5.84 = 34 %, high = 100 %.
+    z2 = 1.959964 ** 2
+    assert f"100% [{100 * 2 / (2 + z2):.0f}-100] 2/2" == "100% [34-100] 2/2"
+    assert table.count("<td>100% [34-100] 2/2</td>") == 2 * len(PLANNERS)
+    assert "<th>found</th>" in table and "<th>trajectory time s, median [IQR]</th>" in table
+    assert table.count("<td>off</td>") == len(PLANNERS)  # the margin is off by default
     md = (campaign_dir / "report.md").read_text()
     assert "| scenario [variant] | hybrid_astar | rrt |" in md
     assert "| smoke | 2/2 · " in md

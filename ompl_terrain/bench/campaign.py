@@ -245,6 +245,7 @@ class Campaign:
         """Load and check every scenario and planner; expand into runs (raises BenchError)."""
         from ompl_terrain.planners.registry import require_available
         from ompl_terrain.scenario.files import load_scenario
+        from ompl_terrain.scenario.margin_option import margin_settings
 
         if not self.scenarios:
             raise BenchError("no scenarios given")
@@ -315,7 +316,9 @@ class Campaign:
             for case in cases:
                 variants.append({"name": case.variant,
                                  "planners": {p.name: {"time_limit_s": p.time_limit_s,
-                                                       "params": p.params}
+                                                       "params": p.params,
+                                                       "planning_margin": margin_settings(
+                                                           p.planning_margin)}
                                               for p in case.planners}})
                 for spec in case.planners:
                     for k in range(runs):

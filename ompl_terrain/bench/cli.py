@@ -158,7 +158,9 @@ def run_label(rec: dict[str, Any]) -> str:
         parts.append(f"{rec['expanded_nodes']} expanded")
     if rec.get("peak_memory_mb") is not None:
         parts.append(f"{rec['peak_memory_mb']:.0f} MB")
-    if not rec.get("success") and rec.get("reason"):
+    if rec.get("found") and rec.get("drivable") is False:
+        parts.append(f"found, not drivable: {str(rec.get('drivable_reason'))[:100]}")
+    elif not rec.get("success") and rec.get("reason"):
         parts.append(str(rec["reason"])[:120])
     if rec.get("attempts", 1) and rec.get("attempts", 1) > 1:
         parts.append(f"{rec['attempts']} attempts")

@@ -19,8 +19,12 @@ Per-run properties (OMPL's standard names first; "—" where OMPL has no such pr
 ``time REAL``                      planner compute time (s)
 ``memory REAL``                    peak resident memory of the worker process during the run (MB)
 ``status ENUM``                    OMPL PlannerStatus (7 "Crash" for a run that errored)
-``solved BOOLEAN``                 **checked** success: an exact solution whose re-simulation
-                                   is valid and ends in the goal region
+``solved BOOLEAN``                 **checked** success: drivable (an exact solution whose
+                                   re-simulation is valid and ends in the goal region, and
+                                   whose trajectory passed the closed-loop check; with
+                                   smoothing off, the found path)
+``found BOOLEAN``                  the re-simulated path ends in the goal region
+``drivable BOOLEAN``               its trajectory passed the closed-loop check
 ``approximate solution BOOLEAN``   the planner returned an approximate solution
 ``solution difference REAL``       distance of an approximate solution from the goal (0 exact)
 ``solution length REAL``           OMPL's control-path length: the sum of control durations (s)
@@ -87,6 +91,8 @@ _PROPERTIES: tuple[tuple[str, Any, str], ...] = (
     ("memory REAL", "peak_memory_mb", "real"),
     ("status ENUM", "status_code", "int"),
     ("solved BOOLEAN", "success", "bool"),
+    ("found BOOLEAN", "found", "bool"),
+    ("drivable BOOLEAN", "drivable", "bool"),
     ("approximate solution BOOLEAN", "approximate_solution", "bool"),
     ("solution difference REAL", "solution_difference", "real"),
     ("solution length REAL", "solution_length", "real"),

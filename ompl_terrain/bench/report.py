@@ -1,6 +1,7 @@
 """The campaign report: a self-contained HTML page and a Markdown summary, from ``results.db``.
 
-For each scenario variant: a table per planner (runs, success rate, median and interquartile
+For each scenario variant: a table per planner (runs, success rate — drivable runs, with the
+found rate beside it, each with its 95 % Wilson interval —, median and interquartile
 range of the re-simulated travel time — successful runs — and of the compute time — all
 runs —, median path length, expanded nodes and peak memory, failure reasons), box plots of
 travel and compute time, a success-rate bar chart, and the best path of every planner over
@@ -29,6 +30,7 @@ from matplotlib.figure import Figure
 
 from ompl_terrain.bench.campaign import RunSpec, experiment_name
 from ompl_terrain.bench.store import ResultStore
+from ompl_terrain.run.drivable import rate_with_interval
 
 HTML_FILE = "report.html"
 MD_FILE = "report.md"
@@ -66,7 +68,24 @@ class PlannerRow:
 
     @property
     def success_rate(self) -> float | None:
+        """Drivable runs / runs (a record's ``success``, :mod:`ompl_terrain.run.drivable`)."""
         return len(self.ok) / self.runs if self.runs else None
+
+    @property
+    def found(self) -> list[dict[str, Any]]:
+        """Runs whose path re-simulated into the goal (drivable or not)."""
+        return [r for r in self.records if r.get("found", r.get("success"))]
+
+    @property
+    def trajectory_time(self) -> tuple[float, float, float] | None:
+        return _quartiles([r.get("trajectory_travel_time_s") for r in self.ok])
+
+    @property
+    def margins(self) -> str:
+        """The planning margin(s) the runs planned with (``off`` by default)."""
+        names = sorted({str((r.get("planner_settings") or {}).get("planning_margin", "off"))
+                        for r in self.records})
+        return ", ".join(names) or "–"
 
     @property
     def travel(self) -> tuple[float, float, float] | None:
@@ -120,6 +139,8 @@ def _short_reason(r: dict[str, Any]) -> str:
         return "invalid on re-simulation"
     if status == "error":
         return "error: " + reason[:80]
+    if r.get("found") and r.get("drivable") is False:
+        return "not drivable: " + str(r.get("drivable_reason") or "")[:60]
     return f"{status}: {reason[:60]}" if reason else status
 
 
@@ -266,23 +287,26 @@ def _int(v: float | None) -> str:
     return "–" if v is None else f"{v:,.0f}"
 
 
-def _rate(row: PlannerRow) -> str:
+def _rate(row: PlannerRow, found: bool = False) -> str:
+    """A row's success (drivable) or found rate: share, 95 % Wilson interval, counts."""
     if not row.runs:
         return f"– (0/{row.planned} recorded)"
-    text = f"{row.success_rate * 100:.0f}% ({len(row.ok)}/{row.runs})"
+    text = rate_with_interval(len(row.found if found else row.ok), row.runs).text()
     if row.runs < row.planned:
         text += f" of {row.planned} planned"
     return text
 
 
-TABLE_HEAD = ("planner", "success", "travel time s, median [IQR]",
+TABLE_HEAD = ("planner", "success", "found", "travel time s, median [IQR]",
+              "trajectory time s, median [IQR]", "planning margin",
               "compute time s, median [IQR]", "path length m", "expanded nodes",
               "peak memory MB", "failures")
 
 
 def _row_cells(row: PlannerRow) -> list[str]:
     fails = ", ".join(f"{why} ×{n}" for why, n in row.failures()) or "–"
-    return [row.planner, _rate(row), _qtext(row.travel), _qtext(row.compute, 2),
+    return [row.planner, _rate(row), _rate(row, found=True), _qtext(row.travel),
+            _qtext(row.trajectory_time), row.margins, _qtext(row.compute, 2),
             _num(row.path_length), _int(row.expanded), _num(row.memory, 0), fails]
 
 
@@ -292,7 +316,7 @@ RANK_HEAD = ("rank", "planner", "success", "mean place", "fastest in",
 
 def _rank_cells(i: int, d: dict[str, Any]) -> list[str]:
     return [str(i), d["planner"],
-            f"{(d['success_rate'] or 0) * 100:.0f}% ({d['successes']}/{d['runs']})",
+            rate_with_interval(d["successes"], d["runs"]).text(),
             f"{d['mean_rank']:.2f}", f"{d['fastest_in']} of {d['experiments']}",
             "–" if d["travel_vs_best"] is None else f"{d['travel_vs_best']:.2f}×",
             _num(d["median_compute_s"], 2)]
@@ -326,8 +350,8 @@ def headline_markdown(data: CampaignData) -> str:
                          f"{_num(c[0] if c else None, 1)} s")
         rows.append(cells)
     head = ["scenario [variant]"] + planners
-    out = ["Each cell: successful runs / runs · median re-simulated travel time of the "
-           "successful runs · median compute time.", "", _md_table(head, rows), "",
+    out = ["Each cell: successful (drivable) runs / runs · median re-simulated travel time "
+           "of the successful runs · median compute time.", "", _md_table(head, rows), "",
            _md_table(RANK_HEAD, [_rank_cells(i, d) for i, d in
                                  enumerate(ranking(data), start=1)])]
     return "\n".join(out)
@@ -508,7 +532,10 @@ def render(data: CampaignData, *, figures: bool = True) -> tuple[str, str]:
          '<body data-report-ready="pending">',
          f"<h1>Benchmark campaign {e(name)}</h1>", f'<p class="meta">{e(meta_line)}</p>',
          "<h2 id=\"summary\">Planners across scenarios</h2>",
-         "<p>In each scenario variant planners are placed by success rate, then median "
+         "<p>Success is a drivable run: its path found and re-simulated into the goal, and its "
+         "trajectory through the closed-loop check (reached the goal within the cross-track "
+         "and envelope limits); the found rate is beside it. Rates carry a 95 % Wilson "
+         "interval. In each scenario variant planners are placed by success rate, then median "
          "re-simulated travel time of their successful runs (ties share the average place); "
          "<em>mean place</em> averages that over the variants, <em>fastest in</em> counts "
          "the variants where a planner's median travel time is the lowest, <em>travel time "

@@ -28,14 +28,15 @@ from typing import Any
 from ompl_terrain.bench.campaign import BenchError, CampaignPlan, RunSpec, diff_definitions
 
 RESULTS_FILE = "results.db"
-SCHEMA_VERSION = "4"  # 2: envelope margins replace max_slope_deg; 3: min_clearance_m;
-# 4: the trajectory's time and its closed-loop check
+SCHEMA_VERSION = "5"  # 2: envelope margins replace max_slope_deg; 3: min_clearance_m;
+# 4: the trajectory's time and its closed-loop check; 5: success is drivable, found beside it
 
 #: Columns of the ``runs`` table besides the JSON record (name, SQLite type).
 RUN_COLUMNS: tuple[tuple[str, str], ...] = (
     ("scenario", "TEXT"), ("variant", "TEXT"), ("planner", "TEXT"),
     ("run_index", "INTEGER"), ("seed", "INTEGER"), ("time_limit_s", "REAL"),
     ("memory_limit_mb", "REAL"), ("status", "TEXT"), ("success", "INTEGER"),
+    ("found", "INTEGER"), ("drivable", "INTEGER"), ("drivable_reason", "TEXT"),
     ("valid", "INTEGER"), ("reason", "TEXT"), ("planner_status", "TEXT"),
     ("compute_time_s", "REAL"), ("travel_time_s", "REAL"), ("planner_travel_time_s", "REAL"),
     ("path_length_2d_m", "REAL"), ("path_length_3d_m", "REAL"), ("max_pitch_up_deg", "REAL"),
@@ -311,7 +312,7 @@ class ResultStore:
         values = [rec.get(name) for name, _ in RUN_COLUMNS]
         names = [name for name, _ in RUN_COLUMNS]
         values[names.index("attempts")] = attempts
-        for flag in ("success", "valid"):
+        for flag in ("success", "found", "drivable", "valid"):
             i = names.index(flag)
             values[i] = None if values[i] is None else int(bool(values[i]))
         try:

@@ -194,16 +194,20 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     limit_mb = task.get("memory_limit_mb")
     try:
         from ompl_terrain.run.plan import plan
+        from ompl_terrain.scenario.margin_option import margin_settings, margin_text
 
         scenario = scenario_from_text(task["scenario_text"], task["scenario_path"])
         case = scenario.case(task["variant"], planners=[task["planner"]],
                              time_limit_s=float(task["time_limit_s"]))
-        problem = scenario.problem(case)
+        margin = case.planners[0].planning_margin  # the planner's [planners.NAME] option
+        problem = scenario.problem(case, planning_margin=margin)
         params = dict(task.get("planner_params") or {})
         record["planner_settings"] = _planner_settings(
             problem, task["planner"], params,
             (hashlib.sha256(task["scenario_text"].encode()).hexdigest(), task["scenario_path"],
              task["variant"], task["planner"], repr(sorted(params.items()))))
+        record["planner_settings"] = {**record["planner_settings"],
+                                      "planning_margin": margin_text(margin_settings(margin))}
         peak_reset = reset_peak_rss()
         with memory_limit(limit_mb) as enforced, _ompl_silent():
             record["memory_limit_enforced"] = enforced
@@ -245,8 +249,14 @@ def _measures(result: Any, problem: Any) -> dict[str, Any]:
     """The record fields of a :class:`~ompl_terrain.run.result.PlanResult`."""
     d = result.to_dict(include_path=False)
     stats = d.pop("stats", {}) or {}
+    verdict = d["drivable"]
     out: dict[str, Any] = {
-        "status": d["status"], "success": bool(d["success"]), "valid": bool(d["valid"]),
+        # Success is a drivable trajectory (ompl_terrain.run.drivable); a run planned
+        # without one (smoothing off) counts its found path, with drivable None.
+        "status": d["status"], "success": bool(verdict["drivable"]) if verdict["drivable"]
+        is not None else bool(d["success"]), "found": bool(d["success"]),
+        "drivable": verdict["drivable"], "drivable_reason": verdict["reason"] or None,
+        "valid": bool(d["valid"]),
         "reason": d["reason"], "invalid_reason": d["invalid_reason"],
         "planner_status": d["planner_status"],
         "status_code": STATUS_CODES.get(str(d["planner_status"]).strip().lower(), 0),

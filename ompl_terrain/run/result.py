@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ompl_terrain.run.drivable import drivable_of
 from ompl_terrain.terrain import queries
 from ompl_terrain.vehicle import margins as envelope_margins
 from ompl_terrain.vehicle.clearance import body_clearance_m
@@ -335,6 +336,7 @@ class PlanResult:
                                   if not str(k).startswith("_")})
         out["trajectory"] = None if self.trajectory is None else jsonable(
             trajectory_summary(self.trajectory))
+        out["drivable"] = jsonable(drivable_of(self).as_dict())
         if include_path:
             out["path"] = None if self.t is None else {
                 name: jsonable(getattr(self, name))

@@ -22,8 +22,11 @@ from typing import Any
 import jsonschema
 
 from ompl_terrain.errors import OmplTerrainError, ProblemError, ScenarioError
+from ompl_terrain.scenario.margin_option import KEY as MARGIN_KEY
+from ompl_terrain.scenario.margin_option import margin_from_table
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.planning_margin import PlanningMargin
 
 SCENARIOS_ENV = "OMPL_TERRAIN_SCENARIOS"
 """The environment variable naming a folder of scenario files that replaces the bundled ones."""
@@ -76,6 +79,8 @@ class PlannerSpec:
     name: str
     params: dict[str, Any]
     time_limit_s: float
+    planning_margin: PlanningMargin | None = None
+    """The margin this planner plans with (off by default; :mod:`.margin_option`)."""
 
 
 @dataclass(frozen=True)
@@ -185,12 +190,13 @@ class Scenario:
         for pname in names:
             params = dict(tables.get(pname, {}))
             own_limit = params.pop("time_limit_s", None)
+            margin = margin_from_table(params.pop(MARGIN_KEY, None), where, pname)
             if own_limit is not None and (not isinstance(own_limit, (int, float))
                                           or not 0 < own_limit <= MAX_TIME_LIMIT_S):
                 raise ScenarioError(f"{where}: planners.{pname}.time_limit_s must be a number "
                                     f"in (0, {MAX_TIME_LIMIT_S:g}] s, got {own_limit!r}")
             specs.append(PlannerSpec(pname, params,
-                                     float(time_limit_s or own_limit or limit)))
+                                     float(time_limit_s or own_limit or limit), margin))
         return Case(variant["name"], vehicle,
                     (sx, sy, math.radians(start_cfg.get("yaw_deg", 0.0))),
                     (gx, gy, goal_yaw), float(goal_cfg.get("tolerance_m", 2.0)), yaw_tol,
@@ -270,7 +276,7 @@ class Scenario:
         overridden = {p for v in self.raw.get("variants", []) if v["name"] == case.variant
                       for p in v.get("planners", {})}
         for pname, table in self.planner_tables(case.variant).items():
-            params = {k: v for k, v in table.items() if k != "time_limit_s"}
+            params = {k: v for k, v in table.items() if k not in ("time_limit_s", MARGIN_KEY)}
             key = f"planners.{pname}" + (f" (with variants[{case.variant}] overrides)"
                                          if pname in overridden else "")
             try:
