@@ -8,6 +8,13 @@ demand (longitudinal force from the speed's own rate of change) and the wheel lo
 recomputed in numpy (the slope the centre of gravity climbs from the body's mean wheel
 height along the path, the normal force from it and the roll). Used by the tests and by
 ``tests/benchmarks/bench_envelope.py``.
+
+The longitudinal side (issue 37): from the same rows, the tyre force along the path,
+f_x = m dv/dt + rolling + gravity along + drag, on the ground of each point (the map's
+surface class, read from the layer's codes and class table: its c_rr and μ). A braking f_x
+(< 0) must be within the service brakes, ``braking_decel_m_s2``, and the grip on that ground
+(μ times the normal force); a driving one within the drive torque, n T / r, and the driven
+wheels' share of the grip: :func:`longitudinal_report`.
 """
 
 from __future__ import annotations
@@ -54,19 +61,25 @@ def resample(result, step_m: float = 0.1) -> dict[str, np.ndarray]:
     return out
 
 
+def wheel_heights(elev, vehicle, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
+                  ) -> dict[str, np.ndarray]:
+    """The DTM's height under each wheel contact (``fl, fr, rl, rr``) of the poses."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    lf = vehicle.wheelbase_m - vehicle.rear_to_cg_m
+    lr = vehicle.rear_to_cg_m
+    ht = vehicle.track_width_m / 2
+    return {name: elev(x + ahead * c - left * s, y + ahead * s + left * c)
+            for name, ahead, left in (("fl", lf, ht), ("fr", lf, -ht), ("rl", -lr, ht),
+                                      ("rr", -lr, -ht))}
+
+
 def envelope_report(terrain, vehicle, result, step_m: float = 0.1) -> dict[str, float]:
     """Extremes of the envelope quantities along the path, recomputed from the DTM."""
     elev = dtm_interpolator(terrain)
     r = resample(result, step_m)
     x, y, yaw, v = r["x"], r["y"], r["yaw"], r["v"]
-    c, s = np.cos(yaw), np.sin(yaw)
-    lf = vehicle.wheelbase_m - vehicle.rear_to_cg_m
     lr = vehicle.rear_to_cg_m
-    ht = vehicle.track_width_m / 2
-    wheels = {}
-    for name, ahead, left in (("fl", lf, ht), ("fr", lf, -ht), ("rl", -lr, ht),
-                              ("rr", -lr, -ht)):
-        wheels[name] = elev(x + ahead * c - left * s, y + ahead * s + left * c)
+    wheels = wheel_heights(elev, vehicle, x, y, yaw)
     tan_pitch = (wheels["fl"] + wheels["fr"] - wheels["rl"] - wheels["rr"]) / (
         2 * vehicle.wheelbase_m)
     tan_roll = (wheels["fl"] + wheels["rl"] - wheels["fr"] - wheels["rr"]) / (
@@ -141,4 +154,81 @@ def limits(vehicle) -> dict[str, float]:
         "step_m": vehicle.max_step_m,
         "lateral_accel_m_s2": min(vehicle.friction_coeff * vehicle.gravity_m_s2,
                                   vehicle.gravity_m_s2 * vehicle.track_width_m / 2 / h / s),
+    }
+
+
+def ground_along(terrain, vehicle, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per point, the rolling-resistance lever arm ξ (m) and the friction coefficient μ of
+    the ground under it: the surface layer's class (its codes and table, not the simulator's
+    parameter vector), the vehicle's own without a layer or for a class without values."""
+    xi = np.full(x.shape, vehicle.rolling_resistance_m)
+    mu = np.full(x.shape, vehicle.friction_coeff if vehicle.traction_limit else np.inf)
+    layer = getattr(terrain, "surfaces", None)
+    if layer is None:
+        return xi, mu
+    res = terrain.resolution_m
+    i = np.clip((y / res).astype(int), 0, layer.codes.shape[0] - 1)
+    j = np.clip((x / res).astype(int), 0, layer.codes.shape[1] - 1)
+    codes = layer.codes[i, j]
+    for k, c in enumerate(layer.classes):
+        here = codes == k
+        if c.rolling_resistance_coeff is not None:
+            xi[here] = c.rolling_resistance_coeff * vehicle.wheel_radius_m
+        if c.friction_coeff is not None and vehicle.traction_limit:
+            mu[here] = c.friction_coeff
+    return xi, mu
+
+
+def longitudinal_report(terrain, vehicle, result, step_m: float = 0.25) -> dict[str, float]:
+    """The largest deceleration along the path's own rows, and the brakes' and the drive's
+    share of the tyre force against their limits (ratios: 1 is at the limit), recomputed
+    from the rows and the DTM every ``step_m`` of travel (the simulator's substep: a finite
+    difference over a shorter one sees the rows' linear interpolation, not the motion).
+
+    ``max_decel_m_s2``: -(v[k+1] − v[k]) / (t[k+1] − t[k]) over consecutive rows (what a
+    path.csv shows). ``max_brake_ratio``: the brake force −f_x / m over min(braking_decel,
+    μ f_z), f_x the tyre force along the path from dv/dt with rolling resistance, gravity
+    along the slope and drag taken out. ``max_drive_ratio``: f_x over min(n T / r, n/4 μ m f_z).
+    """
+    t, v = result.t, np.abs(result.v)
+    dt_rows = np.diff(t)
+    keep = dt_rows > 1e-9
+    dec = -np.diff(v)[keep] / dt_rows[keep]
+    elev = dtm_interpolator(terrain)
+    r = resample(result, step_m)
+    g, m, b = vehicle.gravity_m_s2, vehicle.mass_kg, vehicle.drag_kg_per_m
+    speed = np.abs(r["v"])
+    dt = np.diff(r["t"])
+    ok = dt > 1e-9
+    dvdt = np.where(ok, np.diff(speed) / np.where(ok, dt, 1.0), 0.0)
+    # The slope the centre of gravity climbs along travel (s grows along the motion either
+    # way): the body's mean wheel height, as in envelope_report.
+    z = sum(wheel_heights(elev, vehicle, r["x"], r["y"], r["yaw"]).values()) / 4.0
+    ds = np.diff(r["s"])
+    tan_path = np.diff(z) / np.where(ds > 0, ds, 1.0)
+    cos_t = 1 / np.sqrt(1 + tan_path ** 2)
+    sin_t = tan_path * cos_t
+    # The ground at both ends of each interval, the kinder of the two for each limit: the
+    # layer changes within a cell and the simulator reads the class under each substep's
+    # end, which an interval of the resampling need not share.
+    xi, mu = ground_along(terrain, vehicle, r["x"], r["y"])
+    xi_lo, xi_hi = np.minimum(xi[1:], xi[:-1]), np.maximum(xi[1:], xi[:-1])
+    mu = np.maximum(mu[1:], mu[:-1])
+    f_z = g * cos_t
+    v_mid = 0.5 * (speed[1:] + speed[:-1])
+    f_rest = m * dvdt + m * g * sin_t + b * v_mid ** 2  # the tyre force less rolling
+    f_brake = f_rest + m * f_z * xi_hi / vehicle.wheel_radius_m
+    f_drive = f_rest + m * f_z * xi_lo / vehicle.wheel_radius_m
+    brake_limit = np.minimum(vehicle.braking_decel_m_s2, mu * f_z)
+    drive_limit = np.minimum(vehicle.n_driven_wheels * vehicle.drive_torque_nm
+                             / vehicle.wheel_radius_m,
+                             0.25 * vehicle.n_driven_wheels * mu * m * f_z)
+    brake = np.where(ok & (f_brake < 0), -f_brake / m / brake_limit, 0.0)
+    drive = np.where(ok & (f_drive > 0), f_drive / drive_limit, 0.0)
+    return {
+        "max_decel_m_s2": float(dec.max(initial=0.0)),
+        "max_brake_ratio": float(brake.max(initial=0.0)),
+        "max_brake_ratio_at_m": float(r["s"][:-1][np.argmax(brake)]) if brake.size else 0.0,
+        "max_drive_ratio": float(drive.max(initial=0.0)),
+        "max_drive_ratio_at_m": float(r["s"][:-1][np.argmax(drive)]) if drive.size else 0.0,
     }

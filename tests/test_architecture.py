@@ -27,7 +27,7 @@ PACKAGE_ROOT = Path(os.environ.get("OMPL_TERRAIN_ARCH_ROOT",
 MAX_MODULE_LINES = 700
 MAX_TOP_LEVEL_MODULES = 6  # e.g. __init__, __main__, errors, resources
 OUTCOME_CODES = ("OK", "STALL", "OBSTACLE", "OFF_MAP", "INVALID_CELL", "CANNOT_STOP", "RUNAWAY",
-                 "LATERAL", "TIP_OVER", "STEP")
+                 "LATERAL", "TIP_OVER", "STEP", "SURFACE_CAP")
 
 # Known offenders this change could not fix (their modules are being rewritten in parallel);
 # the lead empties this list. Entries are (importing module, imported module, private name).

@@ -28,7 +28,7 @@ from ompl_terrain.vehicle.motion_model import MODE_INTEGRATED, MODE_PAPER, SUBST
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.primitive import simulate_arc
 from ompl_terrain.vehicle.propagate import propagate, simulate_controls
-from ompl_terrain.vehicle.status import OK
+from ompl_terrain.vehicle.status import OK, SURFACE_CAP
 
 NAMES = [c.name for c in DEFAULT_CLASSES]
 VEHICLES = {"envelope": VehicleParams(), "paper": VehicleParams.paper()}
@@ -111,7 +111,9 @@ def _drive(tm: TerrainMap, vehicle: VehicleParams, duration_s: float, dt_s: floa
 def test_speed_changes_where_the_layer_changes(left, right):
     """Road then mud (or undergrowth, capped at 2 m/s) at x = 100 m: the speed rises up to
     the boundary and falls after it; where it starts to fall is within one substep of the
-    boundary (the simulator reads the class under each substep's end)."""
+    boundary (the simulator reads the class under each substep's end). Ahead of the capped
+    class the vehicle brakes first (issue 37): from where braking at ``braking_decel_m_s2``
+    reaches the cap by the substep that enters it, d = (v² − cap²) / 2a before it."""
     boundary = 100.0
     vehicle = VehicleParams()
     dense = _drive(_split_map(left, right, boundary), vehicle, 60.0)
@@ -119,7 +121,21 @@ def test_speed_changes_where_the_layer_changes(left, right):
     falling = np.flatnonzero(np.diff(v) < -1e-9)
     assert falling.size
     first_x = x[falling[0]]
-    assert boundary - SUBSTEP_M - 0.05 <= first_x <= boundary + 1e-9
+    if right == "low_vegetation":
+        road_v = _closed_form_terminal_m_s(vehicle, DEFAULT_CLASSES[NAMES.index(left)])
+        room = (road_v ** 2 - 2.0 ** 2) / (2.0 * vehicle.braking_decel_m_s2)
+        entry = boundary - SUBSTEP_M  # the start of the substep that ends on the class
+        assert entry - room - SUBSTEP_M - 0.05 <= first_x <= entry - room + 0.05
+        assert np.all(v[x >= boundary] <= 2.0 + 1e-9)  # entered at the cap
+        # ... having braked within the brakes: the speed's fall, per metre, at most what
+        # braking_decel_m_s2 and the road's rolling resistance and drag give (a dv/dx bound).
+        road = DEFAULT_CLASSES[NAMES.index(left)]
+        resist = vehicle.gravity_m_s2 * road.rolling_resistance_coeff + \
+            vehicle.drag_kg_per_m * road_v ** 2 / vehicle.mass_kg
+        brake = (v[:-1] ** 2 - v[1:] ** 2) / (2.0 * np.maximum(np.diff(x), 1e-12))
+        assert np.max(brake[np.diff(x) > 1e-6]) <= (vehicle.braking_decel_m_s2 + resist) * 1.01
+    else:
+        assert boundary - SUBSTEP_M - 0.05 <= first_x <= boundary + 1e-9
     assert np.all(np.diff(v[: falling[0] + 1]) >= -1e-12)  # no slowing before it
     road = _closed_form_terminal_m_s(vehicle, DEFAULT_CLASSES[NAMES.index(left)])
     slow = _closed_form_terminal_m_s(vehicle, DEFAULT_CLASSES[NAMES.index(right)])
@@ -293,17 +309,21 @@ def test_path_figure_shows_the_surface_classes(road_and_mud_plans, tmp_path):
 
 def test_braking_into_a_slower_class_never_moves_back():
     """Braking towards an arc's cap (3.38 m/s) as the vehicle reaches undergrowth (capped at
-    2 m/s): the target is met where the undergrowth begins, never behind the start."""
+    2 m/s): too close to slow to 2 m/s by it, the brake fails naming the surface cap (issue
+    37: it used to be met at the cap where the undergrowth begins), at a point never behind
+    the start; far enough before it, the brake reaches its target first."""
     tm = _split_map("road", "low_vegetation", 100.0)
     vehicle = VehicleParams()
     p = surface.kernel_params(vehicle, tm)
     e, o, g, r = tm.grids()
     for x0 in (99.0, 99.5, 99.9):
-        st, x1, _y1, _yaw1, t = simulate_brake(e, o, g, r, p, x0, 20.0, 0.0, 4.9, 1,
-                                                        0.0, SUBSTEP_M, 3.378)
-        assert st == OK
-        assert x1 >= x0 and t >= 0.0
-        assert x1 <= 100.0 + SUBSTEP_M
+        st, x1, _y1, _yaw1, _t = simulate_brake(e, o, g, r, p, x0, 20.0, 0.0, 4.9, 1,
+                                                0.0, SUBSTEP_M, 3.378)
+        assert st == SURFACE_CAP
+        assert x0 <= x1 <= 100.0 + SUBSTEP_M
+    st, x1, _y1, _yaw1, t = simulate_brake(e, o, g, r, p, 90.0, 20.0, 0.0, 4.9, 1, 0.0,
+                                           SUBSTEP_M, 3.378)
+    assert st == OK and 90.0 < x1 < 100.0 - SUBSTEP_M and t > 0.0
 
 
 

@@ -14,24 +14,18 @@ from ompl_terrain.terrain.queries import gradient_at
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle.cells import segment_status
-from ompl_terrain.vehicle.envelope_piece import _env_piece, _ground_of
+from ompl_terrain.vehicle.envelope_piece import _env_piece, _ground_of, surface_cap_status
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m, wrap_angle
 from ompl_terrain.vehicle.layout import P_DRAG, P_MASS, P_REAR_TO_CG, P_WHEELBASE
 from ompl_terrain.vehicle.longitudinal import (
     advance_distance,
+    braking_distance_m,
     net_force_cs,
     stopping_distance_m,
     time_over_distance,
 )
 from ompl_terrain.vehicle.motion_model import per_substep_forces
 from ompl_terrain.vehicle.status import CANNOT_STOP, OK
-
-
-@njit(cache=True)
-def _brake_distance_m(m: float, b: float, a_n: float, v0: float, v1: float) -> float:
-    """Slope length (m) to slow from ``v0`` to ``v1`` under ``A < 0``:
-    (m/2b) ln((b v0² − A) / (b v1² − A))."""
-    return m / (2.0 * b) * math.log((b * v0 * v0 - a_n) / (b * v1 * v1 - a_n))
 
 
 @njit(cache=True)
@@ -70,11 +64,10 @@ def simulate_brake_stepped(
         c1 = c_yaw * c_step - s_yaw * s_step
         s1 = s_yaw * c_step + c_yaw * s_step
         xi_m, mu, v_cap, v = _ground_of(p, valid, res, xn, yn, math.inf, v)
-        if v <= target_speed:
-            # Entered ground whose cap is below the target: the target is met where it
-            # begins (a braking distance from a speed below the target is negative).
-            return OK, xi, yi, wrap_angle(yaw + kappa * travelled), t_total
-        st, a_n, reached, v1, t, _cap, sec_t, zfl, zfr, zrl, zrr = _env_piece(
+        st = surface_cap_status(v, v_cap)
+        if st != OK:  # ground whose cap is below the speed: braking came too late
+            return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
+        st, a_n, reached, v1, t, _cap, sec_t, zfl, zfr, zrl, zrr, _sb, _ab = _env_piece(
             elevation_m, res, p, direction, kappa, -1.0, v, v_cap, ds, xn, yn, c1, s1,
             z0fl, z0fr, z0rl, z0rr, xi_m, mu)
         if st != OK:
@@ -82,7 +75,7 @@ def simulate_brake_stepped(
         if a_n >= 0.0:
             return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
         s_piece = ds * sec_t
-        s_target = _brake_distance_m(m, b, a_n, v, target_speed)
+        s_target = braking_distance_m(m, b, a_n, v, target_speed)
         if s_target <= s_piece:
             t_total += time_over_distance(m, b, a_n, v, target_speed, s_target)
             travelled += s_target / sec_t * direction

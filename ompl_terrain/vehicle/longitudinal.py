@@ -87,6 +87,13 @@ def stopping_distance_m(m: float, b: float, a_n: float, v0: float) -> float:
 
 
 @njit(cache=True)
+def braking_distance_m(m: float, b: float, a_n: float, v0: float, v1: float) -> float:
+    """Slope length (m) to slow from ``v0`` to ``v1`` under ``A < 0``:
+    (m/2b) ln((b v0² − A) / (b v1² − A))."""
+    return m / (2.0 * b) * math.log((b * v0 * v0 - a_n) / (b * v1 * v1 - a_n))
+
+
+@njit(cache=True)
 def time_over_distance(m: float, b: float, a_n: float, v0: float, v1: float, s: float) -> float:
     """Time (s) to cover slope length ``s`` (m) from ``v0`` to ``v1`` under constant ``A`` (N).
 

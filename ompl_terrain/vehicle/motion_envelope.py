@@ -5,6 +5,8 @@ one, each substep through :func:`~ompl_terrain.vehicle.envelope_piece._env_piece
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -12,11 +14,17 @@ from ompl_terrain.terrain.queries import cell_index as _cell_index
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle.cells import _substep_status
-from ompl_terrain.vehicle.envelope_piece import _entry_status, _env_piece, _ground_of
+from ompl_terrain.vehicle.envelope_piece import (
+    _entry_status,
+    _env_piece,
+    _ground_of,
+    surface_cap_status,
+)
 from ompl_terrain.vehicle.kinematics import wrap_angle
 from ompl_terrain.vehicle.motion_model import MODE_PAPER
 from ompl_terrain.vehicle.motion_paper import _env_arc_paper
 from ompl_terrain.vehicle.status import OK, STALL
+from ompl_terrain.vehicle.surface_ahead import ceiling_ahead, lowest_cap
 
 
 @njit(cache=True)
@@ -52,6 +60,7 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
     v = speed
     t_total = 0.0
     capped = False
+    low = lowest_cap(p)  # a slower class ahead is braked for (surface_ahead)
     for _ in range(n_sub):
         px, py = xi, yi
         pc, ps = cos_yaw, sin_yaw
@@ -68,9 +77,14 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
             if st != OK:
                 return st, xi, yi, yaw_end, 0.0, 0.0, False
         xi_m, mu, v_cap_here, v = _ground_of(p, valid, res, xi, yi, v_cap, v)
-        st, _a, reached, v, t, cap_here, _sec, z0fl, z0fr, z0rl, z0rr = _env_piece(
+        st = surface_cap_status(v, v_cap_here)
+        if st != OK:
+            return st, xi, yi, yaw_end, 0.0, 0.0, False
+        ceil = ceiling_ahead(p, valid, res, xi, yi, cos_yaw, sin_yaw, kappa, direction,
+                             v_cap_here, ds, low) if low < v_cap_here else math.inf
+        st, _a, reached, v, t, cap_here, _sec, z0fl, z0fr, z0rl, z0rr, _sb, _ab = _env_piece(
             elevation_m, res, p, direction, kappa, 1.0, v, v_cap_here, ds, xi, yi, cos_yaw,
-            sin_yaw, z0fl, z0fr, z0rl, z0rr, xi_m, mu)
+            sin_yaw, z0fl, z0fr, z0rl, z0rr, xi_m, mu, ceil)
         if st != OK:
             return st, xi, yi, yaw_end, 0.0, 0.0, False
         if not reached:

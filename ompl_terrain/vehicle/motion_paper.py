@@ -18,9 +18,15 @@ from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle import surface as sf
 from ompl_terrain.vehicle.cells import _substep_status
-from ompl_terrain.vehicle.envelope_piece import _grip_motion, _ground_of
+from ompl_terrain.vehicle.envelope_piece import (
+    _grip_motion,
+    _ground_of,
+    governed_motion,
+    surface_cap_status,
+)
 from ompl_terrain.vehicle.kinematics import wrap_angle
 from ompl_terrain.vehicle.layout import (
+    P_BRAKE,
     P_GRAVITY,
     P_MASS,
     P_MAX_STEP,
@@ -34,25 +40,32 @@ from ompl_terrain.vehicle.layout import (
     P_WHEEL_REACH,
     P_WHEELS,
 )
-from ompl_terrain.vehicle.status import OK, STALL
+from ompl_terrain.vehicle.status import OK, STALL, SURFACE_CAP
+from ompl_terrain.vehicle.surface_ahead import cap_within, ceiling_ahead, lowest_cap
 
 
 @njit(cache=True)
 def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
                   cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
-                  g_lat_hi: float, xi_m: float, mu: float
+                  g_lat_hi: float, xi_m: float, mu: float, ceil: float = math.inf
                   ) -> tuple[int, float, float, bool, float]:
     """The paper mode's one closed-form piece over slope length ``s`` at full torque within
     traction (:func:`_grip_motion`; the normal force at roll cosine ``cos_roll``, the paper's
     rolling resistance m g cos θ ξ / r), on ground of lever arm ``xi_m`` (m) and friction
-    ``mu``. Returns ``(status, v1, time_s, capped, free_n)``, ``free_n`` the least grip left
-    (for the caller's proof that the roll cannot matter)."""
+    ``mu``, braked ahead of a slower class to the ceiling ``ceil`` (m/s,
+    :func:`governed_motion`). Returns ``(status, v1, time_s, capped, free_n)``, ``free_n``
+    the least grip left (for the caller's proof that the roll cannot matter)."""
     m = p[P_MASS]
     g = p[P_GRAVITY]
     rolling = m * g * cos_t * xi_m / p[P_WHEEL_RADIUS]
-    st, _a, reached, v1, t, capped, _force, _fy, free = _grip_motion(
-        p, 1.0, speed, kappa, s, v_cap, g * cos_t * cos_roll, g_lat_lo, g_lat_hi, rolling,
-        m * g * sin_t, mu)
+    if ceil == math.inf:
+        st, _a, reached, v1, t, capped, _force, _fy, free = _grip_motion(
+            p, 1.0, speed, kappa, s, v_cap, g * cos_t * cos_roll, g_lat_lo, g_lat_hi, rolling,
+            m * g * sin_t, mu)
+    else:
+        st, _a, reached, v1, t, capped, _force, _fy, free, _sb, _ab = governed_motion(
+            p, 1.0, speed, kappa, s, v_cap, ceil, g * cos_t * cos_roll, g_lat_lo, g_lat_hi,
+            rolling, m * g * sin_t, mu)
     if st == OK and not reached:
         st = STALL
     if st != OK:
@@ -64,22 +77,34 @@ def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: fl
 def _paper_motion_mixed(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                         dx: float, dy: float, cos_step: float, sin_step: float, n_sub: int,
                         speed: float, kappa: float, s: float, v_cap: float, cos_t: float,
-                        sin_t: float, cos_roll: float, g_lat_lo: float, g_lat_hi: float
+                        sin_t: float, cos_roll: float, g_lat_lo: float, g_lat_hi: float,
+                        cos_yaw: float, sin_yaw: float, direction: int, ds: float
                         ) -> tuple[int, float, float, bool]:
-    """The paper mode's primitive over several surface classes: its one slope (slope length
-    ``s`` in all), substep by substep on the ground each substep ends on (chords as in
-    :func:`_primitive_ground`). Returns ``(status, v1, time_s, capped)``."""
+    """The paper mode's primitive over several surface classes, or ahead of a slower one:
+    its one slope (slope length ``s`` in all), substep by substep on the ground each substep
+    ends on (chords as in :func:`_primitive_ground`), braked ahead of a slower class
+    (:mod:`ompl_terrain.vehicle.surface_ahead`; heading ``cos_yaw, sin_yaw`` at the start,
+    substeps of ``ds`` m). Returns ``(status, v1, time_s, capped)``."""
     v1 = speed
     t = 0.0
     capped = False
     s_sub = s / n_sub
+    low = lowest_cap(p)
     for _ in range(n_sub):
         x += dx
         y += dy
         dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        cos_yaw, sin_yaw = (cos_yaw * cos_step - sin_yaw * sin_step,
+                            sin_yaw * cos_step + cos_yaw * sin_step)
         xi_k, mu_k, v_cap_k, v1 = _ground_of(p, valid, res, x, y, v_cap, v1)
+        st = surface_cap_status(v1, v_cap_k)
+        if st != OK:
+            return st, 0.0, 0.0, False
+        ceil = ceiling_ahead(p, valid, res, x, y, cos_yaw, sin_yaw, kappa, direction, v_cap_k,
+                             ds, low) if low < v_cap_k else math.inf
         st, v1, t_k, cap_k, _free = _paper_motion(p, v1, kappa, s_sub, v_cap_k, cos_t, sin_t,
-                                                  cos_roll, g_lat_lo, g_lat_hi, xi_k, mu_k)
+                                                  cos_roll, g_lat_lo, g_lat_hi, xi_k, mu_k,
+                                                  ceil)
         if st != OK:
             return st, 0.0, 0.0, False
         t += t_k
@@ -128,6 +153,7 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     same as with the wheels evaluated (a test checks it)."""
     nrows, ncols = obstacle.shape
     ds = abs(sigma)
+    c_start, s_start = cos_yaw, sin_yaw
     half = 0.5 * kappa * sigma
     chord = sigma * sin_half / half if half != 0.0 else sigma
     dx0 = chord * (cos_yaw * cos_half - sin_yaw * sin_half)
@@ -171,7 +197,15 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
                                                         cos_step, sin_step, n_sub)
     if not mixed and cap_ground < v_cap:
         v_cap = cap_ground
-        speed = min(speed, v_cap)  # entered at the class's cap (see _ground_of)
+        if surface_cap_status(speed, v_cap) != OK:  # it must have braked for it before
+            return SURFACE_CAP, xi, yi, yaw_end, 0.0, 0.0, False
+    low = lowest_cap(p)
+    if not mixed and low < v_cap and cap_within(
+            p, valid, res, x, y, c_start, s_start, kappa, direction,
+            arc_m + (v_cap * v_cap - low * low) / (2.0 * p[P_BRAKE]), ds) < v_cap:
+        # A slower class within reach of the primitive (its arc, then braking room): its
+        # substeps one by one, each braked ahead of it (as several classes are).
+        mixed = True
     # Could the wheels change anything? Geometry: within its limits below the safe gradient.
     need_geometry = grad_bound > min(p[P_TAN_PITCH_UP], p[P_TAN_PITCH_DOWN], p[P_TAN_ROLL]) \
         or grad_bound * ds * (1.0 + abs(kappa) * p[P_WHEEL_REACH]) > p[P_MAX_STEP]
@@ -237,7 +271,8 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     if mixed:
         st, v1, t, capped = _paper_motion_mixed(p, valid, res, x, y, dx0, dy0, cos_step,
                                                 sin_step, n_sub, speed, kappa, s, v_cap,
-                                                cos_t, sin_t, cos_roll, g_lat_lo, g_lat_hi)
+                                                cos_t, sin_t, cos_roll, g_lat_lo, g_lat_hi,
+                                                c_start, s_start, direction, ds)
     if st != OK:
         return st, xi, yi, yaw_end, 0.0, 0.0, False
     return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped

@@ -14,7 +14,12 @@ from ompl_terrain.terrain.queries import gradient_at
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle.cells import segment_status
-from ompl_terrain.vehicle.envelope_piece import _entry_status, _env_piece, _ground_of
+from ompl_terrain.vehicle.envelope_piece import (
+    _entry_status,
+    _env_piece,
+    _ground_of,
+    surface_cap_status,
+)
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m, wrap_angle
 from ompl_terrain.vehicle.layout import P_DRAG, P_MASS, P_REAR_TO_CG, P_WHEELBASE
 from ompl_terrain.vehicle.longitudinal import (
@@ -26,6 +31,7 @@ from ompl_terrain.vehicle.longitudinal import (
 )
 from ompl_terrain.vehicle.motion_model import SUBSTEP_M, _speed_cap, per_substep_forces
 from ompl_terrain.vehicle.status import OK, STALL
+from ompl_terrain.vehicle.surface_ahead import ceiling_ahead, lowest_cap
 
 
 @njit(cache=True)
@@ -96,6 +102,38 @@ def _substep_motion(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.n
         remaining -= tau
         at_end = True
     st = segment_status(obstacle, valid, res, x0, y0, x, y)
+    if st == OK:
+        st = _substep_body_status(obstacle, valid, res, p, hull, at_end, kappa, x0, y0, yaw0,
+                                  x, y, yaw)
+    return finished or st != OK, st, x, y, yaw, v, remaining, at_end
+
+
+@njit(cache=True)
+def _braked_ahead(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
+                  hull: np.ndarray, no_hull: np.ndarray, m: float, b: float, a_n: float,
+                  a_brake: float, s_brake: float, ceil: float, speed: float, s_piece: float,
+                  cos_t: float, reached: bool, v1: float, tau: float, remaining: float,
+                  v_cap: float, x: float, y: float, yaw: float, kappa: float, direction: int,
+                  sigma: float) -> tuple[bool, int, float, float, float, float, float, bool]:
+    """A substep of :func:`_env_propagate` braked ahead of a slower class
+    (:func:`~ompl_terrain.vehicle.envelope_piece.governed_motion`): braked under ``a_brake``
+    (N) over slope length ``s_brake`` (m) down to the ceiling ``ceil`` (m/s), then driven
+    under ``a_n`` held at it; each part cut by the time ``remaining`` as
+    :func:`_substep_motion` cuts a substep, the body's sweep checked over what the two
+    drove together. Returns :func:`_substep_motion`'s tuple."""
+    x0, y0, yaw0 = x, y, yaw
+    t_b = time_over_distance(m, b, a_brake, speed, ceil, s_brake)
+    sig_b = s_brake * cos_t * direction
+    finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
+        obstacle, valid, res, p, no_hull, m, b, a_brake, speed, s_brake, cos_t, True, ceil,
+        t_b, remaining, v_cap, x, y, yaw, kappa, direction, sig_b)
+    if not finished and st == OK:
+        finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
+            obstacle, valid, res, p, no_hull, m, b, a_n, ceil, s_piece - s_brake, cos_t,
+            reached, v1, tau - t_b, remaining, min(v_cap, ceil), x, y, yaw, kappa, direction,
+            sigma - sig_b)
+    else:
+        at_end = False
     if st == OK:
         st = _substep_body_status(obstacle, valid, res, p, hull, at_end, kappa, x0, y0, yaw0,
                                   x, y, yaw)
@@ -212,6 +250,8 @@ def _env_propagate(
                                                math.sin(yaw))
     a_prev = math.nan
     cos_prev = 1.0
+    low = lowest_cap(p)  # a slower class ahead is braked for (surface_ahead)
+    no_hull = np.zeros((1, 2))  # the two parts of a substep braked ahead: checked whole
     for _ in range(10000000):
         if remaining <= 1e-12:
             break
@@ -253,9 +293,15 @@ def _env_propagate(
             return st, x, y, wrap_angle(yaw), v1 * direction
         xe, ye, yawe = advance_arc(x, y, yaw, sigma, kappa)
         xi_m, mu, v_cap, speed = _ground_of(p, valid, res, xe, ye, v_cap, speed)
-        st, a_n, reached, v1, tau, _c, sec_t, zfl, zfr, zrl, zrr = _env_piece(
-            elevation_m, res, p, direction, kappa, u_along, speed, v_cap, SUBSTEP_M, xe, ye,
-            math.cos(yawe), math.sin(yawe), z0fl, z0fr, z0rl, z0rr, xi_m, mu)
+        st = surface_cap_status(speed, v_cap)
+        if st != OK:
+            return st, x, y, wrap_angle(yaw), v
+        ce, se = math.cos(yawe), math.sin(yawe)
+        ceil = ceiling_ahead(p, valid, res, xe, ye, ce, se, kappa, direction, v_cap,
+                             SUBSTEP_M, low) if low < v_cap else math.inf
+        st, a_n, reached, v1, tau, _c, sec_t, zfl, zfr, zrl, zrr, s_brake, a_brake = \
+            _env_piece(elevation_m, res, p, direction, kappa, u_along, speed, v_cap,
+                       SUBSTEP_M, xe, ye, ce, se, z0fl, z0fr, z0rl, z0rr, xi_m, mu, ceil)
         if st != OK:
             return st, x, y, wrap_angle(yaw), v
         a_prev = a_n
@@ -264,10 +310,19 @@ def _env_propagate(
         s_piece = SUBSTEP_M * sec_t
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
-        finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
-            obstacle, valid, res, p, hull, m, b, a_n,
-            speed, s_piece, cos_t, reached, v1, tau, remaining, v_cap, x, y, yaw, kappa,
-            direction, sigma)
+        if 0.0 < s_brake < s_piece:
+            finished, st, x, y, yaw, v, remaining, at_end = _braked_ahead(
+                obstacle, valid, res, p, hull, no_hull, m, b, a_n, a_brake, s_brake, ceil,
+                speed, s_piece, cos_t, reached, v1, tau, remaining, v_cap, x, y, yaw, kappa,
+                direction, sigma)
+        else:
+            # (Held at the ceiling ahead of a slower class, also when cut by the time; a
+            # substep braked all along brakes from above it.)
+            v_hold = min(v_cap, ceil) if s_brake == 0.0 else v_cap
+            finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
+                obstacle, valid, res, p, hull, m, b, a_n,
+                speed, s_piece, cos_t, reached, v1, tau, remaining, v_hold, x, y, yaw, kappa,
+                direction, sigma)
         if finished:
             return st, x, y, wrap_angle(yaw), v
         if at_end:

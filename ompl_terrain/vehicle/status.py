@@ -23,9 +23,13 @@ TIP_OVER = 8
 """Pitch or roll past the tip-over limit, or a wheel unloaded by load transfer."""
 STEP = 9
 """A wheel rises or drops more than ``max_step_m`` over one substep."""
+SURFACE_CAP = 10
+"""The vehicle enters a surface class faster than its speed cap: it could not brake down to
+it in time (:mod:`ompl_terrain.vehicle.surface_ahead`)."""
 
 STATUS_NAMES = ("ok", "stall", "obstacle", "off-map", "invalid cell", "cannot stop",
                 "runaway (brakes cannot hold the speed cap)",
                 "side force (beyond traction or the arc's speed cap)",
-                "tip-over (pitch, roll or wheel load)", "step (a wheel rises or drops too far)")
+                "tip-over (pitch, roll or wheel load)", "step (a wheel rises or drops too far)",
+                "surface cap (entered a slower surface class too fast to brake for it)")
 """Each code's name, indexed by the code."""

@@ -1,0 +1,80 @@
+"""Braking ahead of a slower surface class (issue 37): the deceleration along reported paths.
+
+A flat 80 m x 30 m field crossed by a 10 m band of ``low_vegetation`` (speed cap 2 m/s, or
+``--cap``), start west of it, goal east of it. Each planner's re-simulated path (the rows of
+``path.csv``: ``t, v``) is read back and its largest deceleration recomputed from consecutive
+rows, ``-(v[k+1] - v[k]) / (t[k+1] - t[k])``, against ``braking_decel_m_s2``. Also the
+Hybrid-A* travel time on ``road-or-mud``. Run:
+
+    python tests/benchmarks/bench_surface_braking.py [--cap 2.0] [--seeds 1 2 3] [--limit 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+
+import numpy as np
+
+from ompl_terrain.ompl_glue.problem import TerrainProblem
+from ompl_terrain.run.plan import plan
+from ompl_terrain.scenario.files import load_scenario
+from ompl_terrain.terrain import synthetic
+from ompl_terrain.terrain.map import TerrainMap
+from ompl_terrain.terrain.surface_layer import DEFAULT_CLASSES, SurfaceLayer
+from ompl_terrain.vehicle.params import VehicleParams
+
+
+def banded_field(cap_m_s: float, band_x_m: tuple[float, float] = (35.0, 45.0)) -> TerrainMap:
+    """Flat 80 x 30 m, a band of ``low_vegetation`` (its cap set to ``cap_m_s``) across x."""
+    tm = synthetic.flat(width_m=80.0, height_m=30.0)
+    names = [c.name for c in DEFAULT_CLASSES]
+    k = names.index("low_vegetation")
+    classes = tuple(c.replace(speed_cap_m_s=cap_m_s) if i == k else c
+                    for i, c in enumerate(DEFAULT_CLASSES))
+    codes = np.zeros(tm.shape, dtype=np.uint8)
+    x_m = (np.arange(tm.shape[1]) + 0.5) * tm.resolution_m
+    codes[:, (x_m >= band_x_m[0]) & (x_m < band_x_m[1])] = k
+    return tm.with_surfaces(SurfaceLayer(codes, classes))
+
+
+def max_decel_m_s2(t: np.ndarray, v: np.ndarray) -> float:
+    """Largest deceleration between consecutive rows (m/s², along the motion)."""
+    dt = np.diff(t)
+    dv = np.diff(np.abs(v))
+    keep = dt > 1e-9
+    return float(np.max(-dv[keep] / dt[keep], initial=0.0))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cap", type=float, default=2.0)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--limit", type=float, default=10.0, help="time limit per run (s)")
+    ap.add_argument("--planners", nargs="+", default=["hybrid_astar", "rrt", "kpiece", "est"])
+    ap.add_argument("--no-road-or-mud", action="store_true")
+    args = ap.parse_args()
+    vehicle = VehicleParams()
+    print(f"CPU: {platform.processor() or platform.machine()}; braking limit "
+          f"{vehicle.braking_decel_m_s2:g} m/s^2; band cap {args.cap:g} m/s")
+    problem = TerrainProblem(banded_field(args.cap), vehicle, (10.0, 15.0, 0.0), (70.0, 15.0),
+                             goal_tolerance_m=2.0)
+    for name in args.planners:
+        for seed in args.seeds if name != "hybrid_astar" else args.seeds[:1]:
+            r = plan(problem, name, time_limit_s=args.limit, seed=seed, smooth=False)
+            if r.t is None or not r.success:
+                print(f"{name:13s} seed {seed}: {r.status} ({r.reason})")
+                continue
+            band = (r.x >= 35.0) & (r.x < 45.0)
+            print(f"{name:13s} seed {seed}: travel {r.resim_travel_time_s:6.2f} s, max decel "
+                  f"{max_decel_m_s2(r.t, r.v):6.2f} m/s^2, max speed in the band "
+                  f"{np.max(np.abs(r.v[band]), initial=0.0):.3f} m/s")
+    if not args.no_road_or_mud:
+        r = load_scenario("road-or-mud").plan("hybrid_astar", smooth=False)
+        print(f"road-or-mud hybrid_astar: {r.status}, travel {r.resim_travel_time_s:.2f} s, "
+              f"length {r.path_length_2d_m:.1f} m, max decel {max_decel_m_s2(r.t, r.v):.2f} "
+              f"m/s^2, classes {sorted(r.surfaces or {})}")
+
+
+if __name__ == "__main__":
+    main()
