@@ -179,56 +179,74 @@ def ground_along(terrain, vehicle, x: np.ndarray, y: np.ndarray) -> tuple[np.nda
     return xi, mu
 
 
-def longitudinal_report(terrain, vehicle, result, step_m: float = 0.25) -> dict[str, float]:
+def longitudinal_report(terrain, vehicle, result, window_m: float = 2.0) -> dict[str, float]:
     """The largest deceleration along the path's own rows, and the brakes' and the drive's
     share of the tyre force against their limits (ratios: 1 is at the limit), recomputed
-    from the rows and the DTM every ``step_m`` of travel (the simulator's substep: a finite
-    difference over a shorter one sees the rows' linear interpolation, not the motion).
+    from the rows and the DTM.
 
     ``max_decel_m_s2``: -(v[k+1] − v[k]) / (t[k+1] − t[k]) over consecutive rows (what a
-    path.csv shows). ``max_brake_ratio``: the brake force −f_x / m over min(braking_decel,
-    μ f_z), f_x the tyre force along the path from dv/dt with rolling resistance, gravity
-    along the slope and drag taken out. ``max_drive_ratio``: f_x over min(n T / r, n/4 μ m f_z).
+    path.csv shows). The tyre force over each stretch of ``window_m`` (m) of travel from a
+    row, by the work it does (so the slope's shape inside the stretch does not matter:
+    gravity's work is m g Δz): f_x = [m Δ(v²)/2 + m g Δz + rolling and drag work] / Δs, Δs
+    the slope length, z the body's mean wheel height (the centre of gravity's climb).
+    ``max_brake_ratio``: −f_x / m over min(``braking_decel_m_s2``, μ f_z);
+    ``max_drive_ratio``: f_x over min(n T / r, n/4 μ m f_z). Stretches rather than single
+    row intervals: the simulator takes each 0.25 m substep at its chord's slope, so between
+    two rows a few centimetres apart the DTM's own dips and rises (full lock across a
+    bumpy pit side: ±1 cm) read as ±200 N that the motion never had (two pits: 1.09 of the
+    drive limit between rows, 1.024 over 1 m, 1.009 over 2 m). Averages over a stretch: a
+    limit broken on average is seen; the rows' own deceleration is ``max_decel_m_s2``.
     """
-    t, v = result.t, np.abs(result.v)
-    dt_rows = np.diff(t)
-    keep = dt_rows > 1e-9
-    dec = -np.diff(v)[keep] / dt_rows[keep]
+    t, x, y, v = result.t, result.x, result.y, np.abs(result.v)
+    dt = np.diff(t)
+    keep = dt > 1e-9
+    dec = -np.diff(v)[keep] / dt[keep]
     elev = dtm_interpolator(terrain)
-    r = resample(result, step_m)
+    w = wheel_heights(elev, vehicle, x, y, np.unwrap(result.yaw))
+    z = sum(w.values()) / 4.0
+    # The roll takes its share of the normal force off the rolling resistance (cos φ).
+    tan_roll = (w["fl"] + w["rl"] - w["fr"] - w["rr"]) / (2 * vehicle.track_width_m)
+    cos_roll = 1 / np.sqrt(1 + tan_roll ** 2)
     g, m, b = vehicle.gravity_m_s2, vehicle.mass_kg, vehicle.drag_kg_per_m
-    speed = np.abs(r["v"])
-    dt = np.diff(r["t"])
-    ok = dt > 1e-9
-    dvdt = np.where(ok, np.diff(speed) / np.where(ok, dt, 1.0), 0.0)
-    # The slope the centre of gravity climbs along travel (s grows along the motion either
-    # way): the body's mean wheel height, as in envelope_report.
-    z = sum(wheel_heights(elev, vehicle, r["x"], r["y"], r["yaw"]).values()) / 4.0
-    ds = np.diff(r["s"])
-    tan_path = np.diff(z) / np.where(ds > 0, ds, 1.0)
-    cos_t = 1 / np.sqrt(1 + tan_path ** 2)
-    sin_t = tan_path * cos_t
+    run = np.hypot(np.diff(x), np.diff(y))
+    ds = np.hypot(run, np.diff(z))
     # The ground at both ends of each interval, the kinder of the two for each limit: the
     # layer changes within a cell and the simulator reads the class under each substep's
-    # end, which an interval of the resampling need not share.
-    xi, mu = ground_along(terrain, vehicle, r["x"], r["y"])
-    xi_lo, xi_hi = np.minimum(xi[1:], xi[:-1]), np.maximum(xi[1:], xi[:-1])
+    # end, which an interval between rows need not share.
+    xi, mu = ground_along(terrain, vehicle, x, y)
     mu = np.maximum(mu[1:], mu[:-1])
+    lever = np.stack([np.minimum(xi[1:], xi[:-1]), np.maximum(xi[1:], xi[:-1])])
+    rolling_work = m * g * run * np.maximum(cos_roll[1:], cos_roll[:-1]) * lever / \
+        vehicle.wheel_radius_m
+    v_mid = 0.5 * (v[1:] + v[:-1])
+    cum = np.concatenate([[0.0], np.cumsum(run)])
+    end = np.searchsorted(cum, cum + window_m)  # the first row a window past each row
+    start = np.flatnonzero(end < len(x))
+    end = end[start]
+
+    def over(per_interval: np.ndarray) -> np.ndarray:  # a sum over each stretch
+        c = np.concatenate([[0.0], np.cumsum(per_interval)])
+        return c[end] - c[start]
+
+    span = over(ds)
+    cos_t = over(run) / span
+    work = 0.5 * m * (v[end] ** 2 - v[start] ** 2) + m * g * (z[end] - z[start]) + \
+        over(b * v_mid ** 2 * ds)
+    f_brake = (work + over(rolling_work[1])) / span
+    f_drive = (work + over(rolling_work[0])) / span
+    mu_w = np.array([mu[i:j].max() for i, j in zip(start, end, strict=True)]) \
+        if len(start) else mu[:0]
     f_z = g * cos_t
-    v_mid = 0.5 * (speed[1:] + speed[:-1])
-    f_rest = m * dvdt + m * g * sin_t + b * v_mid ** 2  # the tyre force less rolling
-    f_brake = f_rest + m * f_z * xi_hi / vehicle.wheel_radius_m
-    f_drive = f_rest + m * f_z * xi_lo / vehicle.wheel_radius_m
-    brake_limit = np.minimum(vehicle.braking_decel_m_s2, mu * f_z)
+    brake_limit = np.minimum(vehicle.braking_decel_m_s2, mu_w * f_z)
     drive_limit = np.minimum(vehicle.n_driven_wheels * vehicle.drive_torque_nm
                              / vehicle.wheel_radius_m,
-                             0.25 * vehicle.n_driven_wheels * mu * m * f_z)
-    brake = np.where(ok & (f_brake < 0), -f_brake / m / brake_limit, 0.0)
-    drive = np.where(ok & (f_drive > 0), f_drive / drive_limit, 0.0)
+                             0.25 * vehicle.n_driven_wheels * mu_w * m * f_z)
+    brake = np.where(f_brake < 0, -f_brake / m / brake_limit, 0.0)
+    drive = np.where(f_drive > 0, f_drive / drive_limit, 0.0)
     return {
         "max_decel_m_s2": float(dec.max(initial=0.0)),
         "max_brake_ratio": float(brake.max(initial=0.0)),
-        "max_brake_ratio_at_m": float(r["s"][:-1][np.argmax(brake)]) if brake.size else 0.0,
+        "max_brake_ratio_at_m": float(cum[start][np.argmax(brake)]) if brake.size else 0.0,
         "max_drive_ratio": float(drive.max(initial=0.0)),
-        "max_drive_ratio_at_m": float(r["s"][:-1][np.argmax(drive)]) if drive.size else 0.0,
+        "max_drive_ratio_at_m": float(cum[start][np.argmax(drive)]) if drive.size else 0.0,
     }

@@ -58,7 +58,7 @@ def _check_rows(terrain: TerrainMap, vehicle: VehicleParams, result, cap_m_s: fl
     assert np.abs(result.v[on_band]).max() <= cap_m_s * (1 + 1e-6)
     got = longitudinal_report(terrain, vehicle, result)
     assert got["max_brake_ratio"] <= 1.01, got
-    assert got["max_drive_ratio"] <= 1.01, got
+    assert got["max_drive_ratio"] <= 1.02, got  # (as in test_envelope_paths)
     # ... and the raw deceleration between rows: the brakes plus what rolling resistance and
     # drag add on this flat ground at most (no slope), against the 20-40 m/s² of before.
     worst_rolling = max(vehicle.rolling_resistance_m / vehicle.wheel_radius_m,

@@ -13,16 +13,21 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
+from pathlib import Path
 
 import numpy as np
 
-from ompl_terrain.ompl_glue.problem import TerrainProblem
-from ompl_terrain.run.plan import plan
-from ompl_terrain.scenario.files import load_scenario
-from ompl_terrain.terrain import synthetic
-from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.terrain.surface_layer import DEFAULT_CLASSES, SurfaceLayer
-from ompl_terrain.vehicle.params import VehicleParams
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/: envelope_check
+from envelope_check import longitudinal_report  # noqa: E402
+
+from ompl_terrain.ompl_glue.problem import TerrainProblem  # noqa: E402
+from ompl_terrain.run.plan import plan  # noqa: E402
+from ompl_terrain.scenario.files import load_scenario  # noqa: E402
+from ompl_terrain.terrain import synthetic  # noqa: E402
+from ompl_terrain.terrain.map import TerrainMap  # noqa: E402
+from ompl_terrain.terrain.surface_layer import DEFAULT_CLASSES, SurfaceLayer  # noqa: E402
+from ompl_terrain.vehicle.params import VehicleParams  # noqa: E402
 
 
 def banded_field(cap_m_s: float, band_x_m: tuple[float, float] = (35.0, 45.0)) -> TerrainMap:
@@ -55,7 +60,10 @@ def main() -> None:
     ap.add_argument("--no-road-or-mud", action="store_true")
     args = ap.parse_args()
     vehicle = VehicleParams()
-    print(f"CPU: {platform.processor() or platform.machine()}; braking limit "
+    cpu = next((line.split(":", 1)[1].strip() for line in
+                Path("/proc/cpuinfo").read_text().splitlines()
+                if line.startswith("model name")), platform.machine())
+    print(f"CPU: {cpu}; braking limit "
           f"{vehicle.braking_decel_m_s2:g} m/s^2; band cap {args.cap:g} m/s")
     problem = TerrainProblem(banded_field(args.cap), vehicle, (10.0, 15.0, 0.0), (70.0, 15.0),
                              goal_tolerance_m=2.0)
@@ -65,10 +73,12 @@ def main() -> None:
             if r.t is None or not r.success:
                 print(f"{name:13s} seed {seed}: {r.status} ({r.reason})")
                 continue
-            band = (r.x >= 35.0) & (r.x < 45.0)
-            print(f"{name:13s} seed {seed}: travel {r.resim_travel_time_s:6.2f} s, max decel "
-                  f"{max_decel_m_s2(r.t, r.v):6.2f} m/s^2, max speed in the band "
-                  f"{np.max(np.abs(r.v[band]), initial=0.0):.3f} m/s")
+            band = (r.x >= 35.0) & (r.x < 44.75)  # (the last substep out drives beyond)
+            along = longitudinal_report(problem.terrain, vehicle, r)
+            print(f"{name:13s} seed {seed}: travel {r.resim_travel_time_s:6.2f} s (planner "
+                  f"{r.travel_time_s:6.2f}), max decel {max_decel_m_s2(r.t, r.v):6.2f} m/s^2, "
+                  f"brakes' share {along['max_brake_ratio']:.3f} of the limit, max speed in "
+                  f"the band {np.max(np.abs(r.v[band]), initial=0.0):.3f} m/s")
     if not args.no_road_or_mud:
         r = load_scenario("road-or-mud").plan("hybrid_astar", smooth=False)
         print(f"road-or-mud hybrid_astar: {r.status}, travel {r.resim_travel_time_s:.2f} s, "
