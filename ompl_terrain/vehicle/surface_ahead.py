@@ -47,6 +47,14 @@ def lowest_cap(p: np.ndarray) -> float:
     return low
 
 
+@njit(cache=True, inline="always")
+def _cap_along(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float, yaw: float,
+               kappa: float, along_m: float) -> float:
+    """The speed cap (m/s) of the class ``along_m`` (m, signed) along the arc from the pose."""
+    xk, yk, _ = advance_arc(x, y, yaw, along_m, kappa)
+    return sf.surface_at_xy(p, valid, res, xk, yk)[2]
+
+
 @njit(cache=True)
 def ceiling_ahead(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                   cos_h: float, sin_h: float, kappa: float, direction: int, speed_m_s: float,
@@ -73,8 +81,7 @@ def ceiling_ahead(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: flo
         room = 2.0 * a * max(k - 2, 0) * step_m
         if low_m_s * low_m_s + room >= best * best:
             break  # no sample further on can lower the ceiling
-        xk, yk, _ = advance_arc(x, y, yaw, k * step_m * direction, kappa)
-        _xi, _mu, cap = sf.surface_at_xy(p, valid, res, xk, yk)
+        cap = _cap_along(p, valid, res, x, y, yaw, kappa, k * step_m * direction)
         if cap < math.inf:
             ceil = math.sqrt(cap * cap + room)
             if ceil < best:
@@ -92,8 +99,7 @@ def cap_within(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
     yaw = math.atan2(sin_h, cos_h)
     low = math.inf
     for k in range(1, int(math.ceil(dist_m / step_m)) + 1):
-        xk, yk, _ = advance_arc(x, y, yaw, k * step_m * direction, kappa)
-        _xi, _mu, cap = sf.surface_at_xy(p, valid, res, xk, yk)
+        cap = _cap_along(p, valid, res, x, y, yaw, kappa, k * step_m * direction)
         if cap < low:
             low = cap
     return low

@@ -1,10 +1,12 @@
 """Braking ahead of a slower surface class (issue 37): the deceleration along reported paths.
 
 A flat 80 m x 30 m field crossed by a 10 m band of ``low_vegetation`` (speed cap 2 m/s, or
-``--cap``), start west of it, goal east of it. Each planner's re-simulated path (the rows of
-``path.csv``: ``t, v``) is read back and its largest deceleration recomputed from consecutive
-rows, ``-(v[k+1] - v[k]) / (t[k+1] - t[k])``, against ``braking_decel_m_s2``. Also the
-Hybrid-A* travel time on ``road-or-mud``. Run:
+``--cap``; ``tests/test_surface_braking.banded_field``), start west of it, goal east of it.
+Each planner's re-simulated path (the rows of ``path.csv``: ``t, v``) is read back and its
+largest deceleration recomputed from consecutive rows, ``-(v[k+1] - v[k]) / (t[k+1] -
+t[k])`` (service brakes plus rolling resistance and drag), and the brakes' share of the
+tyre force against ``braking_decel_m_s2`` and the grip (``tests/envelope_check.py``). Also
+the Hybrid-A* travel time on ``road-or-mud``. Run:
 
     python tests/benchmarks/bench_surface_braking.py [--cap 2.0] [--seeds 1 2 3] [--limit 10]
 """
@@ -20,27 +22,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests/: envelope_check
 from envelope_check import longitudinal_report  # noqa: E402
+from test_surface_braking import banded_field  # noqa: E402
 
 from ompl_terrain.ompl_glue.problem import TerrainProblem  # noqa: E402
 from ompl_terrain.run.plan import plan  # noqa: E402
 from ompl_terrain.scenario.files import load_scenario  # noqa: E402
-from ompl_terrain.terrain import synthetic  # noqa: E402
-from ompl_terrain.terrain.map import TerrainMap  # noqa: E402
-from ompl_terrain.terrain.surface_layer import DEFAULT_CLASSES, SurfaceLayer  # noqa: E402
 from ompl_terrain.vehicle.params import VehicleParams  # noqa: E402
-
-
-def banded_field(cap_m_s: float, band_x_m: tuple[float, float] = (35.0, 45.0)) -> TerrainMap:
-    """Flat 80 x 30 m, a band of ``low_vegetation`` (its cap set to ``cap_m_s``) across x."""
-    tm = synthetic.flat(width_m=80.0, height_m=30.0)
-    names = [c.name for c in DEFAULT_CLASSES]
-    k = names.index("low_vegetation")
-    classes = tuple(c.replace(speed_cap_m_s=cap_m_s) if i == k else c
-                    for i, c in enumerate(DEFAULT_CLASSES))
-    codes = np.zeros(tm.shape, dtype=np.uint8)
-    x_m = (np.arange(tm.shape[1]) + 0.5) * tm.resolution_m
-    codes[:, (x_m >= band_x_m[0]) & (x_m < band_x_m[1])] = k
-    return tm.with_surfaces(SurfaceLayer(codes, classes))
 
 
 def max_decel_m_s2(t: np.ndarray, v: np.ndarray) -> float:
