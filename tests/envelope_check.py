@@ -8,6 +8,13 @@ demand (longitudinal force from the speed's own rate of change) and the wheel lo
 recomputed in numpy (the slope the centre of gravity climbs from the body's mean wheel
 height along the path, the normal force from it and the roll). Used by the tests and by
 ``tests/benchmarks/bench_envelope.py``.
+
+The longitudinal side (issue 37): from the same rows, the tyre force along the path,
+f_x = m dv/dt + rolling + gravity along + drag, on the ground of each point (the map's
+surface class, read from the layer's codes and class table: its c_rr and μ). A braking f_x
+(< 0) must be within the service brakes, ``braking_decel_m_s2``, and the grip on that ground
+(μ times the normal force); a driving one within the drive torque, n T / r, and the driven
+wheels' share of the grip: :func:`longitudinal_report`.
 """
 
 from __future__ import annotations
@@ -54,19 +61,25 @@ def resample(result, step_m: float = 0.1) -> dict[str, np.ndarray]:
     return out
 
 
+def wheel_heights(elev, vehicle, x: np.ndarray, y: np.ndarray, yaw: np.ndarray
+                  ) -> dict[str, np.ndarray]:
+    """The DTM's height under each wheel contact (``fl, fr, rl, rr``) of the poses."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    lf = vehicle.wheelbase_m - vehicle.rear_to_cg_m
+    lr = vehicle.rear_to_cg_m
+    ht = vehicle.track_width_m / 2
+    return {name: elev(x + ahead * c - left * s, y + ahead * s + left * c)
+            for name, ahead, left in (("fl", lf, ht), ("fr", lf, -ht), ("rl", -lr, ht),
+                                      ("rr", -lr, -ht))}
+
+
 def envelope_report(terrain, vehicle, result, step_m: float = 0.1) -> dict[str, float]:
     """Extremes of the envelope quantities along the path, recomputed from the DTM."""
     elev = dtm_interpolator(terrain)
     r = resample(result, step_m)
     x, y, yaw, v = r["x"], r["y"], r["yaw"], r["v"]
-    c, s = np.cos(yaw), np.sin(yaw)
-    lf = vehicle.wheelbase_m - vehicle.rear_to_cg_m
     lr = vehicle.rear_to_cg_m
-    ht = vehicle.track_width_m / 2
-    wheels = {}
-    for name, ahead, left in (("fl", lf, ht), ("fr", lf, -ht), ("rl", -lr, ht),
-                              ("rr", -lr, -ht)):
-        wheels[name] = elev(x + ahead * c - left * s, y + ahead * s + left * c)
+    wheels = wheel_heights(elev, vehicle, x, y, yaw)
     tan_pitch = (wheels["fl"] + wheels["fr"] - wheels["rl"] - wheels["rr"]) / (
         2 * vehicle.wheelbase_m)
     tan_roll = (wheels["fl"] + wheels["rl"] - wheels["fr"] - wheels["rr"]) / (
@@ -141,4 +154,99 @@ def limits(vehicle) -> dict[str, float]:
         "step_m": vehicle.max_step_m,
         "lateral_accel_m_s2": min(vehicle.friction_coeff * vehicle.gravity_m_s2,
                                   vehicle.gravity_m_s2 * vehicle.track_width_m / 2 / h / s),
+    }
+
+
+def ground_along(terrain, vehicle, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per point, the rolling-resistance lever arm ξ (m) and the friction coefficient μ of
+    the ground under it: the surface layer's class (its codes and table, not the simulator's
+    parameter vector), the vehicle's own without a layer or for a class without values."""
+    xi = np.full(x.shape, vehicle.rolling_resistance_m)
+    mu = np.full(x.shape, vehicle.friction_coeff if vehicle.traction_limit else np.inf)
+    layer = getattr(terrain, "surfaces", None)
+    if layer is None:
+        return xi, mu
+    res = terrain.resolution_m
+    i = np.clip((y / res).astype(int), 0, layer.codes.shape[0] - 1)
+    j = np.clip((x / res).astype(int), 0, layer.codes.shape[1] - 1)
+    codes = layer.codes[i, j]
+    for k, c in enumerate(layer.classes):
+        here = codes == k
+        if c.rolling_resistance_coeff is not None:
+            xi[here] = c.rolling_resistance_coeff * vehicle.wheel_radius_m
+        if c.friction_coeff is not None and vehicle.traction_limit:
+            mu[here] = c.friction_coeff
+    return xi, mu
+
+
+def longitudinal_report(terrain, vehicle, result, window_m: float = 2.0) -> dict[str, float]:
+    """The largest deceleration along the path's own rows, and the brakes' and the drive's
+    share of the tyre force against their limits (ratios: 1 is at the limit), recomputed
+    from the rows and the DTM.
+
+    ``max_decel_m_s2``: -(v[k+1] − v[k]) / (t[k+1] − t[k]) over consecutive rows (what a
+    path.csv shows). The tyre force over each stretch of ``window_m`` (m) of travel from a
+    row, by the work it does (so the slope's shape inside the stretch does not matter:
+    gravity's work is m g Δz): f_x = [m Δ(v²)/2 + m g Δz + rolling and drag work] / Δs, Δs
+    the slope length, z the body's mean wheel height (the centre of gravity's climb).
+    ``max_brake_ratio``: −f_x / m over min(``braking_decel_m_s2``, μ f_z);
+    ``max_drive_ratio``: f_x over min(n T / r, n/4 μ m f_z). Stretches rather than single
+    row intervals: the simulator takes each 0.25 m substep at its chord's slope, so between
+    two rows a few centimetres apart the DTM's own dips and rises (full lock across a
+    bumpy pit side: ±1 cm) read as ±200 N that the motion never had (two pits: 1.09 of the
+    drive limit between rows, 1.024 over 1 m, 1.009 over 2 m). Averages over a stretch: a
+    limit broken on average is seen; the rows' own deceleration is ``max_decel_m_s2``.
+    """
+    t, x, y, v = result.t, result.x, result.y, np.abs(result.v)
+    dt = np.diff(t)
+    keep = dt > 1e-9
+    dec = -np.diff(v)[keep] / dt[keep]
+    elev = dtm_interpolator(terrain)
+    w = wheel_heights(elev, vehicle, x, y, np.unwrap(result.yaw))
+    z = sum(w.values()) / 4.0
+    # The roll takes its share of the normal force off the rolling resistance (cos φ).
+    tan_roll = (w["fl"] + w["rl"] - w["fr"] - w["rr"]) / (2 * vehicle.track_width_m)
+    cos_roll = 1 / np.sqrt(1 + tan_roll ** 2)
+    g, m, b = vehicle.gravity_m_s2, vehicle.mass_kg, vehicle.drag_kg_per_m
+    run = np.hypot(np.diff(x), np.diff(y))
+    ds = np.hypot(run, np.diff(z))
+    # The ground at both ends of each interval, the kinder of the two for each limit: the
+    # layer changes within a cell and the simulator reads the class under each substep's
+    # end, which an interval between rows need not share.
+    xi, mu = ground_along(terrain, vehicle, x, y)
+    mu = np.maximum(mu[1:], mu[:-1])
+    lever = np.stack([np.minimum(xi[1:], xi[:-1]), np.maximum(xi[1:], xi[:-1])])
+    rolling_work = m * g * run * np.maximum(cos_roll[1:], cos_roll[:-1]) * lever / \
+        vehicle.wheel_radius_m
+    v_mid = 0.5 * (v[1:] + v[:-1])
+    cum = np.concatenate([[0.0], np.cumsum(run)])
+    end = np.searchsorted(cum, cum + window_m)  # the first row a window past each row
+    start = np.flatnonzero(end < len(x))
+    end = end[start]
+
+    def over(per_interval: np.ndarray) -> np.ndarray:  # a sum over each stretch
+        c = np.concatenate([[0.0], np.cumsum(per_interval)])
+        return c[end] - c[start]
+
+    span = over(ds)
+    cos_t = over(run) / span
+    work = 0.5 * m * (v[end] ** 2 - v[start] ** 2) + m * g * (z[end] - z[start]) + \
+        over(b * v_mid ** 2 * ds)
+    f_brake = (work + over(rolling_work[1])) / span
+    f_drive = (work + over(rolling_work[0])) / span
+    mu_w = np.array([mu[i:j].max() for i, j in zip(start, end, strict=True)]) \
+        if len(start) else mu[:0]
+    f_z = g * cos_t
+    brake_limit = np.minimum(vehicle.braking_decel_m_s2, mu_w * f_z)
+    drive_limit = np.minimum(vehicle.n_driven_wheels * vehicle.drive_torque_nm
+                             / vehicle.wheel_radius_m,
+                             0.25 * vehicle.n_driven_wheels * mu_w * m * f_z)
+    brake = np.where(f_brake < 0, -f_brake / m / brake_limit, 0.0)
+    drive = np.where(f_drive > 0, f_drive / drive_limit, 0.0)
+    return {
+        "max_decel_m_s2": float(dec.max(initial=0.0)),
+        "max_brake_ratio": float(brake.max(initial=0.0)),
+        "max_brake_ratio_at_m": float(cum[start][np.argmax(brake)]) if brake.size else 0.0,
+        "max_drive_ratio": float(drive.max(initial=0.0)),
+        "max_drive_ratio_at_m": float(cum[start][np.argmax(drive)]) if drive.size else 0.0,
     }

@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ompl_terrain.run.drivable import drivable_of
+
 if TYPE_CHECKING:
     import ompl.control as oc
 
@@ -153,6 +155,7 @@ class PlanResult:
                                   if not str(k).startswith("_")})
         out["trajectory"] = None if self.trajectory is None else jsonable(
             trajectory_summary(self.trajectory))
+        out["drivable"] = jsonable(drivable_of(self).as_dict())
         if include_path:
             out["path"] = None if self.t is None else {
                 name: jsonable(getattr(self, name))
