@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import logging
 import math
 import os
 import socket
@@ -446,8 +447,6 @@ def dask_setup(worker: Any) -> None:
     the planning process started from here inherits the ignored SIGINT.
     """
     _ignore_sigint()
-    import logging
-
     # When the command stops the cluster (after Ctrl-C, with short timeouts) the scheduler
     # can go before a worker's last heartbeat, which a loaded machine delays: that worker
     # then logged "Failed to communicate with scheduler during heartbeat" with a traceback.
@@ -455,7 +454,7 @@ def dask_setup(worker: Any) -> None:
     logging.getLogger("distributed.worker").addFilter(_drop_heartbeat_failures)
 
 
-def _drop_heartbeat_failures(record: Any) -> bool:
+def _drop_heartbeat_failures(record: logging.LogRecord) -> bool:
     return "Failed to communicate with scheduler during heartbeat" not in record.getMessage()
 
 

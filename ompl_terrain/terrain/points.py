@@ -22,7 +22,7 @@ import math
 import os
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +31,11 @@ from ompl_terrain.terrain.budget import check_cells
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.obstacles import classify_obstacles
 from ompl_terrain.terrain.raster import check_crs
+
+if TYPE_CHECKING:
+    import laspy
+    from laspy.vlrs.vlrlist import VLRList
+    from rasterio.crs import CRS
 from ompl_terrain.terrain.sanity import mark_implausible
 
 GROUND_CLASS = 2
@@ -76,7 +81,7 @@ def read_xyz(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     return table[:, :3], classes
 
 
-def read_las(path: Path) -> tuple[np.ndarray, np.ndarray | None, Any]:
+def read_las(path: Path) -> tuple[np.ndarray, np.ndarray | None, str | None]:
     """``(xyz, classes, crs)`` from a LAS/LAZ file; ``crs`` is None when the file has none."""
     import laspy
 
@@ -89,8 +94,9 @@ def read_las(path: Path) -> tuple[np.ndarray, np.ndarray | None, Any]:
     return xyz.astype(np.float64), classes, las_crs(las.header)
 
 
-def las_crs(header: Any) -> Any:
-    """CRS of a LAS header: ``parse_crs()`` (needs pyproj), else its WKT or EPSG GeoKeys.
+def las_crs(header: laspy.LasHeader) -> str | None:
+    """CRS of a LAS header as WKT or ``EPSG:n``: ``parse_crs()`` (needs pyproj), else its WKT or
+    EPSG GeoKeys.
 
     Like laspy, the WKT VLR is preferred when the header's global-encoding WKT bit is set,
     the GeoTIFF keys otherwise; each falls back to the other.
@@ -110,7 +116,7 @@ def las_crs(header: Any) -> Any:
     return None
 
 
-def _las_wkt(vlrs: Any) -> str | None:
+def _las_wkt(vlrs: VLRList) -> str | None:
     """OGC WKT from a record-2112 VLR (LASF_Projection, or liblas's copy)."""
     for vlr in vlrs:
         if getattr(vlr, "record_id", None) == 2112:
@@ -122,7 +128,7 @@ def _las_wkt(vlrs: Any) -> str | None:
     return None
 
 
-def _las_geokeys(vlrs: Any) -> str | None:
+def _las_geokeys(vlrs: VLRList) -> str | None:
     """``EPSG:n`` from ProjectedCSTypeGeoKey (3072), else GeographicTypeGeoKey (2048)."""
     keys = {k.id: k.value_offset for v in vlrs for k in getattr(v, "geo_keys", [])}
     for key_id in (3072, 2048):
@@ -232,7 +238,7 @@ def load_points(
     obstacle_tolerance_m: float = 0.5,
     min_obstacle_area_m2: float = 0.0,
     inflation_radius_m: float = 0.0,
-    crs: Any = None,
+    crs: CRS | str | None = None,
     align: Align = "extent",
     max_cells: int | None = None,
 ) -> TerrainMap:

@@ -53,8 +53,9 @@ RESAMPLE_HINT = "Pass resample_dsm=True to resample the DSM onto the DTM grid"
 option, such as the command line's ``--resample-dsm``, replace it)."""
 
 
-def check_crs(crs: CRS | None, source: str) -> CRS | None:
-    """Return ``crs`` as a rasterio CRS after checking it is projected in metres.
+def check_crs(crs: CRS | str | int | None, source: str) -> CRS | None:
+    """Return ``crs`` (a CRS, WKT, ``EPSG:n`` or an EPSG code) as a rasterio CRS after checking
+    it is projected in metres.
 
     ``None`` is allowed with a warning (metres assumed). A geographic CRS (degrees) or a
     projected CRS in other units (e.g. US feet) raises :class:`TerrainError`.
