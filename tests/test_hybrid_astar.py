@@ -385,7 +385,9 @@ def test_time_limit_is_honoured_while_the_heuristic_grid_is_built(heuristic):
     # a few tenths; the limit counts from the start of solve and covers both.
     terrain = synthetic.flat(width_m=2000.0, height_m=1000.0)
     problem = TerrainProblem(terrain, None, (20.0, 500.0, 0.0), (1980.0, 500.0))
-    r = _plan(problem, time_limit_s=0.2, heuristic=heuristic)
+    # Unweighted: the weighted first search's straight run across the field can end within
+    # 0.2 s on a fast machine once the admissible grid is built.
+    r = _plan(problem, time_limit_s=0.2, heuristic=heuristic, weight=1.0)
     assert r.status == "none"
     assert "time limit" in r.reason, r.reason
     assert r.compute_time_s < 0.3 + 0.25, r.compute_time_s
