@@ -33,7 +33,7 @@ from rasterio.windows import Window
 from ompl_terrain.errors import TerrainError, TerrainWarning
 from ompl_terrain.terrain.budget import WINDOW_HINT, check_cells
 from ompl_terrain.terrain.map import TerrainMap
-from ompl_terrain.terrain.mosaic import is_mosaic_source, open_mosaic, source_name
+from ompl_terrain.terrain.mosaic import Mosaic, is_mosaic_source, open_mosaic, source_name
 from ompl_terrain.terrain.obstacles import classify_obstacles
 from ompl_terrain.terrain.sanity import mark_implausible
 
@@ -82,10 +82,15 @@ def check_crs(crs: CRS | str | int | None, source: str) -> CRS | None:
 
 
 @contextlib.contextmanager
-def open_raster(path: str | os.PathLike[str], label: str) -> Iterator[DatasetReader]:
+def open_raster(path: str | os.PathLike[str] | Mosaic, label: str) -> Iterator[DatasetReader]:
     """Open a raster for reading, turning every failure into a TerrainError naming it. A
     mosaic (a VRT, a directory or glob of tiles, a tile index) opens as one raster whose
-    reads touch only the tiles they need (:mod:`ompl_terrain.terrain.mosaic`)."""
+    reads touch only the tiles they need (:mod:`ompl_terrain.terrain.mosaic`); an opened
+    :class:`~ompl_terrain.terrain.mosaic.Mosaic` is read without checking its tiles again."""
+    if isinstance(path, Mosaic):
+        with path.open() as ds:
+            yield ds
+        return
     if is_mosaic_source(path):
         with open_mosaic(path, label).open() as ds:
             yield ds
@@ -280,8 +285,8 @@ def _warn_thin_dsm(dsm_path: Path, dtm_path: Path, covered: float, n_obstacles: 
 
 
 def load_geotiff(
-    dtm_path: str | os.PathLike[str],
-    dsm_path: str | os.PathLike[str] | None = None,
+    dtm_path: str | os.PathLike[str] | Mosaic,
+    dsm_path: str | os.PathLike[str] | Mosaic | None = None,
     *,
     obstacle_tolerance_m: float = 0.5,
     min_obstacle_area_m2: float = 0.0,
@@ -308,8 +313,9 @@ def load_geotiff(
     ``max_cells`` bounds the cells read, checked before any is allocated (default
     :func:`ompl_terrain.terrain.budget.default_cell_budget`: half the available memory).
     """
-    dtm_path = Path(dtm_path)
-    with open_raster(dtm_path, "DTM") as dtm:
+    dtm_source = dtm_path  # (an opened Mosaic: its tiles were checked when it was opened)
+    dtm_path = dtm_path.source if isinstance(dtm_path, Mosaic) else Path(dtm_path)
+    with open_raster(dtm_source, "DTM") as dtm:
         _check_transform(dtm, dtm_path)
         crs = check_crs(dtm.crs, str(dtm_path))
         res = float(dtm.transform.a)
@@ -334,8 +340,9 @@ def load_geotiff(
             if dtm.count >= 3:
                 surface, _ = _read(dtm, padded, band=3)
         elif dsm_path is not None:
-            dsm_path = Path(dsm_path)
-            with open_raster(dsm_path, "DSM") as dsm:
+            dsm_source = dsm_path
+            dsm_path = dsm_path.source if isinstance(dsm_path, Mosaic) else Path(dsm_path)
+            with open_raster(dsm_source, "DSM") as dsm:
                 surface = _read_dsm(dtm, dsm, padded, resample_dsm, dtm_path, dsm_path)
             covered = float(np.mean(np.isfinite(surface[valid])))
             surface = np.where(np.isfinite(surface), surface, z)
