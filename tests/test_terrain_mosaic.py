@@ -216,16 +216,21 @@ def test_cli_terrain_reads_a_window_of_a_mosaic(tiled, capsys):
     assert "--crop expects XMIN,YMIN,XMAX,YMAX" in capsys.readouterr().err
 
 
-def test_cli_plan_on_a_mosaic_beyond_the_budget_names_a_crop(tiled, tmp_path, monkeypatch,
-                                                              capsys):
+def test_cli_plan_on_a_mosaic_beyond_the_budget_plans_out_of_core(tiled, tmp_path,
+                                                                   monkeypatch, capsys):
     from ompl_terrain.cli import main as cli
 
     _whole, folder = tiled
     monkeypatch.setenv("OMPL_TERRAIN_MAX_CELLS", str(ROWS * COLS - 1))
+    monkeypatch.setenv("OMPL_TERRAIN_CACHE_DIR", str(tmp_path / "cache"))
+    # Not refused for its size (run/mosaic_plan.py plans it in windows); its start, on the
+    # rough surface's 27 degree slope, is refused, named in map coordinates as given.
     assert cli.main(["plan", "--dtm", str(folder), "--start", f"{X0 + 20},{Y0 - 20}",
                      "--goal", f"{X0 + 80},{Y0 - 50}", "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "e.g. --crop 511520,5402450,512580,5403480 around the start and goal" in err
+    assert "beyond the vehicle's maximum climbable slope" in err
+    assert f"in map coordinates the start is ({X0 + 20:.2f}, {Y0 - 20:.2f})" in err
+    assert "--crop" not in err
     assert not (tmp_path / "out").exists()
 
 

@@ -19,7 +19,9 @@ def add_guard_options(p: argparse.ArgumentParser) -> None:
                         "little of the DTM, implausible elevations) as errors")
     p.add_argument("--memory-limit", type=float, metavar="MB",
                    help="stop a run whose resident memory grows more than this beyond the "
-                        "process's size at the start (an error, exit 2, not a crash)")
+                        "process's size at the start (an error, exit 2, not a crash); a plan "
+                        "out of core also sizes its windows to it (default: half the "
+                        "available memory)")
 
 
 @contextmanager

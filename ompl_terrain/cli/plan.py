@@ -38,6 +38,10 @@ def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser)
     p.add_argument("--crop", metavar="XMIN,YMIN,XMAX,YMAX",
                    help="read only this window of a raster --dtm (m, the map's CRS): what a "
                         "mosaic larger than the memory budget needs")
+    p.add_argument("--out-of-core", action="store_true",
+                   help="plan a --dtm mosaic out of core (a coarse route, then Hybrid-A* over "
+                        "windows read on demand, within --memory-limit) even when it would "
+                        "fit in memory; a mosaic beyond the budget is planned so anyway")
     p.add_argument("--start", metavar="X,Y[,YAW_DEG]", help="start pose (with --dtm)")
     p.add_argument("--goal", metavar="X,Y", help="goal centre (with --dtm)")
     p.add_argument("--resample-dsm", action="store_true",
@@ -85,6 +89,11 @@ def _plan(args: argparse.Namespace, con: Console) -> int:
     from ompl_terrain.outputs.folder import output_folder
     from ompl_terrain.scenario.compare import plan_case
 
+    if args.dtm is not None and args.scenario is None:
+        from ompl_terrain.cli.mosaic_plan import out_of_core, run_out_of_core
+
+        if out_of_core(args):
+            return run_out_of_core(args, con, summary_lines)
     formats = OutputChoice.parse(args.formats, args.start_time)  # (bad input before planning)
     scenario, scenario_text = _plan_scenario(args)
     case = scenario.case(args.variant)

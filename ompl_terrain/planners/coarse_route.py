@@ -7,8 +7,10 @@ The first phase of the out-of-core plan (:mod:`ompl_terrain.run.mosaic_plan`): o
 cells' mean elevations) gives every cell its time to the goal; the route is the descent of
 that field from the start's cell. A cell is passable when at least
 :data:`~ompl_terrain.planners.corridor.COARSE_FREE_SHARE` of its fine cells are valid and
-free, and its fine cells' mean slope is one the vehicle can climb (a block whose mean slope
-is steeper is mostly wall, however smooth its mean elevation).
+free. The fine cells' mean slope is not a wall: a block steeper on average than the vehicle
+climbs at steady state (9.6 degrees for the default car) can still be crossed along its
+contours, and a quarter of ``slovenia_hill``'s blocks are; the edge times between the blocks'
+mean elevations wall the coarse steps it cannot climb.
 
 The route only places the fine search's windows: every motion is still searched and checked
 over the full-resolution map.
@@ -51,13 +53,10 @@ class CoarseRoute:
         return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(self.xy, axis=0).T))])
 
 
-def passable_cells(view: DecimatedView, vehicle: VehicleParams) -> np.ndarray:
+def passable_cells(view: DecimatedView) -> np.ndarray:
     """Boolean grid of the view's cells a coarse route may cross (see the module doc)."""
     free = np.nan_to_num(view.valid_share) * (1.0 - np.nan_to_num(view.obstacle_share))
-    climbable_deg = math.degrees(vehicle.max_climbable_slope_rad())
-    with np.errstate(invalid="ignore"):
-        steep = view.slope_mean_deg > climbable_deg
-    return (free >= COARSE_FREE_SHARE) & ~steep
+    return free >= COARSE_FREE_SHARE
 
 
 def _filled(elevation_m: np.ndarray) -> np.ndarray:
@@ -112,7 +111,7 @@ def coarse_route(view: DecimatedView, vehicle: VehicleParams, start_xy: tuple[fl
     goal's own cells count as passable)."""
     si, sj = cell_of(view, *start_xy)
     gi, gj = cell_of(view, *goal_xy)
-    passable = passable_cells(view, vehicle)
+    passable = passable_cells(view)
     passable[si, sj] = passable[gi, gj] = True
     to_goal = grid_costs(_filled(view.elevation_m), passable, view.cell_m, vehicle, gi, gj,
                          EDGE_STEADY_SPEED, ground=ground_table(vehicle))

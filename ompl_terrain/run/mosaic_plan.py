@@ -144,6 +144,21 @@ def _check_budget(cells: int, settings: MosaicSettings, view_cells: int, what: s
             f"(resample the mosaic) or a bigger budget (--memory-limit MB)")
 
 
+def _problem(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, float, float],
+             goal: tuple[float, float], goal_tolerance_m: float) -> TerrainProblem:
+    """The problem over a window from map coordinates (m, CRS); a bad start or goal says
+    where it is in map coordinates too (the problem speaks the window's local metres)."""
+    ox, oy = terrain.origin_x_m, terrain.origin_y_m
+    try:
+        return TerrainProblem(terrain, vehicle, (start[0] - ox, start[1] - oy, start[2]),
+                              (goal[0] - ox, goal[1] - oy), goal_tolerance_m=goal_tolerance_m)
+    except ProblemError as exc:
+        raise ProblemError(f"{exc} (local metres of the window from ({ox:.2f}, {oy:.2f}): "
+                           f"in map coordinates the start is ({start[0]:.2f}, "
+                           f"{start[1]:.2f}), the goal ({goal[0]:.2f}, {goal[1]:.2f}))") \
+            from exc
+
+
 def _free_goal(terrain: TerrainMap, x: float, y: float) -> tuple[float, float]:
     """``(x, y)`` (local m), or the centre of the nearest valid, obstacle-free cell."""
     i, j = terrain.cell_of_local(x, y)
@@ -225,10 +240,11 @@ class _Legs:
         touched = m.tiles_in(lp.window)
         self.tiles.update(str(t.path) for t in touched)
         ox, oy = terrain.origin_x_m, terrain.origin_y_m
-        sx, sy = state[0] - ox, state[1] - oy
         # (a leg's own goal is a point of the coarse route: moved off an obstacle)
-        gx, gy = (goal_xy[0] - ox, goal_xy[1] - oy) if lp.last else \
+        gx, gy = goal_xy if lp.last else \
             _free_goal(terrain, lp.goal_xy[0] - ox, lp.goal_xy[1] - oy)
+        if not lp.last:
+            gx, gy = gx + ox, gy + oy
         tol = self.goal_tolerance_m if lp.last else self.settings.leg_goal_tolerance_m
 
         def record(status: str, reason: str, travel_s: float = 0.0) -> None:
@@ -236,9 +252,10 @@ class _Legs:
                                           time.process_time() - cpu0, len(touched)))
 
         try:
-            problem = TerrainProblem(terrain, self.vehicle, (sx, sy, state[2]), (gx, gy),
-                                     goal_tolerance_m=tol)
+            problem = _problem(terrain, self.vehicle, state, (gx, gy), tol)
         except ProblemError as exc:
+            if k == 0:  # (the user's start: bad input, not a leg that finds no path)
+                raise
             record("none", str(exc))
             return "none", f"leg {k + 1}: {exc}", state, lp.from_m
         result = plan(problem, "hybrid_astar", smooth=False, **self.plan_options)
@@ -403,10 +420,7 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
         <= settings.memory_limit_bytes
     if fits and cells <= settings.max_window_cells and not settings.force_legs:
         terrain = load_geotiff(mosaic, dsm_mosaic, window=box, max_cells=cells, **load)
-        problem = TerrainProblem(terrain, vehicle, (start[0] - terrain.origin_x_m,
-                                                    start[1] - terrain.origin_y_m, start[2]),
-                                 (goal[0] - terrain.origin_x_m, goal[1] - terrain.origin_y_m),
-                                 goal_tolerance_m=goal_tolerance_m)
+        problem = _problem(terrain, vehicle, start, goal, goal_tolerance_m)
         if progress is not None:
             progress("fine", 0.0, f"one window of {terrain.shape[0]} x {terrain.shape[1]} "
                                   "cells")

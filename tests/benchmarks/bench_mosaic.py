@@ -78,6 +78,48 @@ STEPS = {
                 f"reduced, {v.tiles_cached} cached; "
                 f"{int(v.from_overviews.sum())} cells from overviews")
     """),
+    "plan": textwrap.dedent("""
+        import math, time
+        import numpy as np
+        from ompl_terrain.run.mosaic_plan import MosaicSettings, plan_mosaic
+        from ompl_terrain.terrain.memory_limit import memory_limit_bytes
+        from ompl_terrain.terrain.mosaic import open_mosaic
+        from ompl_terrain.vehicle.params import VehicleParams
+        m = open_mosaic(SRC, "DTM")
+        (sx, sy), (gx, gy) = ENDS
+        yaw = math.atan2(gy - sy, gx - sx)
+        settings = MosaicSettings(memory_limit_bytes(LIMIT_MB), force_legs=FORCE)
+        mp = plan_mosaic(m, (sx, sy, yaw), (gx, gy), VehicleParams(), settings,
+                         cache_dir=CACHE, time_limit_s=300.0, seed=1)
+        r = mp.result
+        if r.x is not None:
+            f = mp.frame
+            np.save(OUT, np.column_stack([r.x + f.origin_x_m, r.y + f.origin_y_m]))
+        NOTE = (f"{r.status}, {r.resim_travel_time_s or 0:.1f} s of travel, "
+                f"{'one window' if mp.single_window else f'{len(mp.legs)} legs'}, "
+                f"{mp.tiles_read} tiles read, largest window {mp.peak_window_cells / 1e6:.1f} M "
+                f"cells; CPU view {mp.view_cpu_s:.1f}, coarse {mp.coarse_cpu_s:.1f}, "
+                f"fine {mp.fine_cpu_s:.1f} s; budget {mp.memory_limit_bytes / 2**30:.1f} GiB")
+        if r.status != "exact":
+            NOTE += "; " + r.reason
+    """),
+    "whole": textwrap.dedent("""
+        import math
+        import numpy as np
+        from ompl_terrain.ompl_glue.problem import TerrainProblem
+        from ompl_terrain.run.plan import plan
+        from ompl_terrain.terrain.raster import load_geotiff
+        from ompl_terrain.vehicle.params import VehicleParams
+        t = load_geotiff(SRC, max_cells=10**9)
+        (sx, sy), (gx, gy) = ENDS
+        yaw = math.atan2(gy - sy, gx - sx)
+        p = TerrainProblem(t, VehicleParams(), (sx - t.origin_x_m, sy - t.origin_y_m, yaw),
+                           (gx - t.origin_x_m, gy - t.origin_y_m))
+        r = plan(p, "hybrid_astar", time_limit_s=300.0, seed=1, smooth=False)
+        if r.x is not None:
+            np.save(OUT, np.column_stack([r.x + t.origin_x_m, r.y + t.origin_y_m]))
+        NOTE = f"{r.status}, {r.resim_travel_time_s or 0:.1f} s of travel (whole-map planner)"
+    """),
 }
 
 
@@ -136,6 +178,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sizes", default="10,20", help="mosaic sides (km), comma-separated")
     parser.add_argument("--work", type=Path, default=Path("/tmp/ompl_terrain_bench_mosaic"))
+    parser.add_argument("--plan-sizes", default="2,5,10,20",
+                        help="mosaic sides (km) to plan across, comma-separated ('' for none)")
+    parser.add_argument("--memory-limit", type=float, default=None, metavar="MB",
+                        help="the planner's byte budget (default: its own, a share of the "
+                             "available memory)")
+    parser.add_argument("--no-view", action="store_true",
+                        help="skip the open/read/view steps (plans only)")
     args = parser.parse_args()
     data = Path(os.environ.get("OMPL_TERRAIN_DATA", ""))
     if not (data / TILE).is_file():
@@ -150,7 +199,7 @@ def main() -> None:
           f"{base['rss_mb']:.0f} MB peak RSS\n")
     print("| mosaic | step | wall s | CPU s | peak RSS MB | what |")
     print("|---|---|---|---|---|---|")
-    for km in (int(s) for s in args.sizes.split(",")):
+    for km in (() if args.no_view else (int(s) for s in args.sizes.split(","))):
         variants = [(f"{km} km", False)] + ([(f"{km} km, overviews", True)] if km == 10 else [])
         for label, overviews in variants:
             t0 = time.perf_counter()
@@ -174,8 +223,56 @@ def main() -> None:
             for step, r in rows:
                 print(f"| {label} | {step} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
                       f"{r['rss_mb']:.0f} | {r['note']} |", flush=True)
-    print("\nfirst path on the full mosaic: not built yet (the hierarchical planner of "
-          "issue 40's next part); a plan today needs terrain.crop / --crop within the budget")
+    plans = [int(v) for v in args.plan_sizes.split(",") if v.strip()]
+    if plans:
+        print("\n| mosaic | plan | wall s | CPU s | peak RSS MB | what |")
+        print("|---|---|---|---|---|---|")
+    for km in plans:
+        plan_rows(data, args.work, km, args.memory_limit)
+
+
+def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
+    """Corner to corner across the ``km`` mosaic with a cold tile-statistics cache, then
+    another start and goal with it warm; on the small mosaics, the whole-map planner too."""
+    import numpy as np
+
+    folder = build_mosaic(data / TILE, work / f"{km}km", km, False)
+    cache = work / f"cache_plan_{km}km"
+    shutil.rmtree(cache, ignore_errors=True)
+    side = km * TILE_CELLS * 1.0
+    with __import__("rasterio").open(next(folder.glob("tile_*.tif"))) as ds:
+        west, north = ds.bounds.left, ds.bounds.top  # (of the north-west tile)
+    south, east = north - side, west + side
+    inset = 50.0
+    ends = {"corner to corner": ((west + inset, south + inset), (east - inset, north - inset)),
+            "second plan, other corners": ((west + inset, north - inset),
+                                           (east - inset, south + inset))}
+    paths = {}
+    for label, pair in ends.items():
+        out = work / f"path_{km}km_{label.split(',')[0].replace(' ', '_')}.npy"
+        out.unlink(missing_ok=True)
+        r = measure("plan", SRC=str(folder), CACHE=str(cache), ENDS=pair, OUT=str(out),
+                    LIMIT_MB=limit_mb, FORCE=False)
+        cache_state = "cold tile cache" if label == "corner to corner" else "tiles cached"
+        print(f"| {km} km | {label} ({cache_state}) | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
+              f"{r['rss_mb']:.0f} | {r['note']} |", flush=True)
+        paths[label] = (out, r)
+    if km > 5:
+        return
+    out = work / f"path_{km}km_whole.npy"
+    out.unlink(missing_ok=True)
+    pair = ends["corner to corner"]
+    r = measure("whole", SRC=str(folder), ENDS=pair, OUT=str(out))
+    mine, _ = paths["corner to corner"]
+    note = r["note"]
+    if out.is_file() and mine.is_file():
+        from scipy.spatial import cKDTree
+
+        a, b = np.load(mine), np.load(out)
+        gap = max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max())
+        note += f"; the two paths are at most {gap:.2f} m apart"
+    print(f"| {km} km | corner to corner, whole-map planner | {r['wall_s']:.1f} | "
+          f"{r['cpu_s']:.1f} | {r['rss_mb']:.0f} | {note} |", flush=True)
 
 
 if __name__ == "__main__":
