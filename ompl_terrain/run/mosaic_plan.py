@@ -430,6 +430,9 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
                           tiles_read=len(mosaic.tiles_in(box)),
                           peak_window_cells=terrain.shape[0] * terrain.shape[1],
                           memory_limit_bytes=settings.memory_limit_bytes)
+    # Each leg's first path is its answer: anytime improvements, leg after leg, would spend
+    # the time limit on every one (a caller may still ask for them).
+    plan_options["planner_params"] = {"anytime": False, **(planner_params or {})}
     runner = _Legs(mosaic, dsm_mosaic, route, vehicle, settings, view_cells, plan_options,
                    goal_tolerance_m, load, progress)
     status, reason = runner.run(start, goal)

@@ -49,6 +49,7 @@ def _spikes(z: np.ndarray, valid: np.ndarray, min_jump_m: float, n_mads: float,
             if not valid[i, j]:
                 continue
             n = 0
+            far = 0  # neighbours more than min_jump_m off the cell
             for di in range(-1, 2):
                 for dj in range(-1, 2):
                     a, b = i + di, j + dj
@@ -56,8 +57,11 @@ def _spikes(z: np.ndarray, valid: np.ndarray, min_jump_m: float, n_mads: float,
                         continue
                     if valid[a, b]:
                         nb[n] = z[a, b]
+                        far += abs(z[a, b] - z[i, j]) > min_jump_m
                         n += 1
-            if n < 5:
+            # The isolation test below, first (n - far neighbours are alike): on ground it
+            # fails for nearly every cell, which then skips the sorts.
+            if n < 5 or n - far > (1 if n >= 7 else 0):
                 continue
             vals = np.sort(nb[:n])
             med = 0.5 * (vals[(n - 1) // 2] + vals[n // 2])

@@ -37,6 +37,9 @@ from pathlib import Path
 
 TILE = "slovenia_hill/TM1_564_146.tif"
 TILE_CELLS = 1000
+FIRST_PATH = {"anytime": False}
+"""Planner parameters of every plan measured: the first path (Hybrid-A*'s weighted first
+search) is the figure, not the anytime improvements that would fill the time limit."""
 
 STEPS = {
     "import": "import ompl_terrain.terrain.raster, ompl_terrain.terrain.overview",
@@ -90,7 +93,7 @@ STEPS = {
         yaw = math.atan2(gy - sy, gx - sx)
         settings = MosaicSettings(memory_limit_bytes(LIMIT_MB), force_legs=FORCE)
         mp = plan_mosaic(m, (sx, sy, yaw), (gx, gy), VehicleParams(), settings,
-                         cache_dir=CACHE, time_limit_s=300.0, seed=1)
+                         cache_dir=CACHE, time_limit_s=300.0, seed=1, planner_params=PARAMS)
         r = mp.result
         if r.x is not None:
             f = mp.frame
@@ -115,7 +118,8 @@ STEPS = {
         yaw = math.atan2(gy - sy, gx - sx)
         p = TerrainProblem(t, VehicleParams(), (sx - t.origin_x_m, sy - t.origin_y_m, yaw),
                            (gx - t.origin_x_m, gy - t.origin_y_m))
-        r = plan(p, "hybrid_astar", time_limit_s=300.0, seed=1, smooth=False)
+        r = plan(p, "hybrid_astar", time_limit_s=300.0, seed=1, smooth=False,
+                 planner_params=PARAMS)
         if r.x is not None:
             np.save(OUT, np.column_stack([r.x + t.origin_x_m, r.y + t.origin_y_m]))
         NOTE = f"{r.status}, {r.resim_travel_time_s or 0:.1f} s of travel (whole-map planner)"
@@ -240,7 +244,7 @@ def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
     cache = work / f"cache_plan_{km}km"
     shutil.rmtree(cache, ignore_errors=True)
     side = km * TILE_CELLS * 1.0
-    with __import__("rasterio").open(next(folder.glob("tile_*.tif"))) as ds:
+    with __import__("rasterio").open(folder / "tile_000_000.tif") as ds:
         west, north = ds.bounds.left, ds.bounds.top  # (of the north-west tile)
     south, east = north - side, west + side
     inset = 50.0
@@ -252,7 +256,7 @@ def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
         out = work / f"path_{km}km_{label.split(',')[0].replace(' ', '_')}.npy"
         out.unlink(missing_ok=True)
         r = measure("plan", SRC=str(folder), CACHE=str(cache), ENDS=pair, OUT=str(out),
-                    LIMIT_MB=limit_mb, FORCE=False)
+                    LIMIT_MB=limit_mb, FORCE=False, PARAMS=FIRST_PATH)
         cache_state = "cold tile cache" if label == "corner to corner" else "tiles cached"
         print(f"| {km} km | {label} ({cache_state}) | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
               f"{r['rss_mb']:.0f} | {r['note']} |", flush=True)
@@ -262,7 +266,7 @@ def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
     out = work / f"path_{km}km_whole.npy"
     out.unlink(missing_ok=True)
     pair = ends["corner to corner"]
-    r = measure("whole", SRC=str(folder), ENDS=pair, OUT=str(out))
+    r = measure("whole", SRC=str(folder), ENDS=pair, OUT=str(out), PARAMS=FIRST_PATH)
     mine, _ = paths["corner to corner"]
     note = r["note"]
     if out.is_file() and mine.is_file():
