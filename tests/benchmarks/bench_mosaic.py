@@ -235,6 +235,24 @@ def main() -> None:
         plan_rows(data, args.work, km, args.memory_limit)
 
 
+def standable(folder: Path, x: float, y: float, radius_m: float = 60.0) -> tuple[float, float]:
+    """The cell centre nearest ``(x, y)`` whose 5 x 5 neighbourhood is flatter than 7 degrees
+    (the default car starts on at most 9.6): a corner of the mirrored tiles may be steep."""
+    import numpy as np
+    from scipy import ndimage
+
+    from ompl_terrain.terrain.raster import load_geotiff
+
+    t = load_geotiff(folder, window=(x - radius_m, y - radius_m, x + radius_m, y + radius_m))
+    gy, gx = np.gradient(t.elevation_m, t.resolution_m)
+    steep = ndimage.maximum_filter(np.degrees(np.arctan(np.hypot(gx, gy))), size=5) > 7.0
+    rows, cols = np.nonzero(~steep)
+    cx = t.origin_x_m + (cols + 0.5) * t.resolution_m
+    cy = t.origin_y_m + (rows + 0.5) * t.resolution_m
+    k = int(np.argmin(np.hypot(cx - x, cy - y)))
+    return float(cx[k]), float(cy[k])
+
+
 def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
     """Corner to corner across the ``km`` mosaic with a cold tile-statistics cache, then
     another start and goal with it warm; on the small mosaics, the whole-map planner too."""
@@ -251,6 +269,7 @@ def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
     ends = {"corner to corner": ((west + inset, south + inset), (east - inset, north - inset)),
             "second plan, other corners": ((west + inset, north - inset),
                                            (east - inset, south + inset))}
+    ends = {k: tuple(standable(folder, *p) for p in pair) for k, pair in ends.items()}
     paths = {}
     for label, pair in ends.items():
         out = work / f"path_{km}km_{label.split(',')[0].replace(' ', '_')}.npy"
