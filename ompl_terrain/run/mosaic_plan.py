@@ -46,11 +46,15 @@ from ompl_terrain.terrain.overview import DEFAULT_CELL_M, DecimatedView, decimat
 from ompl_terrain.terrain.raster import load_geotiff
 from ompl_terrain.vehicle.drive_time import time_to_drive
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.propagate import propagate_control, simulate_controls
 from ompl_terrain.vehicle.status import OK
 
 MosaicProgressFn = Callable[[str, float, str], None]
 """``progress(phase, share done in [0, 1], text)``, phase ``"view"``, ``"coarse"`` or
 ``"fine"``."""
+
+MAX_COMMIT_TRIES = 40
+"""Planner states around a leg's commit point tried for a stop a next leg can start from."""
 
 VIEW_BYTES_PER_CELL = 40
 """Bytes per coarse cell of the decimated view and the coarse search (B)."""
@@ -288,31 +292,52 @@ class _Legs:
     def _commit(self, problem: TerrainProblem, lp: legs.LegPlan, controls: np.ndarray,
                 durations: np.ndarray, states: np.ndarray, ox: float, oy: float
                 ) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """The controls up to the first planner state past the commit point, and a stop
-        (full brakes along the last arc to rest); an earlier state when braking there
-        fails."""
+        """The controls up to a planner state near the first one past the commit point,
+        and a stop (full brakes along the last arc to rest) that ends where the next leg
+        can start: on a free cell no steeper than the start may be. The states around the
+        first past the commit point are tried in turn, nearest first."""
         world = states[:, :2] + np.array([ox, oy])
         along = legs.project(self.route.xy, self.s_m, world, lp.commit_m,
                              self.settings.leg_m + self.settings.lookahead_m)
         past = np.flatnonzero(along >= lp.commit_m)
         first = int(past[0]) if past.size else len(controls)
-        elev, obst, valid, res = problem.terrain.grids()
-        for n in range(max(first, 1), 0, -1):
-            sim = resimulate_prefix(problem, controls[:n], durations[:n])
-            if sim is None:
-                continue
-            x, y, yaw, v = sim
-            if v == 0.0:
-                return controls[:n], durations[:n]
+        order = sorted(range(1, len(controls) + 1), key=lambda n: (abs(n - first), -n))
+        for n in order[:MAX_COMMIT_TRIES]:
+            stop = self._stop_after(problem, controls[:n], durations[:n])
+            if stop is not None:
+                return (np.vstack([controls[:n], stop[0]]) if stop[0].size else controls[:n],
+                        np.concatenate([durations[:n], stop[1]]))
+        return None, None
+
+    def _stop_after(self, problem: TerrainProblem, controls: np.ndarray,
+                    durations: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(control, duration)`` arrays (0 or 1 rows) bringing the vehicle to rest after
+        ``controls``, ending on a pose a leg can start from; None when there is none."""
+        sim = resimulate_prefix(problem, controls, durations)
+        if sim is None:
+            return None
+        x, y, yaw, v = sim
+        stop = (np.empty((0, 2)), np.empty(0))
+        if v != 0.0:
+            elev, obst, valid, res = problem.terrain.grids()
             direction = 1.0 if v > 0.0 else -1.0
-            steer = float(controls[n - 1, 0])
+            steer = float(controls[-1, 0])
             st, stop_s = time_to_drive(elev, obst, valid, res, problem.params, x, y, yaw, v,
                                        steer, -direction, 0.0, math.inf,
                                        abs(v) / max(self.vehicle.braking_decel_m_s2, 0.1))
-            if st == OK and stop_s > 0.0:
-                return (np.vstack([controls[:n], [[steer, -direction]]]),
-                        np.concatenate([durations[:n], [stop_s]]))
-        return None, None
+            if st != OK or not stop_s > 0.0:
+                return None
+            st, x, y, yaw, _v = propagate_control(elev, obst, valid, res, problem.params, x,
+                                                  y, yaw, v, steer, -direction, stop_s,
+                                                  math.inf)
+            if st != OK:
+                return None
+            stop = (np.array([[steer, -direction]]), np.array([stop_s]))
+        t = problem.terrain
+        limit_rad = math.radians(problem.start_slope_limit_deg)
+        if not (t.inside(x, y) and t.is_free(x, y) and t.max_slope_rad(x, y) <= limit_rad):
+            return None
+        return stop
 
     def _keep(self, res: Resimulation, controls: np.ndarray, durations: np.ndarray,
               ox: float, oy: float) -> None:
@@ -338,8 +363,6 @@ def resimulate_prefix(problem: TerrainProblem, controls: np.ndarray, durations: 
                       ) -> tuple[float, float, float, float] | None:
     """The re-simulated state ``(x, y, ψ, v)`` after ``controls`` from the problem's start,
     None when the motion fails."""
-    from ompl_terrain.vehicle.propagate import simulate_controls
-
     elev, obst, valid, res = problem.terrain.grids()
     st, _failed, boundary, _dense = simulate_controls(
         elev, obst, valid, res, problem.params, np.array(problem.start, dtype=np.float64),
