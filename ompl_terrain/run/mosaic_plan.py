@@ -74,13 +74,16 @@ class MosaicSettings:
     max_window_cells: int = 25_000_000
     """Largest window planned in one piece (a 5 x 5 km map at 1 m: the whole-map planner's
     largest measured map); a longer route goes in legs even when its box would fit."""
-    pad_m: float = 150.0
+    pad_m: float = 100.0
     """Margin of a window around its stretch of the route."""
-    leg_m: float = 1500.0
-    """Route length each leg commits."""
+    leg_m: float = 1200.0
+    """Route length each leg commits. Measured on the 10 km mosaic corner to corner (fine
+    phase CPU, travel time): 700 m 9.1 s, 3891 s; 1000 m 12.3 s, 3880 s; 1200 m 11.6 s,
+    3864 s; 1500 m 12.9-16.5 s, 3857-3860 s; 2500 m 17.8 s, 3852 s: shorter legs read fewer
+    cells and stop more often."""
     min_leg_m: float = 150.0
     """Shortest leg tried before a window that does not fit is an error."""
-    lookahead_m: float = 400.0
+    lookahead_m: float = 300.0
     """Route length a leg plans beyond its commit point."""
     leg_goal_tolerance_m: float = 5.0
     """Radius of a leg's intermediate goal."""

@@ -1,0 +1,80 @@
+"""Per-tile products of a mosaic, each computed on its own: what ``ompl-terrain prepare``
+precomputes, serially or on a Dask cluster (:mod:`ompl_terrain.bench.prepare`).
+
+Today the product is the decimated view's partial statistics
+(:mod:`ompl_terrain.terrain.overview`), cached per tile by content hash and parameters. A
+:class:`TileTask` computes one tile's and writes it under a temporary name renamed into
+place, so a task killed midway leaves nothing half-written, and a task run twice (a worker
+lost, its task re-run elsewhere) writes the same bytes' worth of statistics: the cache ends
+whole and the same whoever computed it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from ompl_terrain.errors import TerrainError
+from ompl_terrain.terrain.mosaic import Mosaic, open_mosaic
+from ompl_terrain.terrain.overview import (
+    DEFAULT_CELL_M,
+    _check_dsm_grid,
+    _Job,
+    _load_partial,
+    _store_partial,
+    cache_root,
+    decimation_factor,
+)
+from ompl_terrain.terrain.raster import check_crs
+
+
+@dataclass(frozen=True)
+class TileTask:
+    """One tile's decimated-view statistics, to compute unless cached (picklable)."""
+
+    job: _Job
+    folder: Path
+
+    @property
+    def name(self) -> str:
+        """The tile's file name (for progress and errors)."""
+        return self.job.tile.path.name
+
+    def entry(self) -> Path:
+        """The tile's cache file (its key hashes the tile's bytes)."""
+        return self.folder / f"{self.job.key()}.npz"
+
+    def run(self) -> bool:
+        """Compute and store the tile's statistics unless its cache entry is readable;
+        True when this call computed them."""
+        entry = self.entry()
+        if _load_partial(entry) is not None:
+            return False
+        partial, used = self.job.compute()
+        _store_partial(entry, partial, used)
+        return True
+
+
+def tile_tasks(dtm: str | os.PathLike[str] | Mosaic, *,
+               dsm: str | os.PathLike[str] | Mosaic | None = None,
+               cell_m: float = DEFAULT_CELL_M, obstacle_tolerance_m: float = 0.5,
+               use_overviews: bool = True, cache_dir: str | os.PathLike[str] | None = None
+               ) -> list[TileTask]:
+    """One task per tile of the mosaic ``dtm``: the statistics
+    :func:`~ompl_terrain.terrain.overview.decimated_view` with the same arguments reads
+    from its cache (checked as it checks them)."""
+    mosaic = dtm if isinstance(dtm, Mosaic) else open_mosaic(dtm, "DTM")
+    check_crs(mosaic.crs, str(mosaic.source))
+    factor = decimation_factor(cell_m, mosaic.resolution_m, mosaic.source)
+    tol = float(obstacle_tolerance_m)
+    if not (math.isfinite(tol) and tol >= 0.0):
+        raise TerrainError(f"obstacle_tolerance_m must be a finite length >= 0 m, got "
+                           f"{obstacle_tolerance_m!r}")
+    dsm_mosaic = dsm if isinstance(dsm, Mosaic) or dsm is None else open_mosaic(dsm, "DSM")
+    if dsm_mosaic is not None:
+        _check_dsm_grid(mosaic, dsm_mosaic)
+    folder = Path(cache_dir) if cache_dir is not None else cache_root() / "decimated"
+    return [TileTask(_Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews), folder)
+            for tile in mosaic.tiles]
