@@ -417,8 +417,7 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
         if progress is not None:
             progress("view", done / total, f"tile statistics {done}/{total}")
 
-    view = decimated_view(mosaic.source, dsm=None if dsm_mosaic is None else
-                          dsm_mosaic.source, cell_m=settings.cell_m,
+    view = decimated_view(mosaic, dsm=dsm_mosaic, cell_m=settings.cell_m,
                           obstacle_tolerance_m=load.get("obstacle_tolerance_m", 0.5),
                           cache_dir=cache_dir, progress=view_progress)
     view_cpu = time.process_time() - cpu

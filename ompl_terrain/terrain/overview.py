@@ -336,28 +336,39 @@ def _check_dsm_grid(dtm: Mosaic, dsm: Mosaic) -> None:
                            + "; ".join(problems) + "; a decimated view does not resample")
 
 
-def decimated_view(dtm: str | os.PathLike[str], *, dsm: str | os.PathLike[str] | None = None,
-                   cell_m: float = DEFAULT_CELL_M, obstacle_tolerance_m: float = 0.5,
-                   use_overviews: bool = True, cache_dir: str | os.PathLike[str] | None = None,
-                   progress: ProgressFn | None = None) -> DecimatedView:
-    """The decimated view of the mosaic (or single raster) ``dtm`` at ``cell_m`` (m, a whole
-    multiple of its resolution), one tile at a time (see the module's docstring).
-
-    ``dsm``: a DSM mosaic on the same grid, for the obstacle share (DSM - DTM above
-    ``obstacle_tolerance_m``, m). ``use_overviews``: take a tile's overview at the view's
-    factor when it has one (and no DSM is given). ``cache_dir``: where the tiles' partial
-    statistics are cached (default :func:`cache_root` / ``decimated``).
-    """
-    mosaic = open_mosaic(dtm, "DTM")
+def _inputs(dtm: str | os.PathLike[str] | Mosaic, dsm: str | os.PathLike[str] | Mosaic | None,
+            cell_m: float, obstacle_tolerance_m: float
+            ) -> tuple[Mosaic, int, float, Mosaic | None]:
+    """``(mosaic, factor, tolerance, DSM mosaic)`` of a view, checked (an opened Mosaic is
+    taken as it is)."""
+    mosaic = dtm if isinstance(dtm, Mosaic) else open_mosaic(dtm, "DTM")
     check_crs(mosaic.crs, str(mosaic.source))
     factor = decimation_factor(cell_m, mosaic.resolution_m, mosaic.source)
     tol = float(obstacle_tolerance_m)
     if not (math.isfinite(tol) and tol >= 0.0):
         raise TerrainError(f"obstacle_tolerance_m must be a finite length >= 0 m, got "
                            f"{obstacle_tolerance_m!r}")
-    dsm_mosaic = None if dsm is None else open_mosaic(dsm, "DSM")
+    dsm_mosaic = dsm if dsm is None or isinstance(dsm, Mosaic) else open_mosaic(dsm, "DSM")
     if dsm_mosaic is not None:
         _check_dsm_grid(mosaic, dsm_mosaic)
+    return mosaic, factor, tol, dsm_mosaic
+
+
+def decimated_view(dtm: str | os.PathLike[str] | Mosaic, *,
+                   dsm: str | os.PathLike[str] | Mosaic | None = None,
+                   cell_m: float = DEFAULT_CELL_M, obstacle_tolerance_m: float = 0.5,
+                   use_overviews: bool = True, cache_dir: str | os.PathLike[str] | None = None,
+                   progress: ProgressFn | None = None) -> DecimatedView:
+    """The decimated view of the mosaic (or single raster, or opened Mosaic) ``dtm`` at
+    ``cell_m`` (m, a whole multiple of its resolution), one tile at a time (see the module's
+    docstring).
+
+    ``dsm``: a DSM mosaic on the same grid, for the obstacle share (DSM - DTM above
+    ``obstacle_tolerance_m``, m). ``use_overviews``: take a tile's overview at the view's
+    factor when it has one (and no DSM is given). ``cache_dir``: where the tiles' partial
+    statistics are cached (default :func:`cache_root` / ``decimated``).
+    """
+    mosaic, factor, tol, dsm_mosaic = _inputs(dtm, dsm, cell_m, obstacle_tolerance_m)
     folder = Path(cache_dir) if cache_dir is not None else cache_root() / "decimated"
     rows, cols = -(-mosaic.height // factor), -(-mosaic.width // factor)
     acc = {"n_valid": np.zeros((rows, cols), np.int32), "sum_z": np.zeros((rows, cols)),

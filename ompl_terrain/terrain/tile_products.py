@@ -11,23 +11,19 @@ whole and the same whoever computed it.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ompl_terrain.errors import TerrainError
-from ompl_terrain.terrain.mosaic import Mosaic, open_mosaic
+from ompl_terrain.terrain.mosaic import Mosaic
 from ompl_terrain.terrain.overview import (
     DEFAULT_CELL_M,
-    _check_dsm_grid,
+    _inputs,
     _Job,
     _load_partial,
     _store_partial,
     cache_root,
-    decimation_factor,
 )
-from ompl_terrain.terrain.raster import check_crs
 
 
 @dataclass(frozen=True)
@@ -65,16 +61,7 @@ def tile_tasks(dtm: str | os.PathLike[str] | Mosaic, *,
     """One task per tile of the mosaic ``dtm``: the statistics
     :func:`~ompl_terrain.terrain.overview.decimated_view` with the same arguments reads
     from its cache (checked as it checks them)."""
-    mosaic = dtm if isinstance(dtm, Mosaic) else open_mosaic(dtm, "DTM")
-    check_crs(mosaic.crs, str(mosaic.source))
-    factor = decimation_factor(cell_m, mosaic.resolution_m, mosaic.source)
-    tol = float(obstacle_tolerance_m)
-    if not (math.isfinite(tol) and tol >= 0.0):
-        raise TerrainError(f"obstacle_tolerance_m must be a finite length >= 0 m, got "
-                           f"{obstacle_tolerance_m!r}")
-    dsm_mosaic = dsm if isinstance(dsm, Mosaic) or dsm is None else open_mosaic(dsm, "DSM")
-    if dsm_mosaic is not None:
-        _check_dsm_grid(mosaic, dsm_mosaic)
+    mosaic, factor, tol, dsm_mosaic = _inputs(dtm, dsm, cell_m, obstacle_tolerance_m)
     folder = Path(cache_dir) if cache_dir is not None else cache_root() / "decimated"
     return [TileTask(_Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews), folder)
             for tile in mosaic.tiles]

@@ -18,8 +18,12 @@ CPU time and peak RSS (``wait4``) are reported:
 * **view**: ``decimated_view`` at 8 m (the corridor's coarse cell), cold (empty cache) and warm
   (every tile from the cache), from block statistics, and on the copy with overviews.
 
-First-path planning on the full mosaic (the hierarchical planner) is not built yet; it is the
-next part of issue 40, and this benchmark will gain its figures then.
+* **plan** (``--plan-sizes``, default 2, 5, 10 and 20 km): the out-of-core planner
+  (``run/mosaic_plan.py``, defaults, first path: ``anytime = false``) corner to corner with
+  an empty tile-statistics cache, then across the other diagonal with it warm; on the 2 and
+  5 km mosaics the whole-map planner too (the mosaic loaded whole), with the largest
+  distance between the two paths. Each end is moved to the nearest cell flat enough to start
+  on. ``--no-view`` skips the steps above.
 """
 
 from __future__ import annotations
