@@ -88,3 +88,14 @@ def test_cli_prepare_says_what_it_did(tiles, tmp_path, monkeypatch, capsys):
         capsys.readouterr().out
     assert cli.main(["prepare", str(tiles), "--workers", "2"]) == 2
     assert "--workers goes with --cluster" in capsys.readouterr().err
+
+
+def test_cli_prepare_on_a_cluster_without_dask_says_what_to_install(tiles, monkeypatch,
+                                                                    capsys):
+    import sys
+
+    from ompl_terrain.cli import main as cli
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # (import distributed fails)
+    assert cli.main(["prepare", str(tiles), "--cluster"]) == 2
+    assert "install it with: pip install 'ompl_terrain[cluster]'" in capsys.readouterr().err

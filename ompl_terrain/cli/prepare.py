@@ -53,8 +53,13 @@ def run(args: argparse.Namespace, con: Console) -> int:
     tasks = tile_tasks(args.mosaic, dsm=args.dsm, cell_m=args.cell_m)
     backend = None
     if args.cluster is not None:
-        from ompl_terrain.bench.runner import Backend
+        from ompl_terrain.bench.runner import CLUSTER_EXTRA_HINT, Backend
 
+        try:
+            import distributed  # noqa: F401
+        except ImportError as exc:
+            raise OmplTerrainError(f"--cluster runs the tiles on Dask, which is not installed "
+                                   f"({exc}); install it with: {CLUSTER_EXTRA_HINT}") from exc
         backend = Backend(workers=args.workers,
                           scheduler=None if args.cluster == LOCAL else args.cluster)
     where = "in this process" if backend is None else f"on {backend.description}"
