@@ -34,7 +34,10 @@ def out_of_core(args: argparse.Namespace) -> bool:
 
     if args.crop is not None or not is_mosaic_source(args.dtm):
         return False
-    mosaic = open_mosaic(args.dtm, "DTM")
+    try:
+        mosaic = open_mosaic(args.dtm, "DTM")
+    except OmplTerrainError:  # (the usual path reports it, in the options' words)
+        return False
     budget = min(default_cell_budget(), memory_limit_bytes(args.memory_limit) // BYTES_PER_CELL)
     return mosaic.width * mosaic.height > budget
 
