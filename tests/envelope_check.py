@@ -11,10 +11,12 @@ height along the path, the normal force from it and the roll). Used by the tests
 
 The longitudinal side (issue 37): from the same rows, the tyre force along the path,
 f_x = m dv/dt + rolling + gravity along + drag, on the ground of each point (the map's
-surface class, read from the layer's codes and class table: its c_rr and μ). A braking f_x
-(< 0) must be within the service brakes, ``braking_decel_m_s2``, and the grip on that ground
-(μ times the normal force); a driving one within the drive torque, n T / r, and the driven
-wheels' share of the grip: :func:`longitudinal_report`.
+surface class, read from the layer's codes and class table: its c_rr and μ). The vehicle's
+deceleration between rows must be within ``braking_decel_m_s2`` (the brakes, rolling
+resistance and drag together, on level ground; gravity on top uphill; more only where
+rolling resistance and drag alone give more); a braking f_x (< 0) within the grip on that
+ground (μ times the normal force); a driving one within the drive torque, n T / r, and the
+driven wheels' share of the grip: :func:`longitudinal_report`.
 """
 
 from __future__ import annotations
@@ -180,16 +182,23 @@ def ground_along(terrain, vehicle, x: np.ndarray, y: np.ndarray) -> tuple[np.nda
 
 
 def longitudinal_report(terrain, vehicle, result, window_m: float = 2.0) -> dict[str, float]:
-    """The largest deceleration along the path's own rows, and the brakes' and the drive's
-    share of the tyre force against their limits (ratios: 1 is at the limit), recomputed
-    from the rows and the DTM.
+    """The largest deceleration along the path's own rows against the vehicle's braking
+    deceleration, and the brakes' and the drive's share of the tyre force against their
+    limits (ratios: 1 is at the limit), recomputed from the rows and the DTM.
 
     ``max_decel_m_s2``: -(v[k+1] − v[k]) / (t[k+1] − t[k]) over consecutive rows (what a
-    path.csv shows). The tyre force over each stretch of ``window_m`` (m) of travel from a
+    path.csv shows). ``max_decel_ratio``: that over what the vehicle may decelerate at there,
+    max(``braking_decel_m_s2``, what rolling resistance and drag alone give at the faster
+    end) plus g sin θ uphill (θ the interval's own slope of the body's mean wheel height,
+    the kinder of the two ends' ground): on level ground ``braking_decel_m_s2`` itself
+    (the brakes, rolling resistance and drag together), downhill too (the brakes hold
+    gravity's share). The tyre force over each stretch of ``window_m`` (m) of travel from a
     row, by the work it does (so the slope's shape inside the stretch does not matter:
     gravity's work is m g Δz): f_x = [m Δ(v²)/2 + m g Δz + rolling and drag work] / Δs, Δs
     the slope length, z the body's mean wheel height (the centre of gravity's climb).
-    ``max_brake_ratio``: −f_x / m over min(``braking_decel_m_s2``, μ f_z);
+    ``max_brake_ratio``: −f_x / m over min(``braking_decel_m_s2`` + g sin θ downhill, μ f_z)
+    (the brake force within the grip, and within what the vehicle's deceleration and
+    gravity's share downhill ask of it);
     ``max_drive_ratio``: f_x over min(n T / r, n/4 μ m f_z). Stretches rather than single
     row intervals: the simulator takes each 0.25 m substep at its chord's slope, so between
     two rows a few centimetres apart the DTM's own dips and rises (full lock across a
@@ -237,14 +246,26 @@ def longitudinal_report(terrain, vehicle, result, window_m: float = 2.0) -> dict
     mu_w = np.array([mu[i:j].max() for i, j in zip(start, end, strict=True)]) \
         if len(start) else mu[:0]
     f_z = g * cos_t
-    brake_limit = np.minimum(vehicle.braking_decel_m_s2, mu_w * f_z)
+    sin_w = (z[end] - z[start]) / span
+    brake_limit = np.minimum(vehicle.braking_decel_m_s2 + g * np.maximum(-sin_w, 0.0),
+                             mu_w * f_z)
     drive_limit = np.minimum(vehicle.n_driven_wheels * vehicle.drive_torque_nm
                              / vehicle.wheel_radius_m,
                              0.25 * vehicle.n_driven_wheels * mu_w * m * f_z)
     brake = np.where(f_brake < 0, -f_brake / m / brake_limit, 0.0)
     drive = np.where(f_drive > 0, f_drive / drive_limit, 0.0)
+    # The deceleration each row interval may have (the docstring): on its own slope, with
+    # the kinder ground and the faster end's drag.
+    sin_k = (np.diff(z) / np.where(ds > 0, ds, 1.0))[keep]
+    resist = (g * np.maximum(xi[1:], xi[:-1]) / vehicle.wheel_radius_m / np.sqrt(
+        1 + (np.diff(z) / np.where(run > 0, run, 1.0)) ** 2) + b / m * np.maximum(
+        v[1:], v[:-1]) ** 2)[keep]
+    may = np.maximum(vehicle.braking_decel_m_s2, resist) + g * np.maximum(sin_k, 0.0)
     return {
         "max_decel_m_s2": float(dec.max(initial=0.0)),
+        "max_decel_ratio": float((dec / may).max(initial=0.0)),
+        "max_decel_ratio_at_m": float(cum[:-1][keep][np.argmax(dec / may)]) if dec.size
+        else 0.0,
         "max_brake_ratio": float(brake.max(initial=0.0)),
         "max_brake_ratio_at_m": float(cum[start][np.argmax(brake)]) if brake.size else 0.0,
         "max_drive_ratio": float(drive.max(initial=0.0)),

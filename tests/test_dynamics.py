@@ -18,7 +18,7 @@ from ompl_terrain.vehicle.motion_model import MODE_INTEGRATED, MODE_PAPER, SUBST
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.primitive import simulate_arc
 from ompl_terrain.vehicle.propagate import propagate, propagate_control, simulate_controls
-from ompl_terrain.vehicle.status import CANNOT_STOP, INVALID_CELL, OBSTACLE, OFF_MAP, OK, STALL
+from ompl_terrain.vehicle.status import INVALID_CELL, OBSTACLE, OFF_MAP, OK, STALL
 
 # These tests pin the paper's model (closed forms, the midpoint rule); the envelope has its own
 # oracles in test_envelope.py.
@@ -376,62 +376,101 @@ def test_propagate_is_close_to_a_fine_integration(bumpy, steering_deg, v0):
 
 
 # --- stopping ---------------------------------------------------------------------------------
-A_BRAKE_FLAT = -M * V.braking_decel_m_s2 - M * V.gravity_m_s2 * V.rolling_resistance_m / \
-    V.wheel_radius_m
+# Braking (vehicle/brake_law.py): braking_decel_m_s2 is the vehicle's deceleration, brakes,
+# rolling resistance and drag together, on level ground and downhill (the brakes hold
+# gravity's share), gravity on top uphill; the brake force is set at each substep's entry
+# speed and held over it (drag then falls with the speed, so the deceleration does too).
+ROLLING_N = M * V.gravity_m_s2 * V.rolling_resistance_m / V.wheel_radius_m
 
 
-def _stop_closed_form(a_n, v0):
-    s = M / (2 * B) * math.log(1.0 + B * v0 * v0 / abs(a_n))
-    c = math.sqrt(-a_n / B)
-    return s, M / (B * c) * math.atan(v0 / c)
+def _stop_integrated(v0: float, substep_ground_m: float, slope_rad: float = 0.0
+                     ) -> tuple[float, float]:
+    """The stop's ground length (m) and time (s) from ``v0`` under the law above, integrated
+    numerically (scipy) substep by substep: m dv/dt = -F_b - rolling - m g sin θ - b v²,
+    F_b = max(0, m a_b - rolling - b v_k² + max(0, -m g sin θ)) at the substep's entry v_k."""
+    from scipy.integrate import solve_ivp
+    g_n = M * V.gravity_m_s2 * math.sin(slope_rad)
+    rolling = ROLLING_N * math.cos(slope_rad)
+    v, s_total, t_total = v0, 0.0, 0.0
+    while v > 0.0:
+        brake = max(0.0, M * V.braking_decel_m_s2 - rolling - B * v * v + max(0.0, -g_n))
+
+        def rhs(_t, y, brake=brake):
+            return [y[1], (-brake - rolling - g_n - B * y[1] * y[1]) / M]
+
+        def end(_t, y):
+            return y[0] - substep_ground_m
+        end.terminal = True
+
+        def rest(_t, y):
+            return y[1]
+        rest.terminal = True
+        sol = solve_ivp(rhs, (0.0, 100.0), [0.0, v], events=(end, rest), rtol=1e-12,
+                        atol=1e-12)
+        t_total += sol.t[-1]
+        s_total += sol.y[0, -1]
+        v = sol.y[1, -1] if sol.t_events[1].size == 0 else 0.0
+    return s_total, t_total
 
 
 @pytest.mark.parametrize("substep", [0.05, 0.3, 1.0, 5.0])
 @pytest.mark.parametrize("direction", [1, -1])
 def test_stop_on_flat(substep, direction):
-    s_exact, t_exact = _stop_closed_form(A_BRAKE_FLAT, 4.0)
-    assert A_BRAKE_FLAT == pytest.approx(-1990.5)
-    assert s_exact == pytest.approx(1.69, abs=0.01)
+    s_exact, t_exact = _stop_integrated(4.0, substep)
+    # At braking_decel_m_s2 throughout it would be v0² / 2 a_b = 2.67 m: the drag the
+    # brakes leave at each substep's entry falls within it, so longer (by at most the
+    # deceleration's fall b (v_k² - v²) / m <= 2 b a_b ds / m).
+    ideal_m = 4.0 ** 2 / (2 * V.braking_decel_m_s2)
+    assert ideal_m < s_exact
+    if substep < M / (2 * B):
+        assert s_exact <= ideal_m / (1.0 - 2.0 * B * substep / M)
     st_, x, y, yaw, t = stop(FLAT, 100.0, 12.0, 0.3, 4.0, direction, 0.0, substep)
     assert st_ == OK
-    assert math.hypot(x - 100.0, y - 12.0) == pytest.approx(s_exact, rel=1e-9)
+    assert math.hypot(x - 100.0, y - 12.0) == pytest.approx(s_exact, rel=1e-7)
     assert (x - 100.0) * direction > 0.0
-    assert t == pytest.approx(t_exact, rel=1e-9)
+    assert t == pytest.approx(t_exact, rel=1e-7)
     assert yaw == pytest.approx(0.3)
 
 
 def test_stop_on_a_curve():
     delta = math.radians(30.0)
     kappa = curvature_per_m(V.wheelbase_m, V.rear_to_cg_m, delta)
-    s_exact, t_exact = _stop_closed_form(A_BRAKE_FLAT, 3.0)
+    s_exact, t_exact = _stop_integrated(3.0, 0.2)
     st_, x, y, yaw, t = stop(FLAT, 100.0, 12.0, 0.3, 3.0, 1, delta, 0.2)
     assert st_ == OK
-    assert (yaw - 0.3) / kappa == pytest.approx(s_exact, rel=1e-9)
-    assert t == pytest.approx(t_exact, rel=1e-9)
+    assert (yaw - 0.3) / kappa == pytest.approx(s_exact, rel=1e-7)
+    assert t == pytest.approx(t_exact, rel=1e-7)
 
 
 def test_stop_from_rest_is_a_no_op():
     assert stop(FLAT, 10.0, 12.0, 1.0, 0.0, 1, 0.0, 0.5) == (OK, 10.0, 12.0, 1.0, 0.0)
 
 
-def test_stop_on_a_downhill_the_brakes_can_hold():
-    tm = plane(-15.0)
-    a_n = net_force_n(P, -1.0, math.radians(-15.0))
-    assert a_n < 0.0
-    s_exact, t_exact = _stop_closed_form(a_n, 4.0)
+@pytest.mark.parametrize("slope_deg", [-15.0, -30.0])
+def test_a_stop_downhill_is_the_stop_on_the_level(slope_deg):
+    """The brakes hold gravity's share downhill (the paper's model: no grip limit), so the
+    stop along the ground is the level one: even on 30°, beyond the old brakes alone."""
+    tm = plane(slope_deg)
+    theta = math.radians(slope_deg)
+    s_exact, t_exact = _stop_integrated(4.0, 0.25 / math.cos(theta), theta)
+    s_level, t_level = _stop_integrated(4.0, 0.25 / math.cos(theta))
+    assert s_exact == pytest.approx(s_level, rel=1e-9)
+    assert t_exact == pytest.approx(t_level, rel=1e-9)
     st_, x, y, _, t = stop(tm, 20.0, 30.0, 0.0, 4.0, 1, 0.0, 0.25)
     assert st_ == OK
-    assert x - 20.0 == pytest.approx(s_exact * math.cos(math.radians(15.0)), rel=1e-9)
-    assert t == pytest.approx(t_exact, rel=1e-9)
+    assert x - 20.0 == pytest.approx(s_exact * math.cos(theta), rel=1e-7)
+    assert t == pytest.approx(t_exact, rel=1e-7)
 
 
 @pytest.mark.parametrize(("yaw", "direction"), [(0.0, 1), (math.pi, -1)])
-def test_cannot_stop_on_a_steep_downhill(yaw, direction):
+def test_a_stop_uphill_has_gravity_on_top(yaw, direction):
     tm = plane(-30.0)
-    assert net_force_n(P, -1.0, math.radians(-30.0)) > 0.0  # beyond the brakes
-    assert stop(tm, 20.0, 30.0, yaw, 2.0, direction, 0.0, 0.25)[0] == CANNOT_STOP
-    # uphill the same slope stops fine
-    assert stop(tm, 40.0, 30.0, yaw + math.pi, 2.0, direction, 0.0, 0.25)[0] == OK
+    theta = math.radians(30.0)
+    s_exact, _ = _stop_integrated(2.0, 0.25 / math.cos(theta), theta)
+    assert s_exact < 2.0 ** 2 / (2 * V.braking_decel_m_s2)  # shorter than on the level
+    st_, x, *_ = stop(tm, 40.0, 30.0, yaw + math.pi, 2.0, direction, 0.0, 0.25)
+    assert st_ == OK
+    assert 40.0 - x == pytest.approx(s_exact * math.cos(theta), rel=1e-7)
 
 
 # --- propagate: stall, collisions, map edge -----------------------------------------------------

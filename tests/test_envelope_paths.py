@@ -60,6 +60,7 @@ def test_the_path_stays_inside_the_envelope(planned):
     # 1 m, 1.016 over 2 m, 1.008 over 4 m, 1.004 over 8 m (halving with the stretch: the
     # DTM between substeps, see longitudinal_report), so rounding, not a drive beyond it.
     along = longitudinal_report(terrain, vehicle, result)
+    assert along["max_decel_ratio"] <= 1.01, along
     assert along["max_brake_ratio"] <= 1.01, along
     assert along["max_drive_ratio"] <= 1.02, along
 

@@ -251,10 +251,17 @@ def test_net_force_drive_and_brake():
     assert net_force_n(P, 1.0, theta) == pytest.approx(1300.0 - rolling - gravity)
     assert net_force_n(P, 0.5, theta) == pytest.approx(650.0 - rolling - gravity)
     assert net_force_n(P, 0.0, theta) == pytest.approx(-rolling - gravity)
-    assert net_force_n(P, -1.0, theta) == pytest.approx(
-        -M * V.braking_decel_m_s2 - rolling - gravity)
-    assert net_force_n(P, -0.5, -theta) == pytest.approx(
-        -0.5 * M * V.braking_decel_m_s2 - rolling + gravity)
+    # Braking (vehicle/brake_law.py): the vehicle decelerates at braking_decel_m_s2 |u|,
+    # the brakes taking what rolling resistance and drag (b v² at the speed given) leave;
+    # uphill gravity on top, downhill the brakes hold it; never a negative brake force.
+    drag = B * 2.0 ** 2
+    assert net_force_n(P, -1.0, theta) == pytest.approx(-M * V.braking_decel_m_s2 - gravity)
+    assert net_force_n(P, -1.0, theta, 2.0) - drag == pytest.approx(
+        -M * V.braking_decel_m_s2 - gravity)
+    assert net_force_n(P, -0.5, -theta, 2.0) - drag == pytest.approx(
+        -0.5 * M * V.braking_decel_m_s2)
+    # A light brake command below what the resistances give: they alone act (coasting).
+    assert net_force_n(P, -0.1, 0.0, 2.0) == pytest.approx(net_force_n(P, 0.0, 0.0))
 
 
 def test_time_over_distance_zero_length_and_terminal_speed():

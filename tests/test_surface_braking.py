@@ -4,7 +4,9 @@ A flat field crossed by a 10 m band of ``low_vegetation`` (speed cap 2 m/s, or l
 re-simulated paths of Hybrid-A* and of an OMPL planner are read back row by row: the speed
 in the band is at most the cap, and the deceleration before it is what the brakes give,
 checked independently by ``tests/envelope_check.py`` (the brakes' share of the tyre force,
-recomputed from the rows and the DTM, within ``braking_decel_m_s2`` and the grip). Before
+recomputed from the rows and the DTM, within the grip) and the vehicle's deceleration
+between rows within ``braking_decel_m_s2`` (brakes, rolling resistance and drag together on
+this level ground: ``vehicle/brake_law.py``). Before
 this change the search entered the band at its cap from full speed, 20-40 m/s² between two
 rows. Also: a primitive or a propagation that cannot slow down in time fails with
 ``SURFACE_CAP``; the search's braked primitive and the propagator agree; a cap below
@@ -59,13 +61,13 @@ def _check_rows(terrain: TerrainMap, vehicle: VehicleParams, result, cap_m_s: fl
     got = longitudinal_report(terrain, vehicle, result)
     assert got["max_brake_ratio"] <= 1.01, got
     assert got["max_drive_ratio"] <= 1.02, got  # (as in test_envelope_paths)
-    # ... and the raw deceleration between rows: the brakes plus what rolling resistance and
-    # drag add on this flat ground at most (no slope), against the 20-40 m/s² of before.
-    worst_rolling = max(vehicle.rolling_resistance_m / vehicle.wheel_radius_m,
-                        max(c.rolling_resistance_coeff or 0.0 for c in DEFAULT_CLASSES))
-    bound = vehicle.braking_decel_m_s2 + vehicle.gravity_m_s2 * worst_rolling + \
-        vehicle.drag_kg_per_m * vehicle.max_speed_m_s ** 2 / vehicle.mass_kg
-    assert got["max_decel_m_s2"] <= bound * 1.01, got
+    # ... and the vehicle's deceleration between rows: braking_decel_m_s2 on this level
+    # ground is the brakes, rolling resistance and drag together (vehicle/brake_law.py),
+    # against the 20-40 m/s² before braking ahead, and 3.4-3.6 m/s² while the brakes alone
+    # gave it and the resistances came on top. (Below 4.49 m/s, rolling resistance and drag
+    # alone give less than 3 m/s², so the bound is braking_decel_m_s2 itself.)
+    assert got["max_decel_ratio"] <= 1.01, got
+    assert got["max_decel_m_s2"] <= vehicle.braking_decel_m_s2 * 1.01, got
 
 
 @pytest.fixture(scope="module")

@@ -82,19 +82,18 @@ def test_a_straight_climb_gets_the_longitudinal_models_closed_form(slope_deg):
 def test_a_start_too_fast_to_brake_for_what_follows_is_infeasible(v_start_m_s, feasible):
     """A straight 0.5 m into a 2 m circle on a flat plane, started at speed: the circle's
     planned cap is sqrt(share · a_lat,max · R) (3.07 m/s). The fastest start from which the
-    brakes (b plus rolling resistance, D = b + g ξ / r) and drag (k = drag / mass) get there,
-    v0² = (v_cap² + D/k) e^{2kL} − D/k, recomputed here with L the straight's length (the
-    curvature estimate's half-metre ramp into the circle leaves it below 5 m/s still): from
-    5 m/s the profile is infeasible, from 2 m/s nothing needs braking."""
+    brakes get there: the vehicle's braking deceleration b (brakes, rolling resistance and
+    drag together on level ground, vehicle/brake_law.py), v0² = v_cap² + 2 b L, recomputed
+    here with L the straight's length (the curvature estimate's half-metre ramp into the
+    circle leaves it below 5 m/s still): from 5 m/s the profile is infeasible, from 2 m/s
+    nothing needs braking."""
     terrain = plane(0.0, 120, 60)
     xy = _arcs([(0.5, 0.0), (math.pi, 0.5)])
     prof = speed_profile(xy, curvatures(xy), headings(xy, 1), 1, terrain, V, v_start_m_s,
                          None)
     v_cap = math.sqrt(PLANNED_LATERAL_SHARE * V.max_lateral_accel_m_s2() * 2.0)
-    decel = V.braking_decel_m_s2 + V.gravity_m_s2 * V.rolling_resistance_m / V.wheel_radius_m
-    k = V.drag_kg_per_m / V.mass_kg
     for length_m in (0.5, 1.0):  # the straight, and with the ramp
-        v0_max = math.sqrt((v_cap ** 2 + decel / k) * math.exp(2.0 * k * length_m) - decel / k)
+        v0_max = math.sqrt(v_cap ** 2 + 2.0 * V.braking_decel_m_s2 * length_m)
         assert (v_start_m_s > v0_max) == (not feasible)
     assert prof.feasible == feasible, prof.reason
     if feasible:
@@ -105,14 +104,15 @@ def test_a_start_too_fast_to_brake_for_what_follows_is_infeasible(v_start_m_s, f
 
 @pytest.mark.parametrize("length_m", [1.0, 1.5, 2.2, 2.6, 4.0])
 def test_a_descent_steeper_than_the_brakes_hold_is_profiled_on_the_brakes(length_m):
-    """Backwards down a 30° plane from rest, where gravity beats the brakes: under full
-    brakes the vehicle still gathers a = g sin θ − b − g (ξ/r) cos θ less drag k v² (b the
-    braking deceleration, within the grip μ g cos θ; k = drag / mass), dv²/ds = 2a − 2k v².
-    Backwards from the reverse cap v_c at the end, v²(s) = a/k + (v_c² − a/k) e^{2k(L − s)};
-    a piece of ground length L beyond L* = ln((a/k) / (a/k − v_c²)) / 2k (2.38 m) passes the
-    cap even from rest: a runaway. Full torque reaches the cap within a step there, where
-    the brakes cannot hold it; the profile once failed every such piece from its first
-    step, and without drag put L* at v_c² / 2a (1.89 m)."""
+    """Backwards down a 30° plane from rest, where gravity beats the grip (μ = 0.35; the
+    brakes hold any share of gravity within it, vehicle/brake_law.py): under full brakes the
+    vehicle still gathers a = g sin θ − μ g cos θ − g (ξ/r) cos θ less drag k v² (k = drag /
+    mass), dv²/ds = 2a − 2k v². Backwards from the reverse cap v_c at the end, v²(s) = a/k +
+    (v_c² − a/k) e^{2k(L − s)}; a piece of ground length L beyond L* = ln((a/k) / (a/k −
+    v_c²)) / 2k (2.3 m) passes the cap even from rest: a runaway. Full torque reaches the
+    cap within a step there, where the brakes cannot hold it; the profile once failed every
+    such piece from its first step, and without drag put L* at v_c² / 2a."""
+    V = VehicleParams(friction_coeff=0.35)  # noqa: N806
     theta = math.radians(30.0)
     terrain = plane(-30.0, 120, 60)
     run_m = length_m * math.cos(theta)
@@ -120,7 +120,7 @@ def test_a_descent_steeper_than_the_brakes_hold_is_profiled_on_the_brakes(length
                           np.full(int(round(run_m / 0.25)) + 1, 30.5)])
     prof = speed_profile(xy, np.zeros(len(xy)), headings(xy, -1), -1, terrain, V, 0.0, None)
     g = V.gravity_m_s2
-    a = g * math.sin(theta) - min(V.braking_decel_m_s2, V.friction_coeff * g * math.cos(theta)) \
+    a = g * math.sin(theta) - V.friction_coeff * g * math.cos(theta) \
         - g * V.rolling_resistance_m / V.wheel_radius_m * math.cos(theta)
     k = V.drag_kg_per_m / V.mass_kg
     v_cap = V.max_reverse_speed_m_s

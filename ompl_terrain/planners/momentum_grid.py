@@ -56,7 +56,7 @@ def _envelope_step_vt2(p: np.ndarray, run: float, dz: float, s: float, xi_m: flo
     sin_t = dz / s
     f_z = g * cos_t
     free = env.free_long_force_mu(p, mu, f_z, 0.0)
-    force, _ = env.tyre_force(p, 1.0, free)
+    force, _ = env.tyre_force(p, 1.0, free, 0.0, 0.0)  # (the drive: no resistances)
     rolling = m * f_z * xi_m / p[P_WHEEL_RADIUS]
     gravity = m * g * sin_t
     hold = rolling + gravity + p[P_DRAG] * p[P_VMAX] * p[P_VMAX]

@@ -9,10 +9,12 @@ Along a piece's points the speed is bounded by
 * forward, full torque, each step driven by the simulator itself
   (:func:`~ompl_terrain.vehicle.primitive.simulate_arc`: drive force within traction, rolling
   resistance, gravity on the body's slope, drag, and the envelope's limits);
-* backward, the brakes (``braking_decel_m_s2`` within traction, helped by gravity uphill and
-  rolling resistance and drag, fought by gravity downhill; the grip a turn or a roll takes
-  left out). Where gravity beats them and even rest is too fast for what follows (a cap, a
-  cusp), the profile is a runaway: infeasible.
+* backward, the brakes: the vehicle's braking deceleration ``braking_decel_m_s2`` on level
+  ground and downhill, gravity on top uphill (:mod:`ompl_terrain.vehicle.brake_law`), the
+  brake force within the grip (the grip a turn or a roll takes left out), and more where
+  rolling resistance, drag and gravity alone give more. Where gravity beats the grip and
+  even rest is too fast for what follows (a cap, a cusp), the profile is a runaway:
+  infeasible.
 
 The forward pass accelerates as hard as the model allows from each point's speed, clipped to
 the cap; the backward pass lowers the speeds ahead of every place that must be slow (caps,
@@ -156,18 +158,21 @@ def speed_profile(xy: np.ndarray, kappa: np.ndarray, yaw: np.ndarray, direction:
     v[0] = min(v_start_m_s, cap[0])
     feasible, reason, failed_at = True, "", -1
 
-    # The full brakes' deceleration over each step along the ground (m/s², < 0 where
-    # gravity down the slope beats them), drag apart: the brakes within the grip of the
-    # ground the step ends on, helped by rolling resistance and gravity uphill. The grip a
-    # turn or a roll takes is left out (the simulator has it).
-    brake_decel = np.minimum(vehicle.braking_decel_m_s2, mu[1:] * g * cos_t) + \
-        g * (sin_t + c_rr[1:] * cos_t)
+    # The full brakes' deceleration over each step along the ground (m/s²,
+    # brake_law): the vehicle's braking deceleration, gravity on top uphill (no drag: the
+    # brakes take what it leaves); the brakes at the grip of the ground the step ends on,
+    # with rolling resistance and gravity (< 0 where gravity down the slope beats the grip;
+    # drag apart); rolling resistance and gravity alone (drag apart). The grip a turn or a
+    # roll takes is left out (the simulator has it).
+    resist_decel = g * (sin_t + c_rr[1:] * cos_t)
+    brake_decel = np.stack([vehicle.braking_decel_m_s2 + g * np.maximum(sin_t, 0.0),
+                            mu[1:] * g * cos_t + resist_decel, resist_decel])
     # Forward: each step driven at full torque by the simulator itself (its traction,
     # envelope and slope model), from the speed the step starts with.
     fwd, failed_at, fail_status = _forward_pass(
         elevation, obstacle, valid, res, p, np.ascontiguousarray(xy, dtype=np.float64),
         np.ascontiguousarray(yaw, dtype=np.float64), steer, run, cap, float(v[0]), direction,
-        brake_decel)
+        np.ascontiguousarray(brake_decel[1]))
     if failed_at >= 0:
         feasible, reason = False, (
             f"{STATUS_NAMES[fail_status]} at full torque over the step from point "
@@ -226,22 +231,22 @@ def piece_profile(piece: Piece, terrain: TerrainMap, vehicle: VehicleParams,
 def _backward_pass(v: np.ndarray, limit: np.ndarray, brake_decel: np.ndarray,
                    step: np.ndarray, drag_per_m: float) -> int:
     """The backward pass, in place: each speed ``v[i]`` (m/s) lowered to the fastest from
-    which the full brakes (``brake_decel[i]``, m/s², over the step of ``step[i]`` m along the
-    ground) and drag (``drag_per_m`` = b / m, 1/m) reach ``v[i + 1]``, and its ``limit`` set
-    to 3 (braking) where that binds. Returns the first point from which even rest is too
-    fast for ``v[i + 1]`` (a descent steeper than the brakes hold, ending above a cap or at a
-    cusp), or -1."""
+    which the full brakes reach ``v[i + 1]`` over the step of ``step[i]`` m along the ground,
+    and its ``limit`` set to 3 (braking) where that binds. ``brake_decel[:, i]`` (m/s²): the
+    brakes' deceleration without drag (brake_law: they take what drag leaves); at the grip,
+    and the resistances alone, each with drag (``drag_per_m`` = b / m, 1/m) on top: the
+    deceleration is the larger of the last and the smaller of the first two. Returns the
+    first point from which even rest is too fast for ``v[i + 1]`` (a descent steeper than
+    the grip holds, ending above a cap or at a cusp), or -1."""
     runaway_at = -1
     k = drag_per_m
     for i in range(v.shape[0] - 2, -1, -1):
         # The fastest speed at i from which braking over the step reaches v[i + 1]: along
         # the ground dv²/ds = -2 D - 2 k v², so v_i² = (v_{i+1}² + D/k) e^{2 k s} - D/k (the
         # longitudinal model's closed form; without drag v_i² = v_{i+1}² + 2 D s).
-        d = brake_decel[i]
-        if k > 0.0:
-            reach2 = (v[i + 1] ** 2 + d / k) * math.exp(2.0 * k * step[i]) - d / k
-        else:
-            reach2 = v[i + 1] ** 2 + 2.0 * d * step[i]
+        reach2 = max(min(v[i + 1] ** 2 + 2.0 * brake_decel[0, i] * step[i],
+                         _reach_sq(v[i + 1], brake_decel[1, i], k, step[i])),
+                     _reach_sq(v[i + 1], brake_decel[2, i], k, step[i]))
         if reach2 < -1e-9:
             runaway_at = i
         reach = math.sqrt(reach2) if reach2 > 0.0 else 0.0
@@ -249,6 +254,17 @@ def _backward_pass(v: np.ndarray, limit: np.ndarray, brake_decel: np.ndarray,
             v[i] = reach
             limit[i] = 3
     return runaway_at
+
+
+@njit(cache=True)
+def _reach_sq(v1: float, decel: float, k: float, step: float) -> float:
+    """v² (m²/s²) from which a deceleration ``decel`` (m/s²) plus drag ``k v²`` over ``step``
+    (m) slows to ``v1`` (m/s)."""
+    if decel == math.inf:  # (no grip limit: the traction limit off)
+        return math.inf
+    if k > 0.0:
+        return (v1 ** 2 + decel / k) * math.exp(2.0 * k * step) - decel / k
+    return v1 ** 2 + 2.0 * decel * step
 
 
 @njit(cache=True)

@@ -34,6 +34,7 @@ from numba import njit
 
 from ompl_terrain.trajectory.geometry import max_curvature_per_m, steering_for_curvature
 from ompl_terrain.trajectory.speed_profile import LIMITS, lateral_allowance_m_s2
+from ompl_terrain.vehicle.brake_law import brake_share_for, full_brake_decel_m_s2
 from ompl_terrain.vehicle.braking import simulate_stop
 from ompl_terrain.vehicle.layout import P_WHEEL_RADIUS
 from ompl_terrain.vehicle.propagate import motion_failed, propagate
@@ -289,9 +290,12 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # The rolling resistance of the ground under the vehicle (its surface class).
         c_rr = surface_at_xy(p, valid, res, x, y)[0] / p[P_WHEEL_RADIUS]
         slope_force = ctrl[K_MASS] * ctrl[K_G] * (tan_t + c_rr) / sec
-        # Braking deceleration on this slope (brakes, plus gravity and rolling resistance
-        # uphill; less downhill): braking later would overshoot a cusp, earlier stop short.
-        decel_m_s2 = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
+        # Braking deceleration on this slope (brake_law: the vehicle's, gravity on top
+        # uphill, held downhill; more where rolling resistance and gravity alone give more):
+        # braking later would overshoot a cusp, earlier stop short.
+        g_along = ctrl[K_G] * tan_t / sec
+        decel_m_s2 = max(full_brake_decel_m_s2(ctrl[K_BRAKE_DECEL], g_along),
+                         slope_force / ctrl[K_MASS], 0.5)
         stop_m = v * v / (2.0 * decel_m_s2)
         # Brake ahead for the limits within reach (the profile may drop to an arc's cap
         # within one 0.25 m point, less than one control step of 0.1 s): the speed from
@@ -328,7 +332,10 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             v_ref = max(v_ref, min(0.5, math.sqrt(max(remaining - 0.02, 0.0))))
         # The feed-forward force of the acceleration asked for, the slope and drag.
         force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
-        u = force / ctrl[K_DRIVE_N] if force >= 0.0 else force / ctrl[K_BRAKE_N]
+        # (Braking: the share of the brakes that gives the deceleration asked for; they take
+        # what rolling resistance and drag leave, brake_law.)
+        u = force / ctrl[K_DRIVE_N] if force >= 0.0 else \
+            -brake_share_for(ctrl[K_BRAKE_DECEL], -a_ref, g_along)
         u += ctrl[K_GAIN] * (v_ref - abs(v))
         u_hold = slope_force / ctrl[K_DRIVE_N]  # the drive that holds the speed (no drag)
         if full_drive[idx] and full_drive[idx + 1] and not braking_ahead \
@@ -384,13 +391,12 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             u = 1.0
         elif u < 0.0:
             # Slow down, but not through rest into the other direction within the step,
-            # counting what the slope and rolling resistance already take (uphill) or give
-            # (downhill): braked on a climb to a cusp as on the level, RRT's 143 N·m hill
-            # path stopped 9 cm short of one and rolled back. When they alone would stop
-            # the vehicle within the step, it coasts (zero torque holds it at rest; a drive
-            # tuned to just keep it rolling could stall under torque, a failure).
-            room_m_s2 = 0.9 * abs(v) / dt - slope_force / ctrl[K_MASS]
-            u = max(u, -max(room_m_s2, 0.0) / ctrl[K_BRAKE_DECEL])
+            # counting what gravity takes uphill on top of the brakes (brake_law): braked
+            # on a climb to a cusp as on the level, RRT's 143 N·m hill path stopped 9 cm
+            # short of one and rolled back. When that alone would stop the vehicle within
+            # the step, it coasts (zero torque holds it at rest; a drive tuned to just keep
+            # it rolling could stall under torque, a failure).
+            u = max(u, -brake_share_for(ctrl[K_BRAKE_DECEL], 0.9 * abs(v) / dt, g_along))
         u = max(-1.0, min(1.0, u))
         torque = u * d
         st, x1, y1, yaw1, v1 = propagate(elevation, obstacle, valid, res, p, x, y,

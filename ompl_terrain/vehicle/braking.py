@@ -72,7 +72,7 @@ def simulate_brake_stepped(
             z0fl, z0fr, z0rl, z0rr, xi_m, mu)
         if st != OK:
             return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
-        if a_n >= 0.0:
+        if a_n >= b * v * v:  # no deceleration even at the entry speed (brake_law)
             return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
         s_piece = ds * sec_t
         s_target = braking_distance_m(m, b, a_n, v, target_speed)
@@ -225,8 +225,8 @@ def simulate_stop_stepped(
         gx, gy = gradient_at(elevation_m, res, xm, ym)
         tan_t = (gx * cm + gy * sm) * direction
         sec_t = math.sqrt(1.0 + tan_t * tan_t)
-        a_n = net_force_cs(p, -1.0, 1.0 / sec_t, tan_t / sec_t)
-        if a_n >= 0.0:
+        a_n = net_force_cs(p, -1.0, 1.0 / sec_t, tan_t / sec_t, v)
+        if a_n >= b * v * v:  # no deceleration even at the entry speed (brake_law)
             return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
         s_piece = substep_m * sec_t
         s_stop = stopping_distance_m(m, b, a_n, v)

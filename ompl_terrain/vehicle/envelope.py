@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from ompl_terrain.terrain.queries import elevation_at
+from ompl_terrain.vehicle.brake_law import brake_force_n
 from ompl_terrain.vehicle.layout import (
     ENV_BRAKING,
     ENV_EXACT_SLOPE,
@@ -38,7 +39,6 @@ from ompl_terrain.vehicle.layout import (
     ENV_TIP_OVER,
     ENV_TRACTION,
     P_A_LAT_MAX,
-    P_BRAKE,
     P_CG_HEIGHT,
     P_ENVELOPE,
     P_GRAVITY,
@@ -166,34 +166,31 @@ def free_long_force_mu(p: np.ndarray, mu: float, f_z: float, f_y: float) -> floa
 
 
 @njit(cache=True, inline="always")
-def tyre_force(p: np.ndarray, torque_command: float, free_n: float) -> tuple[float, bool]:
+def tyre_force(p: np.ndarray, torque_command: float, free_n: float, resist_n: float,
+               gravity_n: float) -> tuple[float, bool]:
     """Drive (``u >= 0``) or brake (``u < 0``) force (N) along the travel direction for
     torque command ``u``, within the friction left (``free_n``; the drive on the driven
-    wheels' share n/4 of it). Returns ``(force_n, traction_bound)``."""
+    wheels' share n/4 of it). The brakes give what rolling resistance and drag
+    (``resist_n``, N) and gravity downhill (``gravity_n``, N, uphill positive) leave of the
+    vehicle's braking deceleration (:func:`ompl_terrain.vehicle.brake_law.brake_force_n`).
+    Returns ``(force_n, traction_bound)``."""
     if torque_command >= 0.0:
         drive = p[P_WHEELS] * torque_command * p[P_TORQUE] / p[P_WHEEL_RADIUS]
         grip = 0.25 * p[P_WHEELS] * free_n
         if grip < drive:
             return grip, True
         return drive, False
-    brake = p[P_MASS] * p[P_BRAKE] * -torque_command
+    brake = brake_force_n(p, -torque_command, resist_n, gravity_n)
     if free_n < brake:
         return -free_n, True
     return -brake, False
 
 
 @njit(cache=True, inline="always")
-def max_brake_n(p: np.ndarray, free_n: float) -> float:
-    """Largest brake force (N): ``m a_b`` within the friction left."""
-    brake = p[P_MASS] * p[P_BRAKE]
-    return free_n if free_n < brake else brake
-
-
-@njit(cache=True, inline="always")
 def hold_status(p: np.ndarray, f_z: float, f_y_cap: float, hold_n: float) -> int:
-    """RUNAWAY when holding a speed cap needs more brake than there is (``hold_n`` the tyre
-    force that holds it, N; negative means braking) within traction; OK otherwise, and
-    always OK with the braking limit off."""
+    """RUNAWAY when holding a speed cap needs more tyre force than the grip leaves (``hold_n``
+    the tyre force that holds it, N; negative means braking); OK otherwise, and always OK
+    with the braking limit off."""
     return hold_status_mu(p, p[P_MU], f_z, f_y_cap, hold_n)
 
 
@@ -203,12 +200,9 @@ def hold_status_mu(p: np.ndarray, mu: float, f_z: float, f_y_cap: float, hold_n:
     """:func:`hold_status` on ground of friction coefficient ``mu``."""
     if not on(p, ENV_BRAKING):
         return OK
-    if hold_n >= 0.0:
-        free_n = free_long_force_mu(p, mu, f_z, f_y_cap)
-        return OK if hold_n <= free_n else RUNAWAY
-    if -hold_n > max_brake_n(p, free_long_force_mu(p, mu, f_z, f_y_cap)):
-        return RUNAWAY
-    return OK
+    # Drive or brakes: the brakes hold any share of gravity downhill (the cap is held at no
+    # deceleration, :mod:`ompl_terrain.vehicle.brake_law`), so the grip alone bounds both.
+    return OK if abs(hold_n) <= free_long_force_mu(p, mu, f_z, f_y_cap) else RUNAWAY
 
 
 @njit(cache=True, inline="always")

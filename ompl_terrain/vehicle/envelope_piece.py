@@ -96,7 +96,8 @@ def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: floa
     free = env.free_long_force_mu(p, mu, f_z, f_y_max)
     if free < 0.0:
         return LATERAL, 0.0, False, 0.0, 0.0, False, 0.0, f_y_max, free
-    force, _bound = env.tyre_force(p, u_along, free)
+    resist = rolling + b * v0 * v0  # (the brakes take what it leaves: brake_law)
+    force, _bound = env.tyre_force(p, u_along, free, resist, gravity)
     a_n = force - rolling - gravity
     reached, v1, t, capped = advance_distance(m, b, a_n, v0, s, v_cap)
     if reached and v1 > v0 and kappa != 0.0:
@@ -107,7 +108,7 @@ def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: floa
             free = env.free_long_force_mu(p, mu, f_z, f_y1)
             if free < 0.0:
                 return LATERAL, 0.0, False, 0.0, 0.0, False, 0.0, f_y_max, free
-            force1, bound1 = env.tyre_force(p, u_along, free)
+            force1, bound1 = env.tyre_force(p, u_along, free, resist, gravity)
             if bound1 and abs(force1) < abs(force):
                 # At the (higher) end speed the turn takes more of the grip than the drive
                 # left it: drive the piece again on what is left then.
@@ -157,10 +158,10 @@ def governed_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: f
         p, -1.0, v0, kappa, s, v_cap, f_z, g_lat_lo, g_lat_hi, rolling, gravity, mu)
     if st != OK:
         return st, a_b, False, 0.0, 0.0, False, force_b, f_y_b, free_b, 0.0, 0.0
-    if a_b >= 0.0:
-        return SURFACE_CAP, a_b, False, 0.0, 0.0, False, force_b, f_y_b, free_b, 0.0, 0.0
     m = p[P_MASS]
     b = p[P_DRAG]
+    if a_b >= b * v0 * v0:  # (no deceleration even at the entry: brake_law)
+        return SURFACE_CAP, a_b, False, 0.0, 0.0, False, force_b, f_y_b, free_b, 0.0, 0.0
     s_b = braking_distance_m(m, b, a_b, v0, ceil)
     if s_b >= s:  # braking all along (and still above the ceiling at its end)
         return OK, a_b, reached_b, v_b, t_b, False, force_b, f_y_b, free_b, s, a_b

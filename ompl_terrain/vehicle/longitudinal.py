@@ -6,8 +6,12 @@ over a piece of constant slope θ (uphill positive):
     m dv/dt = A − b v²,    A = n·u·M_m/r − m g ξ cos θ / r − m g sin θ
 
 (``n`` driven wheels, ``u`` the torque command along the travel direction). When the torque
-command opposes the motion (``u < 0``) the service brakes act instead of the motors:
-``A = −m a_b |u| − m g ξ cos θ / r − m g sin θ``.
+command opposes the motion (``u < 0``) the service brakes act instead of the motors: they
+give what rolling resistance, drag and gravity downhill leave of the vehicle's braking
+deceleration ``a_b |u|`` (:mod:`ompl_terrain.vehicle.brake_law`), set at the entry speed
+``v0``: ``A = −F_b − m g ξ cos θ / r − m g sin θ`` with
+``F_b = max(0, m a_b |u| − m g ξ cos θ / r − b v0² + max(0, −m g sin θ))``, so that
+``m dv/dt = −m a_b |u|`` at ``v0`` on level ground and downhill (gravity on top uphill).
 
 Over a slope length ``s`` the exact solution is
 ``v²(s) = A/b + (v0² − A/b) e^(−2bs/m)`` and the elapsed time follows from the tanh / coth
@@ -26,8 +30,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ompl_terrain.vehicle.brake_law import brake_force_n
 from ompl_terrain.vehicle.layout import (
-    P_BRAKE,
+    P_DRAG,
     P_GRAVITY,
     P_MASS,
     P_ROLLING,
@@ -45,18 +50,22 @@ _MAX_DECAY_EXPONENT = 8.0
 
 
 @njit(cache=True)
-def net_force_n(p: np.ndarray, torque_command: float, slope_rad: float) -> float:
+def net_force_n(p: np.ndarray, torque_command: float, slope_rad: float,
+                speed_m_s: float = 0.0) -> float:
     """Net force A (N) along the direction of travel for a moving vehicle.
 
     ``torque_command`` in [-1, 1] is signed relative to the travel direction: +1 full drive,
-    negative values brake with the service brakes (``braking_decel_m_s2 · |u|``).
+    negative values brake: the vehicle's deceleration ``braking_decel_m_s2 · |u|`` at the
+    speed ``speed_m_s`` (m/s; the brakes take what drag leaves there) on level ground and
+    downhill, gravity on top uphill (:mod:`ompl_terrain.vehicle.brake_law`).
     """
-    return net_force_cs(p, torque_command, math.cos(slope_rad), math.sin(slope_rad))
+    return net_force_cs(p, torque_command, math.cos(slope_rad), math.sin(slope_rad),
+                        speed_m_s)
 
 
 @njit(cache=True, inline="always")
-def net_force_cs(p: np.ndarray, torque_command: float, cos_slope: float, sin_slope: float
-                 ) -> float:
+def net_force_cs(p: np.ndarray, torque_command: float, cos_slope: float, sin_slope: float,
+                 speed_m_s: float = 0.0) -> float:
     """:func:`net_force_n` given cos θ and sin θ (saves the trigonometry in hot loops)."""
     m = p[P_MASS]
     g = p[P_GRAVITY]
@@ -65,7 +74,8 @@ def net_force_cs(p: np.ndarray, torque_command: float, cos_slope: float, sin_slo
     if torque_command >= 0.0:
         drive = p[P_WHEELS] * torque_command * p[P_TORQUE] / p[P_WHEEL_RADIUS]
     else:
-        drive = m * p[P_BRAKE] * torque_command
+        drive = -brake_force_n(p, -torque_command,
+                               rolling + p[P_DRAG] * speed_m_s * speed_m_s, gravity)
     return drive - rolling - gravity
 
 
@@ -88,8 +98,11 @@ def stopping_distance_m(m: float, b: float, a_n: float, v0: float) -> float:
 
 @njit(cache=True)
 def braking_distance_m(m: float, b: float, a_n: float, v0: float, v1: float) -> float:
-    """Slope length (m) to slow from ``v0`` to ``v1`` under ``A < 0``:
-    (m/2b) ln((b v0² − A) / (b v1² − A))."""
+    """Slope length (m) to slow from ``v0`` to ``v1`` under ``A < b v0²``:
+    (m/2b) ln((b v0² − A) / (b v1² − A)); inf when ``v1`` is at or below the terminal speed
+    sqrt(A/b) (a brake force set at the entry speed can leave ``A > 0``)."""
+    if b * v1 * v1 - a_n <= 0.0:
+        return math.inf
     return m / (2.0 * b) * math.log((b * v0 * v0 - a_n) / (b * v1 * v1 - a_n))
 
 

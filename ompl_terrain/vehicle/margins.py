@@ -85,7 +85,7 @@ def envelope_along(elevation_m: np.ndarray, valid: np.ndarray, res: float, p: np
         free = env.free_long_force_mu(p, mu, f_z, f_y)
         if free < 0.0:
             free = 0.0
-        force, bound = env.tyre_force(p, u_along, free)
+        force, bound = env.tyre_force(p, u_along, free, rolling + b * speed * speed, gravity)
         at_cap = u_along > 0.0 and speed >= cap * (1.0 - 1e-6)
         if at_cap:
             force = rolling + gravity + b * cap * cap

@@ -205,7 +205,7 @@ def propagate(
         tan_t = (gx * math.cos(yawm) + gy * math.sin(yawm)) * direction
         sec_t = math.sqrt(1.0 + tan_t * tan_t)
         cos_t = 1.0 / sec_t
-        a_n = net_force_cs(p, u_along, cos_t, tan_t / sec_t)
+        a_n = net_force_cs(p, u_along, cos_t, tan_t / sec_t, speed)
         s_piece = SUBSTEP_M * sec_t
         if speed == 0.0 and a_n <= 0.0:
             return STALL, x, y, wrap_angle(yaw), 0.0
