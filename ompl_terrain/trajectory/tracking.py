@@ -43,6 +43,7 @@ from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 _CREEP_M_S = 0.05  # ... and below this speed there it brakes to rest (not to crawl on)
+_AT_REST_M = 1e-3  # a stop shorter than this (m) at a cusp is taken as rest
 # ... and within this when it came to rest by stalling on a climb it cannot hold (see _drive)
 _STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
@@ -264,9 +265,17 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
         if ctrl[K_CORRECTION] > 0.0:
             # Corrections within a band round the path's curvature: its profile checked
-            # the planned steering, not full lock the other way.
-            kappa_travel = max(kappa_ref - ctrl[K_CORRECTION],
-                               min(kappa_ref + ctrl[K_CORRECTION], kappa_travel))
+            # the planned steering, not full lock the other way. Into a cusp the band
+            # narrows with the distance left within the lookahead, down to the path's own
+            # curvature on it: there pursuit's point lies beyond the cusp on the tangent and
+            # the heading term's lever (the lookahead) no longer shrinks with the distance,
+            # so they asked for full lock over the last centimetres, where a rolled ground's
+            # grip or a wall beside the cusp allows only the planned arc (the 43 N·m hill's
+            # switchbacks: a side-force failure 4 cm before a cusp on a 27° roll).
+            band = ctrl[K_CORRECTION]
+            if not last and remaining < look:
+                band *= remaining / look
+            kappa_travel = max(kappa_ref - band, min(kappa_ref + band, kappa_travel))
         # No tighter than the lateral limits allow at this speed (the side force and the
         # slope's grip, that way: the arc's cap, inverted): wide of the path for a moment
         # rather than a side-force breach.
@@ -367,6 +376,16 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         at_cusp = not last and (remaining <= stop_m + 0.02
                                 or (remaining < _AT_CUSP_M
                                     and (abs(v) < _CREEP_M_S or v * d < 0.0)))
+        if at_cusp and 0.0 < v * v < 2.0 * decel_m_s2 * _AT_REST_M:
+            # Rest within a millimetre: the simulator's stop would check the body over a
+            # whole substep of the arc ahead (it cannot cut the hull short), which at a
+            # full-lock cusp beside a wall is the wall (the 43 N·m hill's switchbacks, at
+            # 2 mm/s 3 cm short of one).
+            t += abs(v) / decel_m_s2
+            v = 0.0
+            out[n] = (t, x, y, yaw, v, err)
+            n += 1
+            continue
         if at_cusp and abs(v) > 0.0:
             # Brake to rest on the cusp, as the search stops: the simulator's own stop
             # (propagate would drive on in reverse once at rest under u = -1).
