@@ -529,6 +529,7 @@ class HybridAStarSearch:
             "pruned_side_force": int(k[core.K_PRUNE_LATERAL]),
             "pruned_tip_over": int(k[core.K_PRUNE_TIP_OVER]),
             "pruned_step": int(k[core.K_PRUNE_STEP]),
+            "pruned_surface_cap": int(k[core.K_PRUNE_SURFACE_CAP]),
             "pre_brakes": int(k[core.K_PRE_BRAKES]),
             "pruned_unreachable": int(k[core.K_PRUNE_UNREACHABLE]),
             "pruned_closed": int(k[core.K_PRUNE_CLOSED]),

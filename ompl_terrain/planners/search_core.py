@@ -45,6 +45,7 @@ from ompl_terrain.vehicle.status import (
     RUNAWAY,
     STALL,
     STEP,
+    SURFACE_CAP,
     TIP_OVER,
 )
 
@@ -92,7 +93,8 @@ K_PRUNE_LATERAL = 18
 K_PRUNE_TIP_OVER = 19
 K_PRUNE_STEP = 20
 K_PRE_BRAKES = 21  # children entered after braking to their arc's side-force cap
-N_COUNTERS = 22
+K_PRUNE_SURFACE_CAP = 22  # entered a slower surface class too fast (surface_ahead)
+N_COUNTERS = 23
 
 # --- batch outcome -----------------------------------------------------------------------
 BATCH_CONTINUE = 0
@@ -224,6 +226,8 @@ def _count_prune(counters: np.ndarray, status: int) -> None:
         counters[K_PRUNE_TIP_OVER] += 1
     elif status == STEP:
         counters[K_PRUNE_STEP] += 1
+    elif status == SURFACE_CAP:
+        counters[K_PRUNE_SURFACE_CAP] += 1
 
 
 # --- per-search table of primitive constants ---------------------------------------------

@@ -4,9 +4,11 @@ A flat 80 m x 30 m field crossed by a 10 m band of ``low_vegetation`` (speed cap
 ``--cap``; ``tests/test_surface_braking.banded_field``), start west of it, goal east of it.
 Each planner's re-simulated path (the rows of ``path.csv``: ``t, v``) is read back and its
 largest deceleration recomputed from consecutive rows, ``-(v[k+1] - v[k]) / (t[k+1] -
-t[k])`` (service brakes plus rolling resistance and drag), and the brakes' share of the
-tyre force against ``braking_decel_m_s2`` and the grip (``tests/envelope_check.py``). Also
-the Hybrid-A* travel time on ``road-or-mud``. Run:
+t[k])``: the vehicle's deceleration, which ``braking_decel_m_s2`` bounds on this level
+ground (brakes, rolling resistance and drag together: ``vehicle/brake_law.py``; its ratio to
+what the vehicle may decelerate at there, ``tests/envelope_check.py``), and the brakes'
+share of the tyre force against the grip. Also the Hybrid-A* travel time on
+``road-or-mud``. Run:
 
     python tests/benchmarks/bench_surface_braking.py [--cap 2.0] [--seeds 1 2 3] [--limit 10]
 """
@@ -63,8 +65,8 @@ def main() -> None:
             band = (r.x >= 35.0) & (r.x < 44.75)  # (the last substep out drives beyond)
             along = longitudinal_report(problem.terrain, vehicle, r)
             print(f"{name:13s} seed {seed}: travel {r.resim_travel_time_s:6.2f} s (planner "
-                  f"{r.travel_time_s:6.2f}), max decel {max_decel_m_s2(r.t, r.v):6.2f} m/s^2, "
-                  f"brakes' share {along['max_brake_ratio']:.3f} of the limit, max speed in "
+                  f"{r.travel_time_s:6.2f}), max decel {max_decel_m_s2(r.t, r.v):6.2f} m/s^2 "
+                  f"({along['max_decel_ratio']:.3f} of the vehicle's), brakes' share {along['max_brake_ratio']:.3f} of the limit, max speed in "
                   f"the band {np.max(np.abs(r.v[band]), initial=0.0):.3f} m/s")
     if not args.no_road_or_mud:
         r = load_scenario("road-or-mud").plan("hybrid_astar", smooth=False)

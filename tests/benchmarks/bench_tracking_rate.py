@@ -1,19 +1,25 @@
 """The baselines' tracking rate (issue 37): of the paths RRT, KPIECE1 and EST find, how many
 are drivable (their trajectory passes the closed-loop check), with the 95 % Wilson interval.
 
-Smoke, the quarry and the hill at 65 and 143 N·m, seeds 1-4 (each scenario's seed + run),
-the planning margin off (the default), each scenario's own time limit. Run:
+Smoke, the quarry and the hill at 65 and 143 N·m, seeds 1-4 (each scenario's seed + run, as
+``compare`` numbers them), the planning margin off (the default). Each run ends at its first
+exact solution (RRT, KPIECE1 and EST stop there) or after ``--budget`` propagator calls (the
+state propagations OMPL asks for: a count, not a time, so every CPU gives the same runs);
+``--time-cap`` (s) is a safety net only, reported when it ends a run. Run:
 
     python tests/benchmarks/bench_tracking_rate.py [--runs 4] [--planners rrt kpiece est]
+        [--budget 2000000]
 """
 
 from __future__ import annotations
 
 import argparse
+import platform
+import time
 from pathlib import Path
 
 from ompl_terrain.run.drivable import drivable_of, rate_with_interval
-from ompl_terrain.scenario.compare import compare
+from ompl_terrain.run.plan import plan
 from ompl_terrain.scenario.files import load_scenario
 
 CASES = (("smoke", None), ("quarry-floor-to-rim", None), ("hill-torque-sweep", "paper-torque"),
@@ -24,22 +30,44 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=4)
     ap.add_argument("--planners", nargs="+", default=["rrt", "kpiece", "est"])
+    ap.add_argument("--budget", type=int, default=2_000_000,
+                    help="propagator calls per run (the termination)")
+    ap.add_argument("--time-cap", type=float, default=1800.0,
+                    help="safety net per run (s), not the termination")
+    ap.add_argument("--cases", nargs="+", default=None,
+                    help="NAME or NAME/VARIANT of the cases to run (default: all four)")
     args = ap.parse_args()
     cpu = next((line.split(":", 1)[1].strip() for line in
                 Path("/proc/cpuinfo").read_text().splitlines()
-                if line.startswith("model name")), "?")
-    print(f"CPU: {cpu}")
+                if line.startswith("model name")), platform.machine())
+    print(f"CPU: {cpu}; budget {args.budget} propagator calls per run")
     found = drivable = 0
     for name, variant in CASES:
-        comparison = compare(load_scenario(name), planners=args.planners, runs=args.runs,
-                             variants=None if variant is None else [variant])
-        for run in comparison.runs:
-            verdict = drivable_of(run.result)
-            found += verdict.found
-            drivable += bool(verdict.drivable)
-            seed = run.result.seed
-            print(f"{name}/{run.variant} {run.planner} seed {seed}: found {verdict.found}, "
-                  f"drivable {verdict.drivable}{'' if verdict.drivable else ': ' + verdict.reason}")
+        label = name if variant is None else f"{name}/{variant}"
+        if args.cases and label not in args.cases and name not in args.cases:
+            continue
+        scenario = load_scenario(name)
+        case = scenario.case(variant, planners=args.planners)
+        for spec in case.planners:
+            problem = scenario.problem(case, planning_margin=spec.planning_margin)
+            scenario.check_planner_params(case, problem)
+            for k in range(args.runs):
+                cpu0 = time.process_time()
+                result = plan(problem, spec.name, time_limit_s=args.time_cap,
+                              seed=scenario.seed + k, planner_params=spec.params,
+                              should_stop=lambda problem=problem:
+                              problem.propagator.calls >= args.budget)
+                verdict = drivable_of(result)
+                found += verdict.found
+                drivable += bool(verdict.drivable)
+                calls = result.stats.get("propagator_calls", 0)
+                ended = "time cap" if result.compute_time_s >= args.time_cap * 0.99 else \
+                    "budget" if calls >= args.budget else "solution"
+                print(f"{label} {spec.name} seed {result.seed}: found {verdict.found}, "
+                      f"drivable {verdict.drivable}"
+                      f"{'' if verdict.drivable or not verdict.found else ': ' + verdict.reason}"
+                      f" ({calls} calls, ended by {ended}, "
+                      f"{time.process_time() - cpu0:.0f} s CPU)", flush=True)
     rate = rate_with_interval(drivable, found)
     print(f"drivable of the found paths: {rate.text()}")
 
