@@ -181,6 +181,20 @@ def ground_along(terrain, vehicle, x: np.ndarray, y: np.ndarray) -> tuple[np.nda
     return xi, mu
 
 
+def _control_boundary_rows(result) -> np.ndarray:
+    """Indices of the rows at which a control of the path starts or ends (from its
+    ``durations``; every row when the result has none)."""
+    n = len(result.t)
+    durations = getattr(result, "durations", None)
+    if durations is None or len(durations) == 0:
+        return np.arange(n)
+    times = np.concatenate([[0.0], np.cumsum(durations)])
+    rows = np.searchsorted(result.t, times - 1e-9)
+    rows = rows[(rows < n)]
+    rows = rows[np.abs(result.t[rows] - times[: len(rows)]) < 1e-6]
+    return np.unique(np.concatenate([[0], rows, [n - 1]]))
+
+
 def longitudinal_report(terrain, vehicle, result, window_m: float = 2.0) -> dict[str, float]:
     """The largest deceleration along the path's own rows against the vehicle's braking
     deceleration, and the brakes' and the drive's share of the tyre force against their
@@ -199,12 +213,16 @@ def longitudinal_report(terrain, vehicle, result, window_m: float = 2.0) -> dict
     ``max_brake_ratio``: −f_x / m over min(``braking_decel_m_s2`` + g sin θ downhill, μ f_z)
     (the brake force within the grip, and within what the vehicle's deceleration and
     gravity's share downhill ask of it);
-    ``max_drive_ratio``: f_x over min(n T / r, n/4 μ m f_z). Stretches rather than single
-    row intervals: the simulator takes each 0.25 m substep at its chord's slope, so between
-    two rows a few centimetres apart the DTM's own dips and rises (full lock across a
-    bumpy pit side: ±1 cm) read as ±200 N that the motion never had (two pits: 1.09 of the
-    drive limit between rows, 1.024 over 1 m, 1.009 over 2 m). Averages over a stretch: a
-    limit broken on average is seen; the rows' own deceleration is ``max_decel_m_s2``.
+    ``max_drive_ratio``: f_x over min(n T / r, n/4 μ m f_z). The stretches start and end at
+    the rows where a control of the path starts or ends (at least ``window_m`` apart): the
+    simulator takes each 0.25 m substep at its chord's slope, exact at the substep's ends,
+    and a row recorded inside a control (Hybrid-A*'s rows every 0.1 s within a primitive)
+    may sit inside a substep, where the DTM lies off the chord (a bench edge: millimetres),
+    so a stretch ending there reads a height change the motion's energy never had (the
+    quarry: 1.020 of the drive limit over 1 m from any row, 1.016 over 2 m, 1.008 over 4 m,
+    halving with the stretch; from control boundaries 1.0006, 1.0005, 1.0005). Averages
+    over a stretch: a limit broken on average is seen; the rows' own deceleration is
+    ``max_decel_m_s2`` and ``max_decel_ratio``.
     """
     t, x, y, v = result.t, result.x, result.y, np.abs(result.v)
     dt = np.diff(t)
@@ -229,9 +247,15 @@ def longitudinal_report(terrain, vehicle, result, window_m: float = 2.0) -> dict
         vehicle.wheel_radius_m
     v_mid = 0.5 * (v[1:] + v[:-1])
     cum = np.concatenate([[0.0], np.cumsum(run)])
-    end = np.searchsorted(cum, cum + window_m)  # the first row a window past each row
-    start = np.flatnonzero(end < len(x))
-    end = end[start]
+    # Stretches from control boundary to control boundary (the rows where a control of the
+    # path starts or ends): a row inside a control may sit inside one of the simulator's
+    # substeps, which it takes at its chord's slope, so the DTM under such a row is off the
+    # height the motion's energy has there (see the docstring).
+    anchors = _control_boundary_rows(result)
+    end = anchors[np.minimum(np.searchsorted(cum[anchors], cum[anchors] + window_m),
+                             len(anchors) - 1)]
+    keep_w = cum[end] - cum[anchors] >= window_m
+    start, end = anchors[keep_w], end[keep_w]
 
     def over(per_interval: np.ndarray) -> np.ndarray:  # a sum over each stretch
         c = np.concatenate([[0.0], np.cumsum(per_interval)])

@@ -54,15 +54,15 @@ def test_the_path_stays_inside_the_envelope(planned):
     assert per_substep["max_friction_use"] <= 1.05
     assert got["min_wheel_load_fraction"] > 0.0
     assert got["max_reverse_speed_m_s"] <= vehicle.max_reverse_speed_m_s * (1 + 1e-9)
-    # The longitudinal side (issue 37), from the rows: no braking beyond braking_decel_m_s2
-    # and the grip, no drive beyond the torque and the grip (ratios to those limits, over
-    # 2 m stretches). The drive's 2 %: on the quarry's bench edges the ratio is 1.020 over
-    # 1 m, 1.016 over 2 m, 1.008 over 4 m, 1.004 over 8 m (halving with the stretch: the
-    # DTM between substeps, see longitudinal_report), so rounding, not a drive beyond it.
+    # The longitudinal side (issue 37), from the rows: no deceleration beyond the vehicle's
+    # braking_decel_m_s2 (brakes, rolling resistance and drag together on level ground),
+    # no brake force beyond the grip, no drive beyond the torque and the grip (ratios to
+    # those limits, over 2 m stretches between control boundaries: 1.0005 of the drive
+    # limit on the quarry's bench edges, 1.001 on two pits; see longitudinal_report).
     along = longitudinal_report(terrain, vehicle, result)
     assert along["max_decel_ratio"] <= 1.01, along
     assert along["max_brake_ratio"] <= 1.01, along
-    assert along["max_drive_ratio"] <= 1.02, along
+    assert along["max_drive_ratio"] <= 1.01, along
 
 
 def test_the_reported_margins_agree_with_the_independent_check(planned):

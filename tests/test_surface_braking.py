@@ -60,7 +60,7 @@ def _check_rows(terrain: TerrainMap, vehicle: VehicleParams, result, cap_m_s: fl
     assert np.abs(result.v[on_band]).max() <= cap_m_s * (1 + 1e-6)
     got = longitudinal_report(terrain, vehicle, result)
     assert got["max_brake_ratio"] <= 1.01, got
-    assert got["max_drive_ratio"] <= 1.02, got  # (as in test_envelope_paths)
+    assert got["max_drive_ratio"] <= 1.01, got  # (as in test_envelope_paths)
     # ... and the vehicle's deceleration between rows: braking_decel_m_s2 on this level
     # ground is the brakes, rolling resistance and drag together (vehicle/brake_law.py),
     # against the 20-40 m/s² before braking ahead, and 3.4-3.6 m/s² while the brakes alone

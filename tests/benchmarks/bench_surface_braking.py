@@ -66,7 +66,8 @@ def main() -> None:
             along = longitudinal_report(problem.terrain, vehicle, r)
             print(f"{name:13s} seed {seed}: travel {r.resim_travel_time_s:6.2f} s (planner "
                   f"{r.travel_time_s:6.2f}), max decel {max_decel_m_s2(r.t, r.v):6.2f} m/s^2 "
-                  f"({along['max_decel_ratio']:.3f} of the vehicle's), brakes' share {along['max_brake_ratio']:.3f} of the limit, max speed in "
+                  f"({along['max_decel_ratio']:.3f} of the vehicle's), brakes' share "
+                  f"{along['max_brake_ratio']:.3f} of the grip, max speed in "
                   f"the band {np.max(np.abs(r.v[band]), initial=0.0):.3f} m/s")
     if not args.no_road_or_mud:
         r = load_scenario("road-or-mud").plan("hybrid_astar", smooth=False)

@@ -14,8 +14,8 @@ state propagations OMPL asks for: a count, not a time, so every CPU gives the sa
 from __future__ import annotations
 
 import argparse
+import os
 import platform
-import time
 from pathlib import Path
 
 from ompl_terrain.run.drivable import drivable_of, rate_with_interval
@@ -24,6 +24,12 @@ from ompl_terrain.scenario.files import load_scenario
 
 CASES = (("smoke", None), ("quarry-floor-to-rim", None), ("hill-torque-sweep", "paper-torque"),
          ("hill-torque-sweep", "high-torque"))
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and its children (a planner may run in a worker)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def main() -> None:
@@ -52,7 +58,7 @@ def main() -> None:
             problem = scenario.problem(case, planning_margin=spec.planning_margin)
             scenario.check_planner_params(case, problem)
             for k in range(args.runs):
-                cpu0 = time.process_time()
+                cpu0 = _cpu_s()
                 result = plan(problem, spec.name, time_limit_s=args.time_cap,
                               seed=scenario.seed + k, planner_params=spec.params,
                               should_stop=lambda problem=problem:
@@ -67,7 +73,7 @@ def main() -> None:
                       f"drivable {verdict.drivable}"
                       f"{'' if verdict.drivable or not verdict.found else ': ' + verdict.reason}"
                       f" ({calls} calls, ended by {ended}, "
-                      f"{time.process_time() - cpu0:.0f} s CPU)", flush=True)
+                      f"{_cpu_s() - cpu0:.1f} s CPU)", flush=True)
     rate = rate_with_interval(drivable, found)
     print(f"drivable of the found paths: {rate.text()}")
 
