@@ -37,6 +37,7 @@ from ompl_terrain.trajectory.speed_profile import LIMITS, lateral_allowance_m_s2
 from ompl_terrain.vehicle.brake_law import brake_share_for, full_brake_decel_m_s2
 from ompl_terrain.vehicle.braking import simulate_stop
 from ompl_terrain.vehicle.layout import P_WHEEL_RADIUS
+from ompl_terrain.vehicle.motion_model import SUBSTEP_M
 from ompl_terrain.vehicle.propagate import motion_failed, propagate
 from ompl_terrain.vehicle.status import OK, STALL, STATUS_NAMES
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
@@ -44,6 +45,8 @@ from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 _CREEP_M_S = 0.05  # ... and below this speed there it brakes to rest (not to crawl on)
 _AT_REST_M = 1e-3  # a stop shorter than this (m) at a cusp is taken as rest
+_CREEP_TO_CUSP_M_S = 0.5  # below this speed within _STOP_NEAR_CUSP_M of a cusp ...
+_STOP_NEAR_CUSP_M = 0.1  # ... the tracker stops there (not creeping on: see _drive)
 # ... and within this when it came to rest by stalling on a climb it cannot hold (see _drive)
 _STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
@@ -192,6 +195,15 @@ def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: floa
         k -= 1
     w = (q - s[k]) / max(s[k + 1] - s[k], 1e-12)
     return values[k] + w * (values[k + 1] - values[k])
+
+
+@njit(cache=True, inline="always")
+def _stop_substep_m(stop_m: float) -> float:
+    """Substeps (m) for a stop of about ``stop_m`` (m): as many as a 0.25 m substep needs,
+    each just long enough that the last ends 5 % past the stop, not up to a substep past it
+    (the simulator checks a substep's wheels at its end)."""
+    n = math.ceil(stop_m / SUBSTEP_M)
+    return min(SUBSTEP_M, max(1.05 * stop_m / max(n, 1) + 0.005, 0.02))
 
 
 @njit(cache=True)
@@ -373,9 +385,16 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # back, drive until its time ran out.
         # Rolling back within reach of it counts too: on a climb to a cusp, braking short of
         # it and driving up again cycled so (EST's 143 N·m hill path, until its time ran out).
+        # Creeping within 10 cm of it counts too: every propagation checks the wheels and
+        # the body at the end of a whole 0.25 m substep, past the cusp, on ground the
+        # vehicle never reaches (RRT's quarry path, seed 2: a bench edge 18 cm past a cusp
+        # read as a wheel step at 0.4 m/s 7 cm before it); it stops there instead, within
+        # reach of the cusp (_AT_CUSP_M), in substeps no longer than the stop. (Stopping
+        # a whole substep short left a full-lock cusp's heading 3.4° short of the plan's.)
         at_cusp = not last and (remaining <= stop_m + 0.02
                                 or (remaining < _AT_CUSP_M
-                                    and (abs(v) < _CREEP_M_S or v * d < 0.0)))
+                                    and (abs(v) < _CREEP_M_S or v * d < 0.0))
+                                or (remaining < _STOP_NEAR_CUSP_M and abs(v) < _CREEP_TO_CUSP_M_S))
         if at_cusp and 0.0 < v * v < 2.0 * decel_m_s2 * _AT_REST_M:
             # Rest within a millimetre: the simulator's stop would check the body over a
             # whole substep of the arc ahead (it cannot cut the hull short), which at a
@@ -388,10 +407,12 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             continue
         if at_cusp and abs(v) > 0.0:
             # Brake to rest on the cusp, as the search stops: the simulator's own stop
-            # (propagate would drive on in reverse once at rest under u = -1).
+            # (propagate would drive on in reverse once at rest under u = -1), in substeps
+            # no longer than the stop (the simulator checks a substep's wheels and body at
+            # its end: see at_cusp).
             st, x1, y1, yaw1, t_stop = simulate_stop(
                 elevation, obstacle, valid, res, p, x, y, yaw, abs(v), 1 if v > 0 else -1,
-                steer, 0.25)
+                steer, _stop_substep_m(stop_m))
             x, y, yaw, v = x1, y1, yaw1, 0.0
             t += t_stop
             out[n] = (t, x, y, yaw, v, err)
