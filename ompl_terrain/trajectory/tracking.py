@@ -17,7 +17,9 @@ drives at full torque and does not brake; ahead of a capped point within braking
 arc's cap after a raw path's kink can come within one 0.25 m point) it brakes at 0.8 of the
 brakes' deceleration so as to arrive at the cap; its steering never asks for more curvature
 than 0.9 of the side-force limit and of the grip the slope leaves that turn allow at the
-speed it has; at a cusp it brakes to rest on it,
+speed it has; at a cusp it brakes to rest on it (below 0.5 m/s the last 10 cm, where
+the simulator's whole-substep checks reach past the cusp, are not crept; the steering's
+correction narrows to the path's own curvature within the lookahead of a cusp),
 then drives the next piece. Every step goes through
 :func:`ompl_terrain.vehicle.propagate.propagate`, the one simulator, with the map, the
 envelope and the body, so an obstacle, an envelope breach or a stall ends the drive with the

@@ -168,7 +168,9 @@ class VehicleParams:
     0.35 m/s back against 0.5 forward; its Smac planner and PythonRobotics' hybrid A* both
     penalise reverse 2x or more). The paper treats both alike (:meth:`paper`: 5 m/s)."""
     braking_decel_m_s2: float = 3.0
-    """Deceleration (m/s²) used when the vehicle must stop (direction change, goal stop)."""
+    """The vehicle's deceleration (m/s²) under full brakes: brakes, rolling resistance and
+    drag together on level ground, the same downhill (the brakes hold gravity's share),
+    gravity on top uphill; the brake force within the grip (:mod:`.brake_law`)."""
     n_driven_wheels: int = 4
     """Driven wheels (4 for the paper's 4WD car); the drive force is n · M_m / r."""
 
@@ -188,8 +190,9 @@ class VehicleParams:
     traction_limit: bool = True
     """Drive and brake forces limited by the friction circle; sliding sideways fails."""
     braking_limit: bool = True
-    """Brakes give at most ``braking_decel_m_s2`` within traction: a speed cap they cannot
-    hold downhill (runaway) or a stop they cannot make is infeasible."""
+    """Brakes within traction: a speed cap they cannot hold downhill (runaway: the grip, as
+    holding asks no deceleration) or a stop they cannot make is infeasible; braking
+    decelerates at ``braking_decel_m_s2``."""
     side_force_limit: bool = True
     """Speed on an arc of curvature κ at most sqrt(a_lat,max / κ), a_lat,max the smaller of
     μ g and the roll-over acceleration g (t/2) / h / safety factor."""

@@ -13,10 +13,12 @@ command up to that ceiling and holds it, or brakes down to it first. Where the v
 arrives too fast (a turn towards the class, a slope that eats the brakes), the motion fails
 with :data:`~ompl_terrain.vehicle.status.SURFACE_CAP`.
 
-The ceiling is v = sqrt(c² + 2 a d) with a = ``braking_decel_m_s2`` (what the service brakes
-give; rolling resistance and drag only add to it on level ground, so the brakes, bounded by
-the grip, make it unless a downhill slope or a slippery class takes more than those add),
-d the horizontal distance from the substep's end to one substep before the start of the
+The ceiling is v = sqrt(c² + 2 a d) with a = ``braking_decel_m_s2`` (the vehicle's
+deceleration under full brakes on level ground and downhill, :mod:`ompl_terrain.vehicle.
+brake_law`; slightly less within a substep as the drag the brakes were set for falls, at
+most 2 b a d_s / m over a substep d_s, 5 % for the default vehicle, which the substep of
+margin below covers; short of it only where the grip bounds the brakes: a turn, a slippery
+class), d the horizontal distance from the substep's end to one substep before the start of the
 substep that enters the class (a substep of margin: a motion restarted mid-substep, as
 OMPL's steps are, moves its substeps by up to one), the class sampled every substep along
 the arc. It depends on the pose and the arc
