@@ -29,6 +29,12 @@ sys.path.insert(0, str(HERE / "benchmarks"))
 from paper_profile_reference import run_case  # noqa: E402
 
 REFERENCE = json.loads((HERE / "data" / "paper_profile_reference.json").read_text())["cases"]
+#: Where the reference planner's own model changed since: ``braking_decel_m_s2`` is the
+#: vehicle's deceleration, the brakes taking what rolling resistance and drag leave
+#: (issue 37, ``vehicle/brake_law.py``; before, the brakes alone gave it), so the paper
+#: model's stops at the cusps the search explores differ. On the 65 N·m hill the search
+#: expands 36158 nodes (36248 at abea762); its path, times and controls are unchanged.
+SINCE_BRAKING = {"hill-torque-sweep/paper-torque": {"expanded_nodes": 36158}}
 
 TIME_RTOL = 1e-9
 """Relative tolerance of a travel time (and of the path's time column)."""
@@ -66,7 +72,7 @@ def assert_same_result(got: dict, want: dict) -> None:
 @pytest.mark.parametrize("key", sorted(REFERENCE))
 def test_paper_profile_reproduces_the_pre_envelope_planner(key):
     name, variant = key.split("/")
-    assert_same_result(run_case(name, variant), REFERENCE[key])
+    assert_same_result(run_case(name, variant), {**REFERENCE[key], **SINCE_BRAKING.get(key, {})})
 
 
 def test_the_comparison_catches_a_small_change():

@@ -111,7 +111,10 @@ def test_rrt_with_the_margin_keeps_the_grown_body_clear_along_its_path():
     grown = dataclasses.replace(V, body_length_m=V.body_length_m + 0.2,
                                 body_width_m=V.body_width_m + 0.2,
                                 body_rear_overhang_m=V.body_rear_overhang_m + 0.1)
-    check = cells_under_body(terrain, grown, r)
+    # Replayed in the calls OMPL made (its propagation step): a brake force is set at each
+    # substep's entry speed (vehicle/brake_law.py), so a control replayed in one call, its
+    # substeps restarted elsewhere, brakes a little differently.
+    check = cells_under_body(terrain, grown, r, replay_step_s=problem.propagation_step_s)
     assert check["blocked_cells"] == 0 and check["off_map"] == 0, check["first"]
 
 
