@@ -8,7 +8,7 @@ state propagations OMPL asks for: a count, not a time, so every CPU gives the sa
 ``--time-cap`` (s) is a safety net only, reported when it ends a run. Run:
 
     python tests/benchmarks/bench_tracking_rate.py [--runs 4] [--planners rrt kpiece est]
-        [--budget 2000000]
+        [--budget 20000000]
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=4)
     ap.add_argument("--planners", nargs="+", default=["rrt", "kpiece", "est"])
-    ap.add_argument("--budget", type=int, default=2_000_000,
+    ap.add_argument("--budget", type=int, default=20_000_000,
                     help="propagator calls per run (the termination)")
     ap.add_argument("--time-cap", type=float, default=1800.0,
                     help="safety net per run (s), not the termination")
