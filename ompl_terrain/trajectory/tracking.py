@@ -17,7 +17,9 @@ drives at full torque and does not brake; ahead of a capped point within braking
 arc's cap after a raw path's kink can come within one 0.25 m point) it brakes at 0.8 of the
 brakes' deceleration so as to arrive at the cap; its steering never asks for more curvature
 than 0.9 of the side-force limit and of the grip the slope leaves that turn allow at the
-speed it has; at a cusp it brakes to rest on it,
+speed it has; at a cusp it brakes to rest on it (below 0.5 m/s the last 10 cm, where
+the simulator's whole-substep checks reach past the cusp, are not crept; the steering's
+correction narrows to the path's own curvature within the lookahead of a cusp),
 then drives the next piece. Every step goes through
 :func:`ompl_terrain.vehicle.propagate.propagate`, the one simulator, with the map, the
 envelope and the body, so an obstacle, an envelope breach or a stall ends the drive with the
@@ -34,14 +36,19 @@ from numba import njit
 
 from ompl_terrain.trajectory.geometry import max_curvature_per_m, steering_for_curvature
 from ompl_terrain.trajectory.speed_profile import LIMITS, lateral_allowance_m_s2
+from ompl_terrain.vehicle.brake_law import brake_share_for, full_brake_decel_m_s2
 from ompl_terrain.vehicle.braking import simulate_stop
 from ompl_terrain.vehicle.layout import P_WHEEL_RADIUS
+from ompl_terrain.vehicle.motion_model import SUBSTEP_M
 from ompl_terrain.vehicle.propagate import motion_failed, propagate
 from ompl_terrain.vehicle.status import OK, STALL, STATUS_NAMES
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 _CREEP_M_S = 0.05  # ... and below this speed there it brakes to rest (not to crawl on)
+_AT_REST_M = 1e-3  # a stop shorter than this (m) at a cusp is taken as rest
+_CREEP_TO_CUSP_M_S = 0.5  # below this speed within _STOP_NEAR_CUSP_M of a cusp ...
+_STOP_NEAR_CUSP_M = 0.1  # ... the tracker stops there (not creeping on: see _drive)
 # ... and within this when it came to rest by stalling on a climb it cannot hold (see _drive)
 _STALLED_AT_CUSP_M = 1.0
 _LOST_M = 3.0  # a cross-track error beyond this ends the drive
@@ -192,6 +199,15 @@ def _interp(s: np.ndarray, values: np.ndarray, lo: int, hi: int, i: int, q: floa
     return values[k] + w * (values[k + 1] - values[k])
 
 
+@njit(cache=True, inline="always")
+def _stop_substep_m(stop_m: float) -> float:
+    """Substeps (m) for a stop of about ``stop_m`` (m): as many as a 0.25 m substep needs,
+    each just long enough that the last ends 5 % past the stop, not up to a substep past it
+    (the simulator checks a substep's wheels at its end)."""
+    n = math.ceil(stop_m / SUBSTEP_M)
+    return min(SUBSTEP_M, max(1.05 * stop_m / max(n, 1) + 0.005, 0.02))
+
+
 @njit(cache=True)
 def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
            p: np.ndarray, xy: np.ndarray, s: np.ndarray, speed: np.ndarray, accel: np.ndarray,
@@ -263,9 +279,17 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         kappa_travel += ctrl[K_HEADING_GAIN] * heading_error / look
         if ctrl[K_CORRECTION] > 0.0:
             # Corrections within a band round the path's curvature: its profile checked
-            # the planned steering, not full lock the other way.
-            kappa_travel = max(kappa_ref - ctrl[K_CORRECTION],
-                               min(kappa_ref + ctrl[K_CORRECTION], kappa_travel))
+            # the planned steering, not full lock the other way. Into a cusp the band
+            # narrows with the distance left within the lookahead, down to the path's own
+            # curvature on it: there pursuit's point lies beyond the cusp on the tangent and
+            # the heading term's lever (the lookahead) no longer shrinks with the distance,
+            # so they asked for full lock over the last centimetres, where a rolled ground's
+            # grip or a wall beside the cusp allows only the planned arc (the 43 N·m hill's
+            # switchbacks: a side-force failure 4 cm before a cusp on a 27° roll).
+            band = ctrl[K_CORRECTION]
+            if not last and remaining < look:
+                band *= remaining / look
+            kappa_travel = max(kappa_ref - band, min(kappa_ref + band, kappa_travel))
         # No tighter than the lateral limits allow at this speed (the side force and the
         # slope's grip, that way: the arc's cap, inverted): wide of the path for a moment
         # rather than a side-force breach.
@@ -289,9 +313,12 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # The rolling resistance of the ground under the vehicle (its surface class).
         c_rr = surface_at_xy(p, valid, res, x, y)[0] / p[P_WHEEL_RADIUS]
         slope_force = ctrl[K_MASS] * ctrl[K_G] * (tan_t + c_rr) / sec
-        # Braking deceleration on this slope (brakes, plus gravity and rolling resistance
-        # uphill; less downhill): braking later would overshoot a cusp, earlier stop short.
-        decel_m_s2 = max(ctrl[K_BRAKE_DECEL] + ctrl[K_G] * (tan_t + c_rr) / sec, 0.5)
+        # Braking deceleration on this slope (brake_law: the vehicle's, gravity on top
+        # uphill, held downhill; more where rolling resistance and gravity alone give more):
+        # braking later would overshoot a cusp, earlier stop short.
+        g_along = ctrl[K_G] * tan_t / sec
+        decel_m_s2 = max(full_brake_decel_m_s2(ctrl[K_BRAKE_DECEL], g_along),
+                         slope_force / ctrl[K_MASS], 0.5)
         stop_m = v * v / (2.0 * decel_m_s2)
         # Brake ahead for the limits within reach (the profile may drop to an arc's cap
         # within one 0.25 m point, less than one control step of 0.1 s): the speed from
@@ -328,7 +355,10 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             v_ref = max(v_ref, min(0.5, math.sqrt(max(remaining - 0.02, 0.0))))
         # The feed-forward force of the acceleration asked for, the slope and drag.
         force = ctrl[K_MASS] * a_ref + slope_force + ctrl[K_DRAG] * v * v
-        u = force / ctrl[K_DRIVE_N] if force >= 0.0 else force / ctrl[K_BRAKE_N]
+        # (Braking: the share of the brakes that gives the deceleration asked for; they take
+        # what rolling resistance and drag leave, brake_law.)
+        u = force / ctrl[K_DRIVE_N] if force >= 0.0 else \
+            -brake_share_for(ctrl[K_BRAKE_DECEL], -a_ref, g_along)
         u += ctrl[K_GAIN] * (v_ref - abs(v))
         u_hold = slope_force / ctrl[K_DRIVE_N]  # the drive that holds the speed (no drag)
         if full_drive[idx] and full_drive[idx + 1] and not braking_ahead \
@@ -357,15 +387,34 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         # back, drive until its time ran out.
         # Rolling back within reach of it counts too: on a climb to a cusp, braking short of
         # it and driving up again cycled so (EST's 143 N·m hill path, until its time ran out).
+        # Creeping within 10 cm of it counts too: every propagation checks the wheels and
+        # the body at the end of a whole 0.25 m substep, past the cusp, on ground the
+        # vehicle never reaches (RRT's quarry path, seed 2: a bench edge 18 cm past a cusp
+        # read as a wheel step at 0.4 m/s 7 cm before it); it stops there instead, within
+        # reach of the cusp (_AT_CUSP_M), in substeps no longer than the stop. (Stopping
+        # a whole substep short left a full-lock cusp's heading 3.4° short of the plan's.)
         at_cusp = not last and (remaining <= stop_m + 0.02
                                 or (remaining < _AT_CUSP_M
-                                    and (abs(v) < _CREEP_M_S or v * d < 0.0)))
+                                    and (abs(v) < _CREEP_M_S or v * d < 0.0))
+                                or (remaining < _STOP_NEAR_CUSP_M and abs(v) < _CREEP_TO_CUSP_M_S))
+        if at_cusp and 0.0 < v * v < 2.0 * decel_m_s2 * _AT_REST_M:
+            # Rest within a millimetre: the simulator's stop would check the body over a
+            # whole substep of the arc ahead (it cannot cut the hull short), which at a
+            # full-lock cusp beside a wall is the wall (the 43 N·m hill's switchbacks, at
+            # 2 mm/s 3 cm short of one).
+            t += abs(v) / decel_m_s2
+            v = 0.0
+            out[n] = (t, x, y, yaw, v, err)
+            n += 1
+            continue
         if at_cusp and abs(v) > 0.0:
             # Brake to rest on the cusp, as the search stops: the simulator's own stop
-            # (propagate would drive on in reverse once at rest under u = -1).
+            # (propagate would drive on in reverse once at rest under u = -1), in substeps
+            # no longer than the stop (the simulator checks a substep's wheels and body at
+            # its end: see at_cusp).
             st, x1, y1, yaw1, t_stop = simulate_stop(
                 elevation, obstacle, valid, res, p, x, y, yaw, abs(v), 1 if v > 0 else -1,
-                steer, 0.25)
+                steer, _stop_substep_m(stop_m))
             x, y, yaw, v = x1, y1, yaw1, 0.0
             t += t_stop
             out[n] = (t, x, y, yaw, v, err)
@@ -384,13 +433,12 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             u = 1.0
         elif u < 0.0:
             # Slow down, but not through rest into the other direction within the step,
-            # counting what the slope and rolling resistance already take (uphill) or give
-            # (downhill): braked on a climb to a cusp as on the level, RRT's 143 N·m hill
-            # path stopped 9 cm short of one and rolled back. When they alone would stop
-            # the vehicle within the step, it coasts (zero torque holds it at rest; a drive
-            # tuned to just keep it rolling could stall under torque, a failure).
-            room_m_s2 = 0.9 * abs(v) / dt - slope_force / ctrl[K_MASS]
-            u = max(u, -max(room_m_s2, 0.0) / ctrl[K_BRAKE_DECEL])
+            # counting what gravity takes uphill on top of the brakes (brake_law): braked
+            # on a climb to a cusp as on the level, RRT's 143 N·m hill path stopped 9 cm
+            # short of one and rolled back. When that alone would stop the vehicle within
+            # the step, it coasts (zero torque holds it at rest; a drive tuned to just keep
+            # it rolling could stall under torque, a failure).
+            u = max(u, -brake_share_for(ctrl[K_BRAKE_DECEL], 0.9 * abs(v) / dt, g_along))
         u = max(-1.0, min(1.0, u))
         torque = u * d
         st, x1, y1, yaw1, v1 = propagate(elevation, obstacle, valid, res, p, x, y,
