@@ -70,11 +70,25 @@ def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
 def warm_up_motions(terrain: TerrainMap, vehicle: VehicleParams, substep_m: float) -> None:
     """Compile the motion kernels a path on ``terrain`` may not reach (a stop is certain on
     the reversing corridor; braking for an arc's speed cap is not) by calling them directly:
-    braking, a stop, an arc's speed cap and re-timing's drive."""
+    braking, a stop, an arc's speed cap (:func:`warm_up_braking`) and re-timing's drive
+    (:func:`warm_up_retiming`)."""
+    warm_up_braking(terrain, vehicle, substep_m)
+    warm_up_retiming(terrain, vehicle)
+
+
+def warm_up_braking(terrain: TerrainMap, vehicle: VehicleParams, substep_m: float) -> None:
+    """Compile braking, a stop and an arc's speed cap, as Python calls them."""
     elev, obst, valid, res = terrain.grids()
     p = kernel_params(vehicle, terrain)
     simulate_brake(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 1, 0.0, substep_m, 1.0)
     simulate_stop(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 1, 0.0, substep_m)
     arc_speed_cap_of(p, 1, vehicle.max_steering_rad)
+
+
+def warm_up_retiming(terrain: TerrainMap, vehicle: VehicleParams) -> None:
+    """Compile re-timing's drive (:func:`~ompl_terrain.vehicle.drive_time.time_to_drive`,
+    which runs OMPL's propagator)."""
+    elev, obst, valid, res = terrain.grids()
+    p = kernel_params(vehicle, terrain)
     time_to_drive(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 3.0, 0.0, -1.0, 0.0, math.inf, 0.1,
                   1.0)

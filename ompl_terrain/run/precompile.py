@@ -10,8 +10,9 @@ It compiles in two phases:
 
 1. **In parallel**, one worker process per job (numba's compiler is single-threaded, and its
    file cache is shared between processes): :data:`CHAINS` of :data:`UNITS`, groups of entry
-   kernels (the motion primitives, the search, OMPL's propagator and validity checker with
-   re-simulation, the trajectory pipeline) each called directly on a tiny synthetic map.
+   kernels (the search kernel alone; its guidance grids and analytic shot; the motion
+   primitives; OMPL's propagator and validity checker with re-simulation; the trajectory
+   pipeline) each called directly on a tiny synthetic map.
 2. **In this process**, by running what a user runs on that map: Hybrid-A* with every
    heuristic, both dynamics modes, a reversing manoeuvre, the analytic shot, re-timing and
    re-simulation, the envelope and paper profiles, and OMPL's baselines through the
@@ -44,36 +45,64 @@ StepReport = Callable[[str, float], None]
 
 
 def _unit_search() -> None:
-    """The Hybrid-A*'s search kernel (with the envelope's arc and braking it calls) under the
-    default heuristic's grid and the one its improvements use, the analytic shot, and the
-    corridor's coarse routes."""
-    from ompl_terrain.planners.corridor import coarse_route_times
-    from ompl_terrain.planners.heuristics import build_heuristic_grid
+    """The Hybrid-A*'s search kernel (with the primitive and hull tables and the gradient
+    bounds it reads): one batch under a guidance grid of the type the planners pass. Its
+    guidance grids and the analytic shot are units of their own, for the other worker."""
     from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig
 
     terrain, start, goal = reversing_corridor()
+    # A goal tolerance no batch of a few hundred expansions meets: reaching the goal would
+    # compile the path's replay here, on the critical path.
+    search = HybridAStarSearch(terrain, VehicleParams(), start, goal[:2], goal_tolerance_m=1e-3,
+                               goal_yaw_rad=goal[2], goal_yaw_tolerance_rad=1e-3,
+                               config=SearchConfig(analytic_every=0),
+                               heuristic_grid=np.zeros(terrain.shape))
+    batches = iter((False, True))
+    search.run(should_stop=lambda: next(batches))
+
+
+def _unit_guidance() -> None:
+    """What guides the search: the default heuristic's grid and the one its improvements use,
+    and the corridor's coarse routes (grid searches that share no kernel with the search)."""
+    from ompl_terrain.planners.corridor import coarse_route_times
+    from ompl_terrain.planners.heuristics import build_heuristic_grid
+    from ompl_terrain.planners.search import SearchConfig
+
+    terrain, start, goal = reversing_corridor()
     vehicle = VehicleParams()
-    config = SearchConfig(analytic_every=5)
+    config = SearchConfig()
     for heuristic in sorted({config.heuristic, config.anytime_heuristic}):
-        grid = build_heuristic_grid(heuristic, terrain, vehicle, goal[:2], 2.0,
-                                    config.guidance_scale)
-        HybridAStarSearch(terrain, vehicle, start, goal[:2], goal_tolerance_m=2.0,
-                          goal_yaw_rad=goal[2], goal_yaw_tolerance_rad=0.35, config=config,
-                          heuristic_grid=grid).run()
+        build_heuristic_grid(heuristic, terrain, vehicle, goal[:2], 2.0, config.guidance_scale)
     coarse_route_times(terrain, vehicle, start[:2], goal[:2], config.corridor_cell_m)
 
 
+def _unit_shot() -> None:
+    """The analytic shot: Reeds–Shepp curves driven in both dynamics modes."""
+    from ompl_terrain.planners.analytic import ReedsSheppShot, drive_shot
+    from ompl_terrain.planners.search import SearchConfig
+    from ompl_terrain.vehicle.motion_model import MODE_INTEGRATED, MODE_PAPER
+
+    terrain, start, goal = reversing_corridor()
+    config = SearchConfig()
+    shot = ReedsSheppShot(terrain, VehicleParams())
+    for mode in (MODE_PAPER, MODE_INTEGRATED):
+        drive_shot(shot, terrain, (*start, 1.0, 1, 0.0), goal, mode, config.substep_m,
+                   config.min_speed_m_s, config.primitive_length_m)
+
+
 def _unit_propagation() -> None:
-    """OMPL's propagator and validity checker (with the body test), and re-simulation of a
-    control path with its envelope margins."""
+    """OMPL's propagator and validity checker (with the body test), re-simulation of a
+    control path with its envelope margins, and re-timing's drive through the propagator."""
     from ompl_terrain.ompl_glue.problem import TerrainProblem
+    from ompl_terrain.planners.warmup import warm_up_retiming
     from ompl_terrain.run.resimulate import resimulate
 
     terrain, start, goal = reversing_corridor()
-    problem = TerrainProblem(terrain, VehicleParams(), start, goal,
-                             goal_heading_tolerance_rad=0.35)
+    vehicle = VehicleParams()
+    problem = TerrainProblem(terrain, vehicle, start, goal, goal_heading_tolerance_rad=0.35)
     problem.warm_up()
     resimulate(problem, np.array([[0.1, 1.0], [0.0, -1.0]]), np.array([1.0, 0.5]))
+    warm_up_retiming(terrain, vehicle)
 
 
 def _unit_trajectory() -> None:
@@ -91,10 +120,10 @@ def _unit_trajectory() -> None:
 
 
 def _unit_primitives() -> None:
-    """The motion primitives as Python calls them (the analytic shot's and re-timing's arcs,
-    brakes, stops and drives). Last: by then the search has compiled the envelope's arc and
-    braking they share, and they load it."""
-    from ompl_terrain.planners.warmup import warm_up_motions
+    """The motion primitives as Python calls them (the analytic shot's and the path chain's
+    arcs, brakes and stops), with the envelope's arc and braking that the search, the
+    trajectory's speed profile and the shot share."""
+    from ompl_terrain.planners.warmup import warm_up_braking
     from ompl_terrain.vehicle.motion_model import MODE_INTEGRATED, MODE_PAPER, SUBSTEP_M
     from ompl_terrain.vehicle.primitive import simulate_arc
     from ompl_terrain.vehicle.surface import kernel_params
@@ -105,23 +134,26 @@ def _unit_primitives() -> None:
     p = kernel_params(vehicle, terrain)
     for mode in (MODE_PAPER, MODE_INTEGRATED):
         simulate_arc(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 1.0, 1, 0.1, 2.0, SUBSTEP_M, mode)
-    warm_up_motions(terrain, vehicle, SUBSTEP_M)
+    warm_up_braking(terrain, vehicle, SUBSTEP_M)
 
 
 UNITS: dict[str, Callable[[], None]] = {
     "primitives": _unit_primitives,
     "search": _unit_search,
+    "guidance": _unit_guidance,
+    "shot": _unit_shot,
     "propagation": _unit_propagation,
     "trajectory": _unit_trajectory,
 }
 """Phase 1's units, by name."""
 
-CHAINS: tuple[tuple[str, ...], ...] = (("search",),
-                                       ("propagation", "trajectory", "primitives"))
-"""Phase 1's jobs: each runs its units in order in one worker process. The search, the
-longest, runs alone beside the rest; the primitives come last, when most of the envelope's
-arc and braking they share with the search is cached (two processes that compile the same
-callee at once both pay for it)."""
+CHAINS: tuple[tuple[str, ...], ...] = (("primitives", "search"),
+                                       ("guidance", "propagation", "trajectory", "shot"))
+"""Phase 1's jobs: each runs its units in order in one worker process, the two about equally
+long. Two processes that compile the same callee at once both pay for it, so the envelope's
+arc and braking, which the search, the trajectory's speed profile and the shot share, are
+compiled first, by the primitives, and the units that call them come after those that share
+nothing with them (the grids, OMPL's propagator)."""
 
 
 def _run_chain(names: tuple[str, ...]) -> list[tuple[str, float]]:

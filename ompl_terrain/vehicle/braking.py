@@ -69,7 +69,7 @@ def simulate_brake_stepped(
             return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
         st, a_n, reached, v1, t, _cap, sec_t, zfl, zfr, zrl, zrr, _sb, _ab = _env_piece(
             elevation_m, res, p, direction, kappa, -1.0, v, v_cap, ds, xn, yn, c1, s1,
-            z0fl, z0fr, z0rl, z0rr, xi_m, mu)
+            z0fl, z0fr, z0rl, z0rr, xi_m, mu, math.inf)
         if st != OK:
             return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
         if a_n >= 0.0:
@@ -168,7 +168,9 @@ def simulate_stop(
         np.empty((0, 0), dtype=np.float32))
 
 
-@njit(cache=True, inline="always")
+# Not inlined: the search calls it once per node that changes direction, not per child, and
+# inlined it compiled twice (the search's and simulate_stop's copies).
+@njit(cache=True)
 def simulate_stop_stepped(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,

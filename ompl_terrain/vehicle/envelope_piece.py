@@ -178,7 +178,7 @@ def governed_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: f
 def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: int,
                kappa: float, u_along: float, v0: float, v_cap: float, run_m: float,
                xe: float, ye: float, ce: float, se: float, z0fl: float, z0fr: float,
-               z0rl: float, z0rr: float, xi_m: float, mu: float, ceil: float = math.inf
+               z0rl: float, z0rr: float, xi_m: float, mu: float, ceil: float
                ) -> tuple[int, float, bool, float, float, bool, float, float, float, float,
                           float, float, float]:
     """One substep of horizontal run ``run_m`` (m) ending at pose ``(xe, ye)``, heading
@@ -190,7 +190,8 @@ def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: in
     a_brake_n)``: the net force A (N) the substep integrates, the closed-form motion over
     the whole substep at the speed cap ``v_cap`` (``reached`` False when it comes to rest
     first), the end's wheel heights for the next substep, and the braking ahead of a slower
-    class under the ceiling ``ceil`` (m/s; :func:`governed_motion`). A status other than OK
+    class under the ceiling ``ceil`` (m/s, ``math.inf`` for none; :func:`governed_motion`;
+    always passed, so that one signature serves every caller). A status other than OK
     is the first limit broken.
     """
     zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xe, ye, ce, se)

@@ -47,13 +47,13 @@ from ompl_terrain.vehicle.surface_ahead import cap_within, ceiling_ahead, lowest
 @njit(cache=True)
 def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
                   cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
-                  g_lat_hi: float, xi_m: float, mu: float, ceil: float = math.inf
+                  g_lat_hi: float, xi_m: float, mu: float, ceil: float
                   ) -> tuple[int, float, float, bool, float]:
     """The paper mode's one closed-form piece over slope length ``s`` at full torque within
     traction (:func:`_grip_motion`; the normal force at roll cosine ``cos_roll``, the paper's
     rolling resistance m g cos θ ξ / r), on ground of lever arm ``xi_m`` (m) and friction
     ``mu``, braked ahead of a slower class to the ceiling ``ceil`` (m/s,
-    :func:`governed_motion`). Returns ``(status, v1, time_s, capped, free_n)``, ``free_n``
+    ``math.inf`` for none; :func:`governed_motion`). Returns ``(status, v1, time_s, capped, free_n)``, ``free_n``
     the least grip left (for the caller's proof that the roll cannot matter)."""
     m = p[P_MASS]
     g = p[P_GRAVITY]
@@ -217,14 +217,16 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         st, v1, t, capped = OK, 0.0, 0.0, False
     elif not env.traction_on(p):
         st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t, 1.0,
-                                                 0.0, 0.0, xi_m, mu)
+                                                 0.0, 0.0, xi_m, mu,
+                                                 math.inf)
     elif grad_bound < math.inf:
         # With the worst roll the bound allows: when the drive is still not limited by grip
         # and the cap still held, the true roll (smaller) gives this same motion.
         sec_b = math.sqrt(1.0 + grad_bound * grad_bound)
         g_b = p[P_GRAVITY] * grad_bound / sec_b
         st, v1, t, capped, free_b = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
-                                                  1.0 / sec_b, -g_b, g_b, xi_m, mu)
+                                                  1.0 / sec_b, -g_b, g_b, xi_m, mu,
+                                                  math.inf)
         drive = p[P_WHEELS] * p[P_TORQUE] / p[P_WHEEL_RADIUS]
         need_roll = not (st == OK and 0.25 * p[P_WHEELS] * free_b >= drive)
     else:
@@ -267,7 +269,8 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
             cos_roll = min(cos_roll, 1.0 / sec_r)
         if not mixed:
             st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
-                                                     cos_roll, g_lat_lo, g_lat_hi, xi_m, mu)
+                                                     cos_roll, g_lat_lo, g_lat_hi, xi_m, mu,
+                                                     math.inf)
     if mixed:
         st, v1, t, capped = _paper_motion_mixed(p, valid, res, x, y, dx0, dy0, cos_step,
                                                 sin_step, n_sub, speed, kappa, s, v_cap,

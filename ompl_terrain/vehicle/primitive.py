@@ -66,12 +66,14 @@ def simulate_arc(
     sin_half = math.sin(0.5 * kappa * sigma)
     # the step's rotation from the half step's by the double-angle formulas (two trig calls
     # less). Every cell is checked: ``n_sub > 0`` is always true, but not a literal ``True``,
-    # which would compile the envelope's arc a second time, for that literal.
+    # which would compile the envelope's arc a second time, for that literal. The gradient
+    # bound goes in as the search's bound grid holds it, float32, for the same reason.
     return simulate_arc_stepped(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, n_sub, sigma, 1.0 - 2.0 * sin_half * sin_half,
         2.0 * sin_half * cos_half, cos_half, sin_half, mode, n_sub > 0,
-        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0), dtype=np.float32), grad_bound)
+        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0), dtype=np.float32),
+        np.float32(grad_bound))
 
 
 @njit(cache=True, inline="always")

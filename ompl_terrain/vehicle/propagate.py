@@ -54,7 +54,9 @@ def _substep_body_status(obstacle: np.ndarray, valid: np.ndarray, res: float, p:
     return fp.body_status(obstacle, valid, res, hull, x0, y0, math.cos(yaw0), math.sin(yaw0))
 
 
-@njit(cache=True, inline="always")
+# Not inlined: its four call sites would each compile it again (5 s of a cold compile),
+# for a call per substep that OMPL's Python callback per propagation dwarfs.
+@njit(cache=True)
 def _substep_motion(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
                     hull: np.ndarray, m: float, b: float, a_n: float, speed: float,
                     s_piece: float, cos_t: float, reached: bool, v1: float, tau: float,
@@ -288,8 +290,10 @@ def _env_propagate(
             x, y, yaw = advance_arc(x, y, yaw, dist * cos_prev * direction, kappa)
             st = segment_status(obstacle, valid, res, x0, y0, x, y)
             if st == OK:
-                st = _substep_body_status(obstacle, valid, res, p, hull, False, kappa, x0,
-                                          y0, yaw0, x, y, yaw)
+                # at the substep's end: never, for a sliver (an expression, not the literal
+                # False, which would compile the body's sweep a second time, for that literal)
+                st = _substep_body_status(obstacle, valid, res, p, hull, dist >= SUBSTEP_M,
+                                          kappa, x0, y0, yaw0, x, y, yaw)
             return st, x, y, wrap_angle(yaw), v1 * direction
         xe, ye, yawe = advance_arc(x, y, yaw, sigma, kappa)
         xi_m, mu, v_cap, speed = _ground_of(p, valid, res, xe, ye, v_cap, speed)
