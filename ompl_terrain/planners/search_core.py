@@ -31,9 +31,11 @@ from ompl_terrain.planners.state_table import (
 from ompl_terrain.terrain.queries import elevation_at
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
+from ompl_terrain.vehicle.brake_targets import simulate_brake_targets
 from ompl_terrain.vehicle.braking import simulate_brake_stepped, simulate_stop_stepped
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m
 from ompl_terrain.vehicle.layout import P_REAR_TO_CG, P_VMAX, P_VREV_MAX, P_WHEELBASE
+from ompl_terrain.vehicle.motion_model import per_substep_forces
 from ompl_terrain.vehicle.primitive import simulate_arc_stepped
 from ompl_terrain.vehicle.status import (
     CANNOT_STOP,
@@ -272,6 +274,21 @@ def primitive_table(p: np.ndarray, steering_rad: np.ndarray, arc_m: float, subst
     return table
 
 
+@njit(cache=True, inline="always")
+def _caps_below(prims: np.ndarray, dis: int, v0: float) -> tuple[float, float]:
+    """The two largest distinct arc speed caps (m/s) below ``v0`` of direction ``dis``'s
+    primitives (``T_VCAP``), largest first; -1 where there is none."""
+    hi = lo = -1.0
+    for si in range(prims.shape[2]):
+        cap = prims[T_VCAP, dis, si]
+        if cap < v0:  # (a child brakes when its start speed exceeds its arc's cap)
+            if cap > hi:
+                lo, hi = hi, cap
+            elif lo < cap < hi:
+                lo = cap
+    return hi, lo
+
+
 H_ARC = 0  # hull_table's first index: a primitive's substep, or a braking substep
 H_BRAKE = 1
 
@@ -401,7 +418,44 @@ def search_batch(
         sin0 = math.sin(yaw0)
         stop_status = OK
         xs, ys, yaws, t_stop = x0, y0, yaw0, 0.0
-        if n_dirs == 2 and v0 > 0.0:
+        # Children on arcs whose side-force cap is below the speed first brake to it along
+        # the current arc (two caps at most: the steering set is symmetric).
+        brake_v0 = -1.0
+        brake_v1 = -1.0
+        bst = bst0 = bst1 = OK
+        xb0 = yb0 = yawb0 = tb0 = xb1 = yb1 = yawb1 = tb1 = 0.0
+        dis0 = 0 if d0 > 0 else 1
+        s_par = nodes[node].steer
+        if v0 > 0.0 and per_substep_forces(p):
+            # The brakings to those caps are prefixes of the stop: one pass gives them all,
+            # bit for bit as separate calls (vehicle.brake_targets).
+            cap_hi, cap_lo = _caps_below(prims, dis0, v0)
+            stop_target = 0.0 if n_dirs == 2 else -1.0
+            if cap_hi < 0.0:
+                tg0, tg1, tg2 = stop_target, -1.0, -1.0
+            elif cap_lo < 0.0:
+                tg0, tg1, tg2 = cap_hi, stop_target, -1.0
+            else:
+                tg0, tg1, tg2 = cap_hi, cap_lo, stop_target
+            if tg0 >= 0.0:
+                r0, r1, r2 = simulate_brake_targets(
+                    elevation_m, obstacle, valid, res, p, x0, y0, yaw0, cos0, sin0, v0,
+                    np.int64(d0), prims[T_KAPPA, dis0, s_par], substep * d0,
+                    prims[T_STOP_STEP_C, dis0, s_par], prims[T_STOP_STEP_S, dis0, s_par],
+                    prims[T_STOP_HALF_C, dis0, s_par], prims[T_STOP_HALF_S, dis0, s_par],
+                    hulls[H_BRAKE, dis0, s_par], clearance, tg0, tg1, tg2)
+                stop = r0
+                if cap_hi >= 0.0:
+                    brake_v0 = cap_hi
+                    bst0, xb0, yb0, yawb0, tb0 = r0
+                    stop = r1
+                if cap_lo >= 0.0:
+                    brake_v1 = cap_lo
+                    bst1, xb1, yb1, yawb1, tb1 = r1
+                    stop = r2
+                if n_dirs == 2:
+                    stop_status, xs, ys, yaws, t_stop = stop
+        elif n_dirs == 2 and v0 > 0.0:
             dis = 0 if d0 > 0 else 1
             s0 = nodes[node].steer
             stop_status, xs, ys, yaws, t_stop = simulate_stop_stepped(
@@ -429,14 +483,6 @@ def search_batch(
             check_cells = not use_clearance or \
                 clearance[int(ya / res), int(xa / res)] <= free_reach
             bound_a = grad_bound[int(ya / res), int(xa / res)]
-            # Children on arcs whose side-force cap is below the speed first brake to it along
-            # the current arc (two caps at most: the steering set is symmetric).
-            brake_v0 = -1.0
-            brake_v1 = -1.0
-            bst = bst0 = bst1 = OK
-            xb0 = yb0 = yawb0 = tb0 = xb1 = yb1 = yawb1 = tb1 = 0.0
-            dis0 = 0 if d0 > 0 else 1
-            s_par = nodes[node].steer
             # A lower bound on any child's edge time this way: the same formula as dt below,
             # with the primitive at the speed cap all along (its slope length >= arc).
             lb = ta + arc / (p[P_VMAX] if d > 0 else p[P_VREV_MAX])

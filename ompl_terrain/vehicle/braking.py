@@ -13,13 +13,12 @@ from numba import njit
 from ompl_terrain.terrain.queries import gradient_at
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
+from ompl_terrain.vehicle.brake_targets import simulate_brake_targets
 from ompl_terrain.vehicle.cells import segment_status
-from ompl_terrain.vehicle.envelope_piece import _env_piece, _ground_of, surface_cap_status
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m, wrap_angle
 from ompl_terrain.vehicle.layout import P_DRAG, P_MASS, P_REAR_TO_CG, P_WHEELBASE
 from ompl_terrain.vehicle.longitudinal import (
     advance_distance,
-    braking_distance_m,
     net_force_cs,
     stopping_distance_m,
     time_over_distance,
@@ -41,60 +40,10 @@ def simulate_brake_stepped(
     ``hull`` and ``clearance`` as in :func:`simulate_arc_stepped`; the body's check of the
     last substep, cut short by the stop, covers the whole substep (the search, which calls
     this, cannot allocate a hull for the part)."""
-    m = p[P_MASS]
-    b = p[P_DRAG]
-    ds = abs(sigma)
-    half = 0.5 * kappa * sigma
-    chord = sigma * s_half / half if half != 0.0 else sigma
-    dx = chord * (c_yaw * c_half - s_yaw * s_half)
-    dy = chord * (s_yaw * c_half + c_yaw * s_half)
-    z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, x, y, c_yaw, s_yaw)
-    v = speed
-    t_total = 0.0
-    xi, yi = x, y
-    travelled = 0.0
-    body = hull[0, 0] > 0.0
-    for _ in range(100000):
-        x0, y0 = xi, yi
-        if body:
-            st = fp.sweep_status(obstacle, valid, clearance, res, p, hull, xi, yi, c_yaw, s_yaw)
-            if st != OK:
-                return st, xi, yi, yaw + kappa * travelled, 0.0
-        xn, yn = xi + dx, yi + dy
-        c1 = c_yaw * c_step - s_yaw * s_step
-        s1 = s_yaw * c_step + c_yaw * s_step
-        xi_m, mu, v_cap, v = _ground_of(p, valid, res, xn, yn, math.inf, v)
-        st = surface_cap_status(v, v_cap)
-        if st != OK:  # ground whose cap is below the speed: braking came too late
-            return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
-        st, a_n, reached, v1, t, _cap, sec_t, zfl, zfr, zrl, zrr, _sb, _ab = _env_piece(
-            elevation_m, res, p, direction, kappa, -1.0, v, v_cap, ds, xn, yn, c1, s1,
-            z0fl, z0fr, z0rl, z0rr, xi_m, mu)
-        if st != OK:
-            return st, xn, yn, yaw + kappa * (travelled + sigma), 0.0
-        if a_n >= 0.0:
-            return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
-        s_piece = ds * sec_t
-        s_target = braking_distance_m(m, b, a_n, v, target_speed)
-        if s_target <= s_piece:
-            t_total += time_over_distance(m, b, a_n, v, target_speed, s_target)
-            travelled += s_target / sec_t * direction
-            xi, yi, yaw1 = advance_arc(x, y, yaw, travelled, kappa)
-            st = segment_status(obstacle, valid, res, x0, y0, xi, yi)
-            if st != OK:
-                return st, xi, yi, yaw1, 0.0
-            return OK, xi, yi, wrap_angle(yaw1), t_total
-        xi, yi = xn, yn
-        dx, dy = dx * c_step - dy * s_step, dx * s_step + dy * c_step
-        c_yaw, s_yaw = c1, s1
-        z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
-        travelled += sigma
-        st = segment_status(obstacle, valid, res, x0, y0, xi, yi)
-        if st != OK:
-            return st, xi, yi, yaw + kappa * travelled, 0.0
-        v = v1
-        t_total += t
-    return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
+    # (One pass for several targets is the search's; one target is this.)
+    return simulate_brake_targets(elevation_m, obstacle, valid, res, p, x, y, yaw, c_yaw,
+                                  s_yaw, speed, direction, kappa, sigma, c_step, s_step,
+                                  c_half, s_half, hull, clearance, target_speed)[0]
 
 
 @njit(cache=True)

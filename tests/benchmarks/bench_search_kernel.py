@@ -14,7 +14,9 @@ To compare two commits side by side, check each out in a worktree and alternate 
       python tests/benchmarks/bench_search_kernel.py --repeats 1
     done
 
-The host's speed drifts, so only runs interleaved like this compare.
+The host's speed drifts, so only runs interleaved like this compare
+(``bench_side_by_side.py`` does it). On a shared host compare the CPU rate (``k nodes/cpu-s``,
+the process's CPU time over the search), not the wall-clock one.
 """
 
 from __future__ import annotations
@@ -71,17 +73,22 @@ def main() -> None:
     rates = []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         search = HybridAStarSearch(terrain, case.vehicle, case.start, case.goal[:2],
                                    goal_tolerance_m=case.goal_tolerance_m, config=config,
                                    heuristic_grid=grid)
         outcome = search.run()
+        cpu_s = time.process_time() - c0
         wall = time.perf_counter() - t0
         expanded = search.statistics()["expanded_nodes"]
         rate = expanded / search.search_time_s
         rates.append(rate)
+        # The process's CPU time over the whole run (setup and kernel): on a shared host the
+        # kernel's wall time counts the other sessions' time slices too.
         print(f"{args.scenario} {args.heuristic} {args.dynamics}: {outcome.status}, "
               f"{expanded} expanded, wall {wall:.2f} s, kernel {search.search_time_s:.2f} s, "
-              f"{rate / 1e3:.0f} k nodes/s, cost {outcome.cost_s:.6f} s", flush=True)
+              f"{rate / 1e3:.0f} k nodes/s, cost {outcome.cost_s:.6f} s; "
+              f"cpu {cpu_s:.3f} s, {expanded / cpu_s / 1e3:.1f} k nodes/cpu-s", flush=True)
     print(f"median {statistics.median(rates) / 1e3:.0f} k nodes/s over {len(rates)} runs")
 
 
