@@ -12,8 +12,8 @@ import math
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from rough_terrain import rough_map
 
-from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import surface
 from ompl_terrain.vehicle.brake_targets import simulate_brake_targets
 from ompl_terrain.vehicle.braking import simulate_brake_stepped
@@ -22,30 +22,6 @@ from ompl_terrain.vehicle.kinematics import curvature_per_m
 from ompl_terrain.vehicle.motion_model import SUBSTEP_M
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.status import OK
-
-_MAPS: dict[int, TerrainMap] = {}
-
-
-def _rough_map(seed: int) -> TerrainMap:
-    """40 m x 40 m at 0.25 m: rolling ground up to ~25°, a 0.3 m kerb (steps), and a few
-    blocked cells, so that brakings end on every outcome (rest, a cap, an obstacle, a step,
-    a slope the brakes cannot hold)."""
-    if seed not in _MAPS:
-        rng = np.random.default_rng(seed)
-        res = 0.25
-        n = 160
-        c = (np.arange(n) + 0.5) * res
-        x, y = np.meshgrid(c, c)
-        z = np.zeros_like(x)
-        for _ in range(4):
-            k = rng.uniform(0.1, 0.6, size=2)
-            z += rng.uniform(0.3, 1.5) * np.sin(k[0] * x + rng.uniform(0, 6)) \
-                * np.cos(k[1] * y + rng.uniform(0, 6))
-        z += np.where(x > rng.uniform(15.0, 25.0), 0.3, 0.0)
-        obstacle = rng.random(z.shape) < 0.002
-        _MAPS[seed] = TerrainMap(elevation_m=z, obstacle=obstacle,
-                                 valid=np.ones(z.shape, bool), resolution_m=res)
-    return _MAPS[seed]
 
 
 @settings(max_examples=200, deadline=None, derandomize=True,
@@ -57,7 +33,7 @@ def _rough_map(seed: int) -> TerrainMap:
        n_targets=st.integers(1, 3), footprint=st.booleans())
 def test_one_pass_gives_each_target_what_braking_to_it_alone_gives(
         seed, x, y, yaw, speed, steer_share, direction, shares, n_targets, footprint):
-    tm = _rough_map(seed)
+    tm = rough_map(seed)
     vehicle = VehicleParams(footprint_check=footprint)
     p = surface.kernel_params(vehicle, tm)
     e, o, g, r = tm.grids()

@@ -32,3 +32,17 @@ def gradient_bound_grid(terrain: TerrainMap, vehicle: VehicleParams,
     reach = primitive_length_m + wheel_reach_m(vehicle) + math.sqrt(2.0) * \
         terrain.resolution_m
     return terrain.max_gradient_within(reach)
+
+
+def substep_bound_grid(terrain: TerrainMap, vehicle: VehicleParams,
+                       substep_m: float) -> np.ndarray:
+    """``float32`` per cell: a bound on |∇z| (m/m) anywhere a wheel can touch over one
+    substep (of horizontal arc ``substep_m``, m) that starts with the centre of gravity in
+    the cell: the substep's chord plus the wheels' reach plus the cell. With the bound ``G``
+    at the substep's start, the tilt at its end is at most ``G`` and a wheel's rise over it
+    at most ``G`` times its travel (the mean value theorem, as for
+    :func:`gradient_bound_grid`): the paper mode skips the wheels of a substep that ``G``
+    proves within the tilt and step limits
+    (:func:`ompl_terrain.vehicle.motion_paper._env_arc_paper`)."""
+    reach = substep_m + wheel_reach_m(vehicle) + math.sqrt(2.0) * terrain.resolution_m
+    return terrain.max_gradient_within(reach)

@@ -19,7 +19,7 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.planners import open_set
 from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.analytic import ReedsSheppShot, drive_shot
-from ompl_terrain.planners.envelope_grid import gradient_bound_grid
+from ompl_terrain.planners.envelope_grid import gradient_bound_grid, substep_bound_grid
 from ompl_terrain.planners.heuristics import HEURISTICS
 from ompl_terrain.planners.state_table import StateTable, TableLayout, claim_slot, key_parts
 from ompl_terrain.terrain.map import TerrainMap
@@ -310,6 +310,7 @@ class HybridAStarSearch:
         self.hulls = core.hull_table(self.params, self.steering_rad,
                                      self.config.primitive_length_m, self.config.substep_m)
         self.grad_bound = gradient_bound_grid(terrain, vehicle, self.config.primitive_length_m)
+        self.substep_bound = substep_bound_grid(terrain, vehicle, self.config.substep_m)
         self._scratch_f32 = np.empty(1, dtype=np.float32)
         self.arrays = _Arrays(initial_capacity, TableLayout.for_map(
             terrain.shape, self.config.heading_bins, self.config.velocity_bin_m_s > 0))
@@ -389,9 +390,9 @@ class HybridAStarSearch:
                 budget = max(1, min(budget, int(next_shot - k[core.K_EXPANDED])))
             t0 = time.perf_counter()
             code = core.search_batch(
-                elev, obst, valid, clearance, self.grad_bound, res, self.params, self.cfg,
-                self.primitives, self.hulls, self.grid_h, a.nodes, a.heap, a.table.tile_dir,
-                a.table.pool, a.layout, k,
+                elev, obst, valid, clearance, self.grad_bound, self.substep_bound, res,
+                self.params, self.cfg, self.primitives, self.hulls, self.grid_h, a.nodes, a.heap,
+                a.table.tile_dir, a.table.pool, a.layout, k,
                 self._scratch_f32, self._scratch_f32.view(np.uint32), budget)
             elapsed = time.perf_counter() - t0
             self.search_time_s += elapsed

@@ -324,6 +324,7 @@ def search_batch(
     valid: np.ndarray,
     clearance: np.ndarray,
     grad_bound: np.ndarray,
+    substep_bound: np.ndarray,
     res: float,
     p: np.ndarray,
     cfg: np.ndarray,
@@ -348,7 +349,9 @@ def search_batch(
 
     ``grad_bound[i, j]`` bounds the terrain gradient within reach of a primitive from cell
     ``(i, j)`` (:func:`ompl_terrain.planners.envelope_grid.gradient_bound_grid`): the paper
-    mode skips the envelope's wheels where it proves they cannot matter. ``prims`` is
+    mode skips the envelope's wheels where it proves they cannot matter, and
+    ``substep_bound`` (:func:`ompl_terrain.planners.envelope_grid.substep_bound_grid`) the
+    wheels of each substep that its bound proves within the tilt and step limits. ``prims`` is
     :func:`primitive_table`, ``hulls`` :func:`hull_table`. ``clearance`` is the map's
     clearance grid (:meth:`TerrainMap.clearance_m`) for the shortcuts that skip cell and body
     checks that cannot fail, or an empty array to check everything; ``scratch_u32`` a
@@ -550,7 +553,8 @@ def search_batch(
                     elevation_m, obstacle, valid, res, p, xc, yc, yawc, cos_c, sin_c, vc, d,
                     prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
                     prims[T_STEP_S, di, si], prims[T_HALF_C, di, si], prims[T_HALF_S, di, si],
-                    mode, check_cells_c, hulls[H_ARC, di, si], clearance, float(bound_c))
+                    mode, check_cells_c, hulls[H_ARC, di, si], clearance, substep_bound,
+                    float(bound_c))
                 if st != OK:
                     _count_prune(counters, st)
                     continue

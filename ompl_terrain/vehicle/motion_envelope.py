@@ -32,7 +32,8 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
              p: np.ndarray, x: float, y: float, cos_yaw: float, sin_yaw: float, speed: float,
              direction: int, kappa: float, n_sub: int, sigma: float, cos_step: float,
              sin_step: float, cos_half: float, sin_half: float, yaw_end: float, mode: int,
-             check_cells: bool, hull: np.ndarray, clearance: np.ndarray, grad_bound: float
+             check_cells: bool, hull: np.ndarray, clearance: np.ndarray,
+             substep_bound: np.ndarray, grad_bound: float
              ) -> tuple[int, float, float, float, float, float, bool]:
     """:func:`simulate_arc_stepped` with the envelope (see there)."""
     v_cap = env.arc_speed_cap(p, direction, kappa)
@@ -45,7 +46,7 @@ def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, r
         return _env_arc_paper(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw,
                               speed, direction, kappa, n_sub, sigma, cos_step, sin_step,
                               cos_half, sin_half, yaw_end, check_cells, hull, clearance,
-                              grad_bound, v_cap)
+                              substep_bound, grad_bound, v_cap)
     nrows, ncols = obstacle.shape
     body = check_cells and hull[0, 0] > 0.0
     ds = abs(sigma)

@@ -133,13 +133,62 @@ def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y:
 
 
 @njit(cache=True)
+def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float, y: float,
+                     cos_yaw: float, sin_yaw: float, dx: float, dy: float, cos_step: float,
+                     sin_step: float, n_sub: int, ds: float, kappa: float,
+                     substep_bound: np.ndarray) -> tuple[int, float, float]:
+    """The wheels' geometry (tilt, steps) at the end of every substep of a primitive from
+    ``(x, y)``, heading ``(cos_yaw, sin_yaw)``, first chord ``(dx, dy)`` turned by the step's
+    rotation: ``(status, x, y)``, the first failing substep's end, else ``(OK, ...)``.
+
+    A substep starting in a cell whose ``substep_bound`` ``G`` (m/m) is at most the tilt
+    limits and ``G ds (1 + |κ| r)`` at most the step limit passes both checks, and its wheels
+    are not evaluated: the body plane's slopes are mean height differences over the
+    wheelbase and the track, and a wheel's rise a height difference over at most its travel
+    ``ds (1 + |κ| r)`` (``r`` the wheels' reach), all between points within the bound's
+    reach (mean value theorem). The margin (1e-6 relative, 1e-9 m/m and m) covers the
+    bound's float32 rounding and the heights' own. The wheels evaluated are those that the
+    loop without the skip evaluates, at the same poses: the verdicts are the same."""
+    nrows, ncols = elevation_m.shape
+    use_bound = substep_bound.shape[0] > 0
+    tilt_max = min(p[P_TAN_PITCH_UP], p[P_TAN_PITCH_DOWN], p[P_TAN_ROLL])
+    travel = ds * (1.0 + abs(kappa) * p[P_WHEEL_REACH])
+    g_safe = min(tilt_max - 1e-9, (p[P_MAX_STEP] - 1e-9) / travel) / (1.0 + 1e-6)
+    xw, yw = x, y
+    z0fl = z0fr = z0rl = z0rr = 0.0
+    have_z0 = False  # whether z0* are the wheels at the substep's start
+    for _ in range(n_sub):
+        xs, ys, cs, ss = xw, yw, cos_yaw, sin_yaw
+        xw += dx
+        yw += dy
+        dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
+        cos_yaw, sin_yaw = (cos_yaw * cos_step - sin_yaw * sin_step,
+                            sin_yaw * cos_step + cos_yaw * sin_step)
+        if use_bound and 0.0 <= xs < ncols * res and 0.0 <= ys < nrows * res \
+                and substep_bound[int(ys / res), int(xs / res)] <= g_safe:
+            have_z0 = False
+            continue
+        if not have_z0:
+            z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, xs, ys, cs, ss)
+        zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw, sin_yaw)
+        tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+        st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
+                                   zrl - z0rl, zrr - z0rr)
+        if st_g != OK:
+            return st_g, xw, yw
+        z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+        have_z0 = True
+    return OK, xw, yw
+
+
+@njit(cache=True)
 def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
                    res: float, p: np.ndarray, x: float, y: float, cos_yaw: float,
                    sin_yaw: float, speed: float, direction: int, kappa: float, n_sub: int,
                    sigma: float, cos_step: float, sin_step: float, cos_half: float,
                    sin_half: float, yaw_end: float, check_cells: bool, hull: np.ndarray,
-                   clearance: np.ndarray, grad_bound: float, v_cap: float
-                   ) -> tuple[int, float, float, float, float, float, bool]:
+                   clearance: np.ndarray, substep_bound: np.ndarray, grad_bound: float,
+                   v_cap: float) -> tuple[int, float, float, float, float, float, bool]:
     """The paper mode under the envelope: the paper's one slope per primitive (eq. 9, from
     the reference point's end elevations) for the speed, within traction, with the roll that
     loads the tyres sideways from the four wheels at the primitive's middle and end; the
@@ -150,7 +199,9 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
     steps are then within their limits (mean value theorem), and the friction left with the
     worst roll the bound allows still exceeds what the drive and the brakes at the cap ask
     (so traction never binds and the roll changes nothing). The verdicts and speeds are the
-    same as with the wheels evaluated (a test checks it)."""
+    same as with the wheels evaluated (a test checks it). Where they are evaluated,
+    ``substep_bound`` (per cell, m/m; empty: none) skips each substep whose own bound proves
+    its tilt and steps within the limits (:func:`arc_geometry_status`)."""
     nrows, ncols = obstacle.shape
     ds = abs(sigma)
     c_start, s_start = cos_yaw, sin_yaw
@@ -235,25 +286,11 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
             return st, xi, yi, yaw_end, 0.0, 0.0, False
         return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
     if need_geometry:
-        # The wheels at every substep: tilt and steps.
-        xw, yw = x, y
-        dx, dy = dx0, dy0
-        z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw,
-                                                   sin_yaw)
-        for _ in range(n_sub):
-            xw += dx
-            yw += dy
-            dx, dy = dx * cos_step - dy * sin_step, dx * sin_step + dy * cos_step
-            cos_yaw, sin_yaw = (cos_yaw * cos_step - sin_yaw * sin_step,
-                                sin_yaw * cos_step + cos_yaw * sin_step)
-            zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw,
-                                                   sin_yaw)
-            tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
-            st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
-                                       zrl - z0rl, zrr - z0rr)
-            if st_g != OK:
-                return st_g, xw, yw, yaw_end, 0.0, 0.0, False
-            z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
+        st_g, xw, yw = arc_geometry_status(elevation_m, res, p, x, y, cos_yaw, sin_yaw, dx0,
+                                        dy0, cos_step, sin_step, n_sub, ds, kappa,
+                                        substep_bound)
+        if st_g != OK:
+            return st_g, xw, yw, yaw_end, 0.0, 0.0, False
     g_lat_lo = g_lat_hi = 0.0
     cos_roll = 1.0
     if need_roll:

@@ -71,7 +71,8 @@ def simulate_arc(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, n_sub, sigma, 1.0 - 2.0 * sin_half * sin_half,
         2.0 * sin_half * cos_half, cos_half, sin_half, mode, n_sub > 0,
-        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0), dtype=np.float32), grad_bound)
+        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0), dtype=np.float32),
+        np.empty((0, 0), dtype=np.float32), grad_bound)
 
 
 @njit(cache=True, inline="always")
@@ -99,6 +100,7 @@ def simulate_arc_stepped(
     check_cells: bool,
     hull: np.ndarray,
     clearance: np.ndarray,
+    substep_bound: np.ndarray,
     grad_bound: float = math.inf,
 ) -> tuple[int, float, float, float, float, float, bool]:
     """:func:`simulate_arc` with the trigonometry precomputed (the search's hot path).
@@ -115,7 +117,10 @@ def simulate_arc_stepped(
     shortcut of :func:`~ompl_terrain.vehicle.footprint.sweep_status` (or an empty array).
     ``grad_bound`` (m/m) bounds the terrain gradient within reach of the primitive (the
     search's, from :meth:`TerrainMap.max_gradient_within`): the paper mode skips the
-    envelope's per-substep wheel evaluation where that proves it cannot matter.
+    envelope's per-substep wheel evaluation where that proves it cannot matter, and
+    ``substep_bound`` (per cell, m/m, or an empty array) that of each substep whose own bound
+    proves it within the tilt and step limits
+    (:func:`~ompl_terrain.planners.envelope_grid.substep_bound_grid`).
 
     With the envelope on, the speed cap is also the arc's side-force cap, and a start speed
     above it fails (``LATERAL``): the caller brakes first (:func:`simulate_brake`).
@@ -128,7 +133,8 @@ def simulate_arc_stepped(
     if per_substep_forces(p):
         return _env_arc(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw, speed,
                         direction, kappa, n_sub, sigma, cos_step, sin_step, cos_half, sin_half,
-                        yaw_end, mode, check_cells, hull, clearance, grad_bound)
+                        yaw_end, mode, check_cells, hull, clearance, substep_bound,
+                        grad_bound)
     xi, yi = x, y
     nrows, ncols = obstacle.shape
     body = check_cells and hull[0, 0] > 0.0
