@@ -20,6 +20,7 @@ from numba import njit
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle.cells import segment_status
+from ompl_terrain.vehicle.distance_bounds import brake_beyond
 from ompl_terrain.vehicle.envelope_piece import _env_piece, _ground_of, surface_cap_status
 from ompl_terrain.vehicle.kinematics import advance_arc, wrap_angle
 from ompl_terrain.vehicle.layout import P_DRAG, P_MASS
@@ -88,6 +89,8 @@ def simulate_brake_targets(
         s_piece = ds * sec_t
         while done < n_targets:  # the targets reached in this substep
             target = target0 if done == 0 else (target1 if done == 1 else target2)
+            if brake_beyond(m, b, a_n, v, target, s_piece):
+                break  # (proven not reached here, without the logarithm: distance_bounds)
             s_target = braking_distance_m(m, b, a_n, v, target)
             if s_target > s_piece:
                 break

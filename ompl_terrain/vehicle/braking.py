@@ -15,6 +15,7 @@ from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp
 from ompl_terrain.vehicle.brake_targets import simulate_brake_targets
 from ompl_terrain.vehicle.cells import segment_status
+from ompl_terrain.vehicle.distance_bounds import stop_beyond
 from ompl_terrain.vehicle.kinematics import advance_arc, curvature_per_m, wrap_angle
 from ompl_terrain.vehicle.layout import P_DRAG, P_MASS, P_REAR_TO_CG, P_WHEELBASE
 from ompl_terrain.vehicle.longitudinal import (
@@ -178,7 +179,9 @@ def simulate_stop_stepped(
         if a_n >= 0.0:
             return CANNOT_STOP, xi, yi, yaw + kappa * travelled, 0.0
         s_piece = substep_m * sec_t
-        s_stop = stopping_distance_m(m, b, a_n, v)
+        # (A stop proven longer than the substep skips its logarithm: distance_bounds.)
+        s_stop = math.inf if stop_beyond(m, b, a_n, v, s_piece) else \
+            stopping_distance_m(m, b, a_n, v)
         if s_stop <= s_piece:
             t_total += time_over_distance(m, b, a_n, v, 0.0, s_stop)
             travelled += s_stop / sec_t * direction

@@ -34,6 +34,22 @@ from ompl_terrain.vehicle.status import OK, STALL
 from ompl_terrain.vehicle.surface_ahead import ceiling_ahead, lowest_cap
 
 
+@njit(cache=True, inline="always")
+def _direction_of(v: float, torque_command: float) -> int:
+    """The direction (+1 forward, -1 reverse) a substep of :func:`propagate` drives from
+    signed speed ``v`` (m/s) under torque command ``u``: the motion's, or from rest the
+    torque's; 0 at rest without torque."""
+    if v > 0.0:
+        return 1
+    if v < 0.0:
+        return -1
+    if torque_command > 0.0:
+        return 1
+    if torque_command < 0.0:
+        return -1
+    return 0
+
+
 @njit(cache=True)
 def _substep_body_status(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.ndarray,
                          hull_whole: np.ndarray, at_end: bool, kappa: float, x0: float,
@@ -183,15 +199,8 @@ def propagate(
     for _ in range(10000000):
         if remaining <= 1e-12:
             break
-        if v > 0.0:
-            direction = 1
-        elif v < 0.0:
-            direction = -1
-        elif torque_command > 0.0:
-            direction = 1
-        elif torque_command < 0.0:
-            direction = -1
-        else:
+        direction = _direction_of(v, torque_command)
+        if direction == 0:  # at rest, no torque: it stays put
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
         if direction != hull_direction:
@@ -255,15 +264,8 @@ def _env_propagate(
     for _ in range(10000000):
         if remaining <= 1e-12:
             break
-        if v > 0.0:
-            direction = 1
-        elif v < 0.0:
-            direction = -1
-        elif torque_command > 0.0:
-            direction = 1
-        elif torque_command < 0.0:
-            direction = -1
-        else:
+        direction = _direction_of(v, torque_command)
+        if direction == 0:  # at rest, no torque: it stays put
             return STALL, x, y, wrap_angle(yaw), 0.0
         speed = abs(v)
         if direction != hull_direction:
