@@ -65,6 +65,8 @@ def main() -> int:
     parser.add_argument("--side", action="append", default=[],
                         help="NAME=CHECKOUT [ARGS...] (repeatable; replaces OLD_CHECKOUT)")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--no-warm", action="store_true",
+                        help="skip the untimed first run of each side (its caches are warm)")
     argv = sys.argv[1:]
     cut = argv.index("--") if "--" in argv else len(argv)
     args = parser.parse_args(argv[:cut])
@@ -75,8 +77,8 @@ def main() -> int:
         sides = [("old", args.old.resolve(), common), ("new", NEW, common)]
     else:
         parser.error("give OLD_CHECKOUT or --side")
-    for _name, checkout, side_args in sides:  # compile each side's kernels untimed
-        run_once(checkout, side_args)
+    for _name, checkout, side_args in [] if args.no_warm else sides:
+        run_once(checkout, side_args)  # compile each side's kernels untimed
     rates: dict[str, list[float]] = {name: [] for name, _c, _a in sides}
     costs: dict[str, set[str]] = {name: set() for name, _c, _a in sides}
     cpu = ""
