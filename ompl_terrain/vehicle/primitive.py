@@ -31,6 +31,11 @@ from ompl_terrain.vehicle.motion_envelope import _env_arc
 from ompl_terrain.vehicle.motion_model import MODE_PAPER, _speed_cap, per_substep_forces
 from ompl_terrain.vehicle.status import OK, STALL
 
+NO_SUBSTEP_BOUND = np.empty((0, 0), dtype=np.float32)
+"""No per-substep gradient bound (:func:`simulate_arc_stepped`'s ``substep_bound``). numba
+freezes a global array as a read-only constant, so this has the type of the search's bound
+grid (a terrain map's cached, read-only array), and one compiled arc serves both."""
+
 
 @njit(cache=True)
 def simulate_arc(
@@ -72,8 +77,8 @@ def simulate_arc(
         elevation_m, obstacle, valid, res, p, x, y, yaw, math.cos(yaw), math.sin(yaw), speed,
         direction, kappa, n_sub, sigma, 1.0 - 2.0 * sin_half * sin_half,
         2.0 * sin_half * cos_half, cos_half, sin_half, mode, n_sub > 0,
-        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0), dtype=np.float32),
-        np.empty((0, 0), dtype=np.float32), np.float32(grad_bound))
+        fp.sweep_hull(p, kappa, sigma), np.empty((0, 0), dtype=np.float32), NO_SUBSTEP_BOUND,
+        np.float32(grad_bound))
 
 
 @njit(cache=True, inline="always")
