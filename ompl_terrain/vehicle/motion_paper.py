@@ -52,9 +52,9 @@ def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: fl
     """The paper mode's one closed-form piece over slope length ``s`` at full torque within
     traction (:func:`_grip_motion`; the normal force at roll cosine ``cos_roll``, the paper's
     rolling resistance m g cos θ ξ / r), on ground of lever arm ``xi_m`` (m) and friction
-    ``mu``, braked ahead of a slower class to the ceiling ``ceil`` (m/s,
-    ``math.inf`` for none; :func:`governed_motion`). Returns ``(status, v1, time_s, capped, free_n)``, ``free_n``
-    the least grip left (for the caller's proof that the roll cannot matter)."""
+    ``mu``, braked ahead of a slower class to the ceiling ``ceil`` (m/s, ``math.inf`` for
+    none; :func:`governed_motion`). Returns ``(status, v1, time_s, capped, free_n)``,
+    ``free_n`` the least grip left (for the caller's proof that the roll cannot matter)."""
     m = p[P_MASS]
     g = p[P_GRAVITY]
     rolling = m * g * cos_t * xi_m / p[P_WHEEL_RADIUS]
