@@ -558,7 +558,7 @@ def search_batch(
                     prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
                     prims[T_STEP_S, di, si], prims[T_HALF_C, di, si], prims[T_HALF_S, di, si],
                     mode, check_cells_c, hulls[H_ARC, di, si], clearance, substep_bound,
-                    float(bound_c))
+                    bound_c)  # (float32 as the grid holds it; numba's float() keeps float32)
                 if st != OK:
                     _count_prune(counters, st)
                     continue

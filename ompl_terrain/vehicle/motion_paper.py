@@ -133,10 +133,10 @@ def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y:
 
 
 @njit(cache=True)
-def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float, y: float,
-                     cos_yaw: float, sin_yaw: float, dx: float, dy: float, cos_step: float,
-                     sin_step: float, n_sub: int, ds: float, kappa: float,
-                     substep_bound: np.ndarray) -> tuple[int, float, float]:
+def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float,
+                        y: float, cos_yaw: float, sin_yaw: float, dx: float, dy: float,
+                        cos_step: float, sin_step: float, n_sub: int, ds: float, kappa: float,
+                        substep_bound: np.ndarray) -> tuple[int, float, float]:
     """The wheels' geometry (tilt, steps) at the end of every substep of a primitive from
     ``(x, y)``, heading ``(cos_yaw, sin_yaw)``, first chord ``(dx, dy)`` turned by the step's
     rotation: ``(status, x, y)``, the first failing substep's end, else ``(OK, ...)``.
@@ -268,16 +268,14 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         st, v1, t, capped = OK, 0.0, 0.0, False
     elif not env.traction_on(p):
         st, v1, t, capped, _free = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t, 1.0,
-                                                 0.0, 0.0, xi_m, mu,
-                                                 math.inf)
+                                                 0.0, 0.0, xi_m, mu, math.inf)
     elif grad_bound < math.inf:
         # With the worst roll the bound allows: when the drive is still not limited by grip
         # and the cap still held, the true roll (smaller) gives this same motion.
         sec_b = math.sqrt(1.0 + grad_bound * grad_bound)
         g_b = p[P_GRAVITY] * grad_bound / sec_b
         st, v1, t, capped, free_b = _paper_motion(p, speed, kappa, s, v_cap, cos_t, sin_t,
-                                                  1.0 / sec_b, -g_b, g_b, xi_m, mu,
-                                                  math.inf)
+                                                  1.0 / sec_b, -g_b, g_b, xi_m, mu, math.inf)
         drive = p[P_WHEELS] * p[P_TORQUE] / p[P_WHEEL_RADIUS]
         need_roll = not (st == OK and 0.25 * p[P_WHEELS] * free_b >= drive)
     else:
