@@ -83,7 +83,8 @@ def bucket_push(heads: np.ndarray, node_of: np.ndarray, next_of: np.ndarray,
         k = state[Q_BUCKET]  # (rounding at a bucket's edge: this bucket is still open)
     if k >= heads.size:
         grown = np.full(max(2 * heads.size, k + 1), -1, dtype=np.int32)
-        grown[:heads.size] = heads
+        for q in range(heads.size):  # (a loop: a slice copy compiles numba's shape checks)
+            grown[q] = heads[q]
         heads = grown
     used = state[Q_USED]
     node_of[used] = node

@@ -10,9 +10,9 @@ It compiles in two phases:
 
 1. **In parallel**, one worker process per job (numba's compiler is single-threaded, and its
    file cache is shared between processes): :data:`CHAINS` of :data:`UNITS`, groups of entry
-   kernels (the search kernel alone; its guidance grids and analytic shot; the motion
-   primitives; OMPL's propagator and validity checker with re-simulation; the trajectory
-   pipeline) each called directly on a tiny synthetic map.
+   kernels (the primitive's arc; braking and the stop; the search kernel alone; its
+   guidance grids and analytic shot; OMPL's propagator and validity checker with
+   re-simulation; the trajectory pipeline) each called directly on a tiny synthetic map.
 2. **In this process**, by running what a user runs on that map: Hybrid-A* with every
    heuristic, both dynamics modes, a reversing manoeuvre, the analytic shot, re-timing and
    re-simulation, the envelope and paper profiles, and OMPL's baselines through the
@@ -119,26 +119,34 @@ def _unit_trajectory() -> None:
     build_trajectory(problem, x, y, zeros, np.linspace(0.0, 3.0, x.size), zeros)
 
 
-def _unit_primitives() -> None:
-    """The motion primitives as Python calls them (the analytic shot's and the path chain's
-    arcs, brakes and stops), with the envelope's arc and braking that the search, the
-    trajectory's speed profile and the shot share."""
-    from ompl_terrain.planners.warmup import warm_up_braking
+def _unit_arcs() -> None:
+    """The motion primitive's arc as Python and the trajectory's speed profile call it, in
+    both dynamics modes, with the envelope's arc that the search, the speed profile and the
+    shot share."""
     from ompl_terrain.vehicle.motion_model import MODE_INTEGRATED, MODE_PAPER, SUBSTEP_M
     from ompl_terrain.vehicle.primitive import simulate_arc
     from ompl_terrain.vehicle.surface import kernel_params
 
     terrain, _start, _goal = reversing_corridor()
-    vehicle = VehicleParams()
     elev, obst, valid, res = terrain.grids()
-    p = kernel_params(vehicle, terrain)
+    p = kernel_params(VehicleParams(), terrain)
     for mode in (MODE_PAPER, MODE_INTEGRATED):
         simulate_arc(elev, obst, valid, res, p, 3.0, 4.5, 0.0, 1.0, 1, 0.1, 2.0, SUBSTEP_M, mode)
-    warm_up_braking(terrain, vehicle, SUBSTEP_M)
+
+
+def _unit_braking() -> None:
+    """Braking and the stop as Python calls them, with the stepped stop and the braking pass
+    that the search calls."""
+    from ompl_terrain.planners.warmup import warm_up_braking
+    from ompl_terrain.vehicle.motion_model import SUBSTEP_M
+
+    terrain, _start, _goal = reversing_corridor()
+    warm_up_braking(terrain, VehicleParams(), SUBSTEP_M)
 
 
 UNITS: dict[str, Callable[[], None]] = {
-    "primitives": _unit_primitives,
+    "arcs": _unit_arcs,
+    "braking": _unit_braking,
     "search": _unit_search,
     "guidance": _unit_guidance,
     "shot": _unit_shot,
@@ -147,13 +155,15 @@ UNITS: dict[str, Callable[[], None]] = {
 }
 """Phase 1's units, by name."""
 
-CHAINS: tuple[tuple[str, ...], ...] = (("primitives", "search"),
-                                       ("guidance", "propagation", "trajectory", "shot"))
+CHAINS: tuple[tuple[str, ...], ...] = (("arcs", "search", "shot"),
+                                       ("guidance", "braking", "propagation", "trajectory"))
 """Phase 1's jobs: each runs its units in order in one worker process, the two about equally
-long. Two processes that compile the same callee at once both pay for it, so the envelope's
-arc and braking, which the search, the trajectory's speed profile and the shot share, are
-compiled first, by the primitives, and the units that call them come after those that share
-nothing with them (the grids, OMPL's propagator)."""
+long. Two processes that compile the same callee at once both pay for it, so a unit runs
+only once the other worker has cached what it shares: the envelope's arc (the arcs, first)
+and the braking share the envelope's pieces, so the braking waits behind the guidance grids,
+which share nothing; the search calls both, and comes after the arcs, by when the braking is
+cached; the trajectory's tracking drives the propagator, and follows it; the shot drives the
+arc."""
 
 
 def _run_chain(names: tuple[str, ...]) -> list[tuple[str, float]]:

@@ -43,6 +43,7 @@ from ompl_terrain.vehicle.motion_model import SUBSTEP_M
 from ompl_terrain.vehicle.propagate import motion_failed, propagate
 from ompl_terrain.vehicle.status import OK, STALL, STATUS_NAMES
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
+from ompl_terrain.vehicle.rows import put_row
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 _CREEP_M_S = 0.05  # ... and below this speed there it brakes to rest (not to crawl on)
@@ -222,7 +223,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
     x, y, yaw, v = start[0], start[1], start[2], start[3]
     t = 0.0
     n = 0
-    out[n] = (t, x, y, yaw, v, 0.0)
+    put_row(out, n, (t, x, y, yaw, v, 0.0))
     n += 1
     k = 0
     n_pieces = directions.shape[0]
@@ -404,7 +405,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
             # 2 mm/s 3 cm short of one).
             t += abs(v) / decel_m_s2
             v = 0.0
-            out[n] = (t, x, y, yaw, v, err)
+            put_row(out, n, (t, x, y, yaw, v, err))
             n += 1
             continue
         if at_cusp and abs(v) > 0.0:
@@ -417,7 +418,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
                 steer, _stop_substep_m(stop_m))
             x, y, yaw, v = x1, y1, yaw1, 0.0
             t += t_stop
-            out[n] = (t, x, y, yaw, v, err)
+            put_row(out, n, (t, x, y, yaw, v, err))
             n += 1
             if st != OK:
                 return SIMULATOR_STOPPED, st, n, t
@@ -446,7 +447,7 @@ def _drive(elevation: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: 
         failed = motion_failed(st, torque, v)
         x, y, yaw, v = x1, y1, yaw1, v1
         t += dt
-        out[n] = (t, x, y, yaw, v, err)
+        put_row(out, n, (t, x, y, yaw, v, err))
         n += 1
         if failed and st == STALL and not last and remaining < _STALLED_AT_CUSP_M:
             # At rest within reach of a cusp on a climb steeper than the drive holds (the

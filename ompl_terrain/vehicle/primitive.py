@@ -177,7 +177,49 @@ def simulate_arc_stepped(
         if not reached:
             return STALL, xi, yi, yaw_end, 0.0, 0.0, False
         return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
-    # Integrated: the slope of the terrain at each substep's midpoint along the travel heading
+    # The integrated point mass is called, not inlined: it is the search's hot path only for
+    # the paper profile's integrated dynamics, where a call per primitive costs little against
+    # its per-substep gradients, while each inlined copy costs seconds of compile.
+    return _integrated_arc(elevation_m, obstacle, valid, res, p, x, y, cos_yaw, sin_yaw, speed,
+                           direction, kappa, n_sub, sigma, cos_step, sin_step, cos_half,
+                           sin_half, yaw_end, check_cells, body, hull, clearance)
+
+
+@njit(cache=True)
+def _integrated_arc(
+    elevation_m: np.ndarray,
+    obstacle: np.ndarray,
+    valid: np.ndarray,
+    res: float,
+    p: np.ndarray,
+    x: float,
+    y: float,
+    cos_yaw: float,
+    sin_yaw: float,
+    speed: float,
+    direction: int,
+    kappa: float,
+    n_sub: int,
+    sigma: float,
+    cos_step: float,
+    sin_step: float,
+    cos_half: float,
+    sin_half: float,
+    yaw_end: float,
+    check_cells: bool,
+    body: bool,
+    hull: np.ndarray,
+    clearance: np.ndarray,
+) -> tuple[int, float, float, float, float, float, bool]:
+    """:func:`simulate_arc_stepped`'s point mass in ``MODE_INTEGRATED`` (arguments as
+    there; ``yaw_end`` the end heading unwrapped, rad; ``body`` whether the body's sweep is
+    checked)."""
+    m = p[P_MASS]
+    b = p[P_DRAG]
+    v_cap = _speed_cap(p, direction)
+    xi, yi = x, y
+    nrows, ncols = obstacle.shape
+    # The slope of the terrain at each substep's midpoint along the travel heading
     # (the travel heading is the vehicle's heading, reversed when reversing).
     t_total = 0.0
     v = speed

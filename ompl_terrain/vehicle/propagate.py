@@ -32,6 +32,7 @@ from ompl_terrain.vehicle.longitudinal import (
 from ompl_terrain.vehicle.motion_model import SUBSTEP_M, _speed_cap, per_substep_forces
 from ompl_terrain.vehicle.status import OK, STALL
 from ompl_terrain.vehicle.surface_ahead import ceiling_ahead, lowest_cap
+from ompl_terrain.vehicle.rows import put_row
 
 
 @njit(cache=True, inline="always")
@@ -142,9 +143,12 @@ def _braked_ahead(obstacle: np.ndarray, valid: np.ndarray, res: float, p: np.nda
     x0, y0, yaw0 = x, y, yaw
     t_b = time_over_distance(m, b, a_brake, speed, ceil, s_brake)
     sig_b = s_brake * cos_t * direction
+    # The braking reaches the ceiling within s_brake (> 0, as the caller tests): "reached"
+    # as a comparison, not the literal True, which would compile _substep_motion a second
+    # time, for that literal.
     finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
-        obstacle, valid, res, p, no_hull, m, b, a_brake, speed, s_brake, cos_t, True, ceil,
-        t_b, remaining, v_cap, x, y, yaw, kappa, direction, sig_b)
+        obstacle, valid, res, p, no_hull, m, b, a_brake, speed, s_brake, cos_t, s_brake > 0.0,
+        ceil, t_b, remaining, v_cap, x, y, yaw, kappa, direction, sig_b)
     if not finished and st == OK:
         finished, st, x, y, yaw, v, remaining, at_end = _substep_motion(
             obstacle, valid, res, p, no_hull, m, b, a_n, ceil, s_piece - s_brake, cos_t,
@@ -437,10 +441,10 @@ def simulate_controls(
     x, y, yaw, v = start[0], start[1], start[2], start[3]
     t = 0.0
     row = 0
-    dense[row] = (t, x, y, yaw, v, 0.0)
+    put_row(dense, row, (t, x, y, yaw, v, 0.0))
     row += 1
     for k in range(n):
-        boundary[k] = (x, y, yaw, v)
+        put_row(boundary, k, (x, y, yaw, v))
         steps, last_dt = control_steps(durations_s[k], dt_max_s)
         for i in range(steps):
             dt = dt_max_s if i < steps - 1 else last_dt
@@ -452,17 +456,17 @@ def simulate_controls(
                     _, xs, ys, yaws, vs = propagate(elevation_m, obstacle, valid, res, p, x, y,
                                                     yaw, v, controls[k, 0], controls[k, 1],
                                                     j * sample_dt_s)
-                    dense[row] = (t + j * sample_dt_s, xs, ys, yaws, vs, float(k))
+                    put_row(dense, row, (t + j * sample_dt_s, xs, ys, yaws, vs, float(k)))
                     row += 1
                     j += 1
             if motion_failed(st, controls[k, 1], v):
-                boundary[k + 1] = (x1, y1, yaw1, v1)
-                dense[row] = (t + dt, x1, y1, yaw1, v1, float(k))
+                put_row(boundary, k + 1, (x1, y1, yaw1, v1))
+                put_row(dense, row, (t + dt, x1, y1, yaw1, v1, float(k)))
                 return st, k, boundary[: k + 2], dense[: row + 1]
             x, y, yaw, v = x1, y1, yaw1, v1
             t += dt
             if row < steps_est:
-                dense[row] = (t, x, y, yaw, v, float(k))
+                put_row(dense, row, (t, x, y, yaw, v, float(k)))
                 row += 1
-    boundary[n] = (x, y, yaw, v)
+    put_row(boundary, n, (x, y, yaw, v))
     return OK, -1, boundary, dense[:row]
