@@ -13,7 +13,8 @@ It compiles in two phases:
    kernels (the primitive's arc; braking and the stop; the search kernel alone; its
    guidance grids and analytic shot; OMPL's propagator and validity checker with
    re-simulation; the trajectory pipeline) each called directly on a tiny synthetic map.
-2. **In this process**, by running what a user runs on that map: Hybrid-A* with every
+2. **By running what a user runs** on that map (in the same workers, split between them,
+   or in this process with one job): Hybrid-A* with every
    heuristic, both dynamics modes, a reversing manoeuvre, the analytic shot, re-timing and
    re-simulation, the envelope and paper profiles, and OMPL's baselines through the
    propagator and validity checker. This loads what phase 1 compiled and compiles whatever
@@ -110,13 +111,18 @@ def _unit_trajectory() -> None:
     straight drive down the corridor."""
     from ompl_terrain.ompl_glue.problem import TerrainProblem
     from ompl_terrain.trajectory import build_trajectory
+    from ompl_terrain.trajectory.geometry import Piece
+    from ompl_terrain.trajectory.smoother import envelope_faults
 
     terrain, start, goal = reversing_corridor()
-    problem = TerrainProblem(terrain, VehicleParams(), start, (30.0, 4.5))  # (any heading)
+    vehicle = VehicleParams()
+    problem = TerrainProblem(terrain, vehicle, start, (30.0, 4.5))  # (any heading)
     x = np.linspace(start[0], 30.0, 41)
     y = np.full_like(x, start[1])
     zeros = np.zeros_like(x)
     build_trajectory(problem, x, y, zeros, np.linspace(0.0, 3.0, x.size), zeros)
+    # (the smoother's quick envelope look, which only a piece that needs detours reaches)
+    envelope_faults(Piece(np.column_stack([x, y]), 1, 0.0, 0.0), terrain, vehicle)
 
 
 def _unit_arcs() -> None:
@@ -186,29 +192,47 @@ def default_jobs() -> int:
     return max(1, min(cores, len(CHAINS)))
 
 
-def _user_steps() -> list[tuple[str, Callable[[], object]]]:
-    """Phase 2: the planning runs a user makes, on the reversing corridor."""
-    from ompl_terrain.ompl_glue.problem import TerrainProblem
-    from ompl_terrain.run.plan import plan
+UserStep = tuple[str, str, str, dict[str, object]]
+"""A phase-2 step: ``(name, vehicle profile, planner, planner parameters)``."""
 
-    terrain, start, goal = reversing_corridor()
-    steps: list[tuple[str, Callable[[], object]]] = []
+
+def _user_steps() -> list[UserStep]:
+    """Phase 2: the planning runs a user makes, on the reversing corridor (named only: the
+    worker that runs a step builds its problem)."""
+    steps: list[UserStep] = []
     for profile in ("envelope", "paper"):
-        vehicle = VehicleParams().replace(profile=profile)
-        problem = TerrainProblem(terrain, vehicle, start, goal, goal_heading_tolerance_rad=0.35)
         for heuristic in HEURISTICS:
             for dynamics in ("paper", "integrated"):
                 params: dict[str, object] = {"heuristic": heuristic, "dynamics": dynamics}
                 if heuristic == "eq16" and dynamics == "paper":
                     params.update(analytic_every=5, anytime=True)
-                steps.append((f"hybrid_astar {profile} {heuristic} {dynamics}",
-                              lambda p=params, pr=problem: plan(
-                                  pr, "hybrid_astar", time_limit_s=60.0, seed=0,
-                                  planner_params=p)))
+                steps.append((f"hybrid_astar {profile} {heuristic} {dynamics}", profile,
+                              "hybrid_astar", params))
         for baseline in ("rrt", "kpiece", "est"):
-            steps.append((f"{baseline} {profile}",
-                          lambda b=baseline, pr=problem: plan(pr, b, time_limit_s=0.3, seed=0)))
+            steps.append((f"{baseline} {profile}", profile, baseline, {}))
     return steps
+
+
+def _run_user_steps(part: int, parts: int) -> list[tuple[str, float]]:
+    """Run every ``parts``-th of phase 2's steps from the ``part``-th (in a worker process);
+    returns each one's CPU seconds."""
+    from ompl_terrain.ompl_glue.problem import TerrainProblem
+    from ompl_terrain.run.plan import plan
+
+    terrain, start, goal = reversing_corridor()
+    problems: dict[str, TerrainProblem] = {}
+    out = []
+    for name, profile, planner, params in _user_steps()[part::parts]:
+        if profile not in problems:
+            problems[profile] = TerrainProblem(terrain, VehicleParams().replace(profile=profile),
+                                               start, goal, goal_heading_tolerance_rad=0.35)
+        t0 = time.process_time()
+        if planner == "hybrid_astar":
+            plan(problems[profile], planner, time_limit_s=60.0, seed=0, planner_params=params)
+        else:
+            plan(problems[profile], planner, time_limit_s=0.3, seed=0)
+        out.append((name, time.process_time() - t0))
+    return out
 
 
 def step_count() -> int:
@@ -218,8 +242,8 @@ def step_count() -> int:
 
 def compile_all(report: StepReport | None = None, jobs: int | None = None) -> dict[str, float]:
     """Compile every kernel (see the module doc); returns the CPU seconds of each step (a
-    phase-1 unit's are its worker's). ``jobs``: worker processes for phase 1 (default
-    :func:`default_jobs`; 1 runs the units in this process). ``report`` is called as each
+    phase-1 unit's are its worker's). ``jobs``: worker processes (default
+    :func:`default_jobs`; 1 runs everything in this process). ``report`` is called as each
     step ends."""
     jobs = default_jobs() if jobs is None else int(jobs)
     if jobs < 1:
@@ -235,18 +259,22 @@ def compile_all(report: StepReport | None = None, jobs: int | None = None) -> di
         for chain in CHAINS:
             for name, cpu_s in _run_chain(chain):
                 done(f"unit {name}", cpu_s)
-    else:
-        # spawn, not fork: a forked child would inherit this process's LLVM state.
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(jobs, len(CHAINS)),
-                                 mp_context=context) as pool:
-            for future in as_completed([pool.submit(_run_chain, c) for c in CHAINS]):
-                for name, cpu_s in future.result():
-                    done(f"unit {name}", cpu_s)
-    for name, fn in _user_steps():
-        t0 = time.process_time()
-        fn()
-        done(name, time.process_time() - t0)
+        for name, cpu_s in _run_user_steps(0, 1):
+            done(name, cpu_s)
+        return steps
+    # spawn, not fork: a forked child would inherit this process's LLVM state. Phase 2 waits
+    # for the whole of phase 1 (a plan would compile what the other worker is compiling), and
+    # runs in the same workers, split between them: they have the kernels loaded already.
+    context = multiprocessing.get_context("spawn")
+    workers = min(jobs, len(CHAINS))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        for future in as_completed([pool.submit(_run_chain, c) for c in CHAINS]):
+            for name, cpu_s in future.result():
+                done(f"unit {name}", cpu_s)
+        parts = [pool.submit(_run_user_steps, k, workers) for k in range(workers)]
+        for future in as_completed(parts):
+            for name, cpu_s in future.result():
+                done(name, cpu_s)
     return steps
 
 

@@ -41,9 +41,9 @@ from ompl_terrain.vehicle.braking import simulate_stop
 from ompl_terrain.vehicle.layout import P_WHEEL_RADIUS
 from ompl_terrain.vehicle.motion_model import SUBSTEP_M
 from ompl_terrain.vehicle.propagate import motion_failed, propagate
+from ompl_terrain.vehicle.rows import put_row
 from ompl_terrain.vehicle.status import OK, STALL, STATUS_NAMES
 from ompl_terrain.vehicle.surface import kernel_params, surface_at_xy
-from ompl_terrain.vehicle.rows import put_row
 
 _AT_CUSP_M = 0.3  # within this of a piece's end, at rest, the tracker switches pieces
 _CREEP_M_S = 0.05  # ... and below this speed there it brakes to rest (not to crawl on)

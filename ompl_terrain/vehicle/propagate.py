@@ -30,9 +30,9 @@ from ompl_terrain.vehicle.longitudinal import (
     time_over_distance,
 )
 from ompl_terrain.vehicle.motion_model import SUBSTEP_M, _speed_cap, per_substep_forces
+from ompl_terrain.vehicle.rows import put_row
 from ompl_terrain.vehicle.status import OK, STALL
 from ompl_terrain.vehicle.surface_ahead import ceiling_ahead, lowest_cap
-from ompl_terrain.vehicle.rows import put_row
 
 
 @njit(cache=True, inline="always")
