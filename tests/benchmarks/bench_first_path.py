@@ -53,12 +53,33 @@ LIMIT_S = 600.0
 PR_WALL_HEIGHT_M = 2.0
 
 
+def _api():
+    """``(TerrainProblem, plan, load_scenario)`` of whichever checkout PYTHONPATH names: this
+    layout, or the flat one of 751021c (the code before issue 38, before the packages were
+    split; its ``load_scenario`` finds ``examples/NAME`` by path)."""
+    try:
+        from ompl_terrain.ompl_glue.problem import TerrainProblem
+        from ompl_terrain.run.plan import plan
+        from ompl_terrain.scenario.files import load_scenario
+    except ModuleNotFoundError:
+        from ompl_terrain.planning import plan
+        from ompl_terrain.problem import TerrainProblem
+
+        from ompl_terrain.scenario import bundled_dir
+        from ompl_terrain.scenario import load_scenario as load_flat
+
+        def load_scenario(name: str):
+            path = bundled_dir() / f"{name}.toml"
+            return load_flat(path if path.is_file() else name)
+    return TerrainProblem, plan, load_scenario
+
+
 def pythonrobotics_problem():
     """PythonRobotics' hybrid A* demo (``PathPlanning/HybridAStar``) as a TerrainProblem."""
-    from ompl_terrain.ompl_glue.problem import TerrainProblem
     from ompl_terrain.terrain.map import TerrainMap
     from ompl_terrain.vehicle.params import VehicleParams
 
+    TerrainProblem = _api()[0]
     res_m = 0.5
     n = int(61.0 / res_m)
     centre_m = (np.arange(n) + 0.5) * res_m
@@ -78,9 +99,7 @@ def pythonrobotics_problem():
 
 def _problem(case: str, data: Path | None):
     """``(problem, scenario planner params)`` of a case name."""
-    from ompl_terrain.ompl_glue.problem import TerrainProblem
-    from ompl_terrain.scenario.files import load_scenario
-
+    TerrainProblem, _, load_scenario = _api()
     kind, _, rest = case.partition(":")
     if kind == "pythonrobotics":
         return pythonrobotics_problem(), {}
@@ -97,9 +116,9 @@ def _problem(case: str, data: Path | None):
 
 def _warm_up() -> None:
     """One plan on a small flat map of its own: the kernels load, no grid of a case caches."""
-    from ompl_terrain.ompl_glue.problem import TerrainProblem
-    from ompl_terrain.run.plan import plan
     from ompl_terrain.terrain.map import TerrainMap
+
+    TerrainProblem, plan, _ = _api()
 
     n = 40
     flat = TerrainMap(np.zeros((n, n)), np.zeros((n, n), bool), np.ones((n, n), bool), 1.0,
@@ -110,8 +129,7 @@ def _warm_up() -> None:
 
 def run_ours(case: str, data: Path | None) -> dict:
     """One case with this process's ``ompl_terrain`` (whichever checkout PYTHONPATH names)."""
-    from ompl_terrain.run.plan import plan
-
+    plan = _api()[1]
     _warm_up()
     problem, params = _problem(case, data)
     t0 = time.process_time()
