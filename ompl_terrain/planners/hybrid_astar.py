@@ -50,6 +50,16 @@ plain search the kernel benchmarks and the paper-profile record run). The choice
 in ``docs/benchmarks/first-path.md``."""
 
 
+PAPER_RETRY_BUDGET = 100.0
+"""Once a search needed the integrated fallback, the next anytime step tries the paper model
+again for at most this many times the expansions that search spent (paper attempt and
+fallback together), then falls back in turn. The weight-1 path's need of the fallback is not
+the weighted one's (two pits: weight 3 needs it, weight 1 not, 1,600 expansions after 564,
+and its paper path is 0.04 % faster), but where the paper model does not fit the vehicle
+(the 43 N·m hill) its weight-1 search ran 1.6 M expansions, 8.5 s of CPU, before its path
+failed to replay; the budget cuts that to about 70,000. 0 inherits the fallback outright."""
+
+
 def default_config() -> SearchConfig:
     """The planner's default parameters: ``SearchConfig``'s, the first search's weight
     ``FIRST_SEARCH_WEIGHT``."""
@@ -109,7 +119,9 @@ class HybridAStar(ob.Planner):
         self.steps: list[dict[str, Any]] = []
         """Every search of the anytime mode, the first included, whether or not it improved:
         ``{"heuristic", "weight", "status", "cpu_s", "travel_time_s" (its path's, or None),
-        "best_travel_time_s", "suboptimality_bound"}`` (the bound proven after it)."""
+        "best_travel_time_s", "suboptimality_bound", "dynamics", "expanded_nodes"}`` (the
+        bound proven after it; the dynamics of its last search; the nodes its searches
+        expanded, a paper attempt's included)."""
         self._cpu0 = 0.0
         self._expanded_done = 0  # nodes expanded by this solve's finished searches
         self._running: HybridAStarSearch | None = None  # the search under way, if any
@@ -201,14 +213,16 @@ class HybridAStar(ob.Planner):
         return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
 
     def _first_path(self, config: SearchConfig, grid: np.ndarray | None,
-                    ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf
-                    ) -> tuple[list[Segment] | None, str]:
+                    ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf,
+                    paper_budget: float = math.inf) -> tuple[list[Segment] | None, str]:
         """One search (the first, or an anytime step), and its fallback to the integrated
         model when the paper model's path does not replay over the real terrain (near a
-        stall)."""
-        segments, status = self._search_once(config, grid, ptc, memory_limit_mb)
-        if segments is None and status == "retime failed" and config.dynamics == "paper" \
-                and config.fallback_integrated and not ptc():
+        stall), or when its search outgrows ``paper_budget`` expansions."""
+        segments, status = self._search_once(config, grid, ptc, memory_limit_mb,
+                                             paper_budget if config.dynamics == "paper"
+                                             else math.inf)
+        if segments is None and status in ("retime failed", "budget") \
+                and config.dynamics == "paper" and config.fallback_integrated and not ptc():
             self._stats["fallback"] = "integrated"
             first = dict(self._stats)
             segments, status = self._search_once(
@@ -218,13 +232,16 @@ class HybridAStar(ob.Planner):
         return segments, status
 
     def _record_step(self, heuristic: str, weight: float, status: str,
-                     travel_time_s: float | None, best_s: float, bound: float | None) -> None:
+                     travel_time_s: float | None, best_s: float, bound: float | None,
+                     dynamics: str, expanded_nodes: int) -> None:
         """One anytime step in ``self.steps``: what it searched, how it ended, what it found
-        (s), the best travel time (s) and the proven bound after it."""
+        (s), the best travel time (s) and the proven bound after it, the dynamics of its last
+        search and the nodes its searches expanded (the paper attempt's included)."""
         self.steps.append({"heuristic": heuristic, "weight": weight, "status": status,
                            "cpu_s": time.process_time() - self._cpu0,
                            "travel_time_s": travel_time_s, "best_travel_time_s": best_s,
-                           "suboptimality_bound": bound})
+                           "suboptimality_bound": bound, "dynamics": dynamics,
+                           "expanded_nodes": expanded_nodes})
 
     def _improve(self, segments: list[Segment], t_start: float,
                  ptc: ob.PlannerTerminationCondition) -> list[Segment]:
@@ -245,7 +262,8 @@ class HybridAStar(ob.Planner):
                           "cpu_s": time.process_time() - self._cpu0,
                           "travel_time_s": best_time, "heuristic": config.heuristic,
                           "weight": config.weight, "suboptimality_bound": bound})
-        self._record_step(config.heuristic, config.weight, "exact", best_time, best_time, bound)
+        self._record_step(config.heuristic, config.weight, "exact", best_time, best_time, bound,
+                          self._stats.get("dynamics", config.dynamics), self._expanded_done)
         first_stats = dict(self._stats)
         rows, cols = problem.terrain.shape
         speed_nodes = MOMENTUM_SPEED_NODES if config.anytime_heuristic == "momentum" else 1
@@ -272,9 +290,12 @@ class HybridAStar(ob.Planner):
         capped = []  # weights whose search reached the memory cap
         # The paper model first at each step, as the first search: a weighted first path's
         # need of the integrated fallback says little about the paths near the optimum (two
-        # pits at weight 3 needed it, at weights 2 and 1 not). Once an improvement needed it,
-        # the later ones, closer still to the same optimum, start integrated.
+        # pits at weight 3 needed it, at weights 2 and 1 not), so after a first search that
+        # needed it the paper model is tried within PAPER_RETRY_BUDGET. Once an improvement
+        # needed it, the later ones, closer still to the same optimum, start integrated.
         dynamics = config.dynamics
+        paper_budget = PAPER_RETRY_BUDGET * self._expanded_done \
+            if first_stats.get("dynamics") != config.dynamics else math.inf
         for weight in config.anytime_weights:
             if (config.anytime_heuristic, weight) == (config.heuristic, config.weight):
                 # The first search again: its answer is already the incumbent.
@@ -284,13 +305,15 @@ class HybridAStar(ob.Planner):
                 break
             stage = dataclasses.replace(config, heuristic=config.anytime_heuristic,
                                         weight=weight, anytime=False, dynamics=dynamics)
+            before = self._expanded_done
             found, status = self._first_path(stage, grid, ptc,
-                                             memory_limit_mb=config.anytime_memory_mb)
+                                             memory_limit_mb=config.anytime_memory_mb,
+                                             paper_budget=paper_budget)
             if self._stats.get("dynamics") == "integrated":
                 dynamics = "integrated"
             if status == "memory":
                 capped.append(weight)
-            elif status != "timeout":
+            elif status not in ("timeout", "budget"):
                 completed.append(weight)
             if status == "exact" and config.anytime_heuristic in ADMISSIBLE_HEURISTICS:
                 # A completed admissible search at weight w: its path, and so the incumbent
@@ -303,7 +326,9 @@ class HybridAStar(ob.Planner):
                                   "cpu_s": time.process_time() - self._cpu0,
                                   "travel_time_s": t, "heuristic": config.anytime_heuristic,
                                   "weight": weight, "suboptimality_bound": bound})
-            self._record_step(config.anytime_heuristic, weight, status, t, best_time, bound)
+            self._record_step(config.anytime_heuristic, weight, status, t, best_time, bound,
+                              self._stats.get("dynamics", dynamics),
+                              self._expanded_done - before)
         self._stats = {**first_stats, "solutions": list(solutions),
                        "anytime_steps": list(self.steps),
                        "anytime_final_weight": solutions[-1]["weight"],
@@ -315,9 +340,10 @@ class HybridAStar(ob.Planner):
         return best
 
     def _search_once(self, config: SearchConfig, grid: np.ndarray | None,
-                     ptc: ob.PlannerTerminationCondition, memory_limit_mb: float
-                     ) -> tuple[list[Segment] | None, str]:
-        """One search and its re-timing: ``(segments, status)``, segments None on failure."""
+                     ptc: ob.PlannerTerminationCondition, memory_limit_mb: float,
+                     max_expanded: float = math.inf) -> tuple[list[Segment] | None, str]:
+        """One search and its re-timing: ``(segments, status)``, segments None on failure;
+        status ``"budget"`` when the search expanded ``max_expanded`` nodes unfinished."""
         problem = self._problem
         sx, sy, syaw, _ = problem.start
         gx, gy, gyaw = problem.goal
@@ -327,10 +353,18 @@ class HybridAStar(ob.Planner):
             goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=config,
             heuristic_grid=grid)
         self._search = self._running = search
-        outcome = search.run(should_stop=lambda: bool(ptc()),
-                             memory_limit_bytes=memory_limit_mb * 1e6)
+        expanded = search.counters  # (the budget is checked between batches)
+        outcome = search.run(
+            should_stop=lambda: bool(ptc()) or expanded[core.K_EXPANDED] >= max_expanded,
+            memory_limit_bytes=memory_limit_mb * 1e6)
         self._running = None
         self._expanded_done += int(search.counters[core.K_EXPANDED])
+        if outcome.status == "timeout" and not ptc():
+            self._stats.update(search.statistics())
+            self._stats.update({"dynamics": config.dynamics, "search_outcome": "budget",
+                                "reason": f"the {config.dynamics}-model search passed its "
+                                          f"budget of {max_expanded:.0f} expansions"})
+            return None, "budget"
         self._stats.update(search.statistics())
         self._stats.update({"dynamics": config.dynamics, "search_outcome": outcome.status,
                             "search_cost_s": outcome.cost_s})
