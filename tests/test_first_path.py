@@ -9,8 +9,10 @@ import ompl.base as ob
 import pytest
 
 from ompl_terrain.ompl_glue.problem import TerrainProblem
+from ompl_terrain.planners import hybrid_astar
 from ompl_terrain.planners.hybrid_astar import FIRST_SEARCH_WEIGHT, HybridAStar
 from ompl_terrain.run.plan import plan
+from ompl_terrain.scenario.files import load_scenario
 from ompl_terrain.terrain import synthetic
 
 # A small flat map with a wall and a gap: every search below runs to its end in well under
@@ -126,3 +128,43 @@ def test_the_default_weight_is_inflated_only_when_improvements_follow(wall_probl
     planner = HybridAStar(si, wall_problem, anytime=False)
     planner.set_params(anytime=True)
     assert planner.config.weight == FIRST_SEARCH_WEIGHT
+
+
+@pytest.fixture(scope="module")
+def two_pits() -> tuple[TerrainProblem, dict]:
+    """The bundled two pits: its weight-3 first path needs the integrated fallback (the
+    paper model's does not replay), its weight-1 improvement does not (1,600 expansions)."""
+    scenario = load_scenario("two-pits-passage")
+    case = scenario.case(planners=["hybrid_astar"])
+    return scenario.problem(case), dict(case.planners[0].params)
+
+
+def test_after_a_first_fallback_the_improvement_retries_the_paper_model(two_pits,
+                                                                        monkeypatch):
+    problem, params = two_pits
+    retried = _plan(problem, **params)
+    steps = retried.stats["anytime_steps"]
+    assert [s["dynamics"] for s in steps] == ["integrated", "paper"]
+    assert steps[-1]["status"] == "exact"
+    # PAPER_RETRY_BUDGET = 0 inherits the first search's fallback outright.
+    monkeypatch.setattr(hybrid_astar, "PAPER_RETRY_BUDGET", 0.0)
+    inherited = _plan(problem, **params)
+    assert [s["dynamics"] for s in inherited.stats["anytime_steps"]] == ["integrated"] * 2
+    # Known data: the weight-1 paper path is the faster one here; both replay.
+    assert retried.travel_time_s < inherited.travel_time_s
+    for result in (retried, inherited):
+        assert result.resim_travel_time_s == pytest.approx(result.travel_time_s, rel=1e-6)
+
+
+def test_a_paper_retry_past_its_budget_falls_back_to_a_replayable_path(two_pits,
+                                                                      monkeypatch):
+    problem, params = two_pits
+    # Budget: once the first search's 528 expansions, below the 1,600 the weight-1 paper
+    # search needs to finish: the attempt stops and the integrated search takes over.
+    monkeypatch.setattr(hybrid_astar, "PAPER_RETRY_BUDGET", 1.0)
+    result = _plan(problem, **params)
+    steps = result.stats["anytime_steps"]
+    assert [(s["dynamics"], s["status"]) for s in steps] == [("integrated", "exact")] * 2
+    assert result.stats["anytime_complete"] is True
+    assert result.resim_travel_time_s == pytest.approx(result.travel_time_s, rel=1e-6)
+    assert result.travel_time_s == pytest.approx(steps[-1]["best_travel_time_s"], abs=1e-9)
