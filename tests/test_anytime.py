@@ -59,8 +59,11 @@ def test_by_default_a_first_path_is_improved_with_the_momentum_guidance(smoke_pr
 def test_an_improvement_that_outgrows_its_memory_cap_leaves_the_first_path():
     scenario = ot.load_scenario("quarry-floor-to-rim")
     problem = scenario.problem(scenario.case())
+    # (An unweighted first search: after a weighted one, the terrain search at weight 1
+    # would follow the capped one, within the cap.)
     result = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
-                     planner_params={"heuristic": "terrain", "anytime_memory_mb": 9.0})
+                     planner_params={"heuristic": "terrain", "weight": 1.0,
+                                     "anytime_memory_mb": 9.0})
     assert result.status == "exact", result.reason
     assert result.stats["anytime_memory_capped"] == [1.0]
     assert result.stats["anytime_complete"] is False

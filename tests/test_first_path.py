@@ -86,11 +86,17 @@ def test_a_guided_first_search_proves_nothing_until_an_admissible_step_completes
         ("terrain", FIRST_SEARCH_WEIGHT), ("admissible", 1.0)]
     assert [s["suboptimality_bound"] for s in steps] == [None, 1.0]
     assert result.stats["suboptimality_bound"] == 1.0
-    # The default scheme's guidance grids prove no bound at any step.
+    # (Proven within 1, the first heuristic's unweighted search is not run.) The default
+    # scheme's guidance grids prove no bound at any step; it ends with the first search's
+    # heuristic unweighted, the previous scheme's first search, so no final path of that
+    # scheme is lost.
     guided = _plan(wall_problem)
-    assert [s["heuristic"] for s in guided.stats["anytime_steps"]] == ["terrain", "momentum"]
+    assert [(s["heuristic"], s["weight"]) for s in guided.stats["anytime_steps"]] == [
+        ("terrain", FIRST_SEARCH_WEIGHT), ("momentum", 1.0), ("terrain", 1.0)]
     assert all(s["suboptimality_bound"] is None for s in guided.stats["anytime_steps"])
     assert guided.stats["suboptimality_bound"] is None
+    alone = _plan(wall_problem, anytime=False)  # the unweighted terrain search alone
+    assert guided.travel_time_s <= alone.travel_time_s * (1 + RETIME_REL)
 
 
 def test_a_stop_between_steps_reports_the_bound_of_the_completed_ones(wall_problem):

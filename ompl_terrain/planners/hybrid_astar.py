@@ -199,7 +199,7 @@ class HybridAStar(ob.Planner):
                 continue
             break
         if segments is not None and config.anytime:
-            segments = self._improve(segments, t0, ptc)
+            segments = self._improve(segments, t0, ptc, grid)
         if segments is not None:
             self.getProblemDefinition().addSolutionPath(
                 self._path_control(segments), False, 0.0, self.getName())
@@ -244,13 +244,17 @@ class HybridAStar(ob.Planner):
                            "expanded_nodes": expanded_nodes})
 
     def _improve(self, segments: list[Segment], t_start: float,
-                 ptc: ob.PlannerTerminationCondition) -> list[Segment]:
+                 ptc: ob.PlannerTerminationCondition, first_grid: np.ndarray | None
+                 ) -> list[Segment]:
         """Anytime mode: re-search with ``anytime_heuristic`` at each of ``anytime_weights``
         while time remains, each search capped at ``anytime_memory_mb``; keep the fastest path
         (ARA*-style restarts from the first path's inflated weight down: the heuristic grids
         are reused from the map's cache, the trees are not), over the whole map whatever
-        corridor the first path came from. Each solution's ``elapsed_s`` counts from
-        ``t_start``, the start of ``solve``."""
+        corridor the first path came from; then, after a weighted first search with another
+        heuristic, that heuristic at weight 1 over the first search's ``first_grid`` (the
+        previous scheme's first search: on the 143 N·m hill only it finds the 35.7 s path, the
+        momentum search 40.1 s), unless a bound of 1 is proven by then. Each solution's
+        ``elapsed_s`` counts from ``t_start``, the start of ``solve``."""
         problem = self._problem
         config = self.config
         best = segments
@@ -296,17 +300,23 @@ class HybridAStar(ob.Planner):
         dynamics = config.dynamics
         paper_budget = PAPER_RETRY_BUDGET * self._expanded_done \
             if first_stats.get("dynamics") != config.dynamics else math.inf
-        for weight in config.anytime_weights:
-            if (config.anytime_heuristic, weight) == (config.heuristic, config.weight):
-                # The first search again: its answer is already the incumbent.
+        stages = [(config.anytime_heuristic, weight) for weight in config.anytime_weights]
+        if config.weight > 1.0 and config.heuristic != config.anytime_heuristic:
+            stages.append((config.heuristic, 1.0))
+        for heuristic, weight in stages:
+            if (heuristic, weight) == (config.heuristic, config.weight) or (
+                    heuristic != config.anytime_heuristic and bound == 1.0):
+                # The first search again (its answer is already the incumbent), or a search
+                # that cannot improve on a proven bound of 1.
                 completed.append(weight)
                 continue
             if grid is None or ptc():
                 break
-            stage = dataclasses.replace(config, heuristic=config.anytime_heuristic,
-                                        weight=weight, anytime=False, dynamics=dynamics)
+            stage = dataclasses.replace(config, heuristic=heuristic, weight=weight,
+                                        anytime=False, dynamics=dynamics)
             before = self._expanded_done
-            found, status = self._first_path(stage, grid, ptc,
+            found, status = self._first_path(stage, grid if heuristic ==
+                                             config.anytime_heuristic else first_grid, ptc,
                                              memory_limit_mb=config.anytime_memory_mb,
                                              paper_budget=paper_budget)
             if self._stats.get("dynamics") == "integrated":
@@ -315,7 +325,7 @@ class HybridAStar(ob.Planner):
                 capped.append(weight)
             elif status not in ("timeout", "budget"):
                 completed.append(weight)
-            if status == "exact" and config.anytime_heuristic in ADMISSIBLE_HEURISTICS:
+            if status == "exact" and heuristic in ADMISSIBLE_HEURISTICS:
                 # A completed admissible search at weight w: its path, and so the incumbent
                 # that is no slower, is within w of the optimum.
                 bound = weight if bound is None else min(bound, weight)
@@ -324,16 +334,16 @@ class HybridAStar(ob.Planner):
                 best, best_time = found, t
                 solutions.append({"elapsed_s": time.perf_counter() - t_start,
                                   "cpu_s": time.process_time() - self._cpu0,
-                                  "travel_time_s": t, "heuristic": config.anytime_heuristic,
+                                  "travel_time_s": t, "heuristic": heuristic,
                                   "weight": weight, "suboptimality_bound": bound})
-            self._record_step(config.anytime_heuristic, weight, status, t, best_time, bound,
+            self._record_step(heuristic, weight, status, t, best_time, bound,
                               self._stats.get("dynamics", dynamics),
                               self._expanded_done - before)
         self._stats = {**first_stats, "solutions": list(solutions),
                        "anytime_steps": list(self.steps),
                        "anytime_final_weight": solutions[-1]["weight"],
                        "anytime_final_heuristic": solutions[-1]["heuristic"],
-                       "anytime_complete": len(completed) == len(config.anytime_weights),
+                       "anytime_complete": len(completed) == len(stages),
                        "anytime_memory_capped": capped,
                        "anytime_expanded_nodes": self._expanded_done,
                        "improving": False, "suboptimality_bound": bound}
