@@ -50,14 +50,15 @@ plain search the kernel benchmarks and the paper-profile record run). The choice
 in ``docs/benchmarks/first-path.md``."""
 
 
-PAPER_RETRY_BUDGET = 100.0
+PAPER_RETRY_BUDGET = 20.0
 """Once a search needed the integrated fallback, the next anytime step tries the paper model
 again for at most this many times the expansions that search spent (paper attempt and
 fallback together), then falls back in turn. The weight-1 path's need of the fallback is not
-the weighted one's (two pits: weight 3 needs it, weight 1 not, 1,600 expansions after 564,
-and its paper path is 0.04 % faster), but where the paper model does not fit the vehicle
-(the 43 N·m hill) its weight-1 search ran 1.6 M expansions, 8.5 s of CPU, before its path
-failed to replay; the budget cuts that to about 70,000. 0 inherits the fallback outright."""
+the weighted one's: on two pits weight 3 needs it and weight 1 does not (1,600 expansions
+after 528; its paper path 0.04 % faster than the integrated one). Elsewhere the paper
+attempt mostly fails late: the 43 N·m hill's after 1.57 M expansions (8.5 s of CPU), the
+``slovenia_hill`` corner to corner's after about 570,000; ISPRS samp53's succeeds after
+113,000 with a path slower than the integrated one. 0 inherits the fallback outright."""
 
 
 def default_config() -> SearchConfig:
