@@ -251,8 +251,8 @@ class HybridAStar(ob.Planner):
         while time remains, each search capped at ``anytime_memory_mb``; keep the fastest path
         (ARA*-style restarts from the first path's inflated weight down: the heuristic grids
         are reused from the map's cache, the trees are not), over the whole map whatever
-        corridor the first path came from; then, after a weighted first search with another
-        heuristic, that heuristic at weight 1 over the first search's ``first_grid`` (the
+        corridor the first path came from; then, after the default weighted first search with
+        another heuristic, that heuristic at weight 1 over the first search's ``first_grid`` (the
         previous scheme's first search: on the 143 N·m hill only it finds the 35.7 s path, the
         momentum search 40.1 s), unless a bound of 1 is proven by then. Each solution's
         ``elapsed_s`` counts from ``t_start``, the start of ``solve``."""
@@ -302,7 +302,9 @@ class HybridAStar(ob.Planner):
         paper_budget = PAPER_RETRY_BUDGET * self._expanded_done \
             if first_stats.get("dynamics") != config.dynamics else math.inf
         stages = [(config.anytime_heuristic, weight) for weight in config.anytime_weights]
-        if config.weight > 1.0 and config.heuristic != config.anytime_heuristic:
+        if config.weight > 1.0 and not self._weight_given \
+                and config.heuristic != config.anytime_heuristic:
+            # (A weight the user set was that scheme's first search too: it ran first.)
             stages.append((config.heuristic, 1.0))
         for heuristic, weight in stages:
             if (heuristic, weight) == (config.heuristic, config.weight) or (
