@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ompl_terrain.planners.prefetch import prefetch
+
 _LOW32 = np.uint64(0xFFFFFFFF)
 
 
@@ -67,6 +69,13 @@ def pop(heap: np.ndarray, size: int) -> tuple[np.uint64, int]:
             c = 4 * i + 1
             if c >= size:
                 break
+            # The next level's 16 keys (128 bytes, three lines at most) while this one is
+            # compared: one of those groups of four is read next (a hint only).
+            g = 4 * c + 1
+            if g < size:
+                prefetch(heap, g)
+                prefetch(heap, g + 8)
+                prefetch(heap, g + 15)
             # The smallest of up to four children.
             best = c
             bk = heap[c]

@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from ompl_terrain.planners import open_set
+from ompl_terrain.planners.prefetch import prefetch
 from ompl_terrain.planners.state_table import (
     CLOSED,
     EMPTY,
@@ -293,6 +294,23 @@ def _caps_below(prims: np.ndarray, dis: int, v0: float) -> tuple[float, float]:
     return hi, lo
 
 
+@njit(cache=True, inline="always")
+def _end_slot(prims: np.ndarray, di: int, si: int, x: float, y: float, yaw: float, cos_yaw: float,
+              sin_yaw: float, d: int, res: float, nrows: int, ncols: int, hbins: int,
+              tile_dir: np.ndarray, layout: np.ndarray) -> int:
+    """The state-table slot of primitive ``(di, si)``'s closed-form end (paper eq. 6) from
+    the pose ``(x, y, yaw)`` (m, rad), for a key without velocity; -1 when the end is off the
+    map or its page was never touched (so the key is empty)."""
+    ex = prims[T_END_X, di, si]
+    ey = prims[T_END_Y, di, si]
+    xq = x + cos_yaw * ex - sin_yaw * ey
+    yq = y + sin_yaw * ex + cos_yaw * ey
+    if not (0.0 <= xq < ncols * res and 0.0 <= yq < nrows * res):
+        return -1
+    iq, jq, localq = key_parts(xq, yq, yaw + prims[T_END_YAW, di, si], 0.0, d, res, hbins, 0.0)
+    return find_slot(tile_dir, layout, iq, jq, localq)
+
+
 H_ARC = 0  # hull_table's first index: a primitive's substep, or a braking substep
 H_BRAKE = 1
 
@@ -402,6 +420,10 @@ def search_batch(
             return BATCH_NEED_ROOM
         top, counters[K_HEAP] = open_set.pop(heap, counters[K_HEAP])
         node = open_set.node_of(top)
+        if counters[K_HEAP] > 0:
+            # The next pop's node, unless a child beats it: its record is read an expansion
+            # from now (a hint: no value changes).
+            prefetch(nodes, open_set.node_of(heap[0]))
         if nodes[node].flag != 0:
             continue
         nodes[node].flag = FLAG_CLOSED
@@ -497,6 +519,13 @@ def search_batch(
                 lb *= cfg[C_REVERSE_MULTIPLIER]
             if reversing_dir:
                 lb += cfg[C_DIR_CHANGE_PENALTY_S]
+            if key_before_dynamics:
+                # Ask for the children's state-table slots before the first is read, so that
+                # their misses overlap (a hint: the loop below reads the table as before).
+                for si in range(n_steer):
+                    if va <= prims[T_VCAP, di, si]:
+                        prefetch(pool, _end_slot(prims, di, si, xa, ya, yawa, cos_a, sin_a, d,
+                                                 res, nrows, ncols, hbins, tile_dir, layout))
             for si in range(n_steer):
                 counters[K_GENERATED] += 1
                 xc, yc, yawc, vc, tc = xa, ya, yawa, va, 0.0
@@ -535,24 +564,18 @@ def search_batch(
                     check_cells_c = check_cells
                     bound_c = bound_a
                 if key_before_dynamics:
-                    ex = prims[T_END_X, di, si]
-                    ey = prims[T_END_Y, di, si]
-                    xq = xc + cos_c * ex - sin_c * ey
-                    yq = yc + sin_c * ex + cos_c * ey
-                    if 0.0 <= xq < ncols * res and 0.0 <= yq < nrows * res:
-                        iq, jq, localq = key_parts(xq, yq, yawc + prims[T_END_YAW, di, si], 0.0, d,
-                                                   res, hbins, vbin)
-                        slot = find_slot(tile_dir, layout, iq, jq, localq)
-                        if slot >= 0:
-                            other = pool[slot]
-                            if other == CLOSED:
-                                counters[K_PRUNE_CLOSED] += 1
-                                continue
-                            # The open node there is at least as fast as this child could
-                            # be (no primitive beats arc / v_cap): drop it undriven.
-                            if other != EMPTY and nodes[other].g <= g0 + lb:
-                                counters[K_PRUNE_WORSE] += 1
-                                continue
+                    slot = _end_slot(prims, di, si, xc, yc, yawc, cos_c, sin_c, d, res, nrows,
+                                     ncols, hbins, tile_dir, layout)
+                    if slot >= 0:
+                        other = pool[slot]
+                        if other == CLOSED:
+                            counters[K_PRUNE_CLOSED] += 1
+                            continue
+                        # The open node there is at least as fast as this child could
+                        # be (no primitive beats arc / v_cap): drop it undriven.
+                        if other != EMPTY and nodes[other].g <= g0 + lb:
+                            counters[K_PRUNE_WORSE] += 1
+                            continue
                 st, x1, y1, yaw1, v1, t1, _capped = simulate_arc_stepped(
                     elevation_m, obstacle, valid, res, p, xc, yc, yawc, cos_c, sin_c, vc, d,
                     prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
