@@ -311,6 +311,38 @@ def _end_slot(prims: np.ndarray, di: int, si: int, x: float, y: float, yaw: floa
     return find_slot(tile_dir, layout, iq, jq, localq)
 
 
+@njit(cache=True, inline="always")
+def _prefetch_slots(pool: np.ndarray, prims: np.ndarray, di: int, x: float, y: float,
+                    yaw: float, cos_yaw: float, sin_yaw: float, d: int, v: float, res: float,
+                    nrows: int, ncols: int, hbins: int, tile_dir: np.ndarray, layout: np.ndarray
+                    ) -> None:
+    """Ask for the state-table slots of direction ``di``'s children from the pose ``(x, y,
+    yaw)`` at speed ``v`` (m/s; children that brake first start elsewhere and are left out),
+    so that their misses overlap with each other and with the work before they are read.
+
+    Hints only (:mod:`.prefetch`): the children are still checked against the table as it is
+    when each is reached, after its siblings' insertions."""
+    for si in range(prims.shape[2]):
+        if v <= prims[T_VCAP, di, si]:
+            prefetch(pool, _end_slot(prims, di, si, x, y, yaw, cos_yaw, sin_yaw, d, res, nrows,
+                                     ncols, hbins, tile_dir, layout))
+
+
+@njit(cache=True, inline="always")
+def _prefetch_open(nodes: np.ndarray, pool: np.ndarray, prims: np.ndarray, di: int, x: float,
+                   y: float, yaw: float, cos_yaw: float, sin_yaw: float, d: int, v: float,
+                   res: float, nrows: int, ncols: int, hbins: int, tile_dir: np.ndarray,
+                   layout: np.ndarray) -> None:
+    """Ask for the open nodes that hold the slots :func:`_prefetch_slots` asked for (their
+    ``g`` decides whether a child is driven): one wait for the slots, not one per child."""
+    for si in range(prims.shape[2]):
+        if v <= prims[T_VCAP, di, si]:
+            slot = _end_slot(prims, di, si, x, y, yaw, cos_yaw, sin_yaw, d, res, nrows, ncols,
+                             hbins, tile_dir, layout)
+            if slot >= 0 and pool[slot] >= 0:
+                prefetch(nodes, pool[slot])
+
+
 H_ARC = 0  # hull_table's first index: a primitive's substep, or a braking substep
 H_BRAKE = 1
 
@@ -445,6 +477,11 @@ def search_batch(
         # stop is the same for every child of the other direction, so compute it once.
         cos0 = math.cos(yaw0)
         sin0 = math.sin(yaw0)
+        if key_before_dynamics:
+            # The state-table slots of the children in the node's direction, read after the
+            # brakings below (hints only, see _prefetch_slots).
+            _prefetch_slots(pool, prims, 0 if d0 > 0 else 1, x0, y0, yaw0, cos0, sin0, d0, v0,
+                            res, nrows, ncols, hbins, tile_dir, layout)
         stop_status = OK
         xs, ys, yaws, t_stop = x0, y0, yaw0, 0.0
         # Children on arcs whose side-force cap is below the speed first brake to it along
@@ -492,6 +529,17 @@ def search_batch(
                 prims[T_KAPPA, dis, s0], substep * d0, prims[T_STOP_HALF_C, dis, s0],
                 prims[T_STOP_HALF_S, dis, s0], prims[T_STOP_STEP_C, dis, s0],
                 prims[T_STOP_STEP_S, dis, s0], hulls[H_BRAKE, dis, s0], clearance)
+        # The heading where the other direction's children start: after the stop, or here.
+        cos_s, sin_s = cos0, sin0
+        if n_dirs == 2 and v0 > 0.0 and stop_status == OK:
+            cos_s = math.cos(yaws)
+            sin_s = math.sin(yaws)
+        if key_before_dynamics:
+            _prefetch_open(nodes, pool, prims, dis0, x0, y0, yaw0, cos0, sin0, d0, v0, res,
+                           nrows, ncols, hbins, tile_dir, layout)
+            if n_dirs == 2 and stop_status == OK:
+                _prefetch_slots(pool, prims, 1 - dis0, xs, ys, yaws, cos_s, sin_s, -d0, 0.0,
+                                res, nrows, ncols, hbins, tile_dir, layout)
         for di in range(n_dirs):
             d = 1 if di == 0 else -1
             reversing_dir = d != d0 and not is_start
@@ -502,8 +550,8 @@ def search_batch(
                         _count_prune(counters, stop_status)
                     continue
                 xa, ya, yawa, va, ta = xs, ys, yaws, 0.0, t_stop
-                cos_a = math.cos(yawa)
-                sin_a = math.sin(yawa)
+                cos_a = cos_s
+                sin_a = sin_s
             else:
                 xa, ya, yawa, va, ta = x0, y0, yaw0, v0, 0.0
                 cos_a = cos0
@@ -519,13 +567,9 @@ def search_batch(
                 lb *= cfg[C_REVERSE_MULTIPLIER]
             if reversing_dir:
                 lb += cfg[C_DIR_CHANGE_PENALTY_S]
-            if key_before_dynamics:
-                # Ask for the children's state-table slots before the first is read, so that
-                # their misses overlap (a hint: the loop below reads the table as before).
-                for si in range(n_steer):
-                    if va <= prims[T_VCAP, di, si]:
-                        prefetch(pool, _end_slot(prims, di, si, xa, ya, yawa, cos_a, sin_a, d,
-                                                 res, nrows, ncols, hbins, tile_dir, layout))
+            if key_before_dynamics and di != dis0:
+                _prefetch_open(nodes, pool, prims, di, xa, ya, yawa, cos_a, sin_a, d, va, res,
+                               nrows, ncols, hbins, tile_dir, layout)
             for si in range(n_steer):
                 counters[K_GENERATED] += 1
                 xc, yc, yawc, vc, tc = xa, ya, yawa, va, 0.0
