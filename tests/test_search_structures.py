@@ -7,8 +7,11 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from ompl_terrain.planners import open_set
+from ompl_terrain.planners.prefetch import prefetch
+from ompl_terrain.planners.search_core import NODE_DTYPE
 from ompl_terrain.planners.state_table import (
     EMPTY,
     StateTable,
@@ -161,3 +164,38 @@ def test_skipping_cell_checks_by_clearance_changes_no_result(monkeypatch):
             assert fast[1][key] == checked[1][key], key
         assert fast[1]["pruned_obstacle"] > 0
         assert fast[2] == checked[2]
+
+
+@njit(cache=False)
+def _sum_with_prefetch(values: np.ndarray, records: np.ndarray, order: np.ndarray,
+                       ahead: int) -> tuple[float, float]:
+    """A gather in ``order``, hinting ``ahead`` places early (beyond the end too)."""
+    total = 0.0
+    total_g = 0.0
+    for k in range(order.shape[0]):
+        prefetch(values, order[k] + ahead * 1000)  # far outside the array near the end
+        prefetch(records, order[min(k + ahead, order.shape[0] - 1)])
+        total += values[order[k]]
+        total_g += records[order[k]].g
+    return total, total_g
+
+
+def test_prefetch_is_a_hint_that_changes_no_value():
+    # The search's cache hints (planners.prefetch): the gather is the plain one, bit for bit,
+    # whatever the hints' addresses (a prefetch never faults, even off the array's end).
+    rng = np.random.default_rng(11)
+    values = rng.uniform(-1.0, 1.0, 50_000)
+    records = np.zeros(values.shape[0], dtype=NODE_DTYPE)
+    records["g"] = values[::-1]
+    order = rng.permutation(values.shape[0])
+    for ahead in (0, 4, 64):
+        total, total_g = _sum_with_prefetch(values, records, order, ahead)
+        assert total == _plain_sum(values[order])
+        assert total_g == _plain_sum(records["g"][order])
+
+
+def _plain_sum(xs: np.ndarray) -> float:
+    total = 0.0
+    for v in xs.tolist():
+        total += v
+    return total
