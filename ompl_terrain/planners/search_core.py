@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from ompl_terrain.planners import open_set
+from ompl_terrain.planners.prefetch import prefetch
 from ompl_terrain.planners.state_table import (
     CLOSED,
     EMPTY,
@@ -293,6 +294,55 @@ def _caps_below(prims: np.ndarray, dis: int, v0: float) -> tuple[float, float]:
     return hi, lo
 
 
+@njit(cache=True, inline="always")
+def _end_slot(prims: np.ndarray, di: int, si: int, x: float, y: float, yaw: float, cos_yaw: float,
+              sin_yaw: float, d: int, res: float, nrows: int, ncols: int, hbins: int,
+              tile_dir: np.ndarray, layout: np.ndarray) -> int:
+    """The state-table slot of primitive ``(di, si)``'s closed-form end (paper eq. 6) from
+    the pose ``(x, y, yaw)`` (m, rad), for a key without velocity; -1 when the end is off the
+    map or its page was never touched (so the key is empty)."""
+    ex = prims[T_END_X, di, si]
+    ey = prims[T_END_Y, di, si]
+    xq = x + cos_yaw * ex - sin_yaw * ey
+    yq = y + sin_yaw * ex + cos_yaw * ey
+    if not (0.0 <= xq < ncols * res and 0.0 <= yq < nrows * res):
+        return -1
+    iq, jq, localq = key_parts(xq, yq, yaw + prims[T_END_YAW, di, si], 0.0, d, res, hbins, 0.0)
+    return find_slot(tile_dir, layout, iq, jq, localq)
+
+
+@njit(cache=True, inline="always")
+def _prefetch_slots(pool: np.ndarray, prims: np.ndarray, di: int, x: float, y: float,
+                    yaw: float, cos_yaw: float, sin_yaw: float, d: int, v: float, res: float,
+                    nrows: int, ncols: int, hbins: int, tile_dir: np.ndarray, layout: np.ndarray
+                    ) -> None:
+    """Ask for the state-table slots of direction ``di``'s children from the pose ``(x, y,
+    yaw)`` at speed ``v`` (m/s; children that brake first start elsewhere and are left out),
+    so that their misses overlap with each other and with the work before they are read.
+
+    Hints only (:mod:`.prefetch`): the children are still checked against the table as it is
+    when each is reached, after its siblings' insertions."""
+    for si in range(prims.shape[2]):
+        if v <= prims[T_VCAP, di, si]:
+            prefetch(pool, _end_slot(prims, di, si, x, y, yaw, cos_yaw, sin_yaw, d, res, nrows,
+                                     ncols, hbins, tile_dir, layout))
+
+
+@njit(cache=True, inline="always")
+def _prefetch_open(nodes: np.ndarray, pool: np.ndarray, prims: np.ndarray, di: int, x: float,
+                   y: float, yaw: float, cos_yaw: float, sin_yaw: float, d: int, v: float,
+                   res: float, nrows: int, ncols: int, hbins: int, tile_dir: np.ndarray,
+                   layout: np.ndarray) -> None:
+    """Ask for the open nodes that hold the slots :func:`_prefetch_slots` asked for (their
+    ``g`` decides whether a child is driven): one wait for the slots, not one per child."""
+    for si in range(prims.shape[2]):
+        if v <= prims[T_VCAP, di, si]:
+            slot = _end_slot(prims, di, si, x, y, yaw, cos_yaw, sin_yaw, d, res, nrows, ncols,
+                             hbins, tile_dir, layout)
+            if slot >= 0 and pool[slot] >= 0:
+                prefetch(nodes, pool[slot])
+
+
 H_ARC = 0  # hull_table's first index: a primitive's substep, or a braking substep
 H_BRAKE = 1
 
@@ -402,6 +452,10 @@ def search_batch(
             return BATCH_NEED_ROOM
         top, counters[K_HEAP] = open_set.pop(heap, counters[K_HEAP])
         node = open_set.node_of(top)
+        if counters[K_HEAP] > 0:
+            # The next pop's node, unless a child beats it: its record is read an expansion
+            # from now (a hint: no value changes).
+            prefetch(nodes, open_set.node_of(heap[0]))
         if nodes[node].flag != 0:
             continue
         nodes[node].flag = FLAG_CLOSED
@@ -423,6 +477,11 @@ def search_batch(
         # stop is the same for every child of the other direction, so compute it once.
         cos0 = math.cos(yaw0)
         sin0 = math.sin(yaw0)
+        if key_before_dynamics:
+            # The state-table slots of the children in the node's direction, read after the
+            # brakings below (hints only, see _prefetch_slots).
+            _prefetch_slots(pool, prims, 0 if d0 > 0 else 1, x0, y0, yaw0, cos0, sin0, d0, v0,
+                            res, nrows, ncols, hbins, tile_dir, layout)
         stop_status = OK
         xs, ys, yaws, t_stop = x0, y0, yaw0, 0.0
         # Children on arcs whose side-force cap is below the speed first brake to it along
@@ -470,6 +529,17 @@ def search_batch(
                 prims[T_KAPPA, dis, s0], substep * d0, prims[T_STOP_HALF_C, dis, s0],
                 prims[T_STOP_HALF_S, dis, s0], prims[T_STOP_STEP_C, dis, s0],
                 prims[T_STOP_STEP_S, dis, s0], hulls[H_BRAKE, dis, s0], clearance)
+        # The heading where the other direction's children start: after the stop, or here.
+        cos_s, sin_s = cos0, sin0
+        if n_dirs == 2 and v0 > 0.0 and stop_status == OK:
+            cos_s = math.cos(yaws)
+            sin_s = math.sin(yaws)
+        if key_before_dynamics:
+            _prefetch_open(nodes, pool, prims, dis0, x0, y0, yaw0, cos0, sin0, d0, v0, res,
+                           nrows, ncols, hbins, tile_dir, layout)
+            if n_dirs == 2 and stop_status == OK:
+                _prefetch_slots(pool, prims, 1 - dis0, xs, ys, yaws, cos_s, sin_s, -d0, 0.0,
+                                res, nrows, ncols, hbins, tile_dir, layout)
         for di in range(n_dirs):
             d = 1 if di == 0 else -1
             reversing_dir = d != d0 and not is_start
@@ -480,8 +550,8 @@ def search_batch(
                         _count_prune(counters, stop_status)
                     continue
                 xa, ya, yawa, va, ta = xs, ys, yaws, 0.0, t_stop
-                cos_a = math.cos(yawa)
-                sin_a = math.sin(yawa)
+                cos_a = cos_s
+                sin_a = sin_s
             else:
                 xa, ya, yawa, va, ta = x0, y0, yaw0, v0, 0.0
                 cos_a = cos0
@@ -497,6 +567,9 @@ def search_batch(
                 lb *= cfg[C_REVERSE_MULTIPLIER]
             if reversing_dir:
                 lb += cfg[C_DIR_CHANGE_PENALTY_S]
+            if key_before_dynamics and di != dis0:
+                _prefetch_open(nodes, pool, prims, di, xa, ya, yawa, cos_a, sin_a, d, va, res,
+                               nrows, ncols, hbins, tile_dir, layout)
             for si in range(n_steer):
                 counters[K_GENERATED] += 1
                 xc, yc, yawc, vc, tc = xa, ya, yawa, va, 0.0
@@ -535,24 +608,18 @@ def search_batch(
                     check_cells_c = check_cells
                     bound_c = bound_a
                 if key_before_dynamics:
-                    ex = prims[T_END_X, di, si]
-                    ey = prims[T_END_Y, di, si]
-                    xq = xc + cos_c * ex - sin_c * ey
-                    yq = yc + sin_c * ex + cos_c * ey
-                    if 0.0 <= xq < ncols * res and 0.0 <= yq < nrows * res:
-                        iq, jq, localq = key_parts(xq, yq, yawc + prims[T_END_YAW, di, si], 0.0, d,
-                                                   res, hbins, vbin)
-                        slot = find_slot(tile_dir, layout, iq, jq, localq)
-                        if slot >= 0:
-                            other = pool[slot]
-                            if other == CLOSED:
-                                counters[K_PRUNE_CLOSED] += 1
-                                continue
-                            # The open node there is at least as fast as this child could
-                            # be (no primitive beats arc / v_cap): drop it undriven.
-                            if other != EMPTY and nodes[other].g <= g0 + lb:
-                                counters[K_PRUNE_WORSE] += 1
-                                continue
+                    slot = _end_slot(prims, di, si, xc, yc, yawc, cos_c, sin_c, d, res, nrows,
+                                     ncols, hbins, tile_dir, layout)
+                    if slot >= 0:
+                        other = pool[slot]
+                        if other == CLOSED:
+                            counters[K_PRUNE_CLOSED] += 1
+                            continue
+                        # The open node there is at least as fast as this child could
+                        # be (no primitive beats arc / v_cap): drop it undriven.
+                        if other != EMPTY and nodes[other].g <= g0 + lb:
+                            counters[K_PRUNE_WORSE] += 1
+                            continue
                 st, x1, y1, yaw1, v1, t1, _capped = simulate_arc_stepped(
                     elevation_m, obstacle, valid, res, p, xc, yc, yawc, cos_c, sin_c, vc, d,
                     prims[T_KAPPA, di, si], n_sub, sigma, prims[T_STEP_C, di, si],
