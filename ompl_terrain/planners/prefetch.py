@@ -13,10 +13,14 @@ own to compile.
 from __future__ import annotations
 
 from llvmlite import ir
+from llvmlite.binding import llvm_version_info
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+_PREFETCH = "llvm.prefetch.p0" if llvm_version_info[0] >= 17 else "llvm.prefetch.p0i8"
+"""The intrinsic's name, which carries its pointer type: opaque ``ptr`` from LLVM 17 (numba's
+llvmlite builds since 0.45), ``i8*`` before."""
 _READ = 0
 _LOCALITY = 3  # keep in all cache levels: the line is read within the same expansion
 _DATA_CACHE = 1
@@ -38,7 +42,7 @@ def prefetch(typingctx: object, array: types.Array, index: types.Integer) -> obj
         i8p = ir.IntType(8).as_pointer()
         i32 = ir.IntType(32)
         fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        fn = cgutils.get_or_insert_function(builder.module, fnty, _PREFETCH)
         builder.call(fn, [builder.bitcast(address, i8p), i32(_READ), i32(_LOCALITY),
                           i32(_DATA_CACHE)])
         return context.get_dummy_value()
