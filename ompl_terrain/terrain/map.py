@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -14,6 +15,9 @@ from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain import queries
 from ompl_terrain.terrain.grid_cache import GridCache
 from ompl_terrain.terrain.surface_layer import SurfaceLayer
+
+GradientSource = Callable[["TerrainMap", float], "np.ndarray | None"]
+"""``source(map, radius_m)``: a map's gradient bound for ``radius_m`` from elsewhere, or None."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,6 +48,10 @@ class TerrainMap:
     """What the ground of each cell is made of: a
     :class:`~ompl_terrain.terrain.surface_layer.SurfaceLayer` (the vehicle's ξ, μ and a speed cap
     per class), or None for one surface everywhere (the vehicle's own, the paper's)."""
+    gradient_source: GradientSource | None = field(default=None, compare=False, repr=False)
+    """Where :meth:`max_gradient_within` gets a radius's bound before computing it, or None:
+    a callable ``(map, radius_m) -> bound or None`` that must return exactly the computed
+    array (:mod:`ompl_terrain.terrain.tile_grids` assembles it from per-tile caches)."""
     # Derived data, computed once per map (a map never changes). init=False: a map made with
     # dataclasses.replace gets its own, not the original's.
     grid_cache: GridCache = field(default_factory=GridCache, init=False, repr=False,
@@ -295,6 +303,11 @@ class TerrainMap:
         covers the disc: conservative, never below the true value.
         """
         key = round(float(radius_m), 6)
+        if key not in self._gradient_bounds and self.gradient_source is not None:
+            given = self.gradient_source(self, radius_m)
+            if given is not None:
+                given.setflags(write=False)
+                self._gradient_bounds[key] = given
         if key not in self._gradient_bounds:
             from scipy import ndimage
 

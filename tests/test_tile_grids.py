@@ -1,0 +1,84 @@
+"""terrain/tile_grids.py: a window's gradient bounds assembled from per-tile caches are the
+very arrays the window computes itself (its own ``max_gradient_within``), across seams, at
+the window's edges, beside a gap between tiles and around spikes and nodata cells."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+from tile_sets import X0, Y0, cut_tiles, north_up, rough_dtm
+
+from ompl_terrain.errors import TerrainWarning
+from ompl_terrain.terrain.mosaic import open_mosaic
+from ompl_terrain.terrain.raster import load_geotiff
+from ompl_terrain.terrain.tile_grids import TileGrids
+
+ROWS, COLS = 150, 190
+EDGES_R = (0, 70, ROWS)
+EDGES_C = (0, 60, 130, COLS)  # six tiles of differing sizes; (1, 2) left out: a gap
+RADII_M = (0.8, 3.2, 7.5)
+
+
+@pytest.fixture(scope="module")
+def mosaic(tmp_path_factory):
+    z = rough_dtm(ROWS, COLS, seed=4) * 3.0  # (steep: the bounds vary cell to cell)
+    z[40, 61] += 60.0     # a spike beside the seam between tiles (0, 0) and (0, 1)
+    z[69, 100] = -9999.0  # a fill value on the seam between the rows of tiles
+    z[100:104, 20:23] = np.nan
+    root = tmp_path_factory.mktemp("grids")
+    cut_tiles(root / "tiles", z, EDGES_R, EDGES_C, transform=north_up(res=1.0),
+              skip=[(1, 2)], nodata=float("nan"))
+    return open_mosaic(root / "tiles", "DTM")
+
+
+WINDOWS = {
+    "across every seam": (X0 + 5.0, Y0 - 140.0, X0 + 180.0, Y0 - 8.0),
+    "one tile's inside": (X0 + 70.0, Y0 - 60.0, X0 + 120.0, Y0 - 10.0),
+    "beside the gap": (X0 + 100.0, Y0 - ROWS, X0 + COLS, Y0 - 40.0),
+    "the whole mosaic": None,
+}
+
+
+def load(mosaic, window):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TerrainWarning)  # (the spike and the fill value)
+        return load_geotiff(mosaic, window=window)
+
+
+@pytest.mark.parametrize("name", list(WINDOWS))
+def test_assembled_bounds_are_the_computed_ones(mosaic, tmp_path, name):
+    grids = TileGrids(mosaic, tmp_path / "cache")
+    for tile in mosaic.tiles:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TerrainWarning)
+            assert grids.compute(tile, RADII_M) == len(RADII_M)
+    window = load(mosaic, WINDOWS[name])
+    for radius in RADII_M:
+        assembled = grids.window_bound(window, radius)
+        computed = window.max_gradient_within(radius)
+        assert assembled is not None and assembled.dtype == computed.dtype
+        np.testing.assert_array_equal(assembled, computed, err_msg=f"{name}, r={radius}")
+    # most cells were copied, not computed again (the edges and the invalid cells' reach)
+    assert grids.cells_recomputed < len(RADII_M) * window.valid.size
+    served = dataclasses.replace(window, gradient_source=grids.source)
+    np.testing.assert_array_equal(served.max_gradient_within(RADII_M[1]),
+                                  window.max_gradient_within(RADII_M[1]))
+
+
+def test_a_window_with_an_uncached_tile_is_computed_by_the_window(mosaic, tmp_path):
+    grids = TileGrids(mosaic, tmp_path / "cache")
+    grids.compute(mosaic.tiles[0], RADII_M[:1])
+    window = load(mosaic, WINDOWS["across every seam"])
+    assert grids.window_bound(window, RADII_M[0]) is None
+    assert grids.compute(mosaic.tiles[0], RADII_M[:1]) == 0  # (cached: nothing computed)
+
+
+def test_a_changed_neighbour_is_a_new_key(mosaic, tmp_path):
+    grids = TileGrids(mosaic, tmp_path / "cache")
+    first, second = mosaic.tiles[0], mosaic.tiles[1]
+    key = grids.key(first, RADII_M[0])
+    grids._hashes[second.path] = "changed"  # (as if the neighbour's bytes had changed)
+    assert grids.key(first, RADII_M[0]) != key
