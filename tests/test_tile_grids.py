@@ -70,7 +70,9 @@ def test_assembled_bounds_are_the_computed_ones(mosaic, tmp_path, name):
 
 def test_a_window_with_an_uncached_tile_is_computed_by_the_window(mosaic, tmp_path):
     grids = TileGrids(mosaic, tmp_path / "cache")
-    grids.compute(mosaic.tiles[0], RADII_M[:1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TerrainWarning)
+        grids.compute(mosaic.tiles[0], RADII_M[:1])
     window = load(mosaic, WINDOWS["across every seam"])
     assert grids.window_bound(window, RADII_M[0]) is None
     assert grids.compute(mosaic.tiles[0], RADII_M[:1]) == 0  # (cached: nothing computed)

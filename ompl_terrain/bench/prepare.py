@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 from ompl_terrain.bench.campaign import BenchError
 from ompl_terrain.bench.runner import Backend
-from ompl_terrain.terrain.tile_products import TileTask
+from ompl_terrain.terrain.tile_products import GridTask, TileTask
 
 TileDoneFn = Callable[[str, bool, int, int], None]
 """``on_tile(tile name, computed (not cached), done, total)``, after each tile."""
@@ -34,16 +34,16 @@ class PrepareReport:
     """Tiles submitted again after their worker died."""
 
 
-def _run_task(task: TileTask) -> bool:
+def _run_task(task: TileTask | GridTask) -> bool:
     return task.run()
 
 
-def prepare_tiles(tasks: list[TileTask], backend: Backend | None = None,
+def prepare_tiles(tasks: list[TileTask | GridTask], backend: Backend | None = None,
                   on_tile: TileDoneFn | None = None, max_attempts: int = 3) -> PrepareReport:
     """Run every task: in this process without ``backend``, else on its cluster."""
     report = PrepareReport(tiles=len(tasks))
 
-    def finished(task: TileTask, computed: bool) -> None:
+    def finished(task: TileTask | GridTask, computed: bool) -> None:
         report.done += 1
         report.computed += int(computed)
         if on_tile is not None:
@@ -57,10 +57,10 @@ def prepare_tiles(tasks: list[TileTask], backend: Backend | None = None,
 
     client = backend.client
     attempts: dict[str, int] = {}
-    by_key: dict[str, TileTask] = {}
+    by_key: dict[str, TileTask | GridTask] = {}
     ac = as_completed(loop=client.loop)
 
-    def submit(task: TileTask) -> None:
+    def submit(task: TileTask | GridTask) -> None:
         n = attempts.get(task.name, 0) + 1
         attempts[task.name] = n
         fut = client.submit(_run_task, task, key=f"ompl-terrain-prepare-{task.name}-{n}",
@@ -76,7 +76,7 @@ def prepare_tiles(tasks: list[TileTask], backend: Backend | None = None,
             computed = bool(fut.result())
         except KilledWorker as exc:
             if attempts[task.name] >= max_attempts:
-                raise BenchError(f"tile {task.job.tile.path}: its worker died "
+                raise BenchError(f"tile {task.path}: its worker died "
                                  f"{attempts[task.name]} times ({exc})") from exc
             report.resubmitted.append(task.name)
             submit(task)

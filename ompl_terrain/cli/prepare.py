@@ -1,5 +1,6 @@
 """``ompl-terrain prepare MOSAIC [--dsm DSM] [--cell-m M] [--cluster [ADDRESS]]``: compute a
-mosaic's per-tile products (the decimated view's statistics) into the cache once, so that
+mosaic's per-tile products (the decimated view's statistics, and the gradient bounds the
+default vehicle's search asks for; ``--no-grids`` skips those) into the cache once, so that
 every plan across it (``plan --dtm MOSAIC``, out of core) reads them instead.
 
 Serial by default; ``--cluster`` runs the tiles on Dask: a local cluster of worker
@@ -26,9 +27,10 @@ LOCAL = "local"
 def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser("prepare", parents=[common],
                        help="precompute a mosaic's per-tile products for planning across it",
-                       description="Compute the decimated view's per-tile statistics of a "
-                                   "mosaic into the cache ($OMPL_TERRAIN_CACHE_DIR), serially "
-                                   "or on a Dask cluster.")
+                       description="Compute a mosaic's per-tile products (the decimated "
+                                   "view's statistics, the search's gradient bounds) into the "
+                                   "cache ($OMPL_TERRAIN_CACHE_DIR), serially or on a Dask "
+                                   "cluster.")
     p.add_argument("mosaic", help="a mosaic of GeoTIFF tiles: a .vrt, a directory, a quoted "
                                   "glob, a .gpkg tile index (or one GeoTIFF)")
     p.add_argument("--dsm", help="DSM mosaic on the same grid, for the obstacle share")
@@ -37,6 +39,9 @@ def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser)
     p.add_argument("--cluster", nargs="?", const=LOCAL, metavar="ADDRESS",
                    help="run on Dask: a local cluster of processes, or the scheduler at "
                         "ADDRESS (tcp://host:8786)")
+    p.add_argument("--no-grids", action="store_true",
+                   help="skip the per-tile gradient bounds (the decimated view's statistics "
+                        "only)")
     p.add_argument("--workers", type=int,
                    help="worker processes of the local cluster (default: the cores)")
     p.set_defaults(func=run)
@@ -50,7 +55,14 @@ def run(args: argparse.Namespace, con: Console) -> int:
     if args.workers is not None and args.cluster not in (LOCAL,):
         raise OmplTerrainError("--workers goes with --cluster (a local cluster), not with "
                                "a scheduler's address or a serial run")
-    tasks = tile_tasks(args.mosaic, dsm=args.dsm, cell_m=args.cell_m)
+    radii: tuple[float, ...] = ()
+    if not args.no_grids:
+        from ompl_terrain.planners.gradient_radii import search_radii
+        from ompl_terrain.terrain.mosaic import open_mosaic
+        from ompl_terrain.vehicle.params import VehicleParams
+
+        radii = search_radii(VehicleParams(), open_mosaic(args.mosaic, "DTM").resolution_m)
+    tasks = tile_tasks(args.mosaic, dsm=args.dsm, cell_m=args.cell_m, grid_radii_m=radii)
     backend = None
     if args.cluster is not None:
         from ompl_terrain.bench.runner import CLUSTER_EXTRA_HINT, Backend
@@ -63,7 +75,7 @@ def run(args: argparse.Namespace, con: Console) -> int:
         backend = Backend(workers=args.workers,
                           scheduler=None if args.cluster == LOCAL else args.cluster)
     where = "in this process" if backend is None else f"on {backend.description}"
-    con.note(f"preparing {len(tasks)} tiles {where}")
+    con.note(f"preparing {len(tasks)} tile products {where}")
     try:
         with con.live("tiles", len(tasks)) as update:
             report = prepare_tiles(tasks, backend, on_tile=lambda name, _c, done, total:
@@ -73,6 +85,6 @@ def run(args: argparse.Namespace, con: Console) -> int:
             backend.close()
     again = f"; {len(report.resubmitted)} submitted again after their worker died" \
         if report.resubmitted else ""
-    con.out(f"prepared {report.tiles} tiles {where}: {report.computed} computed, "
+    con.out(f"prepared {report.tiles} tile products {where}: {report.computed} computed, "
             f"{report.tiles - report.computed} already cached{again}")
     return EXIT_OK

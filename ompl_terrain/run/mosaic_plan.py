@@ -23,10 +23,13 @@ A leg's window that cannot fit the budget, even after shortening the leg, raises
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -44,6 +47,7 @@ from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.mosaic import Mosaic, open_mosaic
 from ompl_terrain.terrain.overview import DEFAULT_CELL_M, DecimatedView, decimated_view
 from ompl_terrain.terrain.raster import load_geotiff
+from ompl_terrain.terrain.tile_grids import TileGrids
 from ompl_terrain.vehicle.drive_time import time_to_drive
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.propagate import propagate_control, simulate_controls
@@ -91,6 +95,10 @@ class MosaicSettings:
     """Cell of the decimated view (m)."""
     force_legs: bool = False
     """Plan in legs even when one window would do (tests, benchmarks)."""
+    tile_grids: bool = True
+    """Take each window's gradient bounds from the per-tile cache where ``prepare`` (or an
+    earlier call of :func:`~ompl_terrain.terrain.tile_grids.TileGrids.compute`) stored
+    them: the same arrays (:mod:`ompl_terrain.terrain.tile_grids`), without the filters."""
 
 
 @dataclass
@@ -129,6 +137,8 @@ class MosaicPlan:
     """Distinct tiles the windows touched."""
     peak_window_cells: int = 0
     memory_limit_bytes: int = 0
+    grid_tiles_assembled: int = 0
+    """Cached tile cores copied into the windows' gradient bounds (0: none cached)."""
 
 
 def view_map(view: DecimatedView, name: str = "mosaic") -> TerrainMap:
@@ -185,8 +195,9 @@ class _Legs:
                  vehicle: VehicleParams, settings: MosaicSettings, view_cells: int,
                  plan_options: dict[str, Any], goal_tolerance_m: float,
                  load_options: Mapping[str, float],
-                 progress: MosaicProgressFn | None) -> None:
+                 progress: MosaicProgressFn | None, grids: TileGrids | None) -> None:
         self.mosaic, self.dsm, self.route, self.vehicle = mosaic, dsm, route, vehicle
+        self.grids = grids
         self.settings, self.view_cells = settings, view_cells
         self.plan_options, self.goal_tolerance_m = plan_options, goal_tolerance_m
         self.load_options, self.progress = load_options, progress
@@ -242,6 +253,8 @@ class _Legs:
         terrain = load_geotiff(m, self.dsm, window=lp.window,
                                max_cells=max(legs.window_cells(lp.window, m.resolution_m), 4),
                                **self.load_options)
+        if self.grids is not None:
+            terrain = dataclasses.replace(terrain, gradient_source=self.grids.source)
         cells = terrain.shape[0] * terrain.shape[1]
         self.peak_cells = max(self.peak_cells, cells)
         touched = m.tiles_in(lp.window)
@@ -406,7 +419,8 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
     ``time_limit_s``, ``seed`` and ``planner_params`` go to each fine search; ``smooth``
     builds the trajectory of a single-window plan (legs are reported unsmoothed).
     ``load_options`` go to :func:`~ompl_terrain.terrain.raster.load_geotiff` (obstacle
-    tolerance, inflation). ``cache_dir``: the decimated view's cache.
+    tolerance, inflation). ``cache_dir``: the decimated view's cache (and, in its ``grids``
+    folder, the per-tile gradient bounds).
     """
     mosaic = dtm if isinstance(dtm, Mosaic) else open_mosaic(dtm, "DTM")
     dsm_mosaic = dsm if isinstance(dsm, Mosaic) or dsm is None else open_mosaic(dsm, "DSM")
@@ -439,12 +453,15 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
         progress("coarse", 1.0, f"coarse route {route.length_m / 1000:.1f} km, "
                                 f"{route.time_s:.0f} s steady-state")
     cpu = time.process_time()
+    grids = TileGrids(mosaic, grids_folder(cache_dir)) if settings.tile_grids else None
     box = legs.padded_box(route.xy, settings.pad_m, mosaic.bounds, mosaic.resolution_m)
     cells = legs.window_cells(box, mosaic.resolution_m)
     fits = cells * BYTES_PER_CELL + view_cells * VIEW_BYTES_PER_CELL \
         <= settings.memory_limit_bytes
     if fits and cells <= settings.max_window_cells and not settings.force_legs:
         terrain = load_geotiff(mosaic, dsm_mosaic, window=box, max_cells=cells, **load)
+        if grids is not None:
+            terrain = dataclasses.replace(terrain, gradient_source=grids.source)
         problem = _problem(terrain, vehicle, start, goal, goal_tolerance_m)
         if progress is not None:
             progress("fine", 0.0, f"one window of {terrain.shape[0]} x {terrain.shape[1]} "
@@ -454,17 +471,28 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
                           coarse_cpu_s=coarse_cpu, fine_cpu_s=time.process_time() - cpu,
                           tiles_read=len(mosaic.tiles_in(box)),
                           peak_window_cells=terrain.shape[0] * terrain.shape[1],
-                          memory_limit_bytes=settings.memory_limit_bytes)
+                          memory_limit_bytes=settings.memory_limit_bytes,
+                          grid_tiles_assembled=_assembled(grids))
     # Each leg's first path is its answer: anytime improvements, leg after leg, would spend
     # the time limit on every one (a caller may still ask for them).
     plan_options["planner_params"] = {"anytime": False, **(planner_params or {})}
     runner = _Legs(mosaic, dsm_mosaic, route, vehicle, settings, view_cells, plan_options,
-                   goal_tolerance_m, load, progress)
+                   goal_tolerance_m, load, progress, grids)
     status, reason = runner.run(start, goal)
     result = _legs_result(runner, frame, status, reason, time_limit_s, goal, goal_tolerance_m)
     return MosaicPlan(result, frame, route, False, None, runner.records, view_cpu,
                       coarse_cpu, time.process_time() - cpu, len(runner.tiles),
-                      runner.peak_cells, settings.memory_limit_bytes)
+                      runner.peak_cells, settings.memory_limit_bytes, _assembled(grids))
+
+
+def _assembled(grids: TileGrids | None) -> int:
+    return 0 if grids is None else grids.tiles_assembled
+
+
+def grids_folder(cache_dir: str | os.PathLike[str] | None) -> Path | None:
+    """Where the per-tile grids of a plan with the view's cache in ``cache_dir`` are (None:
+    :class:`~ompl_terrain.terrain.tile_grids.TileGrids`' default)."""
+    return None if cache_dir is None else Path(cache_dir) / "grids"
 
 
 def _no_path(reason: str, time_limit_s: float) -> PlanResult:
