@@ -84,3 +84,21 @@ def test_a_changed_neighbour_is_a_new_key(mosaic, tmp_path):
     key = grids.key(first, RADII_M[0])
     grids._hashes[second.path] = "changed"  # (as if the neighbour's bytes had changed)
     assert grids.key(first, RADII_M[0]) != key
+
+
+def test_a_mosaic_loaded_by_load_terrain_reads_what_prepare_cached(mosaic, tmp_path,
+                                                                   monkeypatch):
+    from ompl_terrain.terrain.loaders import load_terrain
+
+    monkeypatch.setenv("OMPL_TERRAIN_CACHE_DIR", str(tmp_path / "cache"))
+    grids = TileGrids(mosaic.source)  # (the default folder: $OMPL_TERRAIN_CACHE_DIR/grids)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TerrainWarning)
+        for tile in grids.mosaic.tiles:
+            grids.compute(tile, RADII_M[:1])
+        terrain = load_terrain(mosaic.source)
+    assert terrain.gradient_source is not None
+    plain = dataclasses.replace(terrain, gradient_source=None)
+    np.testing.assert_array_equal(terrain.max_gradient_within(RADII_M[0]),
+                                  plain.max_gradient_within(RADII_M[0]))
+    assert grids.folder.is_dir() and terrain.gradient_source(terrain, RADII_M[0]) is not None

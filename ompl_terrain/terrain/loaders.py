@@ -41,6 +41,8 @@ def load_terrain(source: str | os.PathLike[str], *,
 
     Rasters: ``dsm`` is a DSM path or None; options as for ``load_geotiff`` (metres).
     Point files: ``dsm`` is None (= True) or a bool; options as for ``load_points``.
+    A mosaic's map takes its gradient bounds from the per-tile cache ``ompl-terrain
+    prepare`` fills (:func:`~ompl_terrain.terrain.tile_grids.with_tile_grids`).
     """
     # The readers are imported here, not above: rasterio and scipy's interpolation take
     # about a second to import, and a synthetic map needs neither.
@@ -53,7 +55,12 @@ def load_terrain(source: str | os.PathLike[str], *,
         from ompl_terrain.terrain.raster import load_geotiff
 
         _check_options(load_geotiff, options, path)
-        return load_geotiff(path, dsm, **options)
+        terrain = load_geotiff(path, dsm, **options)
+        if not is_mosaic_source(path):
+            return terrain
+        from ompl_terrain.terrain.tile_grids import with_tile_grids
+
+        return with_tile_grids(terrain, path)  # (what `prepare` cached, where it did)
     if ext in POINT_EXTENSIONS:
         from ompl_terrain.terrain.points import load_points
         if dsm is not None and not isinstance(dsm, bool):

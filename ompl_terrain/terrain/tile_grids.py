@@ -26,6 +26,7 @@ guidance grids depend on the goal.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -67,8 +68,9 @@ class TileGrids:
     """The per-tile gradient bounds of ``mosaic`` under ``folder`` (default
     :func:`~ompl_terrain.terrain.overview.cache_root` / ``grids``)."""
 
-    def __init__(self, mosaic: Mosaic, folder: str | os.PathLike[str] | None = None) -> None:
-        self.mosaic = mosaic
+    def __init__(self, mosaic: Mosaic | str | os.PathLike[str],
+                 folder: str | os.PathLike[str] | None = None) -> None:
+        self._mosaic = mosaic  # (a source is opened when first needed: 100 headers, 1 s)
         self.folder = Path(folder) if folder is not None else cache_root() / "grids"
         self._hashes: dict[Path, str] = {}
         self._halo: OrderedDict[tuple[Path, int], TerrainMap] = OrderedDict()
@@ -77,8 +79,17 @@ class TileGrids:
         self.cells_recomputed = 0
         """Window cells whose bound was computed, not copied (edges, invalid cells)."""
 
+    @property
+    def mosaic(self) -> Mosaic:
+        """The mosaic (opened from its source on first use)."""
+        if not isinstance(self._mosaic, Mosaic):
+            from ompl_terrain.terrain.mosaic import open_mosaic
+
+            self._mosaic = open_mosaic(self._mosaic, "DTM")
+        return self._mosaic
+
     def __getstate__(self) -> dict[str, object]:  # (sent to Dask workers without memos)
-        return {"mosaic": self.mosaic, "folder": self.folder}
+        return {"mosaic": self._mosaic, "folder": self.folder}
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__init__(state["mosaic"], state["folder"])  # type: ignore[misc, arg-type]
@@ -229,6 +240,13 @@ class TileGrids:
     def source(self, terrain: TerrainMap, radius_m: float) -> np.ndarray | None:
         """A :data:`~ompl_terrain.terrain.map.GradientSource`: :meth:`window_bound`."""
         return self.window_bound(terrain, radius_m)
+
+
+def with_tile_grids(terrain: TerrainMap, mosaic: Mosaic | str | os.PathLike[str],
+                    folder: str | os.PathLike[str] | None = None) -> TerrainMap:
+    """``terrain`` (read from ``mosaic``, whole or a window of it) taking its gradient bounds
+    from the mosaic's per-tile cache where every tile it needs is cached: the same arrays."""
+    return dataclasses.replace(terrain, gradient_source=TileGrids(mosaic, folder).source)
 
 
 def _store(path: Path, array: np.ndarray) -> None:
