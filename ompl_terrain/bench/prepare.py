@@ -10,12 +10,17 @@ the cache ends as a serial run leaves it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from ompl_terrain.bench.campaign import BenchError
-from ompl_terrain.bench.runner import Backend
-from ompl_terrain.terrain.tile_products import GridTask, TileTask
+from ompl_terrain.terrain.tile_products import GridTask, TileTask, grid_tasks
+
+if TYPE_CHECKING:
+    from ompl_terrain.bench.campaign import RunSpec
+    from ompl_terrain.bench.runner import Backend
+    from ompl_terrain.terrain.mosaic import Mosaic
 
 TileDoneFn = Callable[[str, bool, int, int], None]
 """``on_tile(tile name, computed (not cached), done, total)``, after each tile."""
@@ -85,3 +90,32 @@ def prepare_tiles(tasks: list[TileTask | GridTask], backend: Backend | None = No
             fut.release()
         finished(task, computed)
     return report
+
+
+def campaign_grid_tasks(specs: Sequence[RunSpec]) -> list[GridTask]:
+    """The per-tile gradient bounds the Hybrid-A* runs of a campaign over mosaics read
+    (:func:`~ompl_terrain.terrain.tile_grids.with_tile_grids`): for each mosaic a scenario's
+    terrain names, the radii of each vehicle and parameters planned across it (one probe
+    plan each, :func:`~ompl_terrain.planners.gradient_radii.search_radii`)."""
+    from ompl_terrain.bench.worker import scenario_from_text
+    from ompl_terrain.planners.gradient_radii import search_radii
+    from ompl_terrain.terrain.mosaic import is_mosaic_source, open_mosaic
+
+    radii: dict[str, set[float]] = {}
+    probed: dict[str, tuple[float, ...]] = {}
+    mosaics: dict[str, Mosaic] = {}
+    for spec in specs:
+        scenario = scenario_from_text(spec.scenario_text, spec.scenario_path)
+        dtm = scenario.dtm_path()
+        if spec.planner != "hybrid_astar" or dtm is None or not is_mosaic_source(dtm):
+            continue
+        if str(dtm) not in mosaics:
+            mosaics[str(dtm)] = open_mosaic(dtm, "DTM")
+        res = mosaics[str(dtm)].resolution_m
+        vehicle = scenario.case(spec.variant, planners=[spec.planner]).vehicle
+        key = repr((vehicle, sorted(spec.planner_params.items()), res))
+        if key not in probed:
+            probed[key] = search_radii(vehicle, res, spec.planner_params)
+        radii.setdefault(str(dtm), set()).update(probed[key])
+    return [task for dtm, rs in radii.items()
+            for task in grid_tasks(mosaics[dtm], tuple(sorted(rs)))]

@@ -502,6 +502,7 @@ def _run_locked(plan: CampaignPlan, out_dir: Path, workers: int | None,
                 on_record: Callable[[dict[str, Any], int, int], None] | None,
                 on_client: Callable[[Any], None] | None) -> CampaignOutcome:
     """:func:`run_campaign` with the folder's lock held."""
+    from ompl_terrain.bench.prepare import campaign_grid_tasks, prepare_tiles
     from ompl_terrain.bench.store import ResultStore, check_out_dir, inspect_store
 
     check_out_dir(out_dir, plan, resume)
@@ -532,6 +533,9 @@ def _run_locked(plan: CampaignPlan, out_dir: Path, workers: int | None,
                 on_start(plan, already, len(pending), backend.description)
             if on_client is not None:
                 on_client(backend.client)
+            # The mosaics' per-tile gradient bounds, on the same cluster, before the runs
+            # that read them (bench/prepare.py; each tile once, kept for later campaigns).
+            prepare_tiles(campaign_grid_tasks(pending), backend)
 
             def record(rec: dict[str, Any], attempts: int) -> None:
                 nonlocal ran

@@ -111,6 +111,11 @@ class Scenario:
     _terrain: TerrainMap | None = field(default=None, repr=False)
 
     # --- terrain ----------------------------------------------------------------------
+    def dtm_path(self) -> Path | None:
+        """The ``terrain.dtm`` raster or mosaic (variables expanded), None without one."""
+        cfg = self.raw.get("terrain", {})
+        return _expand(cfg["dtm"], self.source, "terrain.dtm") if "dtm" in cfg else None
+
     def terrain(self) -> TerrainMap:
         """The scenario's map (built on first call, then kept)."""
         if self._terrain is None:
@@ -400,13 +405,19 @@ def _build_terrain(cfg: dict[str, Any], source: Path, frame: str,
         if "dtm" in cfg:
             from ompl_terrain.terrain.raster import load_geotiff
 
+            from ompl_terrain.terrain.mosaic import is_mosaic_source
+            from ompl_terrain.terrain.tile_grids import with_tile_grids
+
             dsm = _expand(cfg["dsm"], source) if "dsm" in cfg else None
-            return load_geotiff(_expand(cfg["dtm"], source), dsm,
-                                resample_dsm=cfg.get("resample_dsm", False),
-                                window=tuple(crop) if crop else None,
-                                obstacle_tolerance_m=common.get("obstacle_tolerance_m", 0.5),
-                                min_obstacle_area_m2=common.get("min_obstacle_area_m2", 0.0),
-                                inflation_radius_m=common.get("inflation_radius_m", 0.0))
+            dtm = _expand(cfg["dtm"], source)
+            terrain = load_geotiff(dtm, dsm,
+                                   resample_dsm=cfg.get("resample_dsm", False),
+                                   window=tuple(crop) if crop else None,
+                                   obstacle_tolerance_m=common.get("obstacle_tolerance_m", 0.5),
+                                   min_obstacle_area_m2=common.get("min_obstacle_area_m2", 0.0),
+                                   inflation_radius_m=common.get("inflation_radius_m", 0.0))
+            # (a mosaic's gradient bounds from what `prepare` cached: the same arrays)
+            return with_tile_grids(terrain, dtm) if is_mosaic_source(dtm) else terrain
         from ompl_terrain.terrain.points import load_points
 
         return load_points(_expand(cfg["points"], source),

@@ -101,6 +101,14 @@ def tile_tasks(dtm: str | os.PathLike[str] | Mosaic, *,
         TileTask(_Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews), folder)
         for tile in mosaic.tiles]
     if grid_radii_m:
-        grids = TileGrids(mosaic, grids_dir)
-        tasks += [GridTask(grids, tile, tuple(grid_radii_m)) for tile in mosaic.tiles]
+        tasks += grid_tasks(mosaic, grid_radii_m, grids_dir)
     return tasks
+
+
+def grid_tasks(dtm: str | os.PathLike[str] | Mosaic, radii_m: tuple[float, ...],
+               grids_dir: str | os.PathLike[str] | None = None) -> list[GridTask]:
+    """One :class:`GridTask` per tile of the mosaic ``dtm``: its gradient bounds for
+    ``radii_m`` into ``grids_dir`` (default
+    :class:`~ompl_terrain.terrain.tile_grids.TileGrids`')."""
+    grids = TileGrids(dtm, grids_dir)
+    return [GridTask(grids, tile, tuple(radii_m)) for tile in grids.mosaic.tiles]
