@@ -210,5 +210,32 @@ def test_cli_plans_a_mosaic_out_of_core(mosaic, tmp_path, monkeypatch, capsys):
     assert "out of core    one window, 4 tiles read" in text
     summary = json.loads((out / "summary.json").read_text())
     assert summary["out_of_core"]["single_window"] is True
+    assert summary["out_of_core"]["trajectory"].startswith("not assessed")  # (--no-smooth)
+    assert summary["result"]["drivable"]["drivable"] is None
     assert summary["result"]["status"] == "exact"
     assert (out / "path.geojson").is_file()
+
+
+def test_legs_get_a_trajectory_and_a_drivable_verdict_leg_by_leg(mosaic):
+    from ompl_terrain.run.drivable import drivable_of
+
+    _whole, tiles, cache = mosaic
+    settings = MosaicSettings(memory_limit_bytes=4 * GiB, force_legs=True, leg_m=150.0,
+                              lookahead_m=60.0, pad_m=40.0, min_leg_m=40.0)
+    mp = plan_mosaic(tiles, START, GOAL, VehicleParams(), settings, cache_dir=cache, seed=1,
+                     smooth=True)
+    r, traj = mp.result, mp.result.trajectory
+    assert r.status == "exact", r.reason
+    assert traj is not None and traj.stats["legs"] == len(mp.legs) >= 3
+    verdict = drivable_of(r)
+    assert verdict.drivable is traj.passed  # (assessed: True or False, never None)
+    assert np.all(np.diff(traj.t) >= 0.0)  # one clock, leg after leg
+    # starts where the plan starts, in the frame's local metres
+    assert math.hypot(traj.x[0] - r.x[0], traj.y[0] - r.y[0]) < 1.0
+    gx, gy = local(mp.frame, GOAL)
+    rep = traj.tracking
+    assert rep is not None
+    if traj.passed:  # the tracker's closed-loop drive (the propagator) ends in the goal
+        assert math.hypot(rep.x[-1] - gx, rep.y[-1] - gy) <= 2.0 + 1e-6
+    else:
+        assert rep.reason.startswith("leg ") or traj.reason.startswith("leg ")

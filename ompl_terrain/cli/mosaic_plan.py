@@ -115,6 +115,20 @@ def describe(mp: MosaicPlan) -> dict[str, object]:
             "tiles_read": mp.tiles_read, "peak_window_cells": mp.peak_window_cells,
             "memory_limit_mb": mp.memory_limit_bytes / 2**20,
             "cpu_s": {"view": mp.view_cpu_s, "coarse": mp.coarse_cpu_s, "fine": mp.fine_cpu_s},
+            "grid_tiles_assembled": mp.grid_tiles_assembled,
+            "trajectory": _trajectory_note(mp),
             "text": f"{how}, {mp.tiles_read} tiles read, largest window "
                     f"{mp.peak_window_cells:,} cells; CPU {mp.view_cpu_s:.1f} s tile statistics, "
                     f"{mp.coarse_cpu_s:.1f} s coarse route, {mp.fine_cpu_s:.1f} s fine search"}
+
+
+def _trajectory_note(mp: MosaicPlan) -> str:
+    """How the plan's drivable verdict was reached (the ``result.drivable`` block)."""
+    traj = mp.result.trajectory
+    if traj is not None:
+        how = "one window, as plan" if mp.single_window else \
+            f"leg by leg over the legs' windows ({traj.stats.get('legs_passed')} of " \
+            f"{traj.stats.get('legs')} legs passed), joined at the rests"
+        return f"assessed: {how}"
+    return str(mp.result.stats.get("trajectory", "not assessed: no trajectory built "
+                                                  "(smoothing off, or no path)"))

@@ -39,6 +39,7 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.ompl_glue.problem import TerrainProblem
 from ompl_terrain.planners import legs
 from ompl_terrain.planners.coarse_route import CoarseRoute, coarse_route
+from ompl_terrain.run.leg_trajectory import LegTrajectory, join_trajectories
 from ompl_terrain.run.plan import plan
 from ompl_terrain.run.resimulate import Resimulation, resimulate
 from ompl_terrain.run.result import PlanResult
@@ -48,6 +49,7 @@ from ompl_terrain.terrain.mosaic import Mosaic, open_mosaic
 from ompl_terrain.terrain.overview import DEFAULT_CELL_M, DecimatedView, decimated_view
 from ompl_terrain.terrain.raster import load_geotiff
 from ompl_terrain.terrain.tile_grids import TileGrids
+from ompl_terrain.trajectory import build_trajectory
 from ompl_terrain.vehicle.drive_time import time_to_drive
 from ompl_terrain.vehicle.params import VehicleParams
 from ompl_terrain.vehicle.propagate import propagate_control, simulate_controls
@@ -195,9 +197,12 @@ class _Legs:
                  vehicle: VehicleParams, settings: MosaicSettings, view_cells: int,
                  plan_options: dict[str, Any], goal_tolerance_m: float,
                  load_options: Mapping[str, float],
-                 progress: MosaicProgressFn | None, grids: TileGrids | None) -> None:
+                 progress: MosaicProgressFn | None, grids: TileGrids | None,
+                 smooth: bool = False) -> None:
         self.mosaic, self.dsm, self.route, self.vehicle = mosaic, dsm, route, vehicle
-        self.grids = grids
+        self.grids, self.smooth = grids, smooth
+        self.trajectories: list[LegTrajectory] = []
+        self.trajectory_error = ""
         self.settings, self.view_cells = settings, view_cells
         self.plan_options, self.goal_tolerance_m = plan_options, goal_tolerance_m
         self.load_options, self.progress = load_options, progress
@@ -298,12 +303,33 @@ class _Legs:
             record("invalid", why)
             return "invalid", f"leg {k + 1}: {why}", state, lp.from_m
         self._keep(res, controls, durations, ox, oy)
+        if self.smooth:
+            self._trajectory(problem, terrain, res, lp.last, state, ox, oy)
         end = res.boundary_states[-1]
         nxt = (float(end[0]) + ox, float(end[1]) + oy, float(end[2]))
         record("exact", "", res.travel_time_s)
         at = legs.project(self.route.xy, self.s_m, np.array([nxt[:2]]), lp.commit_m,
                           self.settings.leg_m)[0]
         return "exact", "", nxt, max(float(at), lp.from_m + self.settings.min_leg_m / 2)
+
+    def _trajectory(self, problem: TerrainProblem, terrain: TerrainMap, res: Resimulation,
+                    last: bool, state: tuple[float, float, float], ox: float,
+                    oy: float) -> None:
+        """The leg's trajectory over its window (:mod:`ompl_terrain.run.leg_trajectory`),
+        from rest to its end: the goal for the last leg, else its stop at the commit
+        point (a goal of the leg's own tolerance around it)."""
+        if not last:
+            end = res.boundary_states[-1]
+            try:
+                problem = _problem(terrain, self.vehicle, state,
+                                   (float(end[0]) + ox, float(end[1]) + oy),
+                                   self.settings.leg_goal_tolerance_m)
+            except ProblemError as exc:  # (then the plan's trajectory is not assessed)
+                self.trajectory_error = f"leg {len(self.records) + 1}: {exc}"
+                return
+        d = res.dense
+        self.trajectories.append(LegTrajectory(
+            build_trajectory(problem, d[:, 1], d[:, 2], d[:, 4], d[:, 5], d[:, 6]), ox, oy))
 
     def _commit(self, problem: TerrainProblem, lp: legs.LegPlan, controls: np.ndarray,
                 durations: np.ndarray, states: np.ndarray, ox: float, oy: float
@@ -417,7 +443,8 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
     rad) across the mosaic ``dtm`` (and ``dsm``) with Hybrid-A* (see the module doc).
 
     ``time_limit_s``, ``seed`` and ``planner_params`` go to each fine search; ``smooth``
-    builds the trajectory of a single-window plan (legs are reported unsmoothed).
+    builds the trajectory: a single window's as ``plan`` does, a plan in legs' leg by leg,
+    joined at the rests (:mod:`ompl_terrain.run.leg_trajectory`).
     ``load_options`` go to :func:`~ompl_terrain.terrain.raster.load_geotiff` (obstacle
     tolerance, inflation). ``cache_dir``: the decimated view's cache (and, in its ``grids``
     folder, the per-tile gradient bounds).
@@ -477,7 +504,7 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
     # the time limit on every one (a caller may still ask for them).
     plan_options["planner_params"] = {"anytime": False, **(planner_params or {})}
     runner = _Legs(mosaic, dsm_mosaic, route, vehicle, settings, view_cells, plan_options,
-                   goal_tolerance_m, load, progress, grids)
+                   goal_tolerance_m, load, progress, grids, smooth)
     status, reason = runner.run(start, goal)
     result = _legs_result(runner, frame, status, reason, time_limit_s, goal, goal_tolerance_m)
     return MosaicPlan(result, frame, route, False, None, runner.records, view_cpu,
@@ -543,4 +570,12 @@ def _legs_result(runner: _Legs, frame: TerrainMap, status: str, reason: str,
         result.status, result.valid = "invalid", False
         result.reason = f"the last leg ends {result.goal_distance_m:.2f} m from the goal"
     result.stats["leg_status"] = [r.status for r in runner.records]
+    if runner.smooth and runner.trajectories and len(runner.trajectories) == len(runner.rows):
+        # (in the frame's local metres: each leg's window origin from the frame's)
+        result.trajectory = join_trajectories([LegTrajectory(
+            p.trajectory, p.dx - frame.origin_x_m, p.dy - frame.origin_y_m)
+            for p in runner.trajectories])
+    elif runner.smooth and runner.rows:
+        result.stats["trajectory"] = "not assessed: " + (
+            runner.trajectory_error or "a leg's trajectory was not built")
     return result

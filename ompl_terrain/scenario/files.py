@@ -403,9 +403,8 @@ def _build_terrain(cfg: dict[str, Any], source: Path, frame: str,
             return synthetic.generate(cfg["synthetic"], **cfg.get("params", {}))
         crop = cfg.get("crop")
         if "dtm" in cfg:
-            from ompl_terrain.terrain.raster import load_geotiff
-
             from ompl_terrain.terrain.mosaic import is_mosaic_source
+            from ompl_terrain.terrain.raster import load_geotiff
             from ompl_terrain.terrain.tile_grids import with_tile_grids
 
             dsm = _expand(cfg["dsm"], source) if "dsm" in cfg else None

@@ -5,9 +5,9 @@ The products are the decimated view's partial statistics
 (:mod:`ompl_terrain.terrain.overview`) and the search's gradient bounds for the given radii
 (:mod:`ompl_terrain.terrain.tile_grids`), cached per tile by content hash and parameters. A
 :class:`TileTask` (a :class:`GridTask`) computes one tile's and writes each file under a
-temporary name renamed into place, so a task killed midway leaves nothing half-written, and a task run twice (a worker
-lost, its task re-run elsewhere) writes the same bytes' worth of statistics: the cache ends
-whole and the same whoever computed it.
+temporary name renamed into place, so a task killed midway leaves nothing half-written,
+and a task run twice (a worker lost, its task re-run elsewhere) writes the same bytes'
+worth: the cache ends whole and the same whoever computed it.
 """
 
 from __future__ import annotations
