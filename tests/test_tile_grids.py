@@ -78,12 +78,26 @@ def test_a_window_with_an_uncached_tile_is_computed_by_the_window(mosaic, tmp_pa
     assert grids.compute(mosaic.tiles[0], RADII_M[:1]) == 0  # (cached: nothing computed)
 
 
-def test_a_changed_neighbour_is_a_new_key(mosaic, tmp_path):
-    grids = TileGrids(mosaic, tmp_path / "cache")
-    first, second = mosaic.tiles[0], mosaic.tiles[1]
-    key = grids.key(first, RADII_M[0])
-    grids._hashes[second.path] = "changed"  # (as if the neighbour's bytes had changed)
-    assert grids.key(first, RADII_M[0]) != key
+def test_a_changed_neighbour_is_a_new_key(tmp_path):
+    import rasterio
+
+    from ompl_terrain.terrain.mosaic import open_mosaic as reopen
+
+    cut_tiles(tmp_path / "tiles", rough_dtm(60, 90), (0, 60), (0, 30, 60, 90),
+              transform=north_up(res=1.0))
+    before = TileGrids(reopen(tmp_path / "tiles"), tmp_path / "cache")
+    keys = {t.path.name: before.key(t, RADII_M[0]) for t in before.mosaic.tiles}
+    with rasterio.open(tmp_path / "tiles" / "tile_0_1.tif", "r+") as ds:  # the middle tile
+        z = ds.read(1)
+        z[30, 0] += 1.0  # (on its west edge: within the halo of the west tile)
+        ds.write(z, 1)
+    after = TileGrids(reopen(tmp_path / "tiles"), tmp_path / "cache")
+    changed = {t.path.name for t in after.mosaic.tiles
+               if after.key(t, RADII_M[0]) != keys[t.path.name]}
+    assert changed == {"tile_0_0.tif", "tile_0_1.tif", "tile_0_2.tif"}  # (each halo reads it)
+    small = TileGrids(reopen(tmp_path / "tiles"), tmp_path / "cache")
+    assert small.key(small.mosaic.tiles[0], RADII_M[0]) != small.key(small.mosaic.tiles[0],
+                                                                      RADII_M[1])
 
 
 def test_a_mosaic_loaded_by_load_terrain_reads_what_prepare_cached(mosaic, tmp_path,

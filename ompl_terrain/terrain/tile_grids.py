@@ -73,6 +73,8 @@ class TileGrids:
         self._mosaic = mosaic  # (a source is opened when first needed: 100 headers, 1 s)
         self.folder = Path(folder) if folder is not None else cache_root() / "grids"
         self._hashes: dict[Path, str] = {}
+        self._keys: dict[tuple[Path, float], str] = {}
+        self._entries: dict[tuple[Path, float], tuple[np.ndarray, np.ndarray]] = {}
         self._halo: OrderedDict[tuple[Path, int], TerrainMap] = OrderedDict()
         self.tiles_assembled = 0
         """Tile cores copied into windows."""
@@ -111,13 +113,17 @@ class TileGrids:
     def key(self, tile: Tile, radius_m: float) -> str:
         """The cache key of ``tile``'s bound within ``radius_m``: the hashes and places of the
         tiles its halo reads, the radius, the resolution."""
+        memo = (tile.path, _radius_key(radius_m))
+        if memo in self._keys:
+            return self._keys[memo]
         halo = self._halo_bounds(tile, self._halo_cells(radius_m))
         text = json.dumps({"version": FORMAT_VERSION, "radius_m": _radius_key(radius_m),
                            "resolution_m": self.mosaic.resolution_m,
                            "tile": [tile.row_off, tile.col_off, tile.height, tile.width],
                            "read": [[self._hash(t.path), t.row_off, t.col_off]
                                     for t in self.mosaic.tiles_in(halo)]})
-        return hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
+        self._keys[memo] = hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
+        return self._keys[memo]
 
     def entries(self, tile: Tile, radius_m: float) -> tuple[Path, Path]:
         """``(bound, validity)`` files of ``tile``'s entry for ``radius_m``."""
@@ -126,6 +132,9 @@ class TileGrids:
 
     def cached(self, tile: Tile, radius_m: float) -> tuple[np.ndarray, np.ndarray] | None:
         """``(bound, valid)`` of the tile's cells (south-up, memory-mapped), or None."""
+        memo = (tile.path, _radius_key(radius_m))
+        if memo in self._entries:  # (the files are replaced whole, never changed in place)
+            return self._entries[memo]
         bound_path, valid_path = self.entries(tile, radius_m)
         try:
             bound = np.load(bound_path, mmap_mode="r")
@@ -134,6 +143,7 @@ class TileGrids:
             return None
         if bound.shape != (tile.height, tile.width) or valid.shape != bound.shape:
             return None
+        self._entries[memo] = bound, valid
         return bound, valid
 
     def _halo_map(self, tile: Tile, cells: int) -> TerrainMap:

@@ -20,10 +20,15 @@ CPU time and peak RSS (``wait4``) are reported:
 
 * **plan** (``--plan-sizes``, default 2, 5, 10 and 20 km): the out-of-core planner
   (``run/mosaic_plan.py``, defaults, first path: ``anytime = false``) corner to corner with
-  an empty tile-statistics cache, then across the other diagonal with it warm; on the 2 and
-  5 km mosaics the whole-map planner too (the mosaic loaded whole), with the largest
-  distance between the two paths. Each end is moved to the nearest cell flat enough to start
-  on. ``--no-view`` skips the steps above.
+  an empty tile-statistics cache; then **prepare** (``bench/prepare.py``, serial: the view's
+  statistics, cached by the first plan, and the per-tile gradient bounds of
+  ``terrain/tile_grids.py`` for the default car's radii); then across the other diagonal on
+  the prepared mosaic, and again with the per-tile grids off (``tile_grids=False``: what the
+  windows compute themselves) for comparison, with the largest distance between the two
+  paths (0: the grids are the same arrays). On the 2 and 5 km mosaics the whole-map planner
+  too (the mosaic loaded whole), with the largest distance between the two paths. Each end
+  is moved to the nearest cell flat enough to start on. ``--no-view`` skips the steps
+  above.
 """
 
 from __future__ import annotations
@@ -95,7 +100,8 @@ STEPS = {
         m = open_mosaic(SRC, "DTM")
         (sx, sy), (gx, gy) = ENDS
         yaw = math.atan2(gy - sy, gx - sx)
-        settings = MosaicSettings(memory_limit_bytes(LIMIT_MB), force_legs=FORCE)
+        settings = MosaicSettings(memory_limit_bytes(LIMIT_MB), force_legs=FORCE,
+                                  tile_grids=GRIDS)
         mp = plan_mosaic(m, (sx, sy, yaw), (gx, gy), VehicleParams(), settings,
                          cache_dir=CACHE, time_limit_s=300.0, seed=1, planner_params=PARAMS)
         r = mp.result
@@ -106,9 +112,24 @@ STEPS = {
                 f"{'one window' if mp.single_window else f'{len(mp.legs)} legs'}, "
                 f"{mp.tiles_read} tiles read, largest window {mp.peak_window_cells / 1e6:.1f} M "
                 f"cells; CPU view {mp.view_cpu_s:.1f}, coarse {mp.coarse_cpu_s:.1f}, "
-                f"fine {mp.fine_cpu_s:.1f} s; budget {mp.memory_limit_bytes / 2**30:.1f} GiB")
+                f"fine {mp.fine_cpu_s:.1f} s; budget {mp.memory_limit_bytes / 2**30:.1f} GiB; "
+                f"{mp.grid_tiles_assembled} cached tile grids assembled")
         if r.status != "exact":
             NOTE += "; " + r.reason
+    """),
+    "prepare": textwrap.dedent("""
+        from pathlib import Path
+        from ompl_terrain.bench.prepare import prepare_tiles
+        from ompl_terrain.planners.gradient_radii import search_radii
+        from ompl_terrain.run.mosaic_plan import grids_folder
+        from ompl_terrain.terrain.mosaic import open_mosaic
+        from ompl_terrain.terrain.tile_products import tile_tasks
+        from ompl_terrain.vehicle.params import VehicleParams
+        radii = search_radii(VehicleParams(), open_mosaic(SRC).resolution_m)
+        r = prepare_tiles(tile_tasks(SRC, cache_dir=CACHE, grid_radii_m=radii,
+                                     grids_dir=grids_folder(CACHE)))
+        NOTE = (f"{r.tiles} tile products, {r.computed} computed (radii "
+                f"{', '.join(f'{x:.2f}' for x in radii)} m)")
     """),
     "whole": textwrap.dedent("""
         import math
@@ -257,6 +278,13 @@ def standable(folder: Path, x: float, y: float, radius_m: float = 60.0) -> tuple
     return float(cx[k]), float(cy[k])
 
 
+def path_gap(a: object, b: object) -> float:
+    """The largest distance (m) from a point of either path to the other."""
+    from scipy.spatial import cKDTree
+
+    return float(max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max()))
+
+
 def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
     """Corner to corner across the ``km`` mosaic with a cold tile-statistics cache, then
     another start and goal with it warm; on the small mosaics, the whole-map planner too."""
@@ -275,15 +303,26 @@ def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
                                            (east - inset, south + inset))}
     ends = {k: tuple(standable(folder, *p) for p in pair) for k, pair in ends.items()}
     paths = {}
-    for label, pair in ends.items():
-        out = work / f"path_{km}km_{label.split(',')[0].replace(' ', '_')}.npy"
+    runs = [("corner to corner", "cold tile cache", True),
+            ("second plan, other corners", "prepared", True),
+            ("second plan, other corners", "prepared, per-tile grids off", False)]
+    for label, cache_state, grids in runs:
+        if cache_state == "prepared" and grids:
+            r = measure("prepare", SRC=str(folder), CACHE=str(cache))
+            print(f"| {km} km | prepare (serial) | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
+                  f"{r['rss_mb']:.0f} | {r['note']} |", flush=True)
+        out = work / (f"path_{km}km_{label.split(',')[0].replace(' ', '_')}"
+                      f"{'' if grids else '_nogrids'}.npy")
         out.unlink(missing_ok=True)
-        r = measure("plan", SRC=str(folder), CACHE=str(cache), ENDS=pair, OUT=str(out),
-                    LIMIT_MB=limit_mb, FORCE=False, PARAMS=FIRST_PATH)
-        cache_state = "cold tile cache" if label == "corner to corner" else "tiles cached"
+        r = measure("plan", SRC=str(folder), CACHE=str(cache), ENDS=ends[label], OUT=str(out),
+                    LIMIT_MB=limit_mb, FORCE=False, PARAMS=FIRST_PATH, GRIDS=grids)
+        note = r["note"]
+        if not grids and out.is_file() and paths[label][0].is_file():
+            note += f"; {path_gap(np.load(paths[label][0]), np.load(out)):.2f} m from the " \
+                    "path with the grids"
         print(f"| {km} km | {label} ({cache_state}) | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | "
-              f"{r['rss_mb']:.0f} | {r['note']} |", flush=True)
-        paths[label] = (out, r)
+              f"{r['rss_mb']:.0f} | {note} |", flush=True)
+        paths.setdefault(label, (out, r))
     if km > 5:
         return
     out = work / f"path_{km}km_whole.npy"
@@ -293,10 +332,7 @@ def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
     mine, _ = paths["corner to corner"]
     note = r["note"]
     if out.is_file() and mine.is_file():
-        from scipy.spatial import cKDTree
-
-        a, b = np.load(mine), np.load(out)
-        gap = max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max())
+        gap = path_gap(np.load(mine), np.load(out))
         note += f"; the two paths are at most {gap:.2f} m apart"
     print(f"| {km} km | corner to corner, whole-map planner | {r['wall_s']:.1f} | "
           f"{r['cpu_s']:.1f} | {r['rss_mb']:.0f} | {note} |", flush=True)
