@@ -74,7 +74,6 @@ class TileGrids:
         self.folder = Path(folder) if folder is not None else cache_root() / "grids"
         self._hashes: dict[Path, str] = {}
         self._keys: dict[tuple[Path, float], str] = {}
-        self._entries: dict[tuple[Path, float], tuple[np.ndarray, np.ndarray]] = {}
         self._halo: OrderedDict[tuple[Path, int], TerrainMap] = OrderedDict()
         self.tiles_assembled = 0
         """Tile cores copied into windows."""
@@ -132,9 +131,6 @@ class TileGrids:
 
     def cached(self, tile: Tile, radius_m: float) -> tuple[np.ndarray, np.ndarray] | None:
         """``(bound, valid)`` of the tile's cells (south-up, memory-mapped), or None."""
-        memo = (tile.path, _radius_key(radius_m))
-        if memo in self._entries:  # (the files are replaced whole, never changed in place)
-            return self._entries[memo]
         bound_path, valid_path = self.entries(tile, radius_m)
         try:
             bound = np.load(bound_path, mmap_mode="r")
@@ -143,8 +139,7 @@ class TileGrids:
             return None
         if bound.shape != (tile.height, tile.width) or valid.shape != bound.shape:
             return None
-        self._entries[memo] = bound, valid
-        return bound, valid
+        return bound, valid  # (not kept: mapped pages would count in the process's RSS)
 
     def _halo_map(self, tile: Tile, cells: int) -> TerrainMap:
         from ompl_terrain.terrain.raster import load_geotiff
