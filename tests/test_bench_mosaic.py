@@ -11,7 +11,7 @@ from tile_sets import X0, Y0, cut_tiles, north_up
 
 from ompl_terrain.bench.campaign import Campaign
 from ompl_terrain.bench.runner import run_campaign
-from ompl_terrain.planners.gradient_radii import search_radii
+from ompl_terrain.run.gradient_radii import search_radii
 from ompl_terrain.terrain.tile_grids import TileGrids
 from ompl_terrain.vehicle.params import VehicleParams
 

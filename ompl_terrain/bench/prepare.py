@@ -96,9 +96,9 @@ def campaign_grid_tasks(specs: Sequence[RunSpec]) -> list[GridTask]:
     """The per-tile gradient bounds the Hybrid-A* runs of a campaign over mosaics read
     (:func:`~ompl_terrain.terrain.tile_grids.with_tile_grids`): for each mosaic a scenario's
     terrain names, the radii of each vehicle and parameters planned across it (one probe
-    plan each, :func:`~ompl_terrain.planners.gradient_radii.search_radii`)."""
+    plan each, :func:`~ompl_terrain.run.gradient_radii.search_radii`)."""
     from ompl_terrain.bench.worker import scenario_from_text
-    from ompl_terrain.planners.gradient_radii import search_radii
+    from ompl_terrain.run.gradient_radii import search_radii
     from ompl_terrain.terrain.mosaic import is_mosaic_source, open_mosaic
 
     radii: dict[str, set[float]] = {}

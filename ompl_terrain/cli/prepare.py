@@ -57,7 +57,7 @@ def run(args: argparse.Namespace, con: Console) -> int:
                                "a scheduler's address or a serial run")
     radii: tuple[float, ...] = ()
     if not args.no_grids:
-        from ompl_terrain.planners.gradient_radii import search_radii
+        from ompl_terrain.run.gradient_radii import search_radii
         from ompl_terrain.terrain.mosaic import open_mosaic
         from ompl_terrain.vehicle.params import VehicleParams
 

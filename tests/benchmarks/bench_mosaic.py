@@ -120,7 +120,7 @@ STEPS = {
     "prepare": textwrap.dedent("""
         from pathlib import Path
         from ompl_terrain.bench.prepare import prepare_tiles
-        from ompl_terrain.planners.gradient_radii import search_radii
+        from ompl_terrain.run.gradient_radii import search_radii
         from ompl_terrain.run.mosaic_plan import grids_folder
         from ompl_terrain.terrain.mosaic import open_mosaic
         from ompl_terrain.terrain.tile_products import tile_tasks

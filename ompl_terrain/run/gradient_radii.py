@@ -15,6 +15,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ompl_terrain.ompl_glue.problem import TerrainProblem
+from ompl_terrain.run.plan import plan
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.params import VehicleParams
 
@@ -26,8 +27,6 @@ def search_radii(vehicle: VehicleParams, resolution_m: float,
                  planner_params: Mapping[str, object] | None = None) -> tuple[float, ...]:
     """The radii (m, sorted) of the gradient bounds Hybrid-A* with ``planner_params`` asks
     for on a map of ``resolution_m``, found by planning across a flat probe map."""
-    from ompl_terrain.run.plan import plan
-
     cells = max(int(round(PROBE_SIDE_M / resolution_m)), 8)
     asked: set[float] = set()
 
