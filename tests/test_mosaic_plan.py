@@ -29,6 +29,7 @@ ROW_EDGES, COL_EDGES = (0, 150, N), (0, 230, N)
 START = (X0 + 20.5, Y0 - 380.5, 0.8)  # (m, CRS; rad) south-west, toward the north-east
 GOAL = (X0 + 380.5, Y0 - 20.5)
 GiB = 2**30
+FIRST_PATH = {"anytime": False}
 
 
 @pytest.fixture(scope="module")
@@ -52,12 +53,15 @@ def test_one_window_plan_is_the_whole_map_planners(mosaic):
     whole, tiles, cache = mosaic
     # A pad that reaches past the map: the window is the whole map.
     settings = MosaicSettings(memory_limit_bytes=4 * GiB, pad_m=500.0)
-    mp = plan_mosaic(tiles, START, GOAL, VehicleParams(), settings, cache_dir=cache, seed=1)
+    # First paths: the anytime improvements stop at a wall-clock limit (under load the two
+    # plans would stop at different improvements).
+    mp = plan_mosaic(tiles, START, GOAL, VehicleParams(), settings, cache_dir=cache, seed=1,
+                     planner_params=FIRST_PATH)
     assert mp.single_window and mp.tiles_read == 4
     terrain = load_geotiff(whole)
     problem = TerrainProblem(terrain, VehicleParams(), (*local(terrain, START), START[2]),
                              local(terrain, GOAL))
-    ref = plan(problem, "hybrid_astar", seed=1, smooth=False)
+    ref = plan(problem, "hybrid_astar", seed=1, smooth=False, planner_params=FIRST_PATH)
     got = mp.result
     assert ref.status == got.status == "exact", (ref.reason, got.reason)
     assert mp.frame.shape == terrain.shape
@@ -65,6 +69,30 @@ def test_one_window_plan_is_the_whole_map_planners(mosaic):
                                                           terrain.origin_y_m)
     np.testing.assert_allclose(got.states, ref.states, atol=1e-9)
     assert got.resim_travel_time_s == pytest.approx(ref.resim_travel_time_s, rel=1e-9)
+
+
+def test_a_plan_on_the_prepared_mosaic_is_the_whole_map_planners(mosaic, tmp_path):
+    """With every tile's gradient bounds cached (prepare), the window copies them in; the
+    path is still the whole-map planner's, state for state."""
+    from ompl_terrain.bench.prepare import prepare_tiles
+    from ompl_terrain.run.gradient_radii import search_radii
+    from ompl_terrain.run.mosaic_plan import grids_folder
+    from ompl_terrain.terrain.tile_products import grid_tasks
+
+    whole, tiles, _cache = mosaic
+    cache = tmp_path / "cache"
+    radii = search_radii(VehicleParams(), 1.0)
+    prepare_tiles(grid_tasks(tiles, radii, grids_folder(cache)))
+    settings = MosaicSettings(memory_limit_bytes=4 * GiB, pad_m=500.0)
+    mp = plan_mosaic(tiles, START, GOAL, VehicleParams(), settings, cache_dir=cache, seed=1,
+                     planner_params=FIRST_PATH)
+    assert mp.single_window and mp.grid_tiles_assembled == 4 * len(radii)  # (every tile)
+    terrain = load_geotiff(whole)
+    problem = TerrainProblem(terrain, VehicleParams(), (*local(terrain, START), START[2]),
+                             local(terrain, GOAL))
+    ref = plan(problem, "hybrid_astar", seed=1, smooth=False, planner_params=FIRST_PATH)
+    assert ref.status == mp.result.status == "exact"
+    np.testing.assert_allclose(mp.result.states, ref.states, atol=1e-9)
 
 
 @pytest.fixture(scope="module")
