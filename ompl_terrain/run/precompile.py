@@ -10,9 +10,10 @@ It compiles in two phases:
 
 1. **In parallel**, one worker process per job (numba's compiler is single-threaded, and its
    file cache is shared between processes): :data:`CHAINS` of :data:`UNITS`, groups of entry
-   kernels (the primitive's arc; braking and the stop; the search kernel alone; its
-   guidance grids and analytic shot; OMPL's propagator and validity checker with
-   re-simulation; the trajectory pipeline) each called directly on a tiny synthetic map.
+   kernels (the envelope's shared motion pieces; the primitive's arc; braking and the
+   stop; the search kernel alone; its guidance grids and analytic shot; OMPL's propagator
+   and validity checker with re-simulation; the trajectory pipeline) each called directly
+   on a tiny synthetic map.
 2. **By running what a user runs** on that map (in the same workers, split between them,
    or in this process with one job): Hybrid-A* with every
    heuristic, both dynamics modes, a reversing manoeuvre, the analytic shot, re-timing and
@@ -24,6 +25,7 @@ It compiles in two phases:
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import time
@@ -125,6 +127,27 @@ def _unit_trajectory() -> None:
     envelope_faults(Piece(np.column_stack([x, y]), 1, 0.0, 0.0), terrain, vehicle)
 
 
+def _unit_pieces() -> None:
+    """The pieces that the arcs, the braking and the propagator all call (the envelope's
+    governed and grip-limited motion, the longitudinal closed forms, the body's sweep), first:
+    the other worker's braking, after the guidance grids, then loads them instead of
+    compiling them too."""
+    from ompl_terrain.vehicle import footprint as fp
+    from ompl_terrain.vehicle.envelope_piece import governed_motion
+    from ompl_terrain.vehicle.surface import kernel_params
+
+    terrain, _start, _goal = reversing_corridor()
+    elev, obst, valid, res = terrain.grids()
+    p = kernel_params(VehicleParams(), terrain)
+    # (float64 everywhere, as the simulator passes them: one signature)
+    governed_motion(p, 1.0, 2.0, 0.1, 0.25, 5.0, math.inf, 9.81, 0.0, 0.0, 0.05, 0.0, 0.8)
+    # The body's sweep, with "no clearance grid" as simulate_arc passes it.
+    hull = fp.sweep_hull(p, 0.1, 0.25)
+    fp.sweep_status(obst, valid, np.empty((0, 0), dtype=np.float32), res, p, hull, 3.0, 4.5,
+                    1.0, 0.0)
+    terrain.gradient_at(3.0, 4.5)
+
+
 def _unit_arcs() -> None:
     """The motion primitive's arc as Python and the trajectory's speed profile call it, in
     both dynamics modes, with the envelope's arc that the search, the speed profile and the
@@ -151,6 +174,7 @@ def _unit_braking() -> None:
 
 
 UNITS: dict[str, Callable[[], None]] = {
+    "pieces": _unit_pieces,
     "arcs": _unit_arcs,
     "braking": _unit_braking,
     "search": _unit_search,
@@ -161,13 +185,13 @@ UNITS: dict[str, Callable[[], None]] = {
 }
 """Phase 1's units, by name."""
 
-CHAINS: tuple[tuple[str, ...], ...] = (("arcs", "search", "shot"),
+CHAINS: tuple[tuple[str, ...], ...] = (("pieces", "arcs", "search", "shot"),
                                        ("guidance", "braking", "propagation", "trajectory"))
 """Phase 1's jobs: each runs its units in order in one worker process, the two about equally
 long. Two processes that compile the same callee at once both pay for it, so a unit runs
-only once the other worker has cached what it shares: the envelope's arc (the arcs, first)
-and the braking share the envelope's pieces, so the braking waits behind the guidance grids,
-which share nothing; the search calls both, and comes after the arcs, by when the braking is
+only once the other worker has cached what it shares: the envelope's pieces come first, and
+the braking, which shares them and the arc's, waits behind the guidance grids, which share
+nothing; the search calls both, and comes after the arcs, by when the braking is
 cached; the trajectory's tracking drives the propagator, and follows it; the shot drives the
 arc."""
 
