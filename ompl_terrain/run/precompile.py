@@ -39,7 +39,7 @@ from ompl_terrain.planners.heuristics import HEURISTICS
 from ompl_terrain.planners.warmup import reversing_corridor
 from ompl_terrain.vehicle.params import VehicleParams
 
-COLD_COMPILE_CPU_S = 95.0
+COLD_COMPILE_CPU_S = 60.0
 """About how much CPU a cold compile takes on this project's 2-core reference machine (s);
 what the first plan of a fresh install announces."""
 
