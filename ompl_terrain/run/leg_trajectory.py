@@ -19,6 +19,7 @@ import numpy as np
 
 from ompl_terrain.trajectory.tracking import TrackingReport
 from ompl_terrain.trajectory.types import Trajectory, TrajectoryPiece
+from ompl_terrain.vehicle.status import OK
 
 
 @dataclass
@@ -87,7 +88,7 @@ def _joined_report(reports: list[TrackingReport | None], times: list[float],
         max_cross_track_m=max(r.max_cross_track_m for r in done),
         rms_cross_track_m=float(np.sqrt(np.mean(cross ** 2))) if cross.size
         else max(r.rms_cross_track_m for r in done),
-        simulator_status=0 if bad is None else done[bad].simulator_status,
+        simulator_status=OK if bad is None else done[bad].simulator_status,
         t=np.concatenate([np.asarray(r.t) + times[k] for k, r in enumerate(done)]),
         x=np.concatenate([np.asarray(r.x) + dxs[k] for k, r in enumerate(done)]),
         y=np.concatenate([np.asarray(r.y) + dys[k] for k, r in enumerate(done)]),
