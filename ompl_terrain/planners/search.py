@@ -21,6 +21,12 @@ from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.analytic import ReedsSheppShot, drive_shot
 from ompl_terrain.planners.envelope_grid import gradient_bound_grid, substep_bound_grid
 from ompl_terrain.planners.heuristics import HEURISTICS
+from ompl_terrain.planners.replay_repair import (
+    SPEED_LIMITED,
+    arc_between,
+    braked_arc,
+    braked_end,
+)
 from ompl_terrain.planners.state_table import StateTable, TableLayout, claim_slot, key_parts
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle.braking import arc_speed_cap_of, simulate_brake, simulate_stop
@@ -556,7 +562,8 @@ class HybridAStarSearch:
 
 
 def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, float, float],
-           outcome: SearchOutcome, dt_max_s: float) -> tuple[list[Segment], str | None]:
+           outcome: SearchOutcome, dt_max_s: float, repair: bool = True
+           ) -> tuple[list[Segment], str | None]:
     """Re-time a found path with the time-domain propagator that will replay it.
 
     The search's durations come from its own dynamics mode (the paper's one slope per
@@ -569,7 +576,10 @@ def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, floa
     terrain (a stall or a collision the search's model did not see). Where the true speed at
     the start of an arc is above the arc's side-force cap (the paper mode's one slope per
     primitive can misjudge it), a brake to the cap along the current arc is inserted first
-    (``Segment.inserted``).
+    (``Segment.inserted``). With ``repair``, a primitive that fails on a speed-dependent
+    limit (a side force, a wheel unloaded, a surface cap) is retried after the arc before it
+    is driven again with its end braked, on the same circle
+    (:func:`~ompl_terrain.planners.replay_repair.braked_arc`; the brake ``inserted``).
     """
     elev, obst, valid, res = terrain.grids()
     p = kernel_params(vehicle, terrain)
@@ -577,6 +587,11 @@ def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, floa
     v = 0.0
     out: list[Segment] = []
     last_steer = 0.0
+    # The last primitive's place in ``out``, its start state and (δ, direction, arc, guess):
+    # what a repair drives again.
+    last_drive: tuple[int, tuple[float, float, float, float],
+                      tuple[float, int, float, float]] | None = None
+    planned_end = (x, y, yaw, 0.0)  # the search's state after the last manoeuvre
     for (kind, steer, direction, arc_m), guess in zip(outcome.moves, outcome.segments,
                                                       strict=True):
         if kind == "drive" and v * direction > 0.0:
@@ -602,13 +617,47 @@ def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, floa
         u = float(-direction) if braking else float(direction)
         arc = 0.0 if braking else arc_m * direction
         target = arc_m if kind == "brake" else 0.0
+        if braking and last_drive is not None and last_drive[0] == len(out) - 1 \
+                and last_drive[2][:2] == (steer, direction):
+            # The braking after a primitive on its circle: re-timed with it, to end where
+            # the search's ended (replay_repair.braked_end), not wherever the replay's speed
+            # takes it.
+            _, before, (_, _, arc0_m, guess0_s) = last_drive
+            total_m = arc0_m + arc_between(p, steer, planned_end, guess.end_state) * direction
+            fit = braked_end(elev, obst, valid, res, p, before, steer, direction, arc0_m,
+                             guess0_s, total_m, target, dt_max_s)
+            if fit is not None:
+                out.pop()
+                out += [Segment(s_, u_, t_, e_) for s_, u_, t_, e_ in fit]
+                x, y, yaw, v = fit[-1][3]
+                last_drive = None
+                planned_end = guess.end_state
+                continue
         st, duration = time_to_drive(elev, obst, valid, res, p, x, y, yaw, v, steer,
                                               u, arc, dt_max_s, guess.duration_s, target)
+        if st == OK:
+            st, x1, y1, yaw1, v1 = propagate_control(elev, obst, valid, res, p, x, y, yaw, v,
+                                                     steer, u, duration, dt_max_s)
+        if st != OK and kind == "drive" and st in SPEED_LIMITED and repair \
+                and last_drive is not None and last_drive[0] == len(out) - 1:
+            # Faster here than the search had it (its paper model's speeds, or a drift of the
+            # replay over thousands of primitives): the arc before, its end braked
+            # (replay_repair).
+            _, before, prev = last_drive
+            fixed = braked_arc(elev, obst, valid, res, p, before, prev,
+                               (steer, direction, arc_m, guess.duration_s), dt_max_s)
+            if fixed is not None:
+                out.pop()
+                (s0, u0, t0, e0), (s1, u1, t1, e1), (_, _, duration, (x1, y1, yaw1, v1)) = fixed
+                out.append(Segment(s0, u0, t0, e0))
+                out.append(Segment(s1, u1, t1, e1, inserted=True))
+                x, y, yaw, v = e1  # (where the failing primitive now starts)
+                st = OK
         if st != OK:
             return out, f"{kind} {len(out)}: {STATUS_NAMES[st]}"
-        st, x, y, yaw, v = propagate_control(elev, obst, valid, res, p, x, y, yaw, v,
-                                                      steer, u, duration, dt_max_s)
-        if st != OK:
-            return out, f"{kind} {len(out)}: {STATUS_NAMES[st]}"
+        last_drive = (len(out), (x, y, yaw, v), (steer, direction, arc_m, guess.duration_s)) \
+            if kind == "drive" else None
+        x, y, yaw, v = x1, y1, yaw1, v1
+        planned_end = guess.end_state
         out.append(Segment(steer, u, duration, (x, y, yaw, v)))
     return out, None

@@ -1,0 +1,184 @@
+"""Re-timing's repair of a speed the search misjudged: a brake before a primitive that fails
+on a speed-dependent limit when replayed.
+
+The search's paper model takes one slope per primitive and its tyre force at the primitive's
+highest speed, so over the real terrain the replay's speed differs from the search's by a
+few tenths of a m/s either way (two pits, weight 3: entering its arc 197 at 3.37 m/s where
+the search had 2.97 m/s; ``slovenia-hill-climb``: 3.19 against 2.79 m/s at arc 47). Where
+the replay arrives faster, a sharp arc on a side slope that the search judged within
+traction fails as a side force in the replay, and the whole path was refused. Braking to
+the speed the search planned there (then lower, in a few bounded steps) along the current
+arc before it is what a driver would do; the replay is the one simulator
+(:func:`~ompl_terrain.vehicle.propagate.propagate_control`), so a repaired path is checked
+by the same physics as any other. Only the speed changes; the brake moves the rest of the
+path on by its braking distance (a few decimetres), which re-timing's goal check covers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ompl_terrain.vehicle.drive_time import time_to_drive
+from ompl_terrain.vehicle.kinematics import curvature_per_m
+from ompl_terrain.vehicle.layout import P_REAR_TO_CG, P_WHEELBASE
+from ompl_terrain.vehicle.propagate import propagate_control
+from ompl_terrain.vehicle.status import LATERAL, OK, SURFACE_CAP, TIP_OVER
+
+SPEED_LIMITED = (LATERAL, TIP_OVER, SURFACE_CAP)
+"""The replay's failures a lower entry speed can cure (side force, load transfer's wheel
+unloading, a slower surface class); a stall, an obstacle or a step it cannot."""
+
+BRAKED_SHARES = (0.25, 0.5, 0.75)
+"""Shares of the arc before the failing primitive that are braked (its end): the least
+first. The rest of that arc is still driven at full torque, and the brake holds its
+steering, so the path keeps its geometry: the arc ends where it ended, only slower."""
+
+State = tuple[float, float, float, float]
+"""``(x, y, ψ, v)``: local metres, radians, signed m/s."""
+
+Piece = tuple[float, float, float, State]
+"""One control of a repaired path: ``(steering_rad, torque_command, duration_s, end state)``."""
+
+
+def braked_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
+               p: np.ndarray, before: State, prev: tuple[float, int, float, float],
+               failing: tuple[float, int, float, float], dt_max_s: float
+               ) -> list[Piece] | None:
+    """The arc before a failing primitive, driven again from ``before`` with its end braked,
+    so that the failing primitive, entered slower, replays: ``prev`` and ``failing`` are
+    ``(steering_rad, direction, arc_m, guessed duration_s)`` of the two primitives (arc
+    horizontal, m; a duration to start re-timing's search from, s). Tries
+    :data:`BRAKED_SHARES` of ``prev``'s arc, least first; stepped at ``dt_max_s`` (s).
+    Returns the three controls (drive, brake, the failing primitive), or None when no share
+    makes both primitives replay."""
+    x, y, yaw, v = before
+    steer0, d0, arc0_m, guess0_s = prev
+    steer1, d1, arc1_m, guess1_s = failing
+    if d0 != d1 or (v != 0.0 and v * d0 < 0.0):
+        return None  # (a change of direction between them: the stop already slows it)
+    for share in BRAKED_SHARES:
+        driven_m = arc0_m * (1.0 - share)
+        st, drive_s = time_to_drive(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
+                                    steer0, float(d0), driven_m * d0, dt_max_s,
+                                    guess0_s * (1.0 - share))
+        if st != OK:
+            continue
+        st, mx, my, myaw, mv = propagate_control(elevation_m, obstacle, valid, res, p, x, y,
+                                                 yaw, v, steer0, float(d0), drive_s, dt_max_s)
+        if st != OK or mv * d0 <= 0.0:
+            continue
+        st, brake_s = time_to_drive(elevation_m, obstacle, valid, res, p, mx, my, myaw, mv,
+                                    steer0, float(-d0), (arc0_m - driven_m) * d0, dt_max_s,
+                                    guess0_s * share)
+        if st != OK:
+            continue
+        st, bx, by, byaw, bv = propagate_control(elevation_m, obstacle, valid, res, p, mx, my,
+                                                 myaw, mv, steer0, float(-d0), brake_s,
+                                                 dt_max_s)
+        if st != OK or bv * d0 <= 0.0:
+            continue
+        st, arc_s = time_to_drive(elevation_m, obstacle, valid, res, p, bx, by, byaw, bv,
+                                  steer1, float(d1), arc1_m * d1, dt_max_s, guess1_s)
+        if st != OK:
+            continue
+        st, ex, ey, eyaw, ev = propagate_control(elevation_m, obstacle, valid, res, p, bx, by,
+                                                 byaw, bv, steer1, float(d1), arc_s, dt_max_s)
+        if st == OK:
+            return [(steer0, float(d0), drive_s, (mx, my, myaw, mv)),
+                    (steer0, float(-d0), brake_s, (bx, by, byaw, bv)),
+                    (steer1, float(d1), arc_s, (ex, ey, eyaw, ev))]
+    return None
+
+
+def arc_between(p: np.ndarray, steering_rad: float, a: State, b: State) -> float:
+    """Signed horizontal arc (m) from pose ``a`` to pose ``b`` on the circle (or line) of
+    steering ``steering_rad``."""
+    kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
+    if kappa == 0.0:
+        return (b[0] - a[0]) * math.cos(a[2]) + (b[1] - a[1]) * math.sin(a[2])
+    turn = (b[2] - a[2] + math.pi) % (2.0 * math.pi) - math.pi
+    return turn / kappa
+
+
+def braked_end(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
+               p: np.ndarray, before: State, steering_rad: float, direction: int,
+               drive_arc_m: float, guess_s: float, total_arc_m: float,
+               target_speed_m_s: float, dt_max_s: float) -> list[Piece] | None:
+    """A primitive and the braking after it on the same circle (the search's brake to the
+    next arc's cap, ``target_speed_m_s`` > 0, or its stop before a change of direction, 0),
+    re-timed so that the braking ends where the search's ended, ``total_arc_m`` (m) from
+    ``before`` along the circle: the brake starts earlier when the replay arrives faster.
+
+    Re-timing each to its own end (the drive to its arc, the brake to its speed) lets the
+    braking distance follow the replay's speed, and on a curve that turns the heading: on the
+    5 km tiled map's other diagonal the brakings took the replay 0.2 m and 1.2 mrad off the
+    search's path over 3,000 primitives, enough to fail a side force the search had at its
+    limit, and to end 2.04 m from a goal of 2 m. Returns ``(drive, brake)`` as two controls,
+    or None when the brake cannot start within the primitive (the caller re-times them
+    apart); when the replay is slower, the brake starts where the search's did and ends
+    a little short (for a stop) or slower (for a cap, braked over the search's arc)."""
+    x, y, yaw, v = before
+    u = float(direction)
+
+    def drive_to(s_m: float) -> tuple[int, float, State]:
+        st, t = time_to_drive(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
+                              steering_rad, u, s_m * direction, dt_max_s,
+                              guess_s * s_m / drive_arc_m)
+        if st != OK:
+            return st, t, before
+        st, mx, my, myaw, mv = propagate_control(elevation_m, obstacle, valid, res, p, x, y,
+                                                 yaw, v, steering_rad, u, t, dt_max_s)
+        return st, t, (mx, my, myaw, mv)
+
+    def brake_from(mid: State, arc_m: float) -> tuple[int, float, State]:
+        # arc_m 0: to the target speed; else over that arc (m)
+        mx, my, myaw, mv = mid
+        st, t = time_to_drive(elevation_m, obstacle, valid, res, p, mx, my, myaw, mv,
+                              steering_rad, -u, arc_m * direction, dt_max_s, 0.1,
+                              target_speed_m_s)
+        if st != OK:
+            return st, t, mid
+        st, bx, by, byaw, bv = propagate_control(elevation_m, obstacle, valid, res, p, mx, my,
+                                                 myaw, mv, steering_rad, -u, t, dt_max_s)
+        return st, t, (bx, by, byaw, bv)
+
+    def attempt(s_m: float) -> tuple[float, list[Piece] | None]:
+        """How far past the search's end the braking from ``s_m`` ends (m), and the two
+        controls; -inf/None when the motion fails."""
+        st, t_d, mid = drive_to(s_m)
+        if st != OK or mid[3] * direction <= 0.0:
+            return -math.inf, None
+        st, t_b, end = brake_from(mid, 0.0)
+        if st != OK:
+            return -math.inf, None
+        over = arc_between(p, steering_rad, before, end) * direction - total_arc_m
+        return over, [(steering_rad, u, t_d, mid), (steering_rad, -u, t_b, end)]
+
+    over, pieces = attempt(drive_arc_m)
+    if pieces is None:
+        return None
+    if over <= 0.0:
+        if target_speed_m_s == 0.0 or over == 0.0:
+            return pieces
+        # Slower than the search: brake over the search's arc, ending below the cap.
+        st, t_d, mid = drive_to(drive_arc_m)
+        st_b, t_b, end = brake_from(mid, total_arc_m - drive_arc_m)
+        if st != OK or st_b != OK or end[3] * direction <= 0.0:
+            return pieces
+        return [(steering_rad, u, t_d, mid), (steering_rad, -u, t_b, end)]
+    lo, hi = 0.0, drive_arc_m  # (the braking from hi ends past the search's end)
+    best = None
+    for _ in range(40):
+        mid_m = 0.5 * (lo + hi)
+        over, pieces = attempt(mid_m)
+        if pieces is None:
+            return best
+        if over <= 0.0:
+            lo, best = mid_m, pieces
+        else:
+            hi = mid_m
+        if hi - lo < 1e-9:
+            break
+    return best
