@@ -138,11 +138,12 @@ def test_the_default_weight_is_inflated_only_when_improvements_follow(wall_probl
 
 @pytest.fixture(scope="module")
 def two_pits() -> tuple[TerrainProblem, dict]:
-    """The bundled two pits: its weight-3 first path needs the integrated fallback (the
-    paper model's does not replay), its weight-1 improvement does not (1,600 expansions)."""
+    """The bundled two pits without re-timing's repair: its weight-3 first path then needs
+    the integrated fallback (the paper model's does not replay: a side force at arc 197), its
+    weight-1 improvement does not (1,600 expansions)."""
     scenario = load_scenario("two-pits-passage")
     case = scenario.case(planners=["hybrid_astar"])
-    return scenario.problem(case), dict(case.planners[0].params)
+    return scenario.problem(case), {**case.planners[0].params, "retime_repair": False}
 
 
 def test_after_a_first_fallback_the_improvement_retries_the_paper_model(two_pits,

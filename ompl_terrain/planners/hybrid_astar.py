@@ -386,7 +386,7 @@ class HybridAStar(ob.Planner):
         if not config.retime:
             return outcome.segments, "exact"
         retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw), outcome,
-                              self.replay_step_s)
+                              self.replay_step_s, repair=config.retime_repair)
         if why is None and retimed and any(g.inserted for g in retimed):
             ex, ey, eyaw, _ = retimed[-1].end_state
             if not problem.is_goal(ex, ey, eyaw):

@@ -35,6 +35,9 @@ BRAKED_SHARES = (0.25, 0.5, 0.75)
 first. The rest of that arc is still driven at full torque, and the brake holds its
 steering, so the path keeps its geometry: the arc ends where it ended, only slower."""
 
+STOP_TOLERANCE_M = 1e-7
+"""How close before the search's end a re-timed braking must end (m)."""
+
 State = tuple[float, float, float, float]
 """``(x, y, ψ, v)``: local metres, radians, signed m/s."""
 
@@ -62,7 +65,7 @@ def braked_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
         driven_m = arc0_m * (1.0 - share)
         st, drive_s = time_to_drive(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
                                     steer0, float(d0), driven_m * d0, dt_max_s,
-                                    guess0_s * (1.0 - share))
+                                    guess0_s * (1.0 - share), 0.0)
         if st != OK:
             continue
         st, mx, my, myaw, mv = propagate_control(elevation_m, obstacle, valid, res, p, x, y,
@@ -71,7 +74,7 @@ def braked_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
             continue
         st, brake_s = time_to_drive(elevation_m, obstacle, valid, res, p, mx, my, myaw, mv,
                                     steer0, float(-d0), (arc0_m - driven_m) * d0, dt_max_s,
-                                    guess0_s * share)
+                                    guess0_s * share, 0.0)
         if st != OK:
             continue
         st, bx, by, byaw, bv = propagate_control(elevation_m, obstacle, valid, res, p, mx, my,
@@ -80,7 +83,7 @@ def braked_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
         if st != OK or bv * d0 <= 0.0:
             continue
         st, arc_s = time_to_drive(elevation_m, obstacle, valid, res, p, bx, by, byaw, bv,
-                                  steer1, float(d1), arc1_m * d1, dt_max_s, guess1_s)
+                                  steer1, float(d1), arc1_m * d1, dt_max_s, guess1_s, 0.0)
         if st != OK:
             continue
         st, ex, ey, eyaw, ev = propagate_control(elevation_m, obstacle, valid, res, p, bx, by,
@@ -125,7 +128,7 @@ def braked_end(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
     def drive_to(s_m: float) -> tuple[int, float, State]:
         st, t = time_to_drive(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
                               steering_rad, u, s_m * direction, dt_max_s,
-                              guess_s * s_m / drive_arc_m)
+                              guess_s * s_m / drive_arc_m, 0.0)
         if st != OK:
             return st, t, before
         st, mx, my, myaw, mv = propagate_control(elevation_m, obstacle, valid, res, p, x, y,
@@ -168,17 +171,28 @@ def braked_end(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
         if st != OK or st_b != OK or end[3] * direction <= 0.0:
             return pieces
         return [(steering_rad, u, t_d, mid), (steering_rad, -u, t_b, end)]
-    lo, hi = 0.0, drive_arc_m  # (the braking from hi ends past the search's end)
+    # The brake's start s (m along the primitive) for which it ends at the search's end:
+    # regula falsi (Illinois) on the overshoot, which is nearly linear in s, bracketed by
+    # [lo (short or at the end), hi (past it)]; a few replays, not bisection's thirty.
+    lo, f_lo, hi, f_hi = 0.0, -total_arc_m, drive_arc_m, over
     best = None
+    side = 0
     for _ in range(40):
-        mid_m = 0.5 * (lo + hi)
-        over, pieces = attempt(mid_m)
+        s_m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        s_m = min(max(s_m, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+        over, pieces = attempt(s_m)
         if pieces is None:
             return best
         if over <= 0.0:
-            lo, best = mid_m, pieces
+            lo, f_lo, best = s_m, over, pieces
+            if over > -STOP_TOLERANCE_M:
+                return best
+            if side < 0:
+                f_hi *= 0.5
+            side = -1
         else:
-            hi = mid_m
-        if hi - lo < 1e-9:
-            break
+            hi, f_hi = s_m, over
+            if side > 0:
+                f_lo *= 0.5
+            side = 1
     return best

@@ -130,6 +130,11 @@ class SearchConfig:
     retime: bool = True
     """Re-time the found path over the real terrain before returning it (see :func:`retime`):
     the returned controls then drive the vehicle along the planned primitives."""
+    retime_repair: bool = True
+    """When a primitive of the found path fails on a speed-dependent limit in re-timing (the
+    paper model's speeds are not the replay's), drive the arc before it again with its end
+    braked (:func:`~ompl_terrain.planners.replay_repair.braked_arc`) rather than refuse
+    the path. Off: refused, and ``fallback_integrated`` searches again."""
     guidance_scale: float = 1.0
     """Multiplier on the guidance grid, ``terrain`` or ``momentum`` (0 < scale <= 1): lower
     explores more around the guided corridor and finds shortcuts it walls off, at the cost of
