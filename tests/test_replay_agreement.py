@@ -120,3 +120,41 @@ def test_the_two_pits_weighted_paper_path_replays_without_the_fallback():
     assert got["max_roll_deg"] <= lim["roll_deg"] + 0.5
     assert got["p99_friction_use"] <= 1.0
     assert got["min_wheel_load_fraction"] > 0.0
+
+
+def test_a_path_the_replay_refuses_gets_one_bounded_retry_with_a_margin(monkeypatch):
+    """Where re-timing still refuses (here: made to refuse the paper path and the integrated
+    fallback's), the planner searches once more with a margin instead of answering "no
+    path"; that path is re-timed and re-simulated with the true vehicle."""
+    from ompl_terrain.ompl_glue.problem import TerrainProblem
+    from ompl_terrain.planners import hybrid_astar
+
+    kw = {"width_m": 60.0, "height_m": 40.0, "wall_x_m": 30.0, "gap_width_m": 8.0}
+    poses = synthetic.wall_with_gap_poses(**kw)
+    problem = TerrainProblem(synthetic.wall_with_gap(**kw), None, poses["start"],
+                             poses["goal"])
+    calls = []
+    real = hybrid_astar.retime
+
+    def refusing(*args, **kwargs):
+        calls.append(args[1])  # the vehicle it replays with
+        segments, why = real(*args, **kwargs)
+        return (segments[:3], "drive 3: side force (refused by the test)") \
+            if len(calls) <= 2 else (segments, why)
+
+    monkeypatch.setattr(hybrid_astar, "retime", refusing)
+    params = {"anytime": False}
+    result = plan(problem, "hybrid_astar", time_limit_s=300.0, seed=1, planner_params=params,
+                  smooth=False)
+    assert result.status == "exact", result.reason
+    assert result.stats["replay_retry"] == "margin"
+    assert result.stats["refused_attempt"]["retime_failure"].startswith("drive 3")
+    assert len(calls) == 3 and all(v is problem.vehicle for v in calls)
+    assert result.resim_travel_time_s == pytest.approx(result.travel_time_s, rel=1e-6)
+    # Off: the refusal is the answer (no path, with the reason), as before.
+    monkeypatch.setattr(hybrid_astar, "retime", refusing)
+    calls.clear()
+    refused = plan(problem, "hybrid_astar", time_limit_s=300.0, seed=1, smooth=False,
+                   planner_params={**params, "replay_retry": False})
+    assert refused.status != "exact"
+    assert "refused by the test" in (refused.reason or "")

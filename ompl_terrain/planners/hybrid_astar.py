@@ -32,12 +32,14 @@ from ompl_terrain.planners.heuristics import (
     cached_heuristic_grid,
 )
 from ompl_terrain.planners.momentum_grid import MOMENTUM_SPEED_NODES
+from ompl_terrain.planners.replay_margin import margin_config, margin_vehicle
 from ompl_terrain.planners.search import HybridAStarSearch, SearchConfig, Segment, retime
 from ompl_terrain.planners.warmup import warm_up
 
 if TYPE_CHECKING:
     from ompl_terrain.ompl_glue.problem import TerrainProblem
     from ompl_terrain.terrain.map import TerrainMap
+    from ompl_terrain.vehicle.params import VehicleParams
 
 MAX_EXPANDED_POINTS = 200_000
 """Expanded-node positions kept for plots (a regular subsample beyond this)."""
@@ -215,10 +217,13 @@ class HybridAStar(ob.Planner):
 
     def _first_path(self, config: SearchConfig, grid: np.ndarray | None,
                     ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf,
-                    paper_budget: float = math.inf) -> tuple[list[Segment] | None, str]:
+                    paper_budget: float = math.inf, retry: bool = True
+                    ) -> tuple[list[Segment] | None, str]:
         """One search (the first, or an anytime step), and its fallback to the integrated
         model when the paper model's path does not replay over the real terrain (near a
-        stall), or when its search outgrows ``paper_budget`` expansions."""
+        stall), or when its search outgrows ``paper_budget`` expansions; with ``retry``
+        (the first path: no incumbent yet), one more search with a margin when the replay
+        still refuses."""
         segments, status = self._search_once(config, grid, ptc, memory_limit_mb,
                                              paper_budget if config.dynamics == "paper"
                                              else math.inf)
@@ -230,6 +235,16 @@ class HybridAStar(ob.Planner):
                 dataclasses.replace(config, dynamics="integrated"), grid, ptc, memory_limit_mb)
             self._stats["paper_attempt"] = {k: v for k, v in first.items()
                                             if not k.startswith("_")}
+        if segments is None and status == "retime failed" and retry and config.replay_retry \
+                and not ptc():
+            # Its own replay refused the path (beyond what re-timing repairs): once more,
+            # with a margin (replay_margin), rather than "no path" on a map that has one.
+            refused = {k: v for k, v in self._stats.items() if not k.startswith("_")}
+            segments, status = self._search_once(
+                margin_config(config), grid, ptc, memory_limit_mb,
+                vehicle=margin_vehicle(self._problem.vehicle))
+            self._stats["refused_attempt"] = refused
+            self._stats["replay_retry"] = "margin"
         return segments, status
 
     def _record_step(self, heuristic: str, weight: float, status: str,
@@ -321,7 +336,7 @@ class HybridAStar(ob.Planner):
             found, status = self._first_path(stage, grid if heuristic ==
                                              config.anytime_heuristic else first_grid, ptc,
                                              memory_limit_mb=config.anytime_memory_mb,
-                                             paper_budget=paper_budget)
+                                             paper_budget=paper_budget, retry=False)
             if self._stats.get("dynamics") == "integrated":
                 dynamics = "integrated"
             if status == "memory":
@@ -354,14 +369,17 @@ class HybridAStar(ob.Planner):
 
     def _search_once(self, config: SearchConfig, grid: np.ndarray | None,
                      ptc: ob.PlannerTerminationCondition, memory_limit_mb: float,
-                     max_expanded: float = math.inf) -> tuple[list[Segment] | None, str]:
+                     max_expanded: float = math.inf, vehicle: VehicleParams | None = None
+                     ) -> tuple[list[Segment] | None, str]:
         """One search and its re-timing: ``(segments, status)``, segments None on failure;
-        status ``"budget"`` when the search expanded ``max_expanded`` nodes unfinished."""
+        status ``"budget"`` when the search expanded ``max_expanded`` nodes unfinished. The
+        search plans with ``vehicle`` (None: the problem's); re-timing always replays with
+        the problem's."""
         problem = self._problem
         sx, sy, syaw, _ = problem.start
         gx, gy, gyaw = problem.goal
         search = HybridAStarSearch(
-            problem.terrain, problem.vehicle, (sx, sy, syaw), (gx, gy),
+            problem.terrain, vehicle or problem.vehicle, (sx, sy, syaw), (gx, gy),
             goal_tolerance_m=problem.goal_tolerance_m, goal_yaw_rad=gyaw,
             goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=config,
             heuristic_grid=grid)

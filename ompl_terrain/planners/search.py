@@ -135,6 +135,10 @@ class SearchConfig:
     paper model's speeds are not the replay's), drive the arc before it again with its end
     braked (:func:`~ompl_terrain.planners.replay_repair.braked_arc`) rather than refuse
     the path. Off: refused, and ``fallback_integrated`` searches again."""
+    replay_retry: bool = True
+    """When re-timing still refuses the path (the integrated fallback's included), search
+    once more, integrated, with a margin (:mod:`ompl_terrain.planners.replay_margin`: 5 %
+    less grip, a stall margin 0.3 m/s higher) rather than answer "no path"."""
     guidance_scale: float = 1.0
     """Multiplier on the guidance grid, ``terrain`` or ``momentum`` (0 < scale <= 1): lower
     explores more around the guided corridor and finds shortcuts it walls off, at the cost of
