@@ -314,8 +314,11 @@ class HybridAStar(ob.Planner):
         # needed it the paper model is tried within PAPER_RETRY_BUDGET. Once an improvement
         # needed it, the later ones, closer still to the same optimum, start integrated.
         dynamics = config.dynamics
-        paper_budget = PAPER_RETRY_BUDGET * self._expanded_done \
-            if first_stats.get("dynamics") != config.dynamics else math.inf
+        # (A first path that re-timing repaired, its brakes inserted, needed the fallback
+        # as much: the paper model misjudged it too.)
+        misjudged = first_stats.get("dynamics") != config.dynamics \
+            or first_stats.get("retime_inserted_brakes", 0) > 0
+        paper_budget = PAPER_RETRY_BUDGET * self._expanded_done if misjudged else math.inf
         stages = [(config.anytime_heuristic, weight) for weight in config.anytime_weights]
         if config.weight > 1.0 and not self._weight_given \
                 and config.heuristic != config.anytime_heuristic:
@@ -330,8 +333,11 @@ class HybridAStar(ob.Planner):
                 continue
             if grid is None or ptc():
                 break
+            # (Improvements are not repaired: a paper path braked where it misjudged the
+            # speed is slower than the integrated search's, 35.97 s against 35.67 s on the
+            # 143 N·m hill; the first path's repair is for its speed.)
             stage = dataclasses.replace(config, heuristic=heuristic, weight=weight,
-                                        anytime=False, dynamics=dynamics)
+                                        anytime=False, dynamics=dynamics, retime_repair=False)
             before = self._expanded_done
             found, status = self._first_path(stage, grid if heuristic ==
                                              config.anytime_heuristic else first_grid, ptc,

@@ -120,8 +120,8 @@ def braked_end(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
     search's path over 3,000 primitives, enough to fail a side force the search had at its
     limit, and to end 2.04 m from a goal of 2 m. Returns ``(drive, brake)`` as two controls,
     or None when the brake cannot start within the primitive (the caller re-times them
-    apart); when the replay is slower, the brake starts where the search's did and ends
-    a little short (for a stop) or slower (for a cap, braked over the search's arc)."""
+    apart); when the replay is slower, the brake starts later, past the primitive's end on
+    the same circle (the drive control then covers more than the primitive's arc)."""
     x, y, yaw, v = before
     u = float(direction)
 
@@ -162,20 +162,24 @@ def braked_end(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
     over, pieces = attempt(drive_arc_m)
     if pieces is None:
         return None
-    if over <= 0.0:
-        if target_speed_m_s == 0.0 or over == 0.0:
+    if -STOP_TOLERANCE_M < over <= 0.0:
+        return pieces
+    if over < 0.0:
+        # Slower than the search: the brake starts later, past the primitive's end (on the
+        # same circle); driven to the search's end, a replay at or below the target needs
+        # no braking at all.
+        lo, f_lo = drive_arc_m, over
+        over, far = attempt(total_arc_m)
+        if far is None:
             return pieces
-        # Slower than the search: brake over the search's arc, ending below the cap.
-        st, t_d, mid = drive_to(drive_arc_m)
-        st_b, t_b, end = brake_from(mid, total_arc_m - drive_arc_m)
-        if st != OK or st_b != OK or end[3] * direction <= 0.0:
-            return pieces
-        return [(steering_rad, u, t_d, mid), (steering_rad, -u, t_b, end)]
-    # The brake's start s (m along the primitive) for which it ends at the search's end:
+        if over <= 0.0:
+            return far
+        hi, f_hi, best = total_arc_m, over, pieces
+    else:
+        lo, f_lo, hi, f_hi, best = 0.0, -total_arc_m, drive_arc_m, over, None
+    # The brake's start s (m along the circle) for which it ends at the search's end:
     # regula falsi (Illinois) on the overshoot, which is nearly linear in s, bracketed by
     # [lo (short or at the end), hi (past it)]; a few replays, not bisection's thirty.
-    lo, f_lo, hi, f_hi = 0.0, -total_arc_m, drive_arc_m, over
-    best = None
     side = 0
     for _ in range(40):
         s_m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
