@@ -410,7 +410,11 @@ class HybridAStar(ob.Planner):
         if not config.retime:
             return outcome.segments, "exact"
         retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw), outcome,
-                              self.replay_step_s, repair=config.retime_repair)
+                              self.replay_step_s,
+                              # (weighted searches only: at weight 1 the integrated fallback's
+                              # path is the better answer, ISPRS surfaces 269.43 s against
+                              # the repaired paper path's 270.06 s)
+                              repair=config.retime_repair and config.weight > 1.0)
         if why is None and retimed and any(g.inserted for g in retimed):
             ex, ey, eyaw, _ = retimed[-1].end_state
             if not problem.is_goal(ex, ey, eyaw):

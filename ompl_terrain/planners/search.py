@@ -134,7 +134,9 @@ class SearchConfig:
     """When a primitive of the found path fails on a speed-dependent limit in re-timing (the
     paper model's speeds are not the replay's), drive the arc before it again with its end
     braked (:func:`~ompl_terrain.planners.replay_repair.braked_arc`) rather than refuse
-    the path. Off: refused, and ``fallback_integrated`` searches again."""
+    the path. Off: refused, and ``fallback_integrated`` searches again. The Hybrid-A*
+    planner repairs only a weighted search's path (the anytime mode's first search): at
+    weight 1 the integrated search's path is the better answer."""
     replay_retry: bool = True
     """When re-timing still refuses the path (the integrated fallback's included), search
     once more, integrated, with a margin (:mod:`ompl_terrain.planners.replay_margin`: 5 %
