@@ -35,6 +35,15 @@ def _drive(grids, p, state, steer, u, arc_m, target=0.0):
     return st, t, tuple(end)
 
 
+def _assert_replays(grids, p, start, pieces):
+    """The pieces replay in sequence, each to its own end (the one simulator, chained)."""
+    state = start
+    for steer_rad, u, duration_s, piece_end in pieces:
+        st, *state = propagate_control(*grids, p, *state, steer_rad, u, duration_s, math.inf)
+        assert st == OK
+        assert math.dist(state[:2], piece_end[:2]) < 1e-9
+
+
 @pytest.mark.parametrize("target_share", [0.0, 0.8], ids=["stop", "brake to a cap"])
 def test_a_braking_ends_where_the_search_ended_when_the_replay_comes_faster(target_share):
     # A 2 m arc up a 6 degree slope then a braking, as the search drives them from 3 m/s;
@@ -62,12 +71,7 @@ def test_a_braking_ends_where_the_search_ended_when_the_replay_comes_faster(targ
     assert arc_between(p, steer, faster, end) == pytest.approx(total_m, abs=1e-6)
     assert math.dist(end[:2], search_end[:2]) < 1e-5
     assert end[3] <= target * (1.0 + 1e-9) + 1e-9
-    # The pieces replay in sequence to that end (the one simulator, chained).
-    state = faster
-    for steer_rad, u, duration_s, piece_end in pieces:
-        st, *state = propagate_control(*grids, p, *state, steer_rad, u, duration_s, math.inf)
-        assert st == OK
-        assert math.dist(state[:2], piece_end[:2]) < 1e-9
+    _assert_replays(grids, p, faster, pieces)
 
 
 def test_an_arc_entered_too_fast_for_a_side_slope_is_repaired_by_braking_before_it():
@@ -86,17 +90,13 @@ def test_an_arc_entered_too_fast_for_a_side_slope_is_repaired_by_braking_before_
     pieces = braked_arc(*grids, p, before, (0.0, 1, ARC_M, t_straight),
                         (turn, 1, ARC_M, 0.7), math.inf)
     assert pieces is not None
-    (_, u0, _, mid), (_, u1, _, braked), (_, u2, _, end) = pieces
+    (_, u0, _, _), (_, u1, _, braked), (_, u2, _, _) = pieces
     assert (u0, u1, u2) == (1.0, -1.0, 1.0)
     # The straight still ends 2 m on, on its line, slower than it was.
     assert braked[0] - before[0] == pytest.approx(ARC_M, abs=1e-6)
     assert braked[1] == pytest.approx(before[1], abs=1e-9)
     assert braked[3] < entry[3]
-    state = before
-    for steer_rad, u, duration_s, _ in pieces:
-        st, *state = propagate_control(*grids, p, *state, steer_rad, u, duration_s, math.inf)
-        assert st == OK
-    assert math.dist(state[:2], end[:2]) < 1e-9
+    _assert_replays(grids, p, before, pieces)
 
 
 def test_the_two_pits_weighted_paper_path_replays_without_the_fallback():
