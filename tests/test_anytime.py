@@ -14,7 +14,7 @@ import ompl.base as ob
 import pytest
 
 import ompl_terrain as ot
-from ompl_terrain.planners.hybrid_astar import HybridAStar
+from ompl_terrain.planners.hybrid_astar import FIRST_SEARCH_WEIGHT, HybridAStar
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +75,11 @@ def test_an_improvement_that_outgrows_its_memory_cap_leaves_the_first_path():
     skipped = ot.plan(problem, "hybrid_astar", time_limit_s=600.0, seed=1,
                       planner_params={"heuristic": "terrain", "anytime_memory_mb": 0.5})
     assert "more than anytime_memory_mb" in skipped.stats["anytime_stopped"]
+    # The first heuristic's weight-1 stage still runs, on the first search's grid (on the
+    # 5 km tiled map the weighted first path had been the answer).
+    assert [(s["heuristic"], s["weight"]) for s in skipped.stats["anytime_steps"]] == [
+        ("terrain", FIRST_SEARCH_WEIGHT), ("terrain", 1.0)]
+    assert skipped.travel_time_s <= skipped.stats["solutions"][0]["travel_time_s"] + 1e-9
 
 
 def test_a_termination_condition_mid_search_returns_the_incumbent(smoke_problem):

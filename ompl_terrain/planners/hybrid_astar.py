@@ -331,8 +331,14 @@ class HybridAStar(ob.Planner):
                 # that cannot improve on a proven bound of 1.
                 completed.append(weight)
                 continue
-            if grid is None or ptc():
+            if ptc():
                 break
+            if grid is None and heuristic == config.anytime_heuristic:
+                # (Its grid refused or interrupted; the first heuristic's weight-1 stage runs
+                # on the first search's grid: on the 5 km tiled map, whose momentum grid would
+                # take 2.2 GB, the first path was the answer, 3,467 s of travel against
+                # that stage's 1,858 s.)
+                continue
             # (Improvements are not repaired: a paper path braked where it misjudged the
             # speed is slower than the integrated search's, 35.97 s against 35.67 s on the
             # 143 N·m hill; the first path's repair is for its speed.)
