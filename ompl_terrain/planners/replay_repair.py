@@ -1,17 +1,18 @@
-"""Re-timing's repair of a speed the search misjudged: a brake before a primitive that fails
-on a speed-dependent limit when replayed.
+"""Re-timing that keeps the replay on the search's path: a braking re-timed with the
+primitive before it on their circle (:func:`braked_end`), and the repair of a speed the
+search misjudged, a brake before a primitive that fails on a speed-dependent limit when
+replayed (:func:`braked_arc`).
 
 The search's paper model takes one slope per primitive and its tyre force at the primitive's
 highest speed, so over the real terrain the replay's speed differs from the search's by a
 few tenths of a m/s either way (two pits, weight 3: entering its arc 197 at 3.37 m/s where
 the search had 2.97 m/s; ``slovenia-hill-climb``: 3.19 against 2.79 m/s at arc 47). Where
 the replay arrives faster, a sharp arc on a side slope that the search judged within
-traction fails as a side force in the replay, and the whole path was refused. Braking to
-the speed the search planned there (then lower, in a few bounded steps) along the current
-arc before it is what a driver would do; the replay is the one simulator
-(:func:`~ompl_terrain.vehicle.propagate.propagate_control`), so a repaired path is checked
-by the same physics as any other. Only the speed changes; the brake moves the rest of the
-path on by its braking distance (a few decimetres), which re-timing's goal check covers.
+traction fails as a side force in the replay, and the whole path was refused. Braking the end
+of the arc before it, on that arc's circle, is what a driver would do; the replay is the
+one simulator (:func:`~ompl_terrain.vehicle.propagate.propagate_control`), so a repaired
+path is checked by the same physics as any other. Only the speed changes, not the path's
+geometry.
 """
 
 from __future__ import annotations

@@ -590,7 +590,11 @@ def retime(terrain: TerrainMap, vehicle: VehicleParams, start: tuple[float, floa
     (``Segment.inserted``). With ``repair``, a primitive that fails on a speed-dependent
     limit (a side force, a wheel unloaded, a surface cap) is retried after the arc before it
     is driven again with its end braked, on the same circle
-    (:func:`~ompl_terrain.planners.replay_repair.braked_arc`; the brake ``inserted``).
+    (:func:`~ompl_terrain.planners.replay_repair.braked_arc`; the brake ``inserted``). A
+    braking the search planned after a primitive on its circle (to the next arc's cap, or
+    a stop) is re-timed with that primitive so that it ends where the search's ended
+    (:func:`~ompl_terrain.planners.replay_repair.braked_end`), not wherever the replay's
+    speed takes it.
     """
     elev, obst, valid, res = terrain.grids()
     p = kernel_params(vehicle, terrain)
