@@ -6,12 +6,16 @@ numba compiles a kernel on its first call: about 15 s for the search in a cold p
 calls :func:`warm_up`, which runs the configured search on a tiny map whose path must stop
 and reverse, so that every kernel a ``solve`` can reach (arcs, braking, stops, the analytic
 shot, each heuristic grid, the chain's re-drive and the re-timing) is compiled outside the
-limit. Once they are compiled it costs a few milliseconds.
+limit. It runs once per process for each configuration and vehicle (:func:`warm_up`
+remembers them): its only lasting effect is the process's compiled kernels, and its outcomes
+depend on its arguments alone, so a plan in legs, one search per leg, warms up once.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -27,6 +31,29 @@ from ompl_terrain.vehicle.surface import kernel_params
 REPLAY_STEP_S = 0.1
 """Re-timing's propagation step in the warm-up (s); any finite step compiles the same code."""
 
+WARMED_KEYS = 16
+"""(configuration, vehicle) pairs whose warm-up a process remembers (the oldest forgotten)."""
+
+WarmUpFn = Callable[[SearchConfig, VehicleParams], list[str]]
+
+
+def once_per_process(fn: WarmUpFn) -> WarmUpFn:
+    """``fn`` run once per equal ``(config, vehicle)`` (both frozen, hashable dataclasses);
+    later calls return a copy of the first call's outcomes. Arguments that cannot be hashed
+    always run ``fn``. (About 60 ms a call saved per leg of a plan in legs.)"""
+    memo = functools.lru_cache(maxsize=WARMED_KEYS)(
+        lambda config, vehicle: tuple(fn(config, vehicle)))
+
+    @functools.wraps(fn)
+    def wrapper(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
+        try:
+            hash((config, vehicle))
+        except TypeError:
+            return fn(config, vehicle)
+        return list(memo(config, vehicle))
+
+    return wrapper
+
 
 def reversing_corridor() -> tuple[TerrainMap, tuple[float, float, float],
                                   tuple[float, float, float]]:
@@ -41,6 +68,7 @@ def reversing_corridor() -> tuple[TerrainMap, tuple[float, float, float],
     return terrain, (20.0, 4.5, 0.0), (14.0, 4.5, math.pi)
 
 
+@once_per_process
 def warm_up(config: SearchConfig, vehicle: VehicleParams) -> list[str]:
     """Run ``config``'s search (and, for the anytime mode, the one its improvements use)
     through the reversing corridor, chaining and re-timing the path as ``solve`` does.

@@ -92,8 +92,10 @@ def body_clearance_along(problem: TerrainProblem, dense: np.ndarray) -> np.ndarr
     pieces = np.maximum(np.ceil(step / CLEARANCE_STEP_M).astype(np.int64), 1)
     # Samples: every row, and evenly inside each interval (row k's own sample last).
     starts = np.concatenate([[0], np.cumsum(pieces)])
-    fraction = np.concatenate([[0.0]] + [np.arange(1, n + 1) / n for n in pieces])
-    row = np.concatenate([[0]] + [np.full(n, k + 1) for k, n in enumerate(pieces)])
+    # (vectorised: sample s of interval k is at fraction s / pieces[k], s = 1 .. pieces[k])
+    within = np.arange(1, int(starts[-1]) + 1) - np.repeat(starts[:-1], pieces)
+    fraction = np.concatenate([[0.0], within / np.repeat(pieces, pieces)])
+    row = np.concatenate([[0], np.repeat(np.arange(1, m), pieces)])
     prev = np.maximum(row - 1, 0)
     xs = x[prev] + fraction * (x[row] - x[prev])
     ys = y[prev] + fraction * (y[row] - y[prev])

@@ -109,7 +109,22 @@ def clearance_m(obstacle: np.ndarray, valid: np.ndarray, resolution_m: float) ->
     per-substep cell checks there.
     """
     res = _check_resolution(resolution_m)
-    blocked = np.pad(~np.asarray(valid, dtype=bool) | np.asarray(obstacle, dtype=bool), 1,
-                     constant_values=True)
+    inside = ~np.asarray(valid, dtype=bool) | np.asarray(obstacle, dtype=bool)
+    if not inside.any():
+        return edge_clearance_m(inside.shape, res)
+    blocked = np.pad(inside, 1, constant_values=True)
     dist = ndimage.distance_transform_edt(~blocked)[1:-1, 1:-1]
     return np.ascontiguousarray(dist * res, dtype=np.float32)
+
+
+def edge_clearance_m(shape: tuple[int, int], resolution_m: float) -> np.ndarray:
+    """:func:`clearance_m` of a map with no blocked cell inside (every cell valid and free):
+    the distance (m, ``float32``) to the nearest cell just outside the map, the one straight
+    across the nearest edge (any other outside cell is at least as far along that axis).
+    The same numbers as the distance transform's (whole cell counts times the resolution),
+    without its int32 feature arrays: a 1.5 x 2 km window's clearance in milliseconds."""
+    rows, cols = shape
+    to_row_edge = np.minimum(np.arange(1, rows + 1), np.arange(rows, 0, -1))
+    to_col_edge = np.minimum(np.arange(1, cols + 1), np.arange(cols, 0, -1))
+    cells = np.minimum.outer(to_row_edge, to_col_edge)
+    return np.ascontiguousarray(cells * float(resolution_m), dtype=np.float32)

@@ -44,6 +44,7 @@ from rasterio.windows import Window
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain.mosaic import Mosaic, Tile, open_mosaic
 from ompl_terrain.terrain.raster import check_crs, vertical_scale
+from ompl_terrain.terrain.tile_hashes import remembered_hash
 
 DEFAULT_CELL_M = 8.0
 """Coarse cell of a view (m): the corridor's (``planners/corridor.py``, ``cell_m``)."""
@@ -54,13 +55,16 @@ CACHE_ENV = "OMPL_TERRAIN_CACHE_DIR"
 FORMAT_VERSION = 1
 """Version of the cached partial statistics: bump it when their meaning changes."""
 
-HASH_CHUNK_BYTES = 4 * 2**20
-"""Bytes read at a time when hashing a tile's content."""
 
 PARTIAL_KEYS = ("n_valid", "sum_z", "min_z", "max_z", "sum_slope", "n_slope", "n_obstacle")
 
 ProgressFn = Callable[[int, int], None]
 """Called with ``(tiles done, tiles in all)`` after each tile."""
+
+
+def hash_folder(cache_dir: Path) -> Path:
+    """Where a cache in ``cache_dir`` remembers the tiles' content hashes."""
+    return cache_dir / "hashes"
 
 
 def cache_root() -> Path:
@@ -76,13 +80,11 @@ def cache_root() -> Path:
     return Path(platformdirs.user_cache_dir("ompl_terrain"))
 
 
-def file_hash(path: Path) -> str:
-    """BLAKE2b digest (hex) of the file's bytes: a tile's identity, whatever its name."""
-    digest = hashlib.blake2b(digest_size=16)
-    with open(path, "rb") as f:
-        while chunk := f.read(HASH_CHUNK_BYTES):
-            digest.update(chunk)
-    return digest.hexdigest()
+def file_hash(path: Path, memo_dir: Path | None = None) -> str:
+    """BLAKE2b digest (hex) of the file's bytes: a tile's identity, whatever its name;
+    remembered in ``memo_dir`` while the file is unchanged
+    (:func:`~ompl_terrain.terrain.tile_hashes.remembered_hash`)."""
+    return remembered_hash(path, memo_dir)
 
 
 @dataclass(frozen=True)
@@ -243,6 +245,8 @@ class _Job:
     dsm: Mosaic | None
     obstacle_tolerance_m: float
     use_overviews: bool
+    hash_dir: Path | None = None
+    """Where the tiles' content hashes are remembered (None: hashed each time)."""
 
     def key(self) -> str:
         """Content hashes of the tile (and of its DSM tiles, with where they sit) and the
@@ -251,10 +255,11 @@ class _Job:
         dsm_tiles = []
         if self.dsm is not None:
             bounds = tile_bounds(self.dtm, tile)
-            dsm_tiles = [[file_hash(t.path), *map(float, tile_bounds(self.dsm, t))]
+            dsm_tiles = [[file_hash(t.path, self.hash_dir),
+                          *map(float, tile_bounds(self.dsm, t))]
                          for t in self.dsm.tiles_in(bounds)]
             dsm_tiles.append(list(map(float, bounds)))
-        text = json.dumps({"version": FORMAT_VERSION, "tile": file_hash(tile.path),
+        text = json.dumps({"version": FORMAT_VERSION, "tile": file_hash(tile.path, self.hash_dir),
                            "factor": self.factor,
                            "phase": [tile.row_off % self.factor, tile.col_off % self.factor],
                            "dsm": dsm_tiles, "tolerance_m": self.obstacle_tolerance_m,
@@ -379,7 +384,7 @@ def decimated_view(dtm: str | os.PathLike[str] | Mosaic, *,
     overviews = np.zeros((rows, cols), bool)
     computed = 0
     for done, tile in enumerate(mosaic.tiles, start=1):
-        job = _Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews)
+        job = _Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews, hash_folder(folder))
         entry = folder / f"{job.key()}.npz"
         partial = _load_partial(entry)
         if partial is None:

@@ -41,7 +41,7 @@ from scipy import ndimage
 
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.mosaic import Mosaic, Tile
-from ompl_terrain.terrain.overview import cache_root, file_hash, tile_bounds
+from ompl_terrain.terrain.overview import cache_root, file_hash, hash_folder, tile_bounds
 
 FORMAT_VERSION = 1
 """Version of the cached grids: bump it when their meaning changes."""
@@ -98,7 +98,7 @@ class TileGrids:
     # --- per tile ---------------------------------------------------------------------------
     def _hash(self, path: Path) -> str:
         if path not in self._hashes:
-            self._hashes[path] = file_hash(path)
+            self._hashes[path] = file_hash(path, hash_folder(self.folder))
         return self._hashes[path]
 
     def _halo_bounds(self, tile: Tile, cells: int) -> tuple[float, float, float, float]:

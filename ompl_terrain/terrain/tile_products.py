@@ -24,6 +24,7 @@ from ompl_terrain.terrain.overview import (
     _load_partial,
     _store_partial,
     cache_root,
+    hash_folder,
 )
 from ompl_terrain.terrain.tile_grids import TileGrids
 
@@ -98,7 +99,8 @@ def tile_tasks(dtm: str | os.PathLike[str] | Mosaic, *,
     mosaic, factor, tol, dsm_mosaic = _inputs(dtm, dsm, cell_m, obstacle_tolerance_m)
     folder = Path(cache_dir) if cache_dir is not None else cache_root() / "decimated"
     tasks: list[TileTask | GridTask] = [
-        TileTask(_Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews), folder)
+        TileTask(_Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews,
+                      hash_folder(folder)), folder)
         for tile in mosaic.tiles]
     if grid_radii_m:
         tasks += grid_tasks(mosaic, grid_radii_m, grids_dir)
