@@ -191,3 +191,45 @@ def test_a_view_recomputes_a_changed_tile_and_only_that(tmp_path):
     assert (again.tiles_computed, again.tiles_cached) == (1, 2)
     assert np.allclose(again.elevation_m[:, 4:8], 7.0)
     assert np.array_equal(again.elevation_m[:, :4], first.elevation_m[:, :4])
+
+
+def test_a_cached_view_is_the_view_assembled_from_its_tiles(tmp_path):
+    import dataclasses
+
+    import rasterio
+    from affine import Affine
+
+    from ompl_terrain.terrain.overview import decimated_view
+
+    folder = tmp_path / "tiles"
+    folder.mkdir()
+    rng = np.random.default_rng(4)
+    for i, j in ((0, 0), (0, 1), (1, 1)):  # (an L: the missing tile is a gap)
+        z = rng.uniform(0.0, 3.0, (12, 20)).astype(np.float32)
+        z[3, 4] = -9999.0  # nodata
+        with rasterio.open(folder / f"t{i}{j}.tif", "w", driver="GTiff", width=20, height=12,
+                           count=1, dtype="float32", crs="EPSG:3794", nodata=-9999.0,
+                           transform=Affine(0.5, 0.0, 100.0 + 10.0 * j, 0.0, -0.5,
+                                            506.0 - 6.0 * i)) as ds:
+            ds.write(z, 1)
+    cache = tmp_path / "cache"
+    assembled = decimated_view(folder, cell_m=2.0, cache_dir=cache)
+    whole = list(cache.glob("view-*.npz"))
+    assert assembled.tiles_computed == 3 and len(whole) == 1
+    cached = decimated_view(folder, cell_m=2.0, cache_dir=cache)
+    assert (cached.tiles_computed, cached.tiles_cached) == (0, 3)
+    for f in dataclasses.fields(assembled):
+        a, b = getattr(assembled, f.name), getattr(cached, f.name)
+        if isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True), f.name
+        elif f.name not in ("tiles_computed", "tiles_cached"):
+            assert a == b, f.name
+    # Another parameter is another view; the tiles' statistics are reused by neither.
+    other = decimated_view(folder, cell_m=1.0, cache_dir=cache)
+    assert other.shape == (2 * assembled.shape[0], 2 * assembled.shape[1])
+    assert len(list(cache.glob("view-*.npz"))) == 2
+    # A half-written or foreign file under the view's name is assembled again.
+    whole[0].write_bytes(b"not a view")
+    again = decimated_view(folder, cell_m=2.0, cache_dir=cache)
+    assert again.tiles_cached == 3 and np.array_equal(again.elevation_m, assembled.elevation_m,
+                                                      equal_nan=True)

@@ -314,11 +314,15 @@ def _load_partial(path: Path) -> dict[str, np.ndarray] | None:
 
 def _store_partial(path: Path, partial: dict[str, np.ndarray], overviews: bool) -> None:
     """Write to a temporary name and rename: a crash leaves no half-written entry."""
+    _store_npz(path, {**partial, "from_overviews": np.array(overviews)})
+
+
+def _store_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
         with open(tmp, "wb") as f:
-            np.savez(f, **partial, from_overviews=np.array(overviews))
+            np.savez(f, **arrays)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -383,9 +387,18 @@ def decimated_view(dtm: str | os.PathLike[str] | Mosaic, *,
            "n_obstacle": np.zeros((rows, cols), np.int32)}
     overviews = np.zeros((rows, cols), bool)
     computed = 0
-    for done, tile in enumerate(mosaic.tiles, start=1):
-        job = _Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews, hash_folder(folder))
-        entry = folder / f"{job.key()}.npz"
+    jobs = [_Job(mosaic, tile, factor, dsm_mosaic, tol, use_overviews, hash_folder(folder))
+            for tile in mosaic.tiles]
+    keys = [job.key() for job in jobs]
+    whole = folder / f"view-{_view_key(mosaic, factor, keys)}.npz"
+    view = _load_view(whole, mosaic)
+    if view is not None:
+        if progress is not None:
+            progress(len(jobs), len(jobs))
+        return view
+    for done, (job, key) in enumerate(zip(jobs, keys, strict=True), start=1):
+        tile = job.tile
+        entry = folder / f"{key}.npz"
         partial = _load_partial(entry)
         if partial is None:
             partial, used = job.compute()
@@ -403,7 +416,45 @@ def decimated_view(dtm: str | os.PathLike[str] | Mosaic, *,
         overviews[at] |= used
         if progress is not None:
             progress(done, len(mosaic.tiles))
-    return _finish(mosaic, factor, acc, overviews, computed)
+    view = _finish(mosaic, factor, acc, overviews, computed)
+    _store_view(whole, view)
+    return view
+
+
+VIEW_ARRAYS = ("elevation_m", "elevation_min_m", "elevation_max_m", "slope_mean_deg",
+               "obstacle_share", "valid_share", "from_overviews")
+"""The arrays of a finished view kept whole in the cache (one file, not a tile's each)."""
+
+
+def _view_key(mosaic: Mosaic, factor: int, tile_keys: list[str]) -> str:
+    """The finished view's key: every tile's key (its content, DSM and parameters) with
+    where it sits, and the mosaic's grid: what :func:`_finish` reads, nothing else."""
+    text = json.dumps({"version": FORMAT_VERSION, "factor": factor,
+                       "grid": [mosaic.height, mosaic.width, *tuple(mosaic.transform)[:6]],
+                       "crs": str(mosaic.crs),
+                       "tiles": [[k, t.row_off, t.col_off, t.height, t.width]
+                                 for k, t in zip(tile_keys, mosaic.tiles, strict=True)]})
+    return hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
+
+
+def _load_view(path: Path, mosaic: Mosaic) -> DecimatedView | None:
+    """A finished view from the cache (every tile counted as cached), None when absent or
+    unreadable (then assembled from the tiles' statistics)."""
+    try:
+        with np.load(path) as f:
+            arrays = {k: f[k] for k in (*VIEW_ARRAYS, "grid")}
+    except (OSError, KeyError, ValueError):
+        return None
+    cell_m, factor, origin_x_m, origin_y_m = (float(v) for v in arrays.pop("grid"))
+    return DecimatedView(cell_m=cell_m, factor=int(factor), origin_x_m=origin_x_m,
+                         origin_y_m=origin_y_m, crs=mosaic.crs, **arrays, tiles_computed=0,
+                         tiles_cached=len(mosaic.tiles))
+
+
+def _store_view(path: Path, view: DecimatedView) -> None:
+    """Write to a temporary name and rename: a crash leaves no half-written view."""
+    grid = np.array([view.cell_m, view.factor, view.origin_x_m, view.origin_y_m])
+    _store_npz(path, {"grid": grid, **{k: getattr(view, k) for k in VIEW_ARRAYS}})
 
 
 def _finish(mosaic: Mosaic, factor: int, acc: dict[str, np.ndarray], overviews: np.ndarray,
