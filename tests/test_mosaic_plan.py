@@ -267,3 +267,29 @@ def test_legs_get_a_trajectory_and_a_drivable_verdict_leg_by_leg(mosaic):
         assert math.hypot(rep.x[-1] - gx, rep.y[-1] - gy) <= 2.0 + 1e-6
     else:
         assert rep.reason.startswith("leg ") or traj.reason.startswith("leg ")
+
+
+def test_each_leg_is_re_simulated_once_what_it_reports(mosaic, monkeypatch):
+    """A leg's search path (look-ahead included) comes back unreplayed from ``plan``; the
+    leg's commit and stop, what it reports, are re-simulated once."""
+    import ompl_terrain.run.mosaic_plan as mosaic_plan_module
+    import ompl_terrain.run.plan as plan_module
+
+    _whole, tiles, cache = mosaic
+    calls = {"plan": 0, "leg": 0}
+
+    def counted(where, fn):
+        def wrapper(*args, **kwargs):
+            calls[where] += 1
+            return fn(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(plan_module, "resimulate", counted("plan", plan_module.resimulate))
+    monkeypatch.setattr(mosaic_plan_module, "resimulate",
+                        counted("leg", mosaic_plan_module.resimulate))
+    settings = MosaicSettings(memory_limit_bytes=4 * GiB, force_legs=True, leg_m=150.0,
+                              lookahead_m=60.0, pad_m=40.0, min_leg_m=40.0)
+    mp = plan_mosaic(tiles, START, GOAL, VehicleParams(), settings, cache_dir=cache, seed=1,
+                     planner_params=FIRST_PATH)
+    assert mp.result.status == "exact", mp.result.reason
+    assert calls == {"plan": 0, "leg": len(mp.legs)}

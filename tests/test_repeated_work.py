@@ -233,3 +233,28 @@ def test_a_cached_view_is_the_view_assembled_from_its_tiles(tmp_path):
     again = decimated_view(folder, cell_m=2.0, cache_dir=cache)
     assert again.tiles_cached == 3 and np.array_equal(again.elevation_m, assembled.elevation_m,
                                                       equal_nan=True)
+
+
+# --- plan() without its re-simulation, for a caller that re-simulates what it reports -------
+def test_an_unreplayed_plan_is_the_planner_s_path_and_no_success():
+    from ompl_terrain.ompl_glue.problem import TerrainProblem
+    from ompl_terrain.run.plan import plan
+    from ompl_terrain.run.resimulate import resimulate
+    from ompl_terrain.run.result import STATUSES
+    from ompl_terrain.vehicle.params import VehicleParams
+
+    x = (np.arange(60) + 0.5)[None, :] * np.ones((50, 1))
+    terrain = TerrainMap(0.03 * x, np.zeros((50, 60), bool), np.ones((50, 60), bool), 1.0)
+    problem = TerrainProblem(terrain, VehicleParams(), (8.0, 10.0, 0.3), (48.0, 38.0))
+    options = {"seed": 1, "smooth": False, "planner_params": {"anytime": False}}
+    replayed = plan(problem, "hybrid_astar", **options)
+    raw = plan(problem, "hybrid_astar", replay=False, **options)
+    assert replayed.status == "exact", replayed.reason
+    assert raw.status == "unreplayed" in STATUSES and not raw.success
+    assert raw.x is None
+    np.testing.assert_array_equal(raw.states, replayed.states)
+    np.testing.assert_array_equal(raw.controls, replayed.controls)
+    # What the caller re-simulates is plan()'s own re-simulation.
+    res = resimulate(problem, raw.controls, raw.durations, raw.states, math.inf)
+    np.testing.assert_array_equal(res.dense[:, 1], replayed.x)
+    assert res.travel_time_s == replayed.resim_travel_time_s

@@ -16,6 +16,8 @@ Memory is bounded by the windows the route needs, not by the region:
 3. **Re-simulation:** every leg's committed controls and its stop are re-simulated from its
    start over its window (:func:`~ompl_terrain.run.resimulate.resimulate`, the check every
    reported path passes); the legs' rows, shifted to one frame, are the reported path.
+   That is each leg's one re-simulation: its search's path, look-ahead included, comes from
+   ``plan(..., replay=False)``, since only its commit is driven.
 
 A leg's window that cannot fit the budget, even after shortening the leg, raises
 :class:`MemoryBudgetError` naming the cells needed and the budget, before anything is read.
@@ -283,9 +285,11 @@ class _Legs:
                 raise
             record("none", str(exc))
             return "none", f"leg {k + 1}: {exc}", state, lp.from_m
-        result = plan(problem, "hybrid_astar", smooth=False, **self.plan_options)
+        # (not re-simulated there: the commit and its stop are, below, and only they are
+        # reported; the look-ahead beyond the commit is never driven)
+        result = plan(problem, "hybrid_astar", smooth=False, replay=False, **self.plan_options)
         self.expanded += int(result.expanded_nodes or 0)
-        if not result.success:
+        if result.status != "unreplayed":
             record(result.status, result.reason)
             return result.status, f"leg {k + 1}: {result.reason}", state, lp.from_m
         controls, durations = result.controls, result.durations

@@ -90,7 +90,7 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
          seed: int | None = None, planner_params: Mapping[str, Any] | None = None,
          allow_approximate: bool = False,
          should_stop: Callable[[], bool] | None = None, smooth: bool = True,
-         progress: ProgressFn | None = None) -> PlanResult:
+         progress: ProgressFn | None = None, replay: bool = True) -> PlanResult:
     """Run registered planner ``planner`` (default ``"hybrid_astar"``, as everywhere else) on
     ``problem`` for at most ``time_limit_s`` seconds.
 
@@ -115,6 +115,11 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
     expanded nodes and best travel time so far where the planner reports them, paths found)
     at most every 0.25 s while the planner runs, and a last one (``done``) when it ends. An
     exception it raises stops planning and is raised again from ``plan``.
+
+    ``replay=False`` is for a caller that re-simulates, itself, the part of the path it
+    reports (the mosaic planner's legs report their commit and a stop, not the look-ahead):
+    the planner's path comes back as it found it, not re-simulated, with status
+    ``"unreplayed"`` (never a success), its states, controls and durations, no dense rows.
     """
     if not isinstance(problem, TerrainProblem):
         raise ProblemError(f"problem must be a TerrainProblem, got {type(problem).__name__}")
@@ -134,7 +139,7 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
         problem.in_use.acquire()
     try:
         return _plan(problem, info, limit, seed, planner_params, allow_approximate,
-                     should_stop, smooth, progress)
+                     should_stop, smooth, progress, replay)
     finally:
         problem.in_use.release()
 
@@ -142,7 +147,7 @@ def plan(problem: TerrainProblem, planner: str = "hybrid_astar", *,
 def _plan(problem: TerrainProblem, info: PlannerInfo, limit: float, seed: int,
           planner_params: Mapping[str, Any] | None, allow_approximate: bool,
           should_stop: Callable[[], bool] | None, smooth: bool,
-          progress: ProgressFn | None) -> PlanResult:
+          progress: ProgressFn | None, replay: bool = True) -> PlanResult:
     """:func:`plan` on a problem no other thread is planning on."""
     ss = problem.simple_setup
     si = problem.space_information
@@ -234,6 +239,11 @@ def _plan(problem: TerrainProblem, info: PlannerInfo, limit: float, seed: int,
     del path  # the handle dangles after the next ss.clear(); only copies leave this function
     result.states, result.controls, result.durations = states, controls, durations
     result.travel_time_s = float(durations.sum())
+    if not replay:
+        result.status = "unreplayed"
+        result.reason = f"the planner's {'exact' if exact else 'approximate'} path, not " \
+                        "re-simulated (replay=False: the caller re-simulates what it reports)"
+        return result
     # A planner whose controls are whole primitives says so (HybridAStar.replay_step_s).
     res = resimulate(problem, controls, durations, states,
                      replay_step_s=getattr(pl, "replay_step_s", None))

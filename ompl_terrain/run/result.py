@@ -20,8 +20,8 @@ if TYPE_CHECKING:
 
     from ompl_terrain.trajectory import Trajectory
 
-#: Status values of a PlanResult.
-STATUSES = ("exact", "approximate", "none", "invalid")
+#: Status values of a PlanResult ("unreplayed": only from ``plan(..., replay=False)``).
+STATUSES = ("exact", "approximate", "none", "invalid", "unreplayed")
 @dataclass
 class PlanResult:
     """What :func:`ompl_terrain.run.plan.plan` returns, the same for every planner.
