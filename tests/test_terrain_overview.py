@@ -87,7 +87,8 @@ def test_each_tile_is_reduced_once_and_a_changed_tile_again(tmp_path, monkeypatc
     tiles = cut_tiles(tmp_path / "dtm", dtm, ROW_EDGES, COL_EDGES)
     monkeypatch.setenv(CACHE_ENV, str(tmp_path / "user_cache"))
     first = decimated_view(tmp_path / "dtm")
-    entries = list((tmp_path / "user_cache" / "decimated").glob("*.npz"))
+    entries = [p for p in (tmp_path / "user_cache" / "decimated").glob("*.npz")
+               if not p.name.startswith("view-")]  # (the finished view is cached too)
     assert first.tiles_computed == 6 and len(entries) == 6
     again = decimated_view(tmp_path / "dtm")
     assert (again.tiles_computed, again.tiles_cached) == (0, 6)
