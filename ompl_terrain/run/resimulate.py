@@ -138,10 +138,10 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
         dense[:, 6:8] = controls[np.clip(idx, 0, controls.shape[0] - 1)]
     else:
         dense[:, 6:8] = 0.0
+    dense[:, 3] = problem.terrain.elevations_at(dense[:, 1], dense[:, 2])  # (one compiled loop)
     slopes = np.empty(m)
     for i in range(m):
         x, y, yaw = float(dense[i, 1]), float(dense[i, 2]), float(dense[i, 4])
-        dense[i, 3] = queries.elevation_at(elev, res, x, y)
         slopes[i] = abs(queries.directional_slope_rad(elev, res, x, y, yaw))
 
     ok = st == OK
