@@ -258,36 +258,3 @@ def test_an_unreplayed_plan_is_the_planner_s_path_and_no_success():
     res = resimulate(problem, raw.controls, raw.durations, raw.states, math.inf)
     np.testing.assert_array_equal(res.dense[:, 1], replayed.x)
     assert res.travel_time_s == replayed.resim_travel_time_s
-
-
-# --- a leg's candidate stops: every prefix's end from one re-simulation ----------------------
-def test_every_prefix_end_is_that_prefix_s_own_re_simulation():
-    from ompl_terrain.ompl_glue.problem import TerrainProblem
-    from ompl_terrain.run.mosaic_plan import resimulate_ends, resimulate_prefix
-    from ompl_terrain.vehicle.params import VehicleParams
-    from ompl_terrain.vehicle.propagate import simulate_controls
-    from ompl_terrain.vehicle.status import OK
-
-    x = (np.arange(80) + 0.5)[None, :] * np.ones((40, 1))
-    obstacle = np.zeros((40, 80), bool)
-    obstacle[:, 60:] = True  # a wall ahead: the later controls drive into it
-    terrain = TerrainMap(0.02 * x, obstacle, np.ones((40, 80), bool), 1.0)
-    problem = TerrainProblem(terrain, VehicleParams(), (10.0, 20.0, 0.0), (50.0, 20.0))
-    controls = np.array([[0.0, 1.0]] * 6 + [[0.2, 1.0], [-0.2, 0.5]] * 3)
-    durations = np.full(len(controls), 1.5)
-    ends = resimulate_ends(problem, controls, durations)
-    elev, obst, valid, res = terrain.grids()
-    failed_at = None
-    for n in range(1, len(controls) + 1):
-        st, _f, boundary, _d = simulate_controls(
-            elev, obst, valid, res, problem.params, np.array(problem.start), controls[:n],
-            durations[:n], math.inf, 0.0)
-        if st != OK:
-            failed_at = failed_at or n
-            assert n >= len(ends) and resimulate_prefix(problem, controls[:n],
-                                                         durations[:n]) is None
-        else:
-            assert failed_at is None
-            assert ends[n] == tuple(float(v) for v in boundary[-1])  # (exactly)
-            assert resimulate_prefix(problem, controls[:n], durations[:n]) == ends[n]
-    assert failed_at is not None and 2 <= len(ends) == failed_at

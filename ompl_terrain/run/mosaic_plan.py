@@ -348,27 +348,21 @@ class _Legs:
         past = np.flatnonzero(along >= lp.commit_m)
         first = int(past[0]) if past.size else len(controls)
         order = sorted(range(1, len(controls) + 1), key=lambda n: (abs(n - first), -n))
-        # Every prefix's end from one re-simulation of all the controls: each control is
-        # propagated from the state the ones before left, so the state after n of them is
-        # the one a re-simulation of those n alone ends in (the same numbers), valid while
-        # none of them failed.
-        ends = resimulate_ends(problem, controls, durations)
         for n in order[:MAX_COMMIT_TRIES]:
-            stop = self._stop_after(problem, controls[:n], ends[n] if n < len(ends) else None)
+            stop = self._stop_after(problem, controls[:n], durations[:n])
             if stop is not None:
                 return (np.vstack([controls[:n], stop[0]]) if stop[0].size else controls[:n],
                         np.concatenate([durations[:n], stop[1]]))
         return None, None
 
     def _stop_after(self, problem: TerrainProblem, controls: np.ndarray,
-                    end: tuple[float, float, float, float] | None
-                    ) -> tuple[np.ndarray, np.ndarray] | None:
+                    durations: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """``(control, duration)`` arrays (0 or 1 rows) bringing the vehicle to rest after
-        ``controls``, whose re-simulated end state is ``end`` (None: they fail), ending on a
-        pose a leg can start from; None when there is none."""
-        if end is None:
+        ``controls``, ending on a pose a leg can start from; None when there is none."""
+        sim = resimulate_prefix(problem, controls, durations)
+        if sim is None:
             return None
-        x, y, yaw, v = end
+        x, y, yaw, v = sim
         stop = (np.empty((0, 2)), np.empty(0))
         if v != 0.0:
             elev, obst, valid, res = problem.terrain.grids()
@@ -411,27 +405,19 @@ class _Legs:
         self.extremes.append(res.envelope)
 
 
-def resimulate_ends(problem: TerrainProblem, controls: np.ndarray, durations: np.ndarray
-                    ) -> list[tuple[float, float, float, float]]:
-    """``ends[n]``: the re-simulated state ``(x, y, ψ, v)`` after the first ``n`` controls
-    from the problem's start, for every ``n`` up to the first control that fails (all of
-    them when none does): what a re-simulation of each prefix alone ends in, in one."""
-    elev, obst, valid, res = problem.terrain.grids()
-    st, failed, boundary, _dense = simulate_controls(
-        elev, obst, valid, res, problem.params, np.array(problem.start, dtype=np.float64),
-        np.ascontiguousarray(controls, dtype=np.float64).reshape(-1, 2),
-        np.ascontiguousarray(durations, dtype=np.float64), math.inf, 0.0)
-    clean = np.asarray(boundary)[:(len(controls) if st == OK else failed) + 1]
-    return [(float(e[0]), float(e[1]), float(e[2]), float(e[3])) for e in clean]
-
-
 def resimulate_prefix(problem: TerrainProblem, controls: np.ndarray, durations: np.ndarray
                       ) -> tuple[float, float, float, float] | None:
     """The re-simulated state ``(x, y, ψ, v)`` after ``controls`` from the problem's start,
     None when the motion fails."""
-    ends = resimulate_ends(problem, controls, durations)
-    n = np.asarray(controls).reshape(-1, 2).shape[0]
-    return ends[n] if n < len(ends) else None
+    elev, obst, valid, res = problem.terrain.grids()
+    st, _failed, boundary, _dense = simulate_controls(
+        elev, obst, valid, res, problem.params, np.array(problem.start, dtype=np.float64),
+        np.ascontiguousarray(controls, dtype=np.float64).reshape(-1, 2),
+        np.ascontiguousarray(durations, dtype=np.float64), math.inf, 0.0)
+    if st != OK:
+        return None
+    end = np.asarray(boundary)[-1]
+    return float(end[0]), float(end[1]), float(end[2]), float(end[3])
 
 
 def _merged_extremes(parts: list[dict[str, Any]]) -> dict[str, Any]:
