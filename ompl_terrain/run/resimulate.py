@@ -92,8 +92,10 @@ def body_clearance_along(problem: TerrainProblem, dense: np.ndarray) -> np.ndarr
     pieces = np.maximum(np.ceil(step / CLEARANCE_STEP_M).astype(np.int64), 1)
     # Samples: every row, and evenly inside each interval (row k's own sample last).
     starts = np.concatenate([[0], np.cumsum(pieces)])
-    fraction = np.concatenate([[0.0]] + [np.arange(1, n + 1) / n for n in pieces])
-    row = np.concatenate([[0]] + [np.full(n, k + 1) for k, n in enumerate(pieces)])
+    # (vectorised: sample s of interval k is at fraction s / pieces[k], s = 1 .. pieces[k])
+    within = np.arange(1, int(starts[-1]) + 1) - np.repeat(starts[:-1], pieces)
+    fraction = np.concatenate([[0.0], within / np.repeat(pieces, pieces)])
+    row = np.concatenate([[0], np.repeat(np.arange(1, m), pieces)])
     prev = np.maximum(row - 1, 0)
     xs = x[prev] + fraction * (x[row] - x[prev])
     ys = y[prev] + fraction * (y[row] - y[prev])
@@ -136,10 +138,10 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
         dense[:, 6:8] = controls[np.clip(idx, 0, controls.shape[0] - 1)]
     else:
         dense[:, 6:8] = 0.0
+    dense[:, 3] = problem.terrain.elevations_at(dense[:, 1], dense[:, 2])  # (one compiled loop)
     slopes = np.empty(m)
     for i in range(m):
         x, y, yaw = float(dense[i, 1]), float(dense[i, 2]), float(dense[i, 4])
-        dense[i, 3] = queries.elevation_at(elev, res, x, y)
         slopes[i] = abs(queries.directional_slope_rad(elev, res, x, y, yaw))
 
     ok = st == OK
