@@ -143,7 +143,7 @@ def two_pits() -> tuple[TerrainProblem, dict]:
     weight-1 improvement does not (1,600 expansions)."""
     scenario = load_scenario("two-pits-passage")
     case = scenario.case(planners=["hybrid_astar"])
-    return scenario.problem(case), {**case.planners[0].params, "retime_repair": False}
+    return scenario.problem(case), {**case.planners[0].params, "retime_repair": "never"}
 
 
 def test_after_a_first_fallback_the_improvement_retries_the_paper_model(two_pits,

@@ -11,6 +11,7 @@ import math
 import pytest
 from envelope_check import envelope_report, limits
 
+from ompl_terrain.errors import ProblemError
 from ompl_terrain.planners.replay_repair import arc_between, braked_arc, braked_end
 from ompl_terrain.run.plan import plan
 from ompl_terrain.scenario.files import load_scenario
@@ -158,3 +159,34 @@ def test_a_path_the_replay_refuses_gets_one_bounded_retry_with_a_margin(monkeypa
                    planner_params={**params, "replay_retry": False})
     assert refused.status != "exact"
     assert "refused by the test" in (refused.reason or "")
+
+
+def test_retime_repair_always_repairs_a_weight_one_path_instead_of_searching_again(data_dir):
+    """ISPRS samp53 with surfaces, one search at weight 1: its paper path does not replay
+    (a speed it misjudged). By default (``"weighted"``) the integrated fallback searches
+    again; with ``"always"`` (the mosaic planner's legs) re-timing brakes the arc before and
+    the one search's path is the answer, re-simulated with the true vehicle, within the
+    envelope, and no more than 1 % slower than the fallback's."""
+    scenario = load_scenario("examples/isprs-samp53-surfaces")
+    case = scenario.case(planners=["hybrid_astar"])
+    problem = scenario.problem(case)
+    params = {**case.planners[0].params, "anytime": False}
+    by_mode = {mode: plan(problem, "hybrid_astar", time_limit_s=300.0, seed=1, smooth=False,
+                          planner_params={**params, "retime_repair": mode})
+               for mode in ("weighted", "always")}
+    fallback, repaired = by_mode["weighted"], by_mode["always"]
+    assert fallback.status == repaired.status == "exact"
+    assert fallback.stats["weight"] == repaired.stats["weight"] == 1.0
+    assert fallback.stats.get("fallback") == "integrated"
+    assert "fallback" not in repaired.stats and repaired.stats["dynamics"] == "paper"
+    assert repaired.stats["retime_inserted_brakes"] > 0
+    assert repaired.resim_travel_time_s == pytest.approx(repaired.travel_time_s, rel=1e-6)
+    assert repaired.resim_travel_time_s <= 1.01 * fallback.resim_travel_time_s
+    report = envelope_report(problem.terrain, problem.vehicle, repaired)
+    lim = limits(problem.vehicle)
+    assert report["max_lateral_accel_m_s2"] <= lim["lateral_accel_m_s2"] * (1 + 1e-6)
+    assert report["max_roll_deg"] <= lim["roll_deg"] + 0.5
+    assert report["p99_friction_use"] <= 1.0
+    assert report["min_wheel_load_fraction"] > 0.0
+    with pytest.raises(ProblemError, match="retime_repair"):
+        plan(problem, "hybrid_astar", planner_params={**params, "retime_repair": True})

@@ -343,7 +343,8 @@ class HybridAStar(ob.Planner):
             # speed is slower than the integrated search's, 35.97 s against 35.67 s on the
             # 143 N·m hill; the first path's repair is for its speed.)
             stage = dataclasses.replace(config, heuristic=heuristic, weight=weight,
-                                        anytime=False, dynamics=dynamics, retime_repair=False)
+                                        anytime=False, dynamics=dynamics,
+                                        retime_repair="never")
             before = self._expanded_done
             found, status = self._first_path(stage, grid if heuristic ==
                                              config.anytime_heuristic else first_grid, ptc,
@@ -417,10 +418,8 @@ class HybridAStar(ob.Planner):
             return outcome.segments, "exact"
         retimed, why = retime(problem.terrain, problem.vehicle, (sx, sy, syaw), outcome,
                               self.replay_step_s,
-                              # (weighted searches only: at weight 1 the integrated fallback's
-                              # path is the better answer, ISPRS surfaces 269.43 s against
-                              # the repaired paper path's 270.06 s)
-                              repair=config.retime_repair and config.weight > 1.0)
+                              repair=config.retime_repair == "always"
+                              or (config.retime_repair == "weighted" and config.weight > 1.0))
         if why is None and retimed and any(g.inserted for g in retimed):
             ex, ey, eyaw, _ = retimed[-1].end_state
             if not problem.is_goal(ex, ey, eyaw):

@@ -39,6 +39,8 @@ from ompl_terrain.vehicle.status import OK, STATUS_NAMES
 from ompl_terrain.vehicle.surface import kernel_params
 
 DYNAMICS_MODES = {"paper": MODE_PAPER, "integrated": MODE_INTEGRATED}
+RETIME_REPAIR_MODES = ("weighted", "always", "never")
+"""Values of ``SearchConfig.retime_repair``."""
 # Analytic expansion shoots only from nodes this close to the goal (m; a long curve rarely
 # survives real terrain and costs milliseconds to read back and drive), proportionally more
 # often the closer they are.
@@ -130,13 +132,16 @@ class SearchConfig:
     retime: bool = True
     """Re-time the found path over the real terrain before returning it (see :func:`retime`):
     the returned controls then drive the vehicle along the planned primitives."""
-    retime_repair: bool = True
+    retime_repair: str = "weighted"
     """When a primitive of the found path fails on a speed-dependent limit in re-timing (the
     paper model's speeds are not the replay's), drive the arc before it again with its end
     braked (:func:`~ompl_terrain.planners.replay_repair.braked_arc`) rather than refuse
-    the path. Off: refused, and ``fallback_integrated`` searches again. The Hybrid-A*
-    planner repairs only a weighted search's path (the anytime mode's first search): at
-    weight 1 the integrated search's path is the better answer."""
+    the path, which ``fallback_integrated`` then searches again: ``"weighted"`` (the
+    default) repairs a weighted search's path only (the anytime mode's first search; at
+    weight 1 the integrated search's path is the better answer, ISPRS samp53 surfaces
+    269.43 s against the repaired 270.06 s), ``"always"`` at weight 1 too (a first path
+    that is the answer, where the second search costs more than the brake: the mosaic
+    planner's legs), ``"never"`` refuses."""
     replay_retry: bool = True
     """When re-timing still refuses the path (the integrated fallback's included), search
     once more, integrated, with a margin (:mod:`ompl_terrain.planners.replay_margin`: 5 %
@@ -169,6 +174,8 @@ class SearchConfig:
              and int(self.heading_bins) == self.heading_bins, "an integer in [4, 3600]"),
             ("velocity_bin_m_s", self.velocity_bin_m_s >= 0, ">= 0"),
             ("dynamics", self.dynamics in DYNAMICS_MODES, f"one of {sorted(DYNAMICS_MODES)}"),
+            ("retime_repair", self.retime_repair in RETIME_REPAIR_MODES,
+             f"one of {list(RETIME_REPAIR_MODES)}"),
             ("substep_m", 0 < self.substep_m <= self.primitive_length_m,
              "in (0, primitive_length_m]"),
             ("weight", self.weight >= 1.0, ">= 1"),

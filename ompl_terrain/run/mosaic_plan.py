@@ -505,8 +505,12 @@ def plan_mosaic(dtm: str | Mosaic, start: tuple[float, float, float],
                           memory_limit_bytes=settings.memory_limit_bytes,
                           grid_tiles_assembled=_assembled(grids))
     # Each leg's first path is its answer: anytime improvements, leg after leg, would spend
-    # the time limit on every one (a caller may still ask for them).
-    plan_options["planner_params"] = {"anytime": False, **(planner_params or {})}
+    # the time limit on every one (a caller may still ask for them). So a paper path that
+    # re-timing can repair with a brake is repaired, not searched again integrated: on the
+    # 10 km mosaic's second plan, 14 searches for 12 legs instead of 22, 8.8 s of CPU
+    # instead of 11.6 s, and 3,869.8 s of travel against 3,871.7 s.
+    plan_options["planner_params"] = {"anytime": False, "retime_repair": "always",
+                                      **(planner_params or {})}
     runner = _Legs(mosaic, dsm_mosaic, route, vehicle, settings, view_cells, plan_options,
                    goal_tolerance_m, load, progress, grids, smooth)
     status, reason = runner.run(start, goal)
