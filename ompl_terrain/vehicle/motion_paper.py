@@ -136,15 +136,10 @@ def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y:
 def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float,
                         y: float, cos_yaw: float, sin_yaw: float, dx: float, dy: float,
                         cos_step: float, sin_step: float, n_sub: int, ds: float, kappa: float,
-                        substep_bound: np.ndarray) -> tuple[int, float, float, float, float]:
+                        substep_bound: np.ndarray) -> tuple[int, float, float]:
     """The wheels' geometry (tilt, steps) at the end of every substep of a primitive from
     ``(x, y)``, heading ``(cos_yaw, sin_yaw)``, first chord ``(dx, dy)`` turned by the step's
-    rotation: ``(status, x, y, tan_roll_mid, tan_roll_end)``, the first failing substep's
-    end, else ``(OK, ...)``. ``tan_roll_mid`` and ``tan_roll_end`` are the body plane's roll
-    (:func:`~ompl_terrain.vehicle.envelope.plane_tilt`) at the ends of substeps
-    ``(n_sub - 1) // 2`` and ``n_sub - 1`` (0-based), the poses where
-    :func:`_env_arc_paper` samples the roll, or NaN where that substep's wheels were skipped:
-    the same wheels at the same poses, so the caller need not evaluate them again.
+    rotation: ``(status, x, y)``, the first failing substep's end, else ``(OK, ...)``.
 
     A substep starting in a cell whose ``substep_bound`` ``G`` (m/m) is at most the tilt
     limits and ``G ds (1 + |κ| r)`` at most the step limit passes both checks, and its wheels
@@ -162,9 +157,7 @@ def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: f
     xw, yw = x, y
     z0fl = z0fr = z0rl = z0rr = 0.0
     have_z0 = False  # whether z0* are the wheels at the substep's start
-    k_mid = (n_sub - 1) // 2
-    roll_mid = roll_end = math.nan
-    for k in range(n_sub):
+    for _ in range(n_sub):
         xs, ys, cs, ss = xw, yw, cos_yaw, sin_yaw
         xw += dx
         yw += dy
@@ -182,14 +175,10 @@ def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: f
         st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
                                    zrl - z0rl, zrr - z0rr)
         if st_g != OK:
-            return st_g, xw, yw, math.nan, math.nan
-        if k == k_mid:
-            roll_mid = tan_roll
-        if k == n_sub - 1:
-            roll_end = tan_roll
+            return st_g, xw, yw
         z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
         have_z0 = True
-    return OK, xw, yw, roll_mid, roll_end
+    return OK, xw, yw
 
 
 @njit(cache=True)
@@ -296,25 +285,18 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         if st != OK:
             return st, xi, yi, yaw_end, 0.0, 0.0, False
         return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
-    roll_mid = roll_end = math.nan
     if need_geometry:
-        st_g, xw, yw, roll_mid, roll_end = arc_geometry_status(
-            elevation_m, res, p, x, y, cos_yaw, sin_yaw, dx0, dy0, cos_step, sin_step, n_sub,
-            ds, kappa, substep_bound)
+        st_g, xw, yw = arc_geometry_status(elevation_m, res, p, x, y, cos_yaw, sin_yaw, dx0,
+                                        dy0, cos_step, sin_step, n_sub, ds, kappa,
+                                        substep_bound)
         if st_g != OK:
             return st_g, xw, yw, yaw_end, 0.0, 0.0, False
     g_lat_lo = g_lat_hi = 0.0
     cos_roll = 1.0
     if need_roll:
-        for xr, yr, cr, sr, known in ((x_mid, y_mid, c_mid, s_mid, roll_mid),
-                                      (xi, yi, c_i, s_i, roll_end)):
-            # The geometry check's own wheels at this pose, where it evaluated them: the
-            # same heights, the same roll, without four more DTM queries.
-            if not math.isnan(known):
-                tan_roll = known
-            else:
-                zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xr, yr, cr, sr)
-                _tp, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+        for xr, yr, cr, sr in ((x_mid, y_mid, c_mid, s_mid), (xi, yi, c_i, s_i)):
+            zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xr, yr, cr, sr)
+            _tp, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
             sec_r = math.sqrt(1.0 + tan_roll * tan_roll)
             g_lat = p[P_GRAVITY] * tan_roll / sec_r
             g_lat_lo = min(g_lat_lo, g_lat)
