@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ompl_terrain.planners.prefetch import prefetch
 from ompl_terrain.terrain.queries import cell_index as _cell_index
 from ompl_terrain.terrain.queries import elevation_at
 from ompl_terrain.vehicle import envelope as env
@@ -31,13 +32,16 @@ from ompl_terrain.vehicle.layout import (
     P_MASS,
     P_MAX_STEP,
     P_MU,
+    P_REAR_TO_CG,
     P_ROLLING,
     P_TAN_PITCH_DOWN,
     P_TAN_PITCH_UP,
     P_TAN_ROLL,
     P_TORQUE,
+    P_TRACK,
     P_WHEEL_RADIUS,
     P_WHEEL_REACH,
+    P_WHEELBASE,
     P_WHEELS,
 )
 from ompl_terrain.vehicle.status import OK, STALL, SURFACE_CAP
@@ -132,6 +136,32 @@ def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y:
     return xi_m, mu, cap, False
 
 
+@njit(cache=True, inline="always")
+def _prefetch_wheels(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float, y: float,
+                     c: float, s: float) -> None:
+    """Ask for the DTM lines under the four wheels of the pose ``(x, y)`` (m), heading
+    ``(c, s)``: the two rows of each wheel's bilinear cell (:mod:`ompl_terrain.planners.
+    prefetch`; hints only, no value changes). Why: a substep's wheels cost little once
+    their lines are in cache and much on the first touch, and near walls every substep's
+    wheels are evaluated; asked one substep ahead, the misses overlap with this substep's
+    work. The cell index is taken by a reciprocal, which may round differently from
+    :func:`~ompl_terrain.terrain.queries.elevation_at`'s: a hint at a neighbouring line
+    costs a little time, never a value."""
+    nrows, ncols = elevation_m.shape
+    inv = 1.0 / res
+    lf = p[P_WHEELBASE] - p[P_REAR_TO_CG]
+    lr = p[P_REAR_TO_CG]
+    ht = 0.5 * p[P_TRACK]
+    for ax in (lf, -lr):
+        for side in (ht, -ht):
+            wx = x + ax * c - side * s
+            wy = y + ax * s + side * c
+            i = min(max(int(wy * inv - 0.5), 0), nrows - 2)
+            j = min(max(int(wx * inv - 0.5), 0), ncols - 2)
+            prefetch(elevation_m, i * ncols + j)
+            prefetch(elevation_m, (i + 1) * ncols + j)
+
+
 @njit(cache=True)
 def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float,
                         y: float, cos_yaw: float, sin_yaw: float, dx: float, dy: float,
@@ -170,6 +200,10 @@ def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: f
             continue
         if not have_z0:
             z0fl, z0fr, z0rl, z0rr = env.wheel_heights(elevation_m, res, p, xs, ys, cs, ss)
+        # (The next substep's wheels, read one substep from now.)
+        _prefetch_wheels(elevation_m, res, p, xw + dx, yw + dy,
+                         cos_yaw * cos_step - sin_yaw * sin_step,
+                         sin_yaw * cos_step + cos_yaw * sin_step)
         zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xw, yw, cos_yaw, sin_yaw)
         tan_pitch, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
         st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
