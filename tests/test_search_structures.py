@@ -10,7 +10,6 @@ import pytest
 from numba import njit
 
 from ompl_terrain.planners import open_set
-from ompl_terrain.planners.prefetch import prefetch
 from ompl_terrain.planners.search_core import NODE_DTYPE
 from ompl_terrain.planners.state_table import (
     EMPTY,
@@ -20,6 +19,7 @@ from ompl_terrain.planners.state_table import (
     find_slot,
     key_parts,
 )
+from ompl_terrain.terrain.prefetch import prefetch
 
 
 def test_heap_pops_in_f_then_node_order():
@@ -181,7 +181,7 @@ def _sum_with_prefetch(values: np.ndarray, records: np.ndarray, order: np.ndarra
 
 
 def test_prefetch_is_a_hint_that_changes_no_value():
-    # The search's cache hints (planners.prefetch): the gather is the plain one, bit for bit,
+    # The search's cache hints (terrain.prefetch): the gather is the plain one, bit for bit,
     # whatever the hints' addresses (a prefetch never faults, even off the array's end).
     rng = np.random.default_rng(11)
     values = rng.uniform(-1.0, 1.0, 50_000)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ompl_terrain.planners.prefetch import prefetch
+from ompl_terrain.terrain.prefetch import prefetch
 
 _LOW32 = np.uint64(0xFFFFFFFF)
 

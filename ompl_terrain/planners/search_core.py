@@ -20,7 +20,6 @@ import numpy as np
 from numba import njit
 
 from ompl_terrain.planners import open_set
-from ompl_terrain.planners.prefetch import prefetch
 from ompl_terrain.planners.state_table import (
     CLOSED,
     EMPTY,
@@ -29,6 +28,7 @@ from ompl_terrain.planners.state_table import (
     find_slot,
     key_parts,
 )
+from ompl_terrain.terrain.prefetch import prefetch
 from ompl_terrain.terrain.queries import elevation_at
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle import footprint as fp

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ompl_terrain.planners.prefetch import prefetch
+from ompl_terrain.terrain.prefetch import prefetch
 from ompl_terrain.terrain.queries import cell_index as _cell_index
 from ompl_terrain.terrain.queries import elevation_at
 from ompl_terrain.vehicle import envelope as env
@@ -140,7 +140,7 @@ def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y:
 def _prefetch_wheels(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float, y: float,
                      c: float, s: float) -> None:
     """Ask for the DTM lines under the four wheels of the pose ``(x, y)`` (m), heading
-    ``(c, s)``: the two rows of each wheel's bilinear cell (:mod:`ompl_terrain.planners.
+    ``(c, s)``: the two rows of each wheel's bilinear cell (:mod:`ompl_terrain.terrain.
     prefetch`; hints only, no value changes). Why: a substep's wheels cost little once
     their lines are in cache and much on the first touch, and near walls every substep's
     wheels are evaluated; asked one substep ahead, the misses overlap with this substep's
