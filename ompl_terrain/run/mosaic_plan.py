@@ -370,7 +370,10 @@ class _Legs:
             steer = float(controls[-1, 0])
             st, stop_s = time_to_drive(elev, obst, valid, res, problem.params, x, y, yaw, v,
                                        steer, -direction, 0.0, math.inf,
-                                       abs(v) / max(self.vehicle.braking_decel_m_s2, 0.1))
+                                       abs(v) / max(self.vehicle.braking_decel_m_s2, 0.1),
+                                       # (to rest; passed, not omitted: an omitted default
+                                       # takes numba's slow dispatch, ~10 ms a call)
+                                       0.0)
             if st != OK or not stop_s > 0.0:
                 return None
             st, x, y, yaw, _v = propagate_control(elev, obst, valid, res, problem.params, x,
