@@ -75,6 +75,17 @@ def test_a_braking_ends_where_the_search_ended_when_the_replay_comes_faster(targ
     _assert_replays(grids, p, faster, pieces)
 
 
+def _assert_within_envelope(problem, result):
+    """The independent check (tests/envelope_check.py, from the DTM) passes the path: side
+    force, roll, friction use and wheel loads within the vehicle's limits."""
+    got = envelope_report(problem.terrain, problem.vehicle, result)
+    lim = limits(problem.vehicle)
+    assert got["max_lateral_accel_m_s2"] <= lim["lateral_accel_m_s2"] * (1 + 1e-6)
+    assert got["max_roll_deg"] <= lim["roll_deg"] + 0.5
+    assert got["p99_friction_use"] <= 1.0
+    assert got["min_wheel_load_fraction"] > 0.0
+
+
 def test_an_arc_entered_too_fast_for_a_side_slope_is_repaired_by_braking_before_it():
     # Heading east across a 12 degree side slope rising to the north, a full left turn
     # entered at 3.1 m/s (below the arc's 3.38 m/s cap on level ground) breaks traction;
@@ -115,12 +126,7 @@ def test_the_two_pits_weighted_paper_path_replays_without_the_fallback():
     assert result.stats["dynamics"] == "paper"
     assert "fallback" not in result.stats
     assert result.resim_travel_time_s == pytest.approx(result.travel_time_s, rel=1e-6)
-    got = envelope_report(problem.terrain, case.vehicle, result)
-    lim = limits(case.vehicle)
-    assert got["max_lateral_accel_m_s2"] <= lim["lateral_accel_m_s2"] * (1 + 1e-6)
-    assert got["max_roll_deg"] <= lim["roll_deg"] + 0.5
-    assert got["p99_friction_use"] <= 1.0
-    assert got["min_wheel_load_fraction"] > 0.0
+    _assert_within_envelope(problem, result)
 
 
 def test_a_path_the_replay_refuses_gets_one_bounded_retry_with_a_margin(monkeypatch):
@@ -182,11 +188,6 @@ def test_retime_repair_always_repairs_a_weight_one_path_instead_of_searching_aga
     assert repaired.stats["retime_inserted_brakes"] > 0
     assert repaired.resim_travel_time_s == pytest.approx(repaired.travel_time_s, rel=1e-6)
     assert repaired.resim_travel_time_s <= 1.01 * fallback.resim_travel_time_s
-    report = envelope_report(problem.terrain, problem.vehicle, repaired)
-    lim = limits(problem.vehicle)
-    assert report["max_lateral_accel_m_s2"] <= lim["lateral_accel_m_s2"] * (1 + 1e-6)
-    assert report["max_roll_deg"] <= lim["roll_deg"] + 0.5
-    assert report["p99_friction_use"] <= 1.0
-    assert report["min_wheel_load_fraction"] > 0.0
+    _assert_within_envelope(problem, repaired)
     with pytest.raises(ProblemError, match="retime_repair"):
         plan(problem, "hybrid_astar", planner_params={**params, "retime_repair": True})
