@@ -28,7 +28,8 @@ _DATA_CACHE = 1
 
 @intrinsic
 def prefetch(typingctx: object, array: types.Array, index: types.Integer) -> object:
-    """Hint that ``array[index]`` (a C-contiguous 1-D array, any dtype) will be read soon.
+    """Hint that ``array.flat[index]`` (a C-contiguous array of any shape and dtype; the
+    flat index) will be read soon.
 
     An index outside the array is harmless: a prefetch never faults and is not a read.
     """

@@ -93,16 +93,26 @@ def wheel_heights(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float, 
     """DTM heights (m) under the four wheel contacts ``(front left, front right, rear left,
     rear right)`` of the vehicle whose centre of gravity is at ``(x, y)`` with heading
     ``(cos ψ, sin ψ)``: axles ``l - l_r`` ahead and ``l_r`` behind, wheels ``t/2`` aside."""
+    flx, fly, frx, fry, rlx, rly, rrx, rry = wheel_points(p, x, y, cos_yaw, sin_yaw)
+    return (elevation_at(elevation_m, res, flx, fly),
+            elevation_at(elevation_m, res, frx, fry),
+            elevation_at(elevation_m, res, rlx, rly),
+            elevation_at(elevation_m, res, rrx, rry))
+
+
+@njit(cache=True, inline="always")
+def wheel_points(p: np.ndarray, x: float, y: float, cos_yaw: float, sin_yaw: float
+                 ) -> tuple[float, float, float, float, float, float, float, float]:
+    """The four wheel contacts' ``(x, y)`` (m; front left, front right, rear left, rear
+    right) of the vehicle whose centre of gravity is at ``(x, y)`` with heading
+    ``(cos ψ, sin ψ)``, as :func:`wheel_heights` looks them up."""
     lf = p[P_WHEELBASE] - p[P_REAR_TO_CG]
     lr = p[P_REAR_TO_CG]
     ht = 0.5 * p[P_TRACK]
     fx, fy = x + lf * cos_yaw, y + lf * sin_yaw
     rx, ry = x - lr * cos_yaw, y - lr * sin_yaw
     ox, oy = -ht * sin_yaw, ht * cos_yaw  # to the left
-    return (elevation_at(elevation_m, res, fx + ox, fy + oy),
-            elevation_at(elevation_m, res, fx - ox, fy - oy),
-            elevation_at(elevation_m, res, rx + ox, ry + oy),
-            elevation_at(elevation_m, res, rx - ox, ry - oy))
+    return fx + ox, fy + oy, fx - ox, fy - oy, rx + ox, ry + oy, rx - ox, ry - oy
 
 
 @njit(cache=True, inline="always")

@@ -32,16 +32,13 @@ from ompl_terrain.vehicle.layout import (
     P_MASS,
     P_MAX_STEP,
     P_MU,
-    P_REAR_TO_CG,
     P_ROLLING,
     P_TAN_PITCH_DOWN,
     P_TAN_PITCH_UP,
     P_TAN_ROLL,
     P_TORQUE,
-    P_TRACK,
     P_WHEEL_RADIUS,
     P_WHEEL_REACH,
-    P_WHEELBASE,
     P_WHEELS,
 )
 from ompl_terrain.vehicle.status import OK, STALL, SURFACE_CAP
@@ -147,19 +144,22 @@ def _prefetch_wheels(elevation_m: np.ndarray, res: float, p: np.ndarray, x: floa
     work. The cell index is taken by a reciprocal, which may round differently from
     :func:`~ompl_terrain.terrain.queries.elevation_at`'s: a hint at a neighbouring line
     costs a little time, never a value."""
-    nrows, ncols = elevation_m.shape
+    flx, fly, frx, fry, rlx, rly, rrx, rry = env.wheel_points(p, x, y, c, s)
     inv = 1.0 / res
-    lf = p[P_WHEELBASE] - p[P_REAR_TO_CG]
-    lr = p[P_REAR_TO_CG]
-    ht = 0.5 * p[P_TRACK]
-    for ax in (lf, -lr):
-        for side in (ht, -ht):
-            wx = x + ax * c - side * s
-            wy = y + ax * s + side * c
-            i = min(max(int(wy * inv - 0.5), 0), nrows - 2)
-            j = min(max(int(wx * inv - 0.5), 0), ncols - 2)
-            prefetch(elevation_m, i * ncols + j)
-            prefetch(elevation_m, (i + 1) * ncols + j)
+    _prefetch_lines(elevation_m, inv, flx, fly)
+    _prefetch_lines(elevation_m, inv, frx, fry)
+    _prefetch_lines(elevation_m, inv, rlx, rly)
+    _prefetch_lines(elevation_m, inv, rrx, rry)
+
+
+@njit(cache=True, inline="always")
+def _prefetch_lines(elevation_m: np.ndarray, inv_res: float, x: float, y: float) -> None:
+    """Ask for the two DTM rows of the bilinear cell around the point ``(x, y)`` (m)."""
+    nrows, ncols = elevation_m.shape
+    i = min(max(int(y * inv_res - 0.5), 0), nrows - 2)
+    j = min(max(int(x * inv_res - 0.5), 0), ncols - 2)
+    prefetch(elevation_m, i * ncols + j)
+    prefetch(elevation_m, (i + 1) * ncols + j)
 
 
 @njit(cache=True)
