@@ -186,13 +186,15 @@ def build_mosaic(source: Path, folder: Path, n: int, overviews: bool) -> Path:
     return folder
 
 
-def measure(step: str, **values: object) -> dict[str, object]:
-    """Run ``step`` in a fresh process: its wall time, CPU time (user + system) and peak RSS."""
+def measure(step: str, checkout: Path | None = None, **values: object) -> dict[str, object]:
+    """Run ``step`` in a fresh process (with ``checkout``'s ``ompl_terrain`` first on the
+    path, when given): its wall time, CPU time (user + system) and peak RSS."""
     code = "".join(f"{k} = {v!r}\n" for k, v in values.items()) + "NOTE = ''\n" \
         + STEPS[step] + "\nimport json; print(json.dumps(NOTE))\n"
+    env = None if checkout is None else {**os.environ, "PYTHONPATH": str(checkout)}
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, env=env)
     _pid, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     out, err = proc.stdout.read(), proc.stderr.read()  # (small: one line)
@@ -214,6 +216,11 @@ def main() -> None:
                              "available memory)")
     parser.add_argument("--no-view", action="store_true",
                         help="skip the open/read/view steps (plans only)")
+    parser.add_argument("--second-plan-vs", type=Path, metavar="OLD_CHECKOUT",
+                        help="only the second plan on the 10 km mosaic (prepared by an "
+                             "earlier --plan-sizes 10 run), OLD_CHECKOUT and this checkout "
+                             "alternating, --rounds times")
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     data = Path(os.environ.get("OMPL_TERRAIN_DATA", ""))
     if not (data / TILE).is_file():
@@ -223,6 +230,9 @@ def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, {cores} cores, "
           f"{mem_gb:.0f} GiB; wall times are noisy when the machine is shared, CPU and RSS "
           "are the figures to compare")
+    if args.second_plan_vs is not None:
+        second_plan_side_by_side(args.work, 10, args.second_plan_vs, args.rounds)
+        return
     base = measure("import")
     print(f"a process importing the terrain modules: {base['cpu_s']:.2f} s CPU, "
           f"{base['rss_mb']:.0f} MB peak RSS\n")
@@ -260,6 +270,47 @@ def main() -> None:
         plan_rows(data, args.work, km, args.memory_limit)
 
 
+def second_plan_side_by_side(work: Path, km: int, old: Path, rounds: int) -> None:
+    """The second plan's step alone on the prepared ``km`` mosaic, the ``old`` checkout and
+    this one alternating: each round's CPU, the medians and their ratio."""
+    import statistics
+
+    folder, cache = work / f"{km}km", work / f"cache_plan_{km}km"
+    if not cache.is_dir():
+        raise SystemExit(f"{cache}: not prepared; run --plan-sizes {km} first")
+    ends = _ends(folder, km)["second plan, other corners"]
+    sides = {"old": old.resolve(), "new": Path(__file__).resolve().parents[2]}
+    cpu: dict[str, list[float]] = {name: [] for name in sides}
+    print("| round | code | CPU s | peak RSS MB | what |\n|---|---|---|---|---|")
+    for n in range(rounds):
+        for name, checkout in sides.items():
+            r = measure("plan", checkout, SRC=str(folder), CACHE=str(cache), ENDS=ends,
+                        OUT=str(work / f"path_{km}km_second_plan_{name}.npy"), LIMIT_MB=None,
+                        FORCE=False, PARAMS=FIRST_PATH, GRIDS=True)
+            cpu[name].append(r["cpu_s"])
+            print(f"| {n + 1} | {name} ({checkout}) | {r['cpu_s']:.2f} | {r['rss_mb']:.0f} | "
+                  f"{r['note']} |", flush=True)
+    old_s, new_s = (statistics.median(cpu[k]) for k in ("old", "new"))
+    print(f"\nmedians: old {old_s:.2f} s, new {new_s:.2f} s CPU: {new_s / old_s:.2f}x; "
+          f"load {os.getloadavg()[0]:.1f}")
+
+
+def _ends(folder: Path, km: int) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
+    """Each plan's start and goal on the ``km`` mosaic: corner to corner, and the other
+    diagonal for the second plan, 50 m in, each moved to the nearest standable cell."""
+    import rasterio
+
+    side = km * TILE_CELLS * 1.0
+    with rasterio.open(folder / "tile_000_000.tif") as ds:
+        west, north = ds.bounds.left, ds.bounds.top  # (of the north-west tile)
+    south, east = north - side, west + side
+    inset = 50.0
+    ends = {"corner to corner": ((west + inset, south + inset), (east - inset, north - inset)),
+            "second plan, other corners": ((west + inset, north - inset),
+                                           (east - inset, south + inset))}
+    return {k: tuple(standable(folder, *p) for p in pair) for k, pair in ends.items()}
+
+
 def standable(folder: Path, x: float, y: float, radius_m: float = 60.0) -> tuple[float, float]:
     """The cell centre nearest ``(x, y)`` whose 5 x 5 neighbourhood is flatter than 7 degrees
     (the default car starts on at most 9.6): a corner of the mirrored tiles may be steep."""
@@ -293,15 +344,7 @@ def plan_rows(data: Path, work: Path, km: int, limit_mb: float | None) -> None:
     folder = build_mosaic(data / TILE, work / f"{km}km", km, False)
     cache = work / f"cache_plan_{km}km"
     shutil.rmtree(cache, ignore_errors=True)
-    side = km * TILE_CELLS * 1.0
-    with __import__("rasterio").open(folder / "tile_000_000.tif") as ds:
-        west, north = ds.bounds.left, ds.bounds.top  # (of the north-west tile)
-    south, east = north - side, west + side
-    inset = 50.0
-    ends = {"corner to corner": ((west + inset, south + inset), (east - inset, north - inset)),
-            "second plan, other corners": ((west + inset, north - inset),
-                                           (east - inset, south + inset))}
-    ends = {k: tuple(standable(folder, *p) for p in pair) for k, pair in ends.items()}
+    ends = _ends(folder, km)
     paths = {}
     runs = [("corner to corner", "cold tile cache", True),
             ("second plan, other corners", "prepared", True),
