@@ -27,7 +27,6 @@ import hashlib
 import json
 import math
 import os
-import secrets
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +41,7 @@ from rasterio.io import DatasetReader
 from rasterio.windows import Window
 
 from ompl_terrain.errors import TerrainError
+from ompl_terrain.terrain.atomic_file import write_atomically
 from ompl_terrain.terrain.mosaic import Mosaic, Tile, open_mosaic
 from ompl_terrain.terrain.raster import check_crs, vertical_scale
 from ompl_terrain.terrain.tile_hashes import remembered_hash
@@ -318,14 +318,7 @@ def _store_partial(path: Path, partial: dict[str, np.ndarray], overviews: bool) 
 
 
 def _store_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_atomically(path, lambda f: np.savez(f, **arrays))
 
 
 def _check_dsm_grid(dtm: Mosaic, dsm: Mosaic) -> None:

@@ -31,7 +31,6 @@ import hashlib
 import json
 import math
 import os
-import secrets
 from collections import OrderedDict
 from collections.abc import Iterable
 from pathlib import Path
@@ -39,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from ompl_terrain.terrain.atomic_file import write_atomically
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.terrain.mosaic import Mosaic, Tile
 from ompl_terrain.terrain.overview import cache_root, file_hash, hash_folder, tile_bounds
@@ -256,11 +256,4 @@ def with_tile_grids(terrain: TerrainMap, mosaic: Mosaic | str | os.PathLike[str]
 
 def _store(path: Path, array: np.ndarray) -> None:
     """Write to a temporary name and rename: a crash leaves no half-written entry."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            np.save(f, np.ascontiguousarray(array))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_atomically(path, lambda f: np.save(f, np.ascontiguousarray(array)))

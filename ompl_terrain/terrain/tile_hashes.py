@@ -16,7 +16,7 @@ of these are unchanged:
   is returned but not remembered.
 
 So the remembered digest is the content's whenever the identity matches, and a changed tile
-is re-hashed, its cache entries then missed (tests/test_tile_hashes.py).
+is re-hashed, its cache entries then missed (tests/test_repeated_work.py).
 """
 
 from __future__ import annotations
@@ -24,8 +24,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import secrets
 from pathlib import Path
+
+from ompl_terrain.terrain.atomic_file import write_atomically
 
 HASH_CHUNK_BYTES = 4 * 2**20
 """Bytes read at a time when hashing a tile's content."""
@@ -74,12 +75,6 @@ def remembered_hash(path: str | os.PathLike[str], folder: str | os.PathLike[str]
 def _store(entry: Path, record: dict[str, object]) -> None:
     """Write to a temporary name and rename: a reader never sees half an entry."""
     try:
-        entry.parent.mkdir(parents=True, exist_ok=True)
-        tmp = entry.with_name(f".{entry.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-        try:
-            tmp.write_text(json.dumps(record))
-            os.replace(tmp, entry)
-        finally:
-            tmp.unlink(missing_ok=True)
+        write_atomically(entry, lambda f: f.write(json.dumps(record).encode()))
     except OSError:
         pass  # (a read-only cache: the digest is still right, only not remembered)
