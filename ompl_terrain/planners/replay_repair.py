@@ -46,6 +46,28 @@ Piece = tuple[float, float, float, State]
 """One control of a repaired path: ``(steering_rad, torque_command, duration_s, end state)``."""
 
 
+def replay_control(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
+                   res: float, p: np.ndarray, start: State, steering_rad: float,
+                   torque_command: float, arc_m: float, dt_max_s: float, guess_s: float,
+                   target_speed_m_s: float) -> tuple[int, float, State]:
+    """One control re-timed to cover ``arc_m`` (signed, m; 0 with a braking command: to
+    ``target_speed_m_s``) from ``start`` (:func:`~ompl_terrain.vehicle.drive_time.
+    time_to_drive`, from ``guess_s``) and replayed for that duration
+    (:func:`~ompl_terrain.vehicle.propagate.propagate_control`, steps of at most
+    ``dt_max_s``): ``(status, duration_s, end state)``, the end ``start`` itself when
+    re-timing fails."""
+    x, y, yaw, v = start
+    st, duration_s = time_to_drive(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
+                                   steering_rad, torque_command, arc_m, dt_max_s, guess_s,
+                                   target_speed_m_s)
+    if st != OK:
+        return st, duration_s, start
+    st, ex, ey, eyaw, ev = propagate_control(elevation_m, obstacle, valid, res, p, x, y, yaw,
+                                             v, steering_rad, torque_command, duration_s,
+                                             dt_max_s)
+    return st, duration_s, (ex, ey, eyaw, ev)
+
+
 def braked_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
                p: np.ndarray, before: State, prev: tuple[float, int, float, float],
                failing: tuple[float, int, float, float], dt_max_s: float
@@ -57,42 +79,28 @@ def braked_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
     :data:`BRAKED_SHARES` of ``prev``'s arc, least first; stepped at ``dt_max_s`` (s).
     Returns the three controls (drive, brake, the failing primitive), or None when no share
     makes both primitives replay."""
-    x, y, yaw, v = before
+    v = before[3]
     steer0, d0, arc0_m, guess0_s = prev
     steer1, d1, arc1_m, guess1_s = failing
     if d0 != d1 or (v != 0.0 and v * d0 < 0.0):
         return None  # (a change of direction between them: the stop already slows it)
+    grids = (elevation_m, obstacle, valid, res, p)
     for share in BRAKED_SHARES:
         driven_m = arc0_m * (1.0 - share)
-        st, drive_s = time_to_drive(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
-                                    steer0, float(d0), driven_m * d0, dt_max_s,
-                                    guess0_s * (1.0 - share), 0.0)
-        if st != OK:
+        st, drive_s, mid = replay_control(*grids, before, steer0, float(d0), driven_m * d0,
+                                          dt_max_s, guess0_s * (1.0 - share), 0.0)
+        if st != OK or mid[3] * d0 <= 0.0:
             continue
-        st, mx, my, myaw, mv = propagate_control(elevation_m, obstacle, valid, res, p, x, y,
-                                                 yaw, v, steer0, float(d0), drive_s, dt_max_s)
-        if st != OK or mv * d0 <= 0.0:
+        st, brake_s, braked = replay_control(*grids, mid, steer0, float(-d0),
+                                             (arc0_m - driven_m) * d0, dt_max_s,
+                                             guess0_s * share, 0.0)
+        if st != OK or braked[3] * d0 <= 0.0:
             continue
-        st, brake_s = time_to_drive(elevation_m, obstacle, valid, res, p, mx, my, myaw, mv,
-                                    steer0, float(-d0), (arc0_m - driven_m) * d0, dt_max_s,
-                                    guess0_s * share, 0.0)
-        if st != OK:
-            continue
-        st, bx, by, byaw, bv = propagate_control(elevation_m, obstacle, valid, res, p, mx, my,
-                                                 myaw, mv, steer0, float(-d0), brake_s,
-                                                 dt_max_s)
-        if st != OK or bv * d0 <= 0.0:
-            continue
-        st, arc_s = time_to_drive(elevation_m, obstacle, valid, res, p, bx, by, byaw, bv,
-                                  steer1, float(d1), arc1_m * d1, dt_max_s, guess1_s, 0.0)
-        if st != OK:
-            continue
-        st, ex, ey, eyaw, ev = propagate_control(elevation_m, obstacle, valid, res, p, bx, by,
-                                                 byaw, bv, steer1, float(d1), arc_s, dt_max_s)
+        st, arc_s, end = replay_control(*grids, braked, steer1, float(d1), arc1_m * d1,
+                                        dt_max_s, guess1_s, 0.0)
         if st == OK:
-            return [(steer0, float(d0), drive_s, (mx, my, myaw, mv)),
-                    (steer0, float(-d0), brake_s, (bx, by, byaw, bv)),
-                    (steer1, float(d1), arc_s, (ex, ey, eyaw, ev))]
+            return [(steer0, float(d0), drive_s, mid), (steer0, float(-d0), brake_s, braked),
+                    (steer1, float(d1), arc_s, end)]
     return None
 
 
@@ -123,30 +131,17 @@ def braked_end(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
     or None when the brake cannot start within the primitive (the caller re-times them
     apart); when the replay is slower, the brake starts later, past the primitive's end on
     the same circle (the drive control then covers more than the primitive's arc)."""
-    x, y, yaw, v = before
     u = float(direction)
+    grids = (elevation_m, obstacle, valid, res, p)
 
     def drive_to(s_m: float) -> tuple[int, float, State]:
-        st, t = time_to_drive(elevation_m, obstacle, valid, res, p, x, y, yaw, v,
-                              steering_rad, u, s_m * direction, dt_max_s,
+        return replay_control(*grids, before, steering_rad, u, s_m * direction, dt_max_s,
                               guess_s * s_m / drive_arc_m, 0.0)
-        if st != OK:
-            return st, t, before
-        st, mx, my, myaw, mv = propagate_control(elevation_m, obstacle, valid, res, p, x, y,
-                                                 yaw, v, steering_rad, u, t, dt_max_s)
-        return st, t, (mx, my, myaw, mv)
 
     def brake_from(mid: State, arc_m: float) -> tuple[int, float, State]:
         # arc_m 0: to the target speed; else over that arc (m)
-        mx, my, myaw, mv = mid
-        st, t = time_to_drive(elevation_m, obstacle, valid, res, p, mx, my, myaw, mv,
-                              steering_rad, -u, arc_m * direction, dt_max_s, 0.1,
-                              target_speed_m_s)
-        if st != OK:
-            return st, t, mid
-        st, bx, by, byaw, bv = propagate_control(elevation_m, obstacle, valid, res, p, mx, my,
-                                                 myaw, mv, steering_rad, -u, t, dt_max_s)
-        return st, t, (bx, by, byaw, bv)
+        return replay_control(*grids, mid, steering_rad, -u, arc_m * direction, dt_max_s,
+                              0.1, target_speed_m_s)
 
     def attempt(s_m: float) -> tuple[float, list[Piece] | None]:
         """How far past the search's end the braking from ``s_m`` ends (m), and the two
