@@ -40,6 +40,7 @@ import platform
 import shutil
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 from pathlib import Path
@@ -192,13 +193,17 @@ def measure(step: str, checkout: Path | None = None, **values: object) -> dict[s
     code = "".join(f"{k} = {v!r}\n" for k, v in values.items()) + "NOTE = ''\n" \
         + STEPS[step] + "\nimport json; print(json.dumps(NOTE))\n"
     env = None if checkout is None else {**os.environ, "PYTHONPATH": str(checkout)}
+    # (In an empty folder: ``python -c`` puts the current folder first on sys.path, where a
+    # checkout's own ompl_terrain would shadow PYTHONPATH's.)
+    empty = tempfile.mkdtemp(prefix="bench_mosaic_cwd_")
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, text=True, env=env, cwd=empty)
     _pid, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     out, err = proc.stdout.read(), proc.stderr.read()  # (small: one line)
     proc.returncode = os.waitstatus_to_exitcode(status)
+    os.rmdir(empty)
     if proc.returncode != 0:
         raise SystemExit(f"{step} failed:\n{err}")
     return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime,
