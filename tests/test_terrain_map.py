@@ -164,3 +164,25 @@ def test_obstacle_parameters_are_checked():
         inflate(valid, 0.0, 1.0)
     with pytest.raises(TerrainError, match="same shape"):
         classify_obstacles(dtm, dsm[:5], valid, 1.0)
+
+
+def test_slopes_along_headings_in_one_loop_are_the_pointwise_slopes():
+    """``queries.directional_slopes_rad`` (re-simulation's per-row slopes) is
+    ``directional_slope_rad`` at each point, bit for bit, and a tilted plane's analytic
+    slope along each heading."""
+    from ompl_terrain.terrain import queries
+
+    rng = np.random.default_rng(3)
+    res = 0.5
+    x = (np.arange(40) + 0.5) * res
+    y = (np.arange(30) + 0.5) * res
+    z = np.ascontiguousarray(0.2 * x[None, :] - 0.1 * y[:, None])  # gradient (0.2, -0.1)
+    xs = rng.uniform(1.0, 19.0, 200)
+    ys = rng.uniform(1.0, 14.0, 200)
+    headings = rng.uniform(-math.pi, math.pi, 200)
+    slopes = queries.directional_slopes_rad(z, res, xs, ys, headings)
+    one_by_one = [queries.directional_slope_rad(z, res, a, b, h)
+                  for a, b, h in zip(xs, ys, headings, strict=True)]
+    assert np.array_equal(slopes, one_by_one)
+    assert slopes == pytest.approx(np.arctan(0.2 * np.cos(headings) - 0.1 * np.sin(headings)),
+                                   abs=1e-12)

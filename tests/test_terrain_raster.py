@@ -184,3 +184,25 @@ def test_load_terrain_dispatches_rasters(tmp_path):
     tiff.write_bytes(dtm.read_bytes())
     assert load_terrain(tiff, dsm=dsm).obstacle.sum() == 13
     assert load_terrain(dtm, dsm=dsm, min_obstacle_area_m2=2.0).obstacle.sum() == 12
+
+
+@pytest.mark.parametrize("nodata, dtype", [(np.nan, "float32"), (np.nan, "float64"),
+                                           (-9999.0, "float32"), (None, "float32")])
+def test_validity_is_gdals_mask_whichever_way_it_is_read(tmp_path, nodata, dtype):
+    """A NaN nodata is read without GDAL's masked read, another nodata (GDAL compares it with
+    a tolerance) or none with it: either way, a valid cell is exactly one GDAL does not mask
+    and whose value is finite, and its elevation is the file's."""
+    rng = np.random.default_rng(7)
+    data = 250.0 + 0.1 * np.arange(12)[None, :] + rng.uniform(0.0, 0.01, (9, 12))
+    data[rng.random(data.shape) < 0.2] = np.nan
+    data[4, 5] = np.inf
+    data[2, 3] = -9999.0 if nodata is not None and not np.isnan(nodata) else 250.3
+    path = write_tif(tmp_path / "dtm.tif", data, north_up(1.0), nodata=nodata, dtype=dtype)
+    with rasterio.open(path) as ds:
+        band = ds.read(1, masked=True)
+    expected = ~np.ma.getmaskarray(band) & np.isfinite(np.ma.getdata(band))
+    m = load_geotiff(path)
+    assert np.array_equal(m.valid[::-1], expected)
+    assert np.array_equal(m.elevation_m[::-1][expected], np.ma.getdata(band)[expected])
+    assert m.valid[::-1][2, 3] == (nodata is None or np.isnan(nodata))
+    assert m.valid.sum() > 0.6 * m.valid.size

@@ -484,32 +484,38 @@ class HybridAStarSearch:
         a = self.arrays
         chain = []
         n = goal_node
+        parent_of = a.nodes["parent"]
         while n >= 0:
             chain.append(n)
-            n = int(a.nodes["parent"][n])
+            n = int(parent_of[n])
         chain.reverse()
         elev, obst, valid, res = self.terrain.grids()
         segments: list[Segment] = []
         moves: list[tuple[str, float, int, float]] = []
         mode = DYNAMICS_MODES[self.config.dynamics]
-        for parent, child in zip(chain[:-1], chain[1:], strict=True):
-            p_rec, c_rec = a.nodes[parent], a.nodes[child]
-            d0, d1 = int(p_rec["dir"]), int(c_rec["dir"])
-            x, y, yaw, v = (float(p_rec[k]) for k in ("x", "y", "yaw", "v"))
-            steer1 = float(self.steering_rad[c_rec["steer"]])
+        # (The chain's fields as Python lists, read once: a record's fields one by one cost
+        # more than re-driving its primitive.)
+        rec = a.nodes[np.array(chain, dtype=np.int64)]
+        xs, ys, yaws, vs = (rec[k].tolist() for k in ("x", "y", "yaw", "v"))
+        dirs, steers = rec["dir"].tolist(), rec["steer"].tolist()
+        steering = self.steering_rad.tolist()
+        for k in range(1, len(chain)):
+            d0, d1 = dirs[k - 1], dirs[k]
+            x, y, yaw, v = xs[k - 1], ys[k - 1], yaws[k - 1], vs[k - 1]
+            steer1 = steering[steers[k]]
             if d1 != d0 and v > 0.0:
-                steer0 = float(self.steering_rad[p_rec["steer"]])
+                steer0 = steering[steers[k - 1]]
                 st, x, y, yaw, t_stop = simulate_stop(
                     elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
                     self.config.substep_m)
                 segments.append(Segment(steer0, float(-d0), t_stop, (x, y, yaw, 0.0)))
                 moves.append(("stop", steer0, d0, 0.0))
                 v = 0.0
-            cap = float(self.primitives[core.T_VCAP, 0 if d1 > 0 else 1, c_rec["steer"]])
+            cap = float(self.primitives[core.T_VCAP, 0 if d1 > 0 else 1, steers[k]])
             if v > cap:
                 # Slowed to the arc's side-force cap along the current arc first (the search
                 # did the same, see search_core).
-                steer0 = float(self.steering_rad[p_rec["steer"]])
+                steer0 = steering[steers[k - 1]]
                 st, x, y, yaw, t_brake = simulate_brake(
                     elev, obst, valid, res, self.params, x, y, yaw, v, d0, steer0,
                     self.config.substep_m, cap)

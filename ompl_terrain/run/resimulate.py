@@ -139,10 +139,9 @@ def resimulate(problem: TerrainProblem, controls: np.ndarray, durations: np.ndar
     else:
         dense[:, 6:8] = 0.0
     dense[:, 3] = problem.terrain.elevations_at(dense[:, 1], dense[:, 2])  # (one compiled loop)
-    slopes = np.empty(m)
-    for i in range(m):
-        x, y, yaw = float(dense[i, 1]), float(dense[i, 2]), float(dense[i, 4])
-        slopes[i] = abs(queries.directional_slope_rad(elev, res, x, y, yaw))
+    slopes = np.abs(queries.directional_slopes_rad(elev, res, np.ascontiguousarray(dense[:, 1]),
+                                                   np.ascontiguousarray(dense[:, 2]),
+                                                   np.ascontiguousarray(dense[:, 4])))
 
     ok = st == OK
     reason = None

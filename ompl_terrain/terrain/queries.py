@@ -143,3 +143,14 @@ def is_free(obstacle: np.ndarray, valid: np.ndarray, res: float, x: float, y: fl
     i = int(y / res)
     j = int(x / res)
     return valid[i, j] != 0 and not obstacle[i, j]
+
+
+@njit(cache=True)
+def directional_slopes_rad(elevation_m: np.ndarray, res: float, xs: np.ndarray,
+                           ys: np.ndarray, headings_rad: np.ndarray) -> np.ndarray:
+    """:func:`directional_slope_rad` (rad, uphill positive) at each local point
+    ``(xs[k], ys[k])`` (m) along ``headings_rad[k]``."""
+    out = np.empty(xs.shape[0])
+    for k in range(xs.shape[0]):
+        out[k] = directional_slope_rad(elevation_m, res, xs[k], ys[k], headings_rad[k])
+    return out

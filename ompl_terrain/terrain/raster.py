@@ -25,7 +25,7 @@ import numpy as np
 import rasterio
 from affine import Affine
 from rasterio.crs import CRS
-from rasterio.enums import Resampling
+from rasterio.enums import MaskFlags, Resampling
 from rasterio.errors import CRSError, RasterioError
 from rasterio.vrt import WarpedVRT
 from rasterio.windows import Window
@@ -202,14 +202,30 @@ def vertical_scale(ds: Dataset, band: int = 1) -> tuple[float, float, str]:
     return scale, offset, "m"
 
 
+def _nan_nodata(ds: Dataset, band: int) -> bool:
+    """Whether the band's only mask is a NaN nodata value (GDAL's nodata mask of a float
+    band), so that its NaNs are exactly the cells GDAL masks. (Another nodata value is
+    compared by GDAL with a tolerance: read its mask from GDAL.)"""
+    nodata = ds.nodatavals[band - 1]
+    return nodata is not None and math.isnan(nodata) \
+        and np.dtype(ds.dtypes[band - 1]).kind == "f" \
+        and list(ds.mask_flag_enums[band - 1]) == [MaskFlags.nodata]
+
+
 def _read(ds: Dataset, window: Window, band: int = 1,
           scaled_as: Dataset | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Band ``band`` in ``window`` as float64 metres (file orientation; the band's scale
     and offset applied, those of ``scaled_as`` when given: a warped view of a file keeps its
     raw values but not its scale) and its validity mask."""
-    data = _read_band(ds, band, window, masked=True)
-    z = np.ma.getdata(data).astype(np.float64)
-    valid = ~np.ma.getmaskarray(data) & np.isfinite(z)
+    if _nan_nodata(ds, band):
+        # (The mask GDAL would build, without its masked read: a third of the read time of
+        # a mosaic window, whose gaps are NaN.)
+        z = _read_band(ds, band, window).astype(np.float64)
+        valid = np.isfinite(z)
+    else:
+        data = _read_band(ds, band, window, masked=True)
+        z = np.ma.getdata(data).astype(np.float64)
+        valid = ~np.ma.getmaskarray(data) & np.isfinite(z)
     scale, offset, _unit = vertical_scale(ds if scaled_as is None else scaled_as, band)
     if scale != 1.0 or offset != 0.0:
         z = z * scale + offset
