@@ -84,9 +84,10 @@ class TerrainMap:
                                    f"elevation shape {elev.shape}")
         if not valid.any():
             raise TerrainError(f"{self.name}: no valid cell (nodata everywhere)")
-        if not np.isfinite(elev[valid]).all():
-            raise TerrainError(f"{self.name}: NaN or infinite elevation in a valid cell")
-        if not np.isfinite(elev).all():
+        finite = np.isfinite(elev)
+        if not finite.all():  # (the common case, every cell finite, needs no masked copy)
+            if not finite[valid].all():
+                raise TerrainError(f"{self.name}: NaN or infinite elevation in a valid cell")
             elev = _fill_from_nearest(elev, valid)
         surface = self.surface_m
         if surface is not None:
