@@ -35,6 +35,33 @@ def test_partial_blocks_at_the_edges_count_their_own_cells():
     assert z.shape == (2, 2) and passable.all()
 
 
+def test_coarse_grid_is_the_per_block_share_and_mean():
+    """Each block, partial ones at the edges included, against a loop over its own cells:
+    passable when at least COARSE_FREE_SHARE of its cells are valid and free, the mean
+    height of its valid cells."""
+    rng = np.random.default_rng(11)
+    rows, cols, factor = 23, 30, 4
+    elevation = rng.uniform(100.0, 110.0, (rows, cols))
+    obstacle = rng.random((rows, cols)) < 0.7
+    valid = rng.random((rows, cols)) > 0.2
+    valid[20:, 28:] = True
+    obstacle[20:, 28:] = [[False, False], [True, True], [True, True]]  # 2 of 6 cells free
+    terrain = TerrainMap(elevation, obstacle, valid, 1.0)
+    z, passable = corridor.coarse_grid(terrain, factor)
+    assert z.shape == passable.shape == (6, 8)
+    for bi in range(6):
+        for bj in range(8):
+            block = (slice(factor * bi, factor * bi + factor),
+                     slice(factor * bj, factor * bj + factor))
+            cells = valid[block].size
+            free = (valid[block] & ~obstacle[block]).sum()
+            assert passable[bi, bj] == (free >= corridor.COARSE_FREE_SHARE * cells)
+            if valid[block].any():
+                assert z[bi, bj] == pytest.approx(elevation[block][valid[block]].mean(),
+                                                  abs=1e-9)
+    assert passable[5, 7]  # (2 of its own 6 cells: 1/3; of a whole block's 16, 1/8)
+
+
 def _walled_map(gap_m: float) -> tuple[TerrainMap, tuple[float, float, float], tuple[float, float]]:
     """160 m x 120 m of flat ground, 1 m cells, a wall along x = 80 m from y = 0 to 110 m
     with a gap of ``gap_m`` at y = 60 m: the straight line from (20, 60) to (140, 60) runs

@@ -48,9 +48,13 @@ def coarse_grid(terrain: TerrainMap, factor: int) -> tuple[np.ndarray, np.ndarra
     blocks = (r, factor, c, factor)
     n_valid = valid.reshape(blocks).sum(axis=(1, 3))
     z_sum = np.where(valid, elev, 0.0).reshape(blocks).sum(axis=(1, 3))
-    z_all = elev.reshape(blocks).mean(axis=(1, 3))
-    elevation = np.where(n_valid > 0, z_sum / np.maximum(n_valid, 1), z_all)
-    n_fine = np.pad(np.ones(terrain.shape, bool), pad).reshape(blocks).sum(axis=(1, 3))
+    elevation = z_sum / np.maximum(n_valid, 1)
+    empty = n_valid == 0
+    if empty.any():  # (blocks of no valid cell: the mean of their edge-filled heights)
+        elevation = np.where(empty, elev.reshape(blocks).mean(axis=(1, 3)), elevation)
+    # The fine cells of each block: factor² but in the last row and column of blocks.
+    n_fine = np.outer(np.minimum(rows - factor * np.arange(r), factor),
+                      np.minimum(cols - factor * np.arange(c), factor))
     passable = free.reshape(blocks).sum(axis=(1, 3)) >= COARSE_FREE_SHARE * n_fine
     return np.ascontiguousarray(elevation), passable
 
