@@ -55,10 +55,11 @@ def time_to_drive(
 
     Each trial duration replays the control from the start (the propagator's steps are the
     duration split evenly, so a longer replay is not a shorter one continued). The duration
-    is plain bisection's, but found in about 10 replays instead of its 30 (most of the time
+    is plain bisection's, but found in about 7 replays instead of its 30 (most of the time
     :func:`ompl_terrain.planners.search.retime` took on a long path): Illinois regula falsi
-    on the progress left (m, or m/s for a stop) brackets it first, and the bisection then
-    replays only the midpoints inside that bracket.
+    on the progress left (m, or m/s for a stop), from a probe just below the guess,
+    brackets it first, and the bisection then replays only the midpoints inside that
+    bracket.
     """
     kappa = curvature_per_m(p[P_WHEELBASE], p[P_REAR_TO_CG], steering_rad)
     stopping = arc_m == 0.0
@@ -107,14 +108,22 @@ def time_to_drive(
     else:
         return STALL, hi
     # A bracket [known_lo, known_hi] of the smallest duration that reaches, narrowed by
-    # Illinois regula falsi (a bisection every third step)...
+    # Illinois regula falsi (a bisection every eighth step, a guard: on re-timing's own
+    # drives Illinois alone needs no more replays)...
     known_lo, known_hi = lo, hi
     side = 0  # which end the last step moved (for Illinois' halving)
     k = 0
+    # While no replay has ended short of the goal, the next probe is a little below the
+    # shortest that reached (2 % of it, then 4, 8...): the guess is the search's duration,
+    # a few per cent off, where the midpoint of [0, guess] would waste a replay or two.
+    below = 0.02
     while known_hi - known_lo > 1e-9:
         k += 1
         t = 0.5 * (known_lo + known_hi)
-        if k % 3 != 0 and f_lo > -math.inf and f_hi > f_lo:
+        if f_lo == -math.inf and below < 0.5:
+            t = max(known_hi * (1.0 - below), t)
+            below *= 2.0
+        elif k % 8 != 0 and f_lo > -math.inf and f_hi > f_lo:
             t = known_hi - f_hi * (known_hi - known_lo) / (f_hi - f_lo)
             t = min(max(t, known_lo + 0.25e-9), known_hi - 0.25e-9)
         st, f_t = progress(t)
