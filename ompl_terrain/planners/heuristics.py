@@ -115,39 +115,62 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
     ``(c_rr, speed cap m/s)``: a step is timed on the ground of the cell it starts from.
     With ``tilt_walls``, steps from the cells marked in ``check`` that the envelope of kernel
     parameters ``p`` forbids at the step's midpoint are walls too
-    (:mod:`ompl_terrain.planners.step_tilt`)."""
+    (:mod:`ompl_terrain.planners.step_tilt`).
+
+    The grids are read as flat arrays, a neighbour at a fixed offset, and the map's edge is
+    tested only on its border rows and columns. A tilt wall is asked about only for a step
+    that would lower its cell's cost: a step that improves nothing changes nothing, wall or
+    not, and most relaxations do not improve (about 1.5 pushes per cell against 4 steps),
+    so the same grid costs about a third of the poses (slovenia_hill: 345 -> 245 ns per
+    cell with the walls)."""
     nrows, ncols = elevation_m.shape
+    z = elevation_m.reshape(-1)
+    free = passable.reshape(-1)
+    cost_f = cost.reshape(-1)
+    done_f = done.reshape(-1)
+    walls_f = check.reshape(-1)
+    offset = np.empty(8, np.int64)
+    run_m = np.empty(8)
+    for n in range(8):
+        offset[n] = di[n] * ncols + dj[n]
+        run_m[n] = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
     for _ in range(max_pops):
         c = bucket_pop(heads, node_of, next_of, state)
         if c < 0:
             break
+        if done_f[c]:
+            continue  # a stale entry: the cell was final from an earlier, cheaper one
+        done_f[c] = True
         i = c // ncols
         j = c - i * ncols
-        if done[i, j]:
-            continue  # a stale entry: the cell was final from an earlier, cheaper one
-        done[i, j] = True
-        f = cost[i, j]
+        border = i == 0 or i == nrows - 1 or j == 0 or j == ncols - 1
+        f = cost_f[c]
+        zc = z[c]
         for n in range(8):
-            a = i + di[n]
-            b = j + dj[n]
-            if a < 0 or a >= nrows or b < 0 or b >= ncols or done[a, b] or not passable[a, b]:
+            if border:
+                a = i + di[n]
+                b = j + dj[n]
+                if a < 0 or a >= nrows or b < 0 or b >= ncols:
+                    continue
+            q = c + offset[n]
+            if done_f[q] or not free[q]:
                 continue
-            run = res * (math.sqrt(2.0) if di[n] != 0 and dj[n] != 0 else 1.0)
-            # The vehicle drives from (a, b) towards (i, j): that step's rise.
-            dz = elevation_m[i, j] - elevation_m[a, b]
-            if tilt_walls and check[a, b]:
+            # The vehicle drives from q towards c: that step's rise, on q's ground.
+            k = int(free[q]) - 1
+            t = _edge_time_s(model, zc - z[q], run_m[n], min(vmax, ground[k, 1]), p_drive,
+                             p_mg, ground[k, 0], p_drag, max_climb_tan, p_mass)
+            nf = f + t
+            if not (nf < cost_f[q] and nf < max_cost_s):
+                continue
+            if tilt_walls and walls_f[q]:
+                a = q // ncols
+                b = q - a * ncols
                 # (the vehicle's own μ without a layer: surface_at returns it first)
                 mu = sf.surface_at(p, passable, a, b)[1]
                 if step_pose_status(p, elevation_m, res, a, b, i, j, mu) != OK:
                     continue
-            k = int(passable[a, b]) - 1
-            t = _edge_time_s(model, dz, run, min(vmax, ground[k, 1]), p_drive, p_mg,
-                             ground[k, 0], p_drag, max_climb_tan, p_mass)
-            nf = f + t
-            if nf < cost[a, b] and nf < max_cost_s:
-                cost[a, b] = nf
-                heads = bucket_push(heads, node_of, next_of, state, inv_width_per_s, nf,
-                                    a * ncols + b)
+            cost_f[q] = nf
+            heads = bucket_push(heads, node_of, next_of, state, inv_width_per_s, nf, q)
     return heads
 
 
