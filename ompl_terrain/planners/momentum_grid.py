@@ -122,10 +122,10 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
                 xi_m, mu, v_top = sf.surface_at(p, passable, a, e_)
                 if v_top > vmax:
                     v_top = vmax
+            # The tilt wall is asked about at the step's first write (below): a step that
+            # changes nothing changes nothing, wall or not (the same grid, fewer poses).
+            pose = envelope and check[a, e_] != 0
             if envelope:
-                if check[a, e_] and \
-                        step_pose_status(p, elevation_m, res, a, e_, i, j, mu) != OK:
-                    continue
                 vt2 = _envelope_step_vt2(p, run, dz, s, xi_m, mu)
                 if vt2 != vt2:  # NaN: the envelope forbids the step
                     continue
@@ -146,6 +146,9 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
             if v0_need > v_top:
                 continue
             if v0_need < vmin[a, e_]:
+                if pose and step_pose_status(p, elevation_m, res, a, e_, i, j, mu) != OK:
+                    continue
+                pose = False
                 vmin[a, e_] = v0_need
             improved = False
             for k in range(n_speeds):
@@ -176,6 +179,10 @@ def _momentum_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, p
                     continue
                 cand = 2.0 * s / (v0 + v1) + jb
                 if cand < cost[a, e_, k]:
+                    if pose:
+                        if step_pose_status(p, elevation_m, res, a, e_, i, j, mu) != OK:
+                            break  # a wall: nothing of this step was written
+                        pose = False
                     cost[a, e_, k] = cand
                     if cand < best[a, e_]:
                         best[a, e_] = cand
