@@ -13,6 +13,7 @@ from affine import Affine
 
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain import queries
+from ompl_terrain.terrain.gradient_patch import patch_gradient_bound
 from ompl_terrain.terrain.grid_cache import GridCache
 from ompl_terrain.terrain.surface_layer import SurfaceLayer
 
@@ -334,13 +335,8 @@ class TerrainMap:
         :meth:`max_gradient_within`. (Rounding to float32 before the maximum filter gives
         the same bound as after it: rounding is monotone.)"""
         if not self._gradient_patch:
-            z = self.elevation_m
-            res = self.resolution_m
-            dx = np.abs(np.diff(z, axis=1)) / res  # (n, m-1)
-            dy = np.abs(np.diff(z, axis=0)) / res  # (n-1, m)
-            gx = np.maximum(dx[:-1], dx[1:])  # (n-1, m-1) per patch
-            gy = np.maximum(dy[:, :-1], dy[:, 1:])
-            patch = np.pad(np.hypot(gx, gy).astype(np.float32), 1, mode="edge")
+            # (one compiled pass: numpy's six over the map took 50-70 ms per 1 M cells)
+            patch = patch_gradient_bound(self.elevation_m, float(self.resolution_m))
             patch.setflags(write=False)
             self._gradient_patch.append(patch)
         return self._gradient_patch[0]
