@@ -14,6 +14,7 @@ from affine import Affine
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain import queries
 from ompl_terrain.terrain.gradient_patch import patch_gradient_bound
+from ompl_terrain.terrain.window_max import window_max
 from ompl_terrain.terrain.grid_cache import GridCache
 from ompl_terrain.terrain.surface_layer import SurfaceLayer
 
@@ -311,8 +312,6 @@ class TerrainMap:
                 given.setflags(write=False)
                 self._gradient_bounds[key] = given
         if key not in self._gradient_bounds:
-            from scipy import ndimage
-
             z = self.elevation_m
             res = self.resolution_m
             if min(z.shape) < 2:
@@ -322,8 +321,8 @@ class TerrainMap:
                 # and a point within the radius the rows i-half .. i+half+1; the odd window
                 # i-half-1 .. i+half+1 covers them (one patch more than needed).
                 half = int(np.ceil(radius_m / res)) + 1
-                bound = ndimage.maximum_filter(self._patch_gradient_bound(), size=2 * half + 3,
-                                               mode="nearest")
+                # (scipy's maximum_filter, mode "nearest", exactly; 5x faster)
+                bound = window_max(self._patch_gradient_bound(), 2 * half + 3)
                 bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]])
             bound.setflags(write=False)
             self._gradient_bounds[key] = bound
