@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ompl_terrain as ot
 from ompl_terrain.ompl_glue.problem import TerrainProblem
@@ -60,6 +62,34 @@ def test_coarse_grid_is_the_per_block_share_and_mean():
                 assert z[bi, bj] == pytest.approx(elevation[block][valid[block]].mean(),
                                                   abs=1e-9)
     assert passable[5, 7]  # (2 of its own 6 cells: 1/3; of a whole block's 16, 1/8)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(2, 23), st.integers(2, 23), st.integers(1, 6), st.integers(0, 2 ** 32 - 1),
+       st.sampled_from([0.0, 0.2, 0.95]))
+def test_coarse_grid_is_its_definition_block_by_block(rows, cols, factor, seed, invalid):
+    """As above over random shapes and factors, with every cell valid (the blocks tiling the
+    map or not: the shortcuts without padding or masking), some, or almost none: the mean
+    elevation of each block's valid cells (of its edge-filled cells when none is)."""
+    rng = np.random.default_rng(seed)
+    elevation = rng.normal(100.0, 30.0, (rows, cols))
+    obstacle = rng.random((rows, cols)) < 0.3
+    valid = rng.random((rows, cols)) >= invalid
+    valid[0, 0] = True  # (a map has a valid cell)
+    terrain = TerrainMap(elevation, obstacle, valid, 1.0)
+    z, passable = corridor.coarse_grid(terrain, factor)
+    assert z.shape == passable.shape == (-(-rows // factor), -(-cols // factor))
+    for bi in range(z.shape[0]):
+        for bj in range(z.shape[1]):
+            block = np.s_[bi * factor:(bi + 1) * factor, bj * factor:(bj + 1) * factor]
+            cells = terrain.valid[block]
+            # (np.pad's edge cells where a partial block has no valid cell)
+            padded = np.pad(terrain.elevation_m, ((0, factor), (0, factor)), mode="edge")
+            want = terrain.elevation_m[block][cells].mean() if cells.any() else \
+                padded[bi * factor:(bi + 1) * factor, bj * factor:(bj + 1) * factor].mean()
+            assert z[bi, bj] == pytest.approx(want, rel=1e-12)
+            free = (terrain.valid & ~terrain.obstacle)[block]
+            assert passable[bi, bj] == (free.sum() >= corridor.COARSE_FREE_SHARE * free.size)
 
 
 def _walled_map(gap_m: float) -> tuple[TerrainMap, tuple[float, float, float], tuple[float, float]]:
