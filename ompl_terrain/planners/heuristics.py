@@ -97,7 +97,7 @@ def _edge_time_s(model: int, dz: float, run: float, vmax: float, p_drive: float,
     return length / v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, model: int,
                     vmax: float, p_drive: float, p_mg: float, ground: np.ndarray,
                     p_drag: float, max_climb_tan: float, p_mass: float, p: np.ndarray,
