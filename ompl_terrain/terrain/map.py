@@ -14,9 +14,9 @@ from affine import Affine
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain import queries
 from ompl_terrain.terrain.gradient_patch import patch_gradient_bound
-from ompl_terrain.terrain.window_max import window_max
 from ompl_terrain.terrain.grid_cache import GridCache
 from ompl_terrain.terrain.surface_layer import SurfaceLayer
+from ompl_terrain.terrain.window_max import window_max
 
 GradientSource = Callable[["TerrainMap", float], "np.ndarray | None"]
 """``source(map, radius_m)``: a map's gradient bound for ``radius_m`` from elsewhere, or None."""
