@@ -79,12 +79,12 @@ def test_coarse_grid_is_its_definition_block_by_block(rows, cols, factor, seed, 
     terrain = TerrainMap(elevation, obstacle, valid, 1.0)
     z, passable = corridor.coarse_grid(terrain, factor)
     assert z.shape == passable.shape == (-(-rows // factor), -(-cols // factor))
+    # (np.pad's edge cells where a partial block has no valid cell)
+    padded = np.pad(terrain.elevation_m, ((0, factor), (0, factor)), mode="edge")
     for bi in range(z.shape[0]):
         for bj in range(z.shape[1]):
             block = np.s_[bi * factor:(bi + 1) * factor, bj * factor:(bj + 1) * factor]
             cells = terrain.valid[block]
-            # (np.pad's edge cells where a partial block has no valid cell)
-            padded = np.pad(terrain.elevation_m, ((0, factor), (0, factor)), mode="edge")
             want = terrain.elevation_m[block][cells].mean() if cells.any() else \
                 padded[bi * factor:(bi + 1) * factor, bj * factor:(bj + 1) * factor].mean()
             assert z[bi, bj] == pytest.approx(want, rel=1e-12)
