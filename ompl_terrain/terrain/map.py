@@ -13,8 +13,10 @@ from affine import Affine
 
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain import queries
+from ompl_terrain.terrain.gradient_patch import patch_gradient_bound
 from ompl_terrain.terrain.grid_cache import GridCache
 from ompl_terrain.terrain.surface_layer import SurfaceLayer
+from ompl_terrain.terrain.window_max import window_max
 
 GradientSource = Callable[["TerrainMap", float], "np.ndarray | None"]
 """``source(map, radius_m)``: a map's gradient bound for ``radius_m`` from elsewhere, or None."""
@@ -310,8 +312,6 @@ class TerrainMap:
                 given.setflags(write=False)
                 self._gradient_bounds[key] = given
         if key not in self._gradient_bounds:
-            from scipy import ndimage
-
             z = self.elevation_m
             res = self.resolution_m
             if min(z.shape) < 2:
@@ -321,8 +321,8 @@ class TerrainMap:
                 # and a point within the radius the rows i-half .. i+half+1; the odd window
                 # i-half-1 .. i+half+1 covers them (one patch more than needed).
                 half = int(np.ceil(radius_m / res)) + 1
-                bound = ndimage.maximum_filter(self._patch_gradient_bound(), size=2 * half + 3,
-                                               mode="nearest")
+                # (scipy's maximum_filter, mode "nearest", exactly; 5x faster)
+                bound = window_max(self._patch_gradient_bound(), 2 * half + 3)
                 bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]])
             bound.setflags(write=False)
             self._gradient_bounds[key] = bound
@@ -334,13 +334,8 @@ class TerrainMap:
         :meth:`max_gradient_within`. (Rounding to float32 before the maximum filter gives
         the same bound as after it: rounding is monotone.)"""
         if not self._gradient_patch:
-            z = self.elevation_m
-            res = self.resolution_m
-            dx = np.abs(np.diff(z, axis=1)) / res  # (n, m-1)
-            dy = np.abs(np.diff(z, axis=0)) / res  # (n-1, m)
-            gx = np.maximum(dx[:-1], dx[1:])  # (n-1, m-1) per patch
-            gy = np.maximum(dy[:, :-1], dy[:, 1:])
-            patch = np.pad(np.hypot(gx, gy).astype(np.float32), 1, mode="edge")
+            # (one compiled pass: numpy's six over the map took 50-70 ms per 1 M cells)
+            patch = patch_gradient_bound(self.elevation_m, float(self.resolution_m))
             patch.setflags(write=False)
             self._gradient_patch.append(patch)
         return self._gradient_patch[0]
