@@ -162,7 +162,7 @@ def _prefetch_lines(elevation_m: np.ndarray, inv_res: float, x: float, y: float)
     prefetch(elevation_m, (i + 1) * ncols + j)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # allocates nothing (see envelope.wheel_heights)
 def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float,
                         y: float, cos_yaw: float, sin_yaw: float, dx: float, dy: float,
                         cos_step: float, sin_step: float, n_sub: int, ds: float, kappa: float,
