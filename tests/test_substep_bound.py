@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rough_terrain import rough_map
@@ -20,6 +21,7 @@ from ompl_terrain.vehicle.layout import P_MAX_STEP, P_TAN_ROLL, P_WHEEL_REACH
 from ompl_terrain.vehicle.motion_model import SUBSTEP_M
 from ompl_terrain.vehicle.motion_paper import arc_geometry_status
 from ompl_terrain.vehicle.params import VehicleParams
+from ompl_terrain.vehicle.status import OK
 
 _SETTINGS = settings(max_examples=200, deadline=None, derandomize=True,
                      suppress_health_check=[HealthCheck.too_slow])
@@ -74,7 +76,37 @@ def test_skipping_the_bounded_substeps_keeps_every_verdict(seed, x, y, yaw, stee
             SUBSTEP_M, kappa)
     skipped = arc_geometry_status(*args, bound)
     every = arc_geometry_status(*args, np.empty((0, 0), dtype=np.float32))
-    assert skipped == every
+    assert skipped[:3] == every[:3]
+    # The rolls it reports (for the caller's traction) are those of the wheels at the roll's
+    # sample poses, evaluated there; NaN where the skip left them unevaluated.
+    for known, full in zip(skipped[3:], every[3:], strict=True):
+        assert math.isnan(known) or known == full
+
+
+@_SETTINGS
+@given(**_POSE, n_sub=st.integers(1, 12))
+def test_the_reported_rolls_are_the_wheels_at_the_sample_poses(seed, x, y, yaw, steer_share,
+                                                               direction, n_sub):
+    # Oracle: the body plane's roll from the four wheel heights at the poses the paper mode
+    # samples (the ends of substeps (n - 1) // 2 and n - 1), stepped by the closed-form arc.
+    tm = rough_map(seed)
+    vehicle = VehicleParams(step_limit=False, tip_over_limit=False)
+    p = surface.kernel_params(vehicle, tm)
+    e, _o, _g, r = tm.grids()
+    kappa = curvature_per_m(vehicle.wheelbase_m, vehicle.rear_to_cg_m,
+                            steer_share * vehicle.max_steering_rad)
+    sigma = SUBSTEP_M * direction
+    half = 0.5 * kappa * sigma
+    chord = sigma * math.sin(half) / half if half != 0.0 else sigma
+    st_g, _x, _y, roll_mid, roll_end = arc_geometry_status(
+        e, r, p, x, y, math.cos(yaw), math.sin(yaw), chord * math.cos(yaw + half),
+        chord * math.sin(yaw + half), math.cos(kappa * sigma), math.sin(kappa * sigma), n_sub,
+        SUBSTEP_M, kappa, np.empty((0, 0), dtype=np.float32))
+    assert st_g == OK
+    for k, got in (((n_sub - 1) // 2, roll_mid), (n_sub - 1, roll_end)):
+        xk, yk, yawk = advance_arc(x, y, yaw, sigma * (k + 1), kappa)
+        z = env.wheel_heights(e, r, p, xk, yk, math.cos(yawk), math.sin(yawk))
+        assert got == pytest.approx(env.plane_tilt(p, *z)[1], abs=1e-9)
 
 
 def test_the_bound_clears_part_of_the_rough_map_and_never_the_kerb():

@@ -45,7 +45,7 @@ from ompl_terrain.vehicle.status import OK, STALL, SURFACE_CAP
 from ompl_terrain.vehicle.surface_ahead import cap_within, ceiling_ahead, lowest_cap
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
                   cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
                   g_lat_hi: float, xi_m: float, mu: float, ceil: float
@@ -74,7 +74,7 @@ def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: fl
     return OK, v1, t, capped, free
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _paper_motion_mixed(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                         dx: float, dy: float, cos_step: float, sin_step: float, n_sub: int,
                         speed: float, kappa: float, s: float, v_cap: float, cos_t: float,
@@ -113,7 +113,7 @@ def _paper_motion_mixed(p: np.ndarray, valid: np.ndarray, res: float, x: float, 
     return OK, v1, t, capped
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                       dx: float, dy: float, cos_step: float, sin_step: float, n_sub: int
                       ) -> tuple[float, float, float, bool]:
@@ -166,10 +166,15 @@ def _prefetch_lines(elevation_m: np.ndarray, inv_res: float, x: float, y: float)
 def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float,
                         y: float, cos_yaw: float, sin_yaw: float, dx: float, dy: float,
                         cos_step: float, sin_step: float, n_sub: int, ds: float, kappa: float,
-                        substep_bound: np.ndarray) -> tuple[int, float, float]:
+                        substep_bound: np.ndarray) -> tuple[int, float, float, float, float]:
     """The wheels' geometry (tilt, steps) at the end of every substep of a primitive from
     ``(x, y)``, heading ``(cos_yaw, sin_yaw)``, first chord ``(dx, dy)`` turned by the step's
-    rotation: ``(status, x, y)``, the first failing substep's end, else ``(OK, ...)``.
+    rotation: ``(status, x, y, tan_roll_mid, tan_roll_end)``, the first failing substep's
+    end, else ``(OK, ...)``. ``tan_roll_mid`` and ``tan_roll_end`` are the body plane's roll
+    (:func:`~ompl_terrain.vehicle.envelope.plane_tilt`) at the ends of substeps
+    ``(n_sub - 1) // 2`` and ``n_sub - 1`` (0-based), the poses where
+    :func:`_env_arc_paper` samples the roll, or NaN where that substep's wheels were skipped:
+    the same wheels at the same poses, so the caller need not evaluate them again.
 
     A substep starting in a cell whose ``substep_bound`` ``G`` (m/m) is at most the tilt
     limits and ``G ds (1 + |κ| r)`` at most the step limit passes both checks, and its wheels
@@ -187,7 +192,9 @@ def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: f
     xw, yw = x, y
     z0fl = z0fr = z0rl = z0rr = 0.0
     have_z0 = False  # whether z0* are the wheels at the substep's start
-    for _ in range(n_sub):
+    k_mid = (n_sub - 1) // 2
+    roll_mid = roll_end = math.nan
+    for k in range(n_sub):
         xs, ys, cs, ss = xw, yw, cos_yaw, sin_yaw
         xw += dx
         yw += dy
@@ -209,13 +216,17 @@ def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: f
         st_g = env.geometry_status(p, tan_pitch, tan_roll, zfl - z0fl, zfr - z0fr,
                                    zrl - z0rl, zrr - z0rr)
         if st_g != OK:
-            return st_g, xw, yw
+            return st_g, xw, yw, math.nan, math.nan
+        if k == k_mid:
+            roll_mid = tan_roll
+        if k == n_sub - 1:
+            roll_end = tan_roll
         z0fl, z0fr, z0rl, z0rr = zfl, zfr, zrl, zrr
         have_z0 = True
-    return OK, xw, yw
+    return OK, xw, yw, roll_mid, roll_end
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
                    res: float, p: np.ndarray, x: float, y: float, cos_yaw: float,
                    sin_yaw: float, speed: float, direction: int, kappa: float, n_sub: int,
@@ -319,18 +330,25 @@ def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndar
         if st != OK:
             return st, xi, yi, yaw_end, 0.0, 0.0, False
         return OK, xi, yi, wrap_angle(yaw_end), v1, t, capped
+    roll_mid = roll_end = math.nan
     if need_geometry:
-        st_g, xw, yw = arc_geometry_status(elevation_m, res, p, x, y, cos_yaw, sin_yaw, dx0,
-                                        dy0, cos_step, sin_step, n_sub, ds, kappa,
-                                        substep_bound)
+        st_g, xw, yw, roll_mid, roll_end = arc_geometry_status(
+            elevation_m, res, p, x, y, cos_yaw, sin_yaw, dx0, dy0, cos_step, sin_step, n_sub,
+            ds, kappa, substep_bound)
         if st_g != OK:
             return st_g, xw, yw, yaw_end, 0.0, 0.0, False
     g_lat_lo = g_lat_hi = 0.0
     cos_roll = 1.0
     if need_roll:
-        for xr, yr, cr, sr in ((x_mid, y_mid, c_mid, s_mid), (xi, yi, c_i, s_i)):
-            zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xr, yr, cr, sr)
-            _tp, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
+        for xr, yr, cr, sr, known in ((x_mid, y_mid, c_mid, s_mid, roll_mid),
+                                      (xi, yi, c_i, s_i, roll_end)):
+            # The geometry check's own wheels at this pose, where it evaluated them: the
+            # same heights, the same roll, without four more DTM queries.
+            if not math.isnan(known):
+                tan_roll = known
+            else:
+                zfl, zfr, zrl, zrr = env.wheel_heights(elevation_m, res, p, xr, yr, cr, sr)
+                _tp, tan_roll = env.plane_tilt(p, zfl, zfr, zrl, zrr)
             sec_r = math.sqrt(1.0 + tan_roll * tan_roll)
             g_lat = p[P_GRAVITY] * tan_roll / sec_r
             g_lat_lo = min(g_lat_lo, g_lat)
