@@ -31,7 +31,7 @@ BrakeResult = tuple[int, float, float, float, float]
 """``(status, x, y, yaw, time_s)`` of one braking, as :func:`simulate_brake_stepped`'s."""
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def simulate_brake_targets(
     elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
     p: np.ndarray, x: float, y: float, yaw: float, c_yaw: float, s_yaw: float, speed: float,

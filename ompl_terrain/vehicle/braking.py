@@ -28,7 +28,7 @@ from ompl_terrain.vehicle.motion_model import per_substep_forces
 from ompl_terrain.vehicle.status import CANNOT_STOP, OK
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def simulate_brake_stepped(
     elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
     p: np.ndarray, x: float, y: float, yaw: float, c_yaw: float, s_yaw: float, speed: float,
@@ -121,7 +121,7 @@ def simulate_stop(
 
 # Not inlined: the search calls it once per node that changes direction, not per child, and
 # inlined it compiled twice (the search's and simulate_stop's copies).
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def simulate_stop_stepped(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,

@@ -89,7 +89,7 @@ def arc_speed_cap(p: np.ndarray, direction: int, kappa: float) -> float:
 # Called, not inlined: four bilinear lookups inlined into every caller multiplied compile time.
 # Without numba's reference counting (it allocates nothing): the incref/decref calls around
 # its inlined lookups spilled every live float to the stack (issue 38, round four).
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def wheel_heights(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float, y: float,
                   cos_yaw: float, sin_yaw: float) -> tuple[float, float, float, float]:
     """DTM heights (m) under the four wheel contacts ``(front left, front right, rear left,

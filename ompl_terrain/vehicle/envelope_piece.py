@@ -73,7 +73,7 @@ def surface_cap_status(speed: float, v_cap: float) -> int:
     return OK
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: float,
                  v_cap: float, f_z: float, g_lat_lo: float, g_lat_hi: float, rolling: float,
                  gravity: float, mu: float) -> tuple[int, float, bool, float, float, bool,
@@ -127,7 +127,7 @@ def _grip_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: floa
     return OK, a_n, reached, v1, t, capped, force, f_y_max, free
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def governed_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: float,
                     v_cap: float, ceil: float, f_z: float, g_lat_lo: float, g_lat_hi: float,
                     rolling: float, gravity: float, mu: float
@@ -175,7 +175,7 @@ def governed_motion(p: np.ndarray, u_along: float, v0: float, kappa: float, s: f
             else force, max(f_y, f_y_b), min(free, free_b), s_b, a_b)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _env_piece(elevation_m: np.ndarray, res: float, p: np.ndarray, direction: int,
                kappa: float, u_along: float, v0: float, v_cap: float, run_m: float,
                xe: float, ye: float, ce: float, se: float, z0fl: float, z0fr: float,

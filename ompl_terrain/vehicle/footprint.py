@@ -228,7 +228,7 @@ def body_hull(p: np.ndarray) -> np.ndarray:
 
 
 # --- the check (compiled) ----------------------------------------------------------------
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def body_status(obstacle: np.ndarray, valid: np.ndarray, res: float, hull: np.ndarray,
                 x: float, y: float, cos_yaw: float, sin_yaw: float) -> int:
     """Status of the hull table ``hull`` placed at the reference pose ``(x, y)`` with heading
@@ -287,7 +287,7 @@ def body_status(obstacle: np.ndarray, valid: np.ndarray, res: float, hull: np.nd
     return OBSTACLE if hit else OK
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def sweep_status(obstacle: np.ndarray, valid: np.ndarray, clearance: np.ndarray, res: float,
                  p: np.ndarray, hull: np.ndarray, x: float, y: float, cos_yaw: float,
                  sin_yaw: float) -> int:

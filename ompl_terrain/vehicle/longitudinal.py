@@ -49,7 +49,7 @@ STALL_SPEED_M_S = 1e-6
 _MAX_DECAY_EXPONENT = 8.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def net_force_n(p: np.ndarray, torque_command: float, slope_rad: float,
                 speed_m_s: float = 0.0) -> float:
     """Net force A (N) along the direction of travel for a moving vehicle.
@@ -79,14 +79,14 @@ def net_force_cs(p: np.ndarray, torque_command: float, cos_slope: float, sin_slo
     return drive - rolling - gravity
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def speed_sq_after(m: float, b: float, a_n: float, v0: float, s: float) -> float:
     """v² (m²/s²) after slope length ``s`` (m) from speed ``v0``; negative means it stopped."""
     e = math.exp(-2.0 * b * s / m)
     return a_n / b * (1.0 - e) + v0 * v0 * e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stopping_distance_m(m: float, b: float, a_n: float, v0: float) -> float:
     """Slope length (m) to coast from ``v0`` to rest when ``A <= 0``: (m/2b) ln(1 + b v0²/|A|)."""
     if a_n > 0.0:
@@ -96,7 +96,7 @@ def stopping_distance_m(m: float, b: float, a_n: float, v0: float) -> float:
     return m / (2.0 * b) * math.log1p(b * v0 * v0 / -a_n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def braking_distance_m(m: float, b: float, a_n: float, v0: float, v1: float) -> float:
     """Slope length (m) to slow from ``v0`` to ``v1`` under ``A < b v0²``:
     (m/2b) ln((b v0² − A) / (b v1² − A)); inf when ``v1`` is at or below the terminal speed
@@ -106,7 +106,7 @@ def braking_distance_m(m: float, b: float, a_n: float, v0: float, v1: float) -> 
     return m / (2.0 * b) * math.log((b * v0 * v0 - a_n) / (b * v1 * v1 - a_n))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def time_over_distance(m: float, b: float, a_n: float, v0: float, v1: float, s: float) -> float:
     """Time (s) to cover slope length ``s`` (m) from ``v0`` to ``v1`` under constant ``A`` (N).
 
@@ -120,7 +120,7 @@ def time_over_distance(m: float, b: float, a_n: float, v0: float, v1: float, s: 
     return _time_from_decay(m, b, a_n, v0, v1, -math.expm1(-2.0 * b * s / m))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _time_from_decay(
     m: float, b: float, a_n: float, v0: float, v1: float, one_minus_e: float
 ) -> float:
@@ -143,14 +143,14 @@ def _time_from_decay(
     return m / (b * c) * math.atan(arg)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _distance_to_speed(m: float, b: float, a_n: float, v0: float, v1: float) -> float:
     """Slope length (m) to accelerate from ``v0`` to ``v1 < v_t`` under ``A > 0``."""
     vt2 = a_n / b
     return m / (2.0 * b) * math.log((vt2 - v0 * v0) / (vt2 - v1 * v1))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_distance(
     m: float, b: float, a_n: float, v0: float, s: float, v_cap: float
 ) -> tuple[bool, float, float, bool]:
@@ -187,7 +187,7 @@ def advance_distance(
     return True, v1, _time_from_decay(m, b, a_n, v0, v1, one_minus_e), False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _time_chained(m: float, b: float, a_n: float, v0: float, s: float) -> float:
     """Time over ``s`` (m), chaining pieces so e^(−2bs/m) never underflows the formula."""
     piece = _MAX_DECAY_EXPONENT * m / (2.0 * b)
@@ -203,19 +203,19 @@ def _time_chained(m: float, b: float, a_n: float, v0: float, s: float) -> float:
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ln_cosh(x: float) -> float:
     ax = abs(x)
     return ax + math.log1p(math.exp(-2.0 * ax)) - math.log(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ln_sinh(x: float) -> float:
     # x > 0
     return x + math.log1p(-math.exp(-2.0 * x)) - math.log(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_time(
     m: float, b: float, a_n: float, v0: float, duration_s: float, v_cap: float
 ) -> tuple[float, float, float]:

@@ -27,7 +27,7 @@ from ompl_terrain.vehicle.status import OK, STALL
 from ompl_terrain.vehicle.surface_ahead import ceiling_ahead, lowest_cap
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _env_arc(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray, res: float,
              p: np.ndarray, x: float, y: float, cos_yaw: float, sin_yaw: float, speed: float,
              direction: int, kappa: float, n_sub: int, sigma: float, cos_step: float,

@@ -45,7 +45,7 @@ from ompl_terrain.vehicle.status import OK, STALL, SURFACE_CAP
 from ompl_terrain.vehicle.surface_ahead import cap_within, ceiling_ahead, lowest_cap
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: float,
                   cos_t: float, sin_t: float, cos_roll: float, g_lat_lo: float,
                   g_lat_hi: float, xi_m: float, mu: float, ceil: float
@@ -74,7 +74,7 @@ def _paper_motion(p: np.ndarray, speed: float, kappa: float, s: float, v_cap: fl
     return OK, v1, t, capped, free
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _paper_motion_mixed(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                         dx: float, dy: float, cos_step: float, sin_step: float, n_sub: int,
                         speed: float, kappa: float, s: float, v_cap: float, cos_t: float,
@@ -113,7 +113,7 @@ def _paper_motion_mixed(p: np.ndarray, valid: np.ndarray, res: float, x: float, 
     return OK, v1, t, capped
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _primitive_ground(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                       dx: float, dy: float, cos_step: float, sin_step: float, n_sub: int
                       ) -> tuple[float, float, float, bool]:
@@ -162,7 +162,7 @@ def _prefetch_lines(elevation_m: np.ndarray, inv_res: float, x: float, y: float)
     prefetch(elevation_m, (i + 1) * ncols + j)
 
 
-@njit(cache=True, _nrt=False)  # allocates nothing (see envelope.wheel_heights)
+@njit(cache=True, _nrt=False, error_model="numpy")  # allocates nothing (see envelope.wheel_heights)
 def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: float,
                         y: float, cos_yaw: float, sin_yaw: float, dx: float, dy: float,
                         cos_step: float, sin_step: float, n_sub: int, ds: float, kappa: float,
@@ -226,7 +226,7 @@ def arc_geometry_status(elevation_m: np.ndarray, res: float, p: np.ndarray, x: f
     return OK, xw, yw, roll_mid, roll_end
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _env_arc_paper(elevation_m: np.ndarray, obstacle: np.ndarray, valid: np.ndarray,
                    res: float, p: np.ndarray, x: float, y: float, cos_yaw: float,
                    sin_yaw: float, speed: float, direction: int, kappa: float, n_sub: int,

@@ -185,7 +185,7 @@ def simulate_arc_stepped(
                            sin_half, yaw_end, check_cells, body, hull, clearance)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _integrated_arc(
     elevation_m: np.ndarray,
     obstacle: np.ndarray,

@@ -57,7 +57,7 @@ def _cap_along(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
     return sf.surface_at_xy(p, valid, res, xk, yk)[2]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def ceiling_ahead(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                   cos_h: float, sin_h: float, kappa: float, direction: int, speed_m_s: float,
                   step_m: float, low_m_s: float) -> float:
@@ -91,7 +91,7 @@ def ceiling_ahead(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: flo
     return best
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def cap_within(p: np.ndarray, valid: np.ndarray, res: float, x: float, y: float,
                cos_h: float, sin_h: float, kappa: float, direction: int, dist_m: float,
                step_m: float) -> float:
