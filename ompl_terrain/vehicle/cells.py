@@ -62,7 +62,8 @@ def _side_status(obstacle: np.ndarray, valid: np.ndarray, ia: int, ja: int, ib: 
     return OK
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")  # (called, not inlined: eight call sites, each a copy to compile)
+# (Called, not inlined: eight call sites, each a copy to compile.)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _substep_status(obstacle: np.ndarray, valid: np.ndarray, res: float, nrows: int,
                     ncols: int, pi: int, pj: int, px: float, py: float, x: float,
                     y: float) -> tuple[int, int, int]:
