@@ -54,6 +54,7 @@ from ompl_terrain.planners.grid_search import (
 )
 from ompl_terrain.planners.momentum_grid import momentum_heuristic
 from ompl_terrain.planners.step_tilt import cells_to_check, step_pose_status
+from ompl_terrain.terrain.gradient_window import window_of
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import surface as sf
 from ompl_terrain.vehicle.params import VehicleParams
@@ -181,9 +182,11 @@ def _run(terrain: TerrainMap, vehicle: VehicleParams, goal_xy: tuple[float, floa
     # The steady-speed guidance knows the envelope's tilt walls; the admissible grids do not
     # (a wall judged at one pose per grid step is no proof).
     p = kernel_params(vehicle, terrain) if model == EDGE_STEADY_SPEED else None
+    # (The Dijkstra asks for the walls of passable cells only: in a corridor, their box.)
+    window = None if region is None else window_of(passable != 0, 0)
     return grid_costs(terrain.elevation_m, passable, terrain.resolution_m, vehicle, gi, gj,
                       model, should_stop, ground_table(vehicle, terrain), p,
-                      None if p is None else cells_to_check(terrain, p))
+                      None if p is None else cells_to_check(terrain, p, window))
 
 
 def ground_table(vehicle: VehicleParams, terrain: TerrainMap | None = None) -> np.ndarray:

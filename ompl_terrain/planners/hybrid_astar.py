@@ -196,7 +196,7 @@ class HybridAStar(ob.Planner):
             if region is not None and not _reaches(grid, problem.terrain, sx, sy):
                 widened += 1  # the corridor's grid does not connect the start to the goal
                 continue
-            segments, status = self._first_path(config, grid, ptc)
+            segments, status = self._first_path(config, grid, ptc, region=region)
             if status == "exhausted" and region is not None and not ptc():
                 widened += 1  # no path inside this corridor: a wider one
                 continue
@@ -217,22 +217,23 @@ class HybridAStar(ob.Planner):
 
     def _first_path(self, config: SearchConfig, grid: np.ndarray | None,
                     ptc: ob.PlannerTerminationCondition, memory_limit_mb: float = math.inf,
-                    paper_budget: float = math.inf, retry: bool = True
-                    ) -> tuple[list[Segment] | None, str]:
+                    paper_budget: float = math.inf, retry: bool = True,
+                    region: np.ndarray | None = None) -> tuple[list[Segment] | None, str]:
         """One search (the first, or an anytime step), and its fallback to the integrated
         model when the paper model's path does not replay over the real terrain (near a
         stall), or when its search outgrows ``paper_budget`` expansions; with ``retry``
         (the first path: no incumbent yet), one more search with a margin when the replay
-        still refuses."""
+        still refuses. ``region``: the corridor ``grid`` confines the searches to, or None."""
         segments, status = self._search_once(config, grid, ptc, memory_limit_mb,
                                              paper_budget if config.dynamics == "paper"
-                                             else math.inf)
+                                             else math.inf, region=region)
         if segments is None and status in ("retime failed", "budget") \
                 and config.dynamics == "paper" and config.fallback_integrated and not ptc():
             self._stats["fallback"] = "integrated"
             first = dict(self._stats)
             segments, status = self._search_once(
-                dataclasses.replace(config, dynamics="integrated"), grid, ptc, memory_limit_mb)
+                dataclasses.replace(config, dynamics="integrated"), grid, ptc, memory_limit_mb,
+                region=region)
             self._stats["paper_attempt"] = {k: v for k, v in first.items()
                                             if not k.startswith("_")}
         if segments is None and status == "retime failed" and retry and config.replay_retry \
@@ -242,7 +243,7 @@ class HybridAStar(ob.Planner):
             refused = {k: v for k, v in self._stats.items() if not k.startswith("_")}
             segments, status = self._search_once(
                 margin_config(config), grid, ptc, memory_limit_mb,
-                vehicle=margin_vehicle(self._problem.vehicle))
+                vehicle=margin_vehicle(self._problem.vehicle), region=region)
             self._stats["refused_attempt"] = refused
             self._stats["replay_retry"] = "margin"
         return segments, status
@@ -382,12 +383,12 @@ class HybridAStar(ob.Planner):
 
     def _search_once(self, config: SearchConfig, grid: np.ndarray | None,
                      ptc: ob.PlannerTerminationCondition, memory_limit_mb: float,
-                     max_expanded: float = math.inf, vehicle: VehicleParams | None = None
-                     ) -> tuple[list[Segment] | None, str]:
+                     max_expanded: float = math.inf, vehicle: VehicleParams | None = None,
+                     region: np.ndarray | None = None) -> tuple[list[Segment] | None, str]:
         """One search and its re-timing: ``(segments, status)``, segments None on failure;
         status ``"budget"`` when the search expanded ``max_expanded`` nodes unfinished. The
         search plans with ``vehicle`` (None: the problem's); re-timing always replays with
-        the problem's."""
+        the problem's. ``region``: the corridor ``grid`` confines the search to, or None."""
         problem = self._problem
         sx, sy, syaw, _ = problem.start
         gx, gy, gyaw = problem.goal
@@ -395,7 +396,7 @@ class HybridAStar(ob.Planner):
             problem.terrain, vehicle or problem.vehicle, (sx, sy, syaw), (gx, gy),
             goal_tolerance_m=problem.goal_tolerance_m, goal_yaw_rad=gyaw,
             goal_yaw_tolerance_rad=problem.goal_heading_tolerance_rad, config=config,
-            heuristic_grid=grid)
+            heuristic_grid=grid, region=region)
         self._search = self._running = search
         expanded = search.counters  # (the budget is checked between batches)
         outcome = search.run(

@@ -19,7 +19,11 @@ from ompl_terrain.errors import ProblemError
 from ompl_terrain.planners import open_set
 from ompl_terrain.planners import search_core as core
 from ompl_terrain.planners.analytic import ReedsSheppShot, drive_shot
-from ompl_terrain.planners.envelope_grid import gradient_bound_grid, substep_bound_grid
+from ompl_terrain.planners.envelope_grid import (
+    gradient_bound_grid,
+    search_window,
+    substep_bound_grid,
+)
 from ompl_terrain.planners.heuristics import HEURISTICS
 from ompl_terrain.planners.replay_repair import (
     SPEED_LIMITED,
@@ -296,7 +300,10 @@ class _Arrays:
 
 
 class HybridAStarSearch:
-    """One Hybrid-A* query: a map, a vehicle, a start pose and a goal region (local metres)."""
+    """One Hybrid-A* query: a map, a vehicle, a start pose and a goal region (local metres).
+    ``region`` (a boolean mask over the map's cells, or None) is the corridor outside which
+    ``heuristic_grid`` is infinite: the search's gradient bounds are then computed near it
+    only (:func:`~ompl_terrain.planners.envelope_grid.search_window`)."""
 
     def __init__(
         self,
@@ -311,6 +318,7 @@ class HybridAStarSearch:
         config: SearchConfig | None = None,
         heuristic_grid: np.ndarray | None = None,
         initial_capacity: int = 1 << 16,
+        region: np.ndarray | None = None,
     ) -> None:
         self.terrain = terrain
         self.vehicle = vehicle
@@ -333,8 +341,11 @@ class HybridAStarSearch:
                                                self.config.substep_m)
         self.hulls = core.hull_table(self.params, self.steering_rad,
                                      self.config.primitive_length_m, self.config.substep_m)
-        self.grad_bound = gradient_bound_grid(terrain, vehicle, self.config.primitive_length_m)
-        self.substep_bound = substep_bound_grid(terrain, vehicle, self.config.substep_m)
+        # (Over the corridor alone when the grid confines the search to one: region.)
+        window = search_window(terrain, vehicle, region, self.config.primitive_length_m)
+        self.grad_bound = gradient_bound_grid(terrain, vehicle, self.config.primitive_length_m,
+                                              window)
+        self.substep_bound = substep_bound_grid(terrain, vehicle, self.config.substep_m, window)
         self._scratch_f32 = np.empty(1, dtype=np.float32)
         self.arrays = _Arrays(initial_capacity, TableLayout.for_map(
             terrain.shape, self.config.heading_bins, self.config.velocity_bin_m_s > 0))

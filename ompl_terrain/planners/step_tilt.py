@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ompl_terrain.terrain.gradient_window import CellWindow
 from ompl_terrain.terrain.map import TerrainMap
 from ompl_terrain.vehicle import envelope as env
 from ompl_terrain.vehicle.layout import (
@@ -66,17 +67,20 @@ def gentlest_wall_tan(p: np.ndarray) -> float:
                p[P_MAX_STEP] / SUBSTEP_M, slip)
 
 
-def cells_to_check(terrain: TerrainMap, p: np.ndarray) -> np.ndarray:
+def cells_to_check(terrain: TerrainMap, p: np.ndarray, window: CellWindow | None = None
+                   ) -> np.ndarray:
     """``uint8`` per cell: 1 where a grid step from the cell can meet a tilt wall (the map's
     gradient bound within the wheels' reach of the step's midpoint pose exceeds
-    :func:`gentlest_wall_tan`), 0 where it provably cannot."""
+    :func:`gentlest_wall_tan`), 0 where it provably cannot. With ``window`` (cells; for a
+    grid search that steps from no other cell) the bound is computed there only and every
+    other cell is 1: checked, so the grid is the same."""
     limit = gentlest_wall_tan(p)
     if not math.isfinite(limit):
         return np.zeros(terrain.shape, dtype=np.uint8)
     # The midpoint lies within half a diagonal of the cell; the wheels within their reach
     # of it, each over half a substep either way.
     reach = p[P_WHEEL_REACH] + 0.5 * SUBSTEP_M + 0.5 * math.sqrt(2.0) * terrain.resolution_m
-    return (terrain.max_gradient_within(reach) > limit).astype(np.uint8)
+    return (terrain.max_gradient_within(reach, window) > limit).astype(np.uint8)
 
 
 @njit(cache=True)

@@ -14,12 +14,17 @@ from affine import Affine
 from ompl_terrain.errors import TerrainError
 from ompl_terrain.terrain import queries
 from ompl_terrain.terrain.gradient_patch import patch_gradient_bound
+from ompl_terrain.terrain.gradient_window import CellWindow, gradient_bound_block, window_size
 from ompl_terrain.terrain.grid_cache import GridCache
 from ompl_terrain.terrain.surface_layer import SurfaceLayer
 from ompl_terrain.terrain.window_max import window_max
 
 GradientSource = Callable[["TerrainMap", float], "np.ndarray | None"]
 """``source(map, radius_m)``: a map's gradient bound for ``radius_m`` from elsewhere, or None."""
+
+WHOLE_MAP_SHARE = 0.5
+"""A window of :meth:`TerrainMap.max_gradient_within` larger than this share of the map gets
+the whole map's bound instead: nearly as cheap, and cached for every later caller."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -296,7 +301,8 @@ class TerrainMap:
             self._clearance.append(clearance_m(self.obstacle, self.valid, self.resolution_m))
         return self._clearance[0]
 
-    def max_gradient_within(self, radius_m: float) -> np.ndarray:
+    def max_gradient_within(self, radius_m: float, window: CellWindow | None = None
+                            ) -> np.ndarray:
         """Per cell, an upper bound on |∇z| (m/m) of the bilinear surface anywhere within
         ``radius_m`` (m) of any point of the cell (``float32``; cached per radius).
 
@@ -304,8 +310,19 @@ class TerrainMap:
         bounded by the patch's larger edge differences (the clamped outer half cell is flatter
         still), so the bound is the maximum of those patch bounds over a square window that
         covers the disc: conservative, never below the true value.
+
+        With ``window`` (``(row0, row1, col0, col1)``, cells), a caller that reads only those
+        cells gets the same values there and ``inf`` (no bound known) elsewhere, computed
+        over the window alone (:mod:`~ompl_terrain.terrain.gradient_window`; cached per
+        radius and window) unless the whole map's bound is at hand or the window holds more
+        than ``WHOLE_MAP_SHARE`` of the map (then the whole map's, computed and cached).
         """
         key = round(float(radius_m), 6)
+        if window is not None and key not in self._gradient_bounds \
+                and self.gradient_source is None and min(self.shape) >= 2:
+            r0, r1, c0, c1 = window
+            if (r1 - r0) * (c1 - c0) <= WHOLE_MAP_SHARE * self.elevation_m.size:
+                return self._gradient_window(key, radius_m, window)
         if key not in self._gradient_bounds and self.gradient_source is not None:
             given = self.gradient_source(self, radius_m)
             if given is not None:
@@ -313,20 +330,31 @@ class TerrainMap:
                 self._gradient_bounds[key] = given
         if key not in self._gradient_bounds:
             z = self.elevation_m
-            res = self.resolution_m
             if min(z.shape) < 2:
                 bound = np.zeros(z.shape, dtype=np.float32)
             else:
-                # padded[i, j] is patch (i-1, j-1): cell (i, j) touches padded[i..i+1, j..j+1],
-                # and a point within the radius the rows i-half .. i+half+1; the odd window
-                # i-half-1 .. i+half+1 covers them (one patch more than needed).
-                half = int(np.ceil(radius_m / res)) + 1
+                # padded[i, j] is patch (i-1, j-1): cell (i, j) touches padded[i..i+1, j..j+1]
                 # (scipy's maximum_filter, mode "nearest", exactly; 5x faster)
-                bound = window_max(self._patch_gradient_bound(), 2 * half + 3)
+                bound = window_max(self._patch_gradient_bound(),
+                                   window_size(radius_m, self.resolution_m))
                 bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]])
             bound.setflags(write=False)
             self._gradient_bounds[key] = bound
         return self._gradient_bounds[key]
+
+    def _gradient_window(self, key: float, radius_m: float, window: CellWindow
+                         ) -> np.ndarray:
+        """:meth:`max_gradient_within` of ``radius_m`` (m; ``key`` rounded) over ``window``,
+        ``inf`` elsewhere (cached per radius and window)."""
+        if (key, window) not in self._gradient_bounds:
+            r0, r1, c0, c1 = window
+            bound = np.full(self.shape, np.inf, dtype=np.float32)
+            bound[r0:r1, c0:c1] = gradient_bound_block(
+                self.elevation_m, self.resolution_m, window_size(radius_m, self.resolution_m),
+                window)
+            bound.setflags(write=False)
+            self._gradient_bounds[(key, window)] = bound
+        return self._gradient_bounds[(key, window)]
 
     def _patch_gradient_bound(self) -> np.ndarray:
         """The bound on |∇z| per patch between four cell centres, padded by one patch on
