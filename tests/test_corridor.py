@@ -66,14 +66,16 @@ def test_coarse_grid_is_the_per_block_share_and_mean():
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(2, 23), st.integers(2, 23), st.integers(1, 6), st.integers(0, 2 ** 32 - 1),
-       st.sampled_from([0.0, 0.2, 0.95]))
-def test_coarse_grid_is_its_definition_block_by_block(rows, cols, factor, seed, invalid):
+       st.sampled_from([0.0, 0.2, 0.95]), st.sampled_from([0.0, 0.3]))
+def test_coarse_grid_is_its_definition_block_by_block(rows, cols, factor, seed, invalid,
+                                                      obstacles):
     """As above over random shapes and factors, with every cell valid (the blocks tiling the
-    map or not: the shortcuts without padding or masking), some, or almost none: the mean
-    elevation of each block's valid cells (of its edge-filled cells when none is)."""
+    map or not: the shortcuts without padding, masking or counting), some, or almost none,
+    and obstacles or none (the shortcut of the free count): the mean elevation of each
+    block's valid cells (of its edge-filled cells when none is)."""
     rng = np.random.default_rng(seed)
     elevation = rng.normal(100.0, 30.0, (rows, cols))
-    obstacle = rng.random((rows, cols)) < 0.3
+    obstacle = rng.random((rows, cols)) < obstacles
     valid = rng.random((rows, cols)) >= invalid
     valid[0, 0] = True  # (a map has a valid cell)
     terrain = TerrainMap(elevation, obstacle, valid, 1.0)

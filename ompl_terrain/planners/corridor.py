@@ -50,8 +50,10 @@ def coarse_grid(terrain: TerrainMap, factor: int) -> tuple[np.ndarray, np.ndarra
     elev = terrain.elevation_m if whole else np.pad(terrain.elevation_m, pad, mode="edge")
     blocks = (r, factor, c, factor)
     # (When every cell is valid, the same sums as over np.where(valid, elev, 0): the same
-    # values, without that pass and the padding's copies, 5 ms less per 1 M cells.)
-    n_valid = valid.reshape(blocks).sum(axis=(1, 3))
+    # values, without that pass and the padding's copies, 5 ms less per 1 M cells; and
+    # every block counts factor² valid cells, 2 ms less than counting them.)
+    n_valid = np.full((r, c), factor * factor, dtype=np.intp) if all_valid \
+        else valid.reshape(blocks).sum(axis=(1, 3))
     z_sum = (elev if all_valid else np.where(valid, elev, 0.0)).reshape(blocks).sum(axis=(1, 3))
     elevation = z_sum / np.maximum(n_valid, 1)
     empty = n_valid == 0
@@ -60,7 +62,9 @@ def coarse_grid(terrain: TerrainMap, factor: int) -> tuple[np.ndarray, np.ndarra
     # The fine cells of each block: factor² but in the last row and column of blocks.
     n_fine = np.outer(np.minimum(rows - factor * np.arange(r), factor),
                       np.minimum(cols - factor * np.arange(c), factor))
-    passable = free.reshape(blocks).sum(axis=(1, 3)) >= COARSE_FREE_SHARE * n_fine
+    # (Without obstacles the free cells are the valid ones: their count is n_valid.)
+    n_free = n_valid if not terrain.obstacle.any() else free.reshape(blocks).sum(axis=(1, 3))
+    passable = n_free >= COARSE_FREE_SHARE * n_fine
     return np.ascontiguousarray(elevation), passable
 
 
