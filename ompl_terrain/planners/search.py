@@ -300,10 +300,9 @@ class _Arrays:
 
 
 class HybridAStarSearch:
-    """One Hybrid-A* query: a map, a vehicle, a start pose and a goal region (local metres).
-    ``region`` (a boolean mask over the map's cells, or None) is the corridor outside which
-    ``heuristic_grid`` is infinite: the search's gradient bounds are then computed near it
-    only (:func:`~ompl_terrain.planners.envelope_grid.search_window`)."""
+    """One Hybrid-A* query: a map, a vehicle, a start pose and a goal region (local metres);
+    ``region``, the corridor outside which ``heuristic_grid`` is infinite (or None), limits
+    the gradient bounds to it (:func:`~ompl_terrain.planners.envelope_grid.search_window`)."""
 
     def __init__(
         self,
@@ -341,7 +340,6 @@ class HybridAStarSearch:
                                                self.config.substep_m)
         self.hulls = core.hull_table(self.params, self.steering_rad,
                                      self.config.primitive_length_m, self.config.substep_m)
-        # (Over the corridor alone when the grid confines the search to one: region.)
         window = search_window(terrain, vehicle, region, self.config.primitive_length_m)
         self.grad_bound = gradient_bound_grid(terrain, vehicle, self.config.primitive_length_m,
                                               window)
