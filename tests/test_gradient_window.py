@@ -55,6 +55,10 @@ def test_the_maps_windowed_bound_is_inf_outside_and_cached():
     outside[10:25, 5:40] = False
     assert np.isposinf(bound[outside]).all()
     assert terrain.max_gradient_within(2.6, window) is bound
+    # A second window of the radius replaces the first (one map-sized array per radius).
+    other = terrain.max_gradient_within(2.6, (0, 10, 0, 10))
+    np.testing.assert_array_equal(other[:10, :10], full[:10, :10])
+    assert terrain.max_gradient_within(2.6, window) is not bound
     # Once the whole map's bound is there, every window gets it; so does a window of more
     # than WHOLE_MAP_SHARE of the map.
     whole = terrain.max_gradient_within(2.6)

@@ -339,8 +339,15 @@ class TerrainMap:
                                    window_size(radius_m, self.resolution_m))
                 bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]])
             bound.setflags(write=False)
+            self._drop_windows(key)
             self._gradient_bounds[key] = bound
         return self._gradient_bounds[key]
+
+    def _drop_windows(self, key: float) -> None:
+        """Forget the windowed bounds of radius ``key``: one map-sized array per radius at
+        most stays cached (on a 25 M-cell map, 100 MB each)."""
+        for cached in [k for k in self._gradient_bounds if isinstance(k, tuple) and k[0] == key]:
+            del self._gradient_bounds[cached]
 
     def _gradient_window(self, key: float, radius_m: float, window: CellWindow
                          ) -> np.ndarray:
@@ -353,6 +360,7 @@ class TerrainMap:
                 self.elevation_m, self.resolution_m, window_size(radius_m, self.resolution_m),
                 window)
             bound.setflags(write=False)
+            self._drop_windows(key)  # (a wider corridor's window replaces a narrower one's)
             self._gradient_bounds[(key, window)] = bound
         return self._gradient_bounds[(key, window)]
 
