@@ -3,8 +3,7 @@ over a window of cells only, from the elevations it depends on: the same ``float
 there, bit for bit, at the cost of the window rather than the map.
 
 A search confined to a corridor (:mod:`ompl_terrain.planners.corridor`) reads the bound only
-near the corridor; on the 1 km ``slovenia_hill`` a first path's three radii cost about 30 ms
-over the whole map, and its corridor covers a tenth of it.
+near the corridor, often a small share of the map.
 
 Why the values are the same: the whole-map bound at cell ``(i, j)`` is the maximum of the
 padded patch grid ``P`` over rows ``i - h .. i + h`` (``h = size // 2``, clamped to ``P``'s

@@ -345,7 +345,7 @@ class TerrainMap:
 
     def _drop_windows(self, key: float) -> None:
         """Forget the windowed bounds of radius ``key``: one map-sized array per radius at
-        most stays cached (on a 25 M-cell map, 100 MB each)."""
+        most stays cached (4 bytes per cell each)."""
         for cached in [k for k in self._gradient_bounds if isinstance(k, tuple) and k[0] == key]:
             del self._gradient_bounds[cached]
 
