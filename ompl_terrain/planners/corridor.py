@@ -50,7 +50,7 @@ def coarse_grid(terrain: TerrainMap, factor: int) -> tuple[np.ndarray, np.ndarra
     elev = terrain.elevation_m if whole else np.pad(terrain.elevation_m, pad, mode="edge")
     blocks = (r, factor, c, factor)
     # (When every cell is valid, the same sums as over np.where(valid, elev, 0): the same
-    # values, without that pass and the padding's copies, 5 ms less per 1 M cells.)
+    # values, without that pass over the map.)
     n_valid = valid.reshape(blocks).sum(axis=(1, 3))
     z_sum = (elev if all_valid else np.where(valid, elev, 0.0)).reshape(blocks).sum(axis=(1, 3))
     elevation = z_sum / np.maximum(n_valid, 1)

@@ -40,7 +40,7 @@ WarmUpFn = Callable[[SearchConfig, VehicleParams], list[str]]
 def once_per_process(fn: WarmUpFn) -> WarmUpFn:
     """``fn`` run once per equal ``(config, vehicle)`` (both frozen, hashable dataclasses);
     later calls return a copy of the first call's outcomes. Arguments that cannot be hashed
-    always run ``fn``. (About 60 ms a call saved per leg of a plan in legs.)"""
+    always run ``fn``: a plan in legs warms up once, not once per leg."""
     memo = functools.lru_cache(maxsize=WARMED_KEYS)(
         lambda config, vehicle: tuple(fn(config, vehicle)))
 

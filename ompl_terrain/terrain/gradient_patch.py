@@ -2,11 +2,10 @@
 base of :meth:`~ompl_terrain.terrain.map.TerrainMap.max_gradient_within`.
 
 Why a kernel: numpy's version (``np.diff``, ``np.abs``, two ``np.maximum``, ``np.hypot``,
-the cast and ``np.pad``) made six passes over float64 temporaries of the map's size, 50-70 ms
-on the 1 km ``slovenia_hill`` (1 M cells, 30 ms on an idle core), a share of the first
-path's guidance-grid time outside the Dijkstra on the real maps. One pass gives the same
-float32 values, bit for bit (the same operations in the same order on each element, and
-the hypotenuse rounded as numpy's; ``tests/test_gradient_patch.py``), in about 2 ms.
+the cast and ``np.pad``) makes six passes over float64 temporaries of the map's size, on
+every first path over a real map (``docs/benchmarks/first-path.md`` has the figures). One
+pass gives the same float32 values, bit for bit (the same operations in the same order on
+each element, and the hypotenuse rounded as numpy's; ``tests/test_gradient_patch.py``).
 """
 
 from __future__ import annotations
@@ -21,8 +20,8 @@ from numba import njit
 def _float32_hypot(x: float, y: float) -> np.float32:
     """``float32(hypot(x, y))`` for ``x, y >= 0``, exactly, mostly without ``hypot``.
 
-    libm's ``hypot`` (numpy's too) took 23 of the 24 ms per 1 M patches. ``s = sqrt(x² +
-    y²)`` and ``hypot`` are both within 3e-16 relative of the true length when the squares
+    Why: libm's ``hypot`` (numpy's too) is most of the pass's time. ``s = sqrt(x² + y²)``
+    and ``hypot`` are both within 3e-16 relative of the true length when the squares
     neither underflow nor overflow, so both lie within 1e-15 of ``s``; when rounding to
     float32 (monotone) sends both ends of that interval to one value, it sends ``hypot``'s
     result there too. Otherwise (the interval straddles a float32 rounding boundary, about

@@ -334,7 +334,7 @@ class TerrainMap:
         :meth:`max_gradient_within`. (Rounding to float32 before the maximum filter gives
         the same bound as after it: rounding is monotone.)"""
         if not self._gradient_patch:
-            # (one compiled pass: numpy's six over the map took 50-70 ms per 1 M cells)
+            # (one compiled pass instead of numpy's six over the map)
             patch = patch_gradient_bound(self.elevation_m, float(self.resolution_m))
             patch.setflags(write=False)
             self._gradient_patch.append(patch)

@@ -3,9 +3,9 @@ cell: ``scipy.ndimage.maximum_filter(a, size, mode="nearest")``, exactly (a maxi
 nothing), for the map's gradient bounds
 (:meth:`~ompl_terrain.terrain.map.TerrainMap.max_gradient_within`).
 
-Why a kernel: scipy's filter took 11 ms per pass, 22 ms per radius on the 1 km
-``slovenia_hill`` (1 M cells), and a first path asks for three radii (the guidance grid's
-tilt walls, the search's gradient and substep bounds). Here each axis is a doubling in
+Why a kernel: a first path asks for three radii (the guidance grid's tilt walls, the
+search's gradient and substep bounds) on maps of millions of cells, and scipy's filter costs
+several times this one (``docs/benchmarks/first-path.md``). Here each axis is a doubling in
 place: after pass ``k`` entry ``i`` holds the maximum of the ``2^k`` entries from ``i``, and
 two overlapping runs of the largest power of two within the window make the window (van
 Herk's idea with powers of two: ``log2(size) + 1`` comparisons per cell and axis). Rows are
