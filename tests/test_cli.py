@@ -65,6 +65,18 @@ def strict_json(text: str):
     return json.loads(text, parse_constant=no_constants)
 
 
+COLD_CACHE_NOTICE = "ompl-terrain: compiling the planning kernels, once,"
+"""The start of the one line a plan prints when numba's cache is empty (``run.precompile.
+cold_cache_notice``): this file run without ``ompl-terrain compile`` first."""
+
+
+def quiet_stderr(stderr: str) -> str:
+    """``stderr`` without the cold-cache notice: what a run that is not on a terminal may
+    print otherwise (nothing)."""
+    return "\n".join(line for line in stderr.splitlines()
+                     if not line.startswith(COLD_CACHE_NOTICE)).strip()
+
+
 def one_line_error(stderr: str) -> str:
     assert "Traceback" not in stderr, stderr
     lines = [line for line in stderr.splitlines() if line.strip()]
@@ -88,7 +100,7 @@ def test_plan_smoke_exit_and_summary(smoke_plan):
     proc, out = smoke_plan
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
-    assert proc.stderr.strip() == ""  # not a terminal: no progress output
+    assert quiet_stderr(proc.stderr) == ""  # not a terminal: no progress output
     lines = proc.stdout.splitlines()
     assert len(lines) <= 24  # one screen
     text = proc.stdout
@@ -307,7 +319,7 @@ def test_compare_smoke(tmp_path):
     out = tmp_path / "cmp"
     proc = run(["compare", "smoke", "--runs", "1", "--time-limit", "5", "--out", str(out)])
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr.strip() == ""  # not a terminal: no progress output
+    assert quiet_stderr(proc.stderr) == ""  # not a terminal: no progress output
     lines = proc.stdout.splitlines()
     head = next(i for i, line in enumerate(lines) if line.startswith("variant"))
     for col in ("planner", "success", "travel", "compute", "length"):
@@ -333,7 +345,7 @@ def test_compare_variants_and_verbose_progress(tmp_path, capsys):
     out = tmp_path / "out"
     assert cli.main(["compare", str(scn), "--verbose", "--runs", "2", "--out", str(out)]) == 0
     captured = capsys.readouterr()
-    assert captured.err == ""
+    assert quiet_stderr(captured.err) == ""
     lines = captured.out.splitlines()
     assert [line.split()[0] for line in lines if line.startswith("[")] == \
         ["[1/4]", "[2/4]", "[3/4]", "[4/4]"]
