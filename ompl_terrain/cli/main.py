@@ -13,7 +13,7 @@ import traceback
 from collections.abc import Sequence
 
 from ompl_terrain import installed_version
-from ompl_terrain.cli import bench, compare, info, plan, prepare, terrain
+from ompl_terrain.cli import bench, cache, compare, info, plan, prepare, terrain
 from ompl_terrain.cli import compile as compile_command
 from ompl_terrain.cli.console import Console
 from ompl_terrain.cli.exit_codes import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED
@@ -41,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     terrain.add_parser(sub, common)
     prepare.add_parser(sub, common)
     compile_command.add_parser(sub, common)
+    cache.add_parser(sub, common)
     bench.add_parsers(sub, common)
     return parser
 
