@@ -26,7 +26,9 @@ CACHE_NAMES = {  # a file of each kind the cache writes, at its place in the lay
     f".{HEX}.npz.123.89abcdef.tmp": "unfinished writes",
 }
 OTHER_NAMES = ("notes.txt", "dtm.npz", f"{HEX[:-1]}.npz", f"view-{HEX}.npz.bak",
-               f"grids/{HEX}.npy")
+               f"grids/{HEX}.npy", f"{HEX}.json", f"grids/{HEX}.npz", f"hashes/{HEX}.npz")
+OUTSIDE_NAMES = (f"photos/{HEX}.npz", f"decimated/old/{HEX}.npz")
+"""Cache-like names in folders the cache never writes (another program's files)."""
 
 
 def fill(root, names, size=100):
@@ -45,7 +47,7 @@ def test_each_cache_file_is_of_its_kind_and_no_other_file_is():
 
 def test_usage_counts_the_cache_files_by_kind(tmp_path):
     fill(tmp_path, CACHE_NAMES, size=100)
-    fill(tmp_path, OTHER_NAMES, size=7)
+    fill(tmp_path, OTHER_NAMES + OUTSIDE_NAMES, size=7)
     usage = {k.kind: (k.files, k.size_bytes) for k in cache_usage(tmp_path)}
     expected = {}
     for kind in CACHE_NAMES.values():
@@ -57,7 +59,7 @@ def test_usage_counts_the_cache_files_by_kind(tmp_path):
 
 def test_clear_removes_old_cache_files_only_and_the_folders_it_empties(tmp_path):
     fill(tmp_path, CACHE_NAMES)
-    fill(tmp_path, OTHER_NAMES[:1])  # a file of the user's beside the cache
+    fill(tmp_path, OTHER_NAMES[:1] + OUTSIDE_NAMES)  # the user's files beside the cache
     now = 1_000_000.0
     day = 86400.0
     old = {f"grids/{HEX}.bound.npy", f"grids/{HEX}.valid.npy", f"grids/hashes/{HEX}.json",
@@ -68,11 +70,12 @@ def test_clear_removes_old_cache_files_only_and_the_folders_it_empties(tmp_path)
     removed = clear_cache(tmp_path, older_than_s=5 * day, now_s=now)
     assert (removed.files, removed.size_bytes) == (len(old), 100 * len(old))
     left = {p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file()}
-    assert left == (set(CACHE_NAMES) - old) | {OTHER_NAMES[0]}
+    assert left == (set(CACHE_NAMES) - old) | {OTHER_NAMES[0], *OUTSIDE_NAMES}
     assert not (tmp_path / "grids").exists()  # emptied, so removed
     everything = clear_cache(tmp_path)
     assert everything.files == len(CACHE_NAMES) - len(old)
-    assert [p.name for p in tmp_path.iterdir()] == [OTHER_NAMES[0]]
+    assert {p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file()} \
+        == {OTHER_NAMES[0], *OUTSIDE_NAMES}
     with pytest.raises(ValueError, match="older_than_s"):
         clear_cache(tmp_path, older_than_s=-1.0)
 

@@ -10,9 +10,9 @@ tiles when missing, so removing them costs time on the next plan, never a result
 entries (of tiles since edited, or views of other parameters) are never removed by the
 planner itself: this module is how a user does it.
 
-Only files named as the cache names them are counted or removed, so a cache directory
-pointed at a folder of other files by mistake loses none of them. numba's compiled kernels
-are not in this cache (they sit beside the package's modules).
+Only files named as the cache names them, in the folders it writes, are counted or removed,
+so a cache directory pointed at a folder of other files by mistake loses none of them.
+numba's compiled kernels are not in this cache (they sit beside the package's modules).
 """
 
 from __future__ import annotations
@@ -23,14 +23,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 _HEX = r"[0-9a-f]{32}"
+_TMP = re.compile(r"\..+\.[0-9]+\.[0-9a-f]{8}\.tmp")
 KINDS = (
     ("tile statistics", re.compile(rf"{_HEX}\.npz")),
     ("decimated views", re.compile(rf"view-{_HEX}\.npz")),
     ("gradient bounds", re.compile(rf"{_HEX}\.(bound|valid)\.npy")),
     ("content hashes", re.compile(rf"{_HEX}\.json")),
-    ("unfinished writes", re.compile(r"\..+\.[0-9]+\.[0-9a-f]{8}\.tmp")),
+    ("unfinished writes", _TMP),
 )
 """``(kind, file name pattern)`` of every file the cache writes."""
+
+_FOLDER_KINDS = {"hashes": ("content hashes",), "grids": ("gradient bounds",)}
+"""The kinds a folder of that name holds (any other folder: statistics and views)."""
+_TOP_KINDS = ("tile statistics", "decimated views")
 
 
 @dataclass(frozen=True)
@@ -43,19 +48,36 @@ class CacheKind:
 
 
 def kind_of(path: Path) -> str | None:
-    """The kind of cache file ``path`` names (:data:`KINDS`), or None for any other file."""
+    """The kind of cache file ``path`` names (:data:`KINDS`) in the folder it sits in (a
+    ``hashes/`` folder holds content hashes, ``grids/`` gradient bounds, any other folder
+    statistics and views; unfinished writes anywhere), or None for any other file."""
+    allowed = _FOLDER_KINDS.get(path.parent.name, _TOP_KINDS)
     for kind, pattern in KINDS:
-        if pattern.fullmatch(path.name):
+        if pattern.fullmatch(path.name) and (kind in allowed or pattern is _TMP):
             return kind
     return None
 
 
+def _folders(root: Path) -> list[Path]:
+    """The folders the cache writes into, under ``root`` (the default root's
+    ``decimated/`` and ``grids/``, or a cache of ``plan --dtm``'s own: the root itself,
+    ``grids/``; each with its ``hashes/``): never anything deeper, so a root pointed at a
+    large folder by mistake is not walked."""
+    tops = [root, root / "decimated", root / "grids"]
+    return [f for top in tops for f in (top, top / "hashes")]
+
+
 def _cache_files(root: Path) -> list[tuple[Path, str]]:
-    """Every file under ``root`` (recursively) that the cache wrote, with its kind."""
-    if not root.is_dir():
-        return []
-    return [(path, kind) for path in sorted(root.rglob("*"))
-            if path.is_file() and not path.is_symlink() and (kind := kind_of(path)) is not None]
+    """Every file in the cache's folders under ``root`` that the cache wrote, with its
+    kind."""
+    out = []
+    for folder in _folders(root):
+        if not folder.is_dir():
+            continue
+        for path in sorted(folder.iterdir()):
+            if path.is_file() and not path.is_symlink() and (kind := kind_of(path)) is not None:
+                out.append((path, kind))
+    return out
 
 
 def cache_usage(root: Path) -> list[CacheKind]:
