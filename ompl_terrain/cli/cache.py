@@ -27,11 +27,9 @@ def add_parser(sub: argparse._SubParsersAction, common: argparse.ArgumentParser)
     c.set_defaults(func=run)
 
 
-def _size(n_bytes: int) -> str:
-    return f"{n_bytes / 1e6:.1f} MB" if n_bytes < 1e9 else f"{n_bytes / 1e9:.2f} GB"
-
-
 def run(args: argparse.Namespace, con: Console) -> int:
+    from rich.filesize import decimal
+
     from ompl_terrain.terrain.cache_files import cache_usage, clear_cache
     from ompl_terrain.terrain.overview import cache_root
 
@@ -44,12 +42,12 @@ def run(args: argparse.Namespace, con: Console) -> int:
     if args.clear:
         removed = clear_cache(root, older_than_s=days * SECONDS_PER_DAY)
         con.out(f"removed {removed.files} cache file{'s' * (removed.files != 1)} "
-                f"({_size(removed.size_bytes)}) from {root}")
+                f"({decimal(removed.size_bytes)}) from {root}")
         return EXIT_OK
     usage = cache_usage(root)
     con.out(f"cache: {root}")
     for kind in usage:
-        con.out(f"  {kind.kind:18s} {kind.files:7d} files {_size(kind.size_bytes):>10s}")
+        con.out(f"  {kind.kind:18s} {kind.files:7d} files {decimal(kind.size_bytes):>10s}")
     total = sum(k.size_bytes for k in usage)
-    con.out(f"  {'in all':18s} {sum(k.files for k in usage):7d} files {_size(total):>10s}")
+    con.out(f"  {'in all':18s} {sum(k.files for k in usage):7d} files {decimal(total):>10s}")
     return EXIT_OK
