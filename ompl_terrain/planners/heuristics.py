@@ -122,8 +122,7 @@ def _dijkstra_batch(elevation_m: np.ndarray, passable: np.ndarray, res: float, m
     tested only on its border rows and columns. A tilt wall is asked about only for a step
     that would lower its cell's cost: a step that improves nothing changes nothing, wall or
     not, and most relaxations do not improve (about 1.5 pushes per cell against 4 steps),
-    so the same grid costs about a third of the poses (slovenia_hill: 345 -> 245 ns per
-    cell with the walls)."""
+    so the same grid costs about a third of the poses (``docs/benchmarks/first-path.md``)."""
     nrows, ncols = elevation_m.shape
     z = elevation_m.reshape(-1)
     free = passable.reshape(-1)

@@ -334,7 +334,7 @@ class TerrainMap:
                 bound = np.zeros(z.shape, dtype=np.float32)
             else:
                 # padded[i, j] is patch (i-1, j-1): cell (i, j) touches padded[i..i+1, j..j+1]
-                # (scipy's maximum_filter, mode "nearest", exactly; 5x faster)
+                # (scipy's maximum_filter, mode "nearest", exactly: terrain/window_max)
                 bound = window_max(self._patch_gradient_bound(),
                                    window_size(radius_m, self.resolution_m))
                 bound = np.ascontiguousarray(bound[: z.shape[0], : z.shape[1]])
